@@ -1,0 +1,46 @@
+# The paper's scene at phi = 0.80 (Takada et al., EPJ Web Conf. 249, 03033 (2021), Sec. 2).
+# Reduced units: d = 1 (small grain), m = 1 (small grain), kn = 1.
+# Keys the paper gives are marked (paper); the others are our documented defaults
+# for what it leaves open (docs/physics.md, README "Scene parameters").
+phi: 0.80                 # (paper) area fraction of grains + intruder in the free area
+drag_force: 0.025       # F_drag [kn d] (paper's Fig. 6 uses 2.5e-2)
+seed: 1
+dt_fraction: 0.02       # dt = t_c/50 of the small-small pair
+grains:
+  n: 2000               # (paper)
+  size_ratio: 1.4       # (paper)
+  small_fraction: 0.5   # equal numbers (paper silent)
+intruder:
+  diameter: 10.0        # (paper) D = 10 d
+  mass: auto            # (paper) (D/d)^2 m
+contact:
+  kn: 1.0               # (paper) unit of force
+  kt: 1.0               # (paper) kt = kn
+  e_n: 0.8              # small-small restitution (paper silent); eta_n derived
+  eta_n: auto
+  eta_t: auto           # (paper) eta_t = eta_n
+  mu: 0.3               # (paper)
+bottom:
+  mu_b: 0.3             # (paper)
+  g: 1.0e-4             # (paper) [kn d / m]
+box:
+  aspect: 1.0           # Lx/Ly (paper silent)
+walls:
+  diameter: 1.0         # small fixed particles (paper); size and spacing silent
+  spacing: 1.0          # touching
+neighbor:
+  skin: 0.3
+drive:
+  mode: force
+  velocity: 0.0
+run:
+  time: 2000.0          # [t0]
+  transient: auto
+output:
+  velocity_rate: 2.0    # intruder topics per t0
+  stress_rate: 0.02     # one averaged stress grid per 50 t0
+  stress_sample_rate: 1.0
+  stress_cell: 1.0
+  kernel_width: 2.0     # (paper) coarse-graining scale 2 d
+  surface_bins: 36
+  ledger: true

@@ -1,0 +1,27 @@
+// Two-grain collisions simulated with the engine's own contact law and
+// integrator: the measured normal and tangential restitution and the contact
+// duration of one pair type.  Used by the tests (against the closed forms)
+// and by the analysis (e_t for Eq. 3, which has no closed form for a
+// Coulomb-capped tangential spring-dashpot with kt = kn, eta_t = eta_n).
+#pragma once
+
+#include "granular_drag/scene.h"
+
+namespace granular_drag {
+
+struct BinaryCollision {
+  double e_n;         // -v_n(after)/v_n(before) of the relative normal velocity
+  double e_t;         // -v_t(after)/v_t(before) of the contact-point slip velocity
+  double t_contact;   // duration of the contact [t0]
+  double max_overlap; // [d]
+  double momentum_error;  // |P_after - P_before| / |P_before|
+};
+
+// Grains of diameters d1, d2 (masses by areal density) meet with relative
+// speed `speed` at impact angle `angle` (0: head-on; the tangential
+// component is speed * sin(angle)), with bottom friction and gravity off.
+// `base` supplies the contact parameters and dt_fraction.
+BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed,
+                                        double angle);
+
+}  // namespace granular_drag

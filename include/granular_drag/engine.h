@@ -1,0 +1,142 @@
+// Engine: owns the scene, the state, the neighbour list and the ledgers, and
+// advances them.  The public surface a shell (headless tool, ROS node,
+// benchmarks, tests) needs, and nothing ROS.
+//
+// One step is a fixed sequence of named phases (Box2D v3 style), each timed
+// into `profile()`:
+//   kick_drift  half kick (with bottom friction), drift, wrap, predict v
+//   neighbors   Verlet-list rebuild when some particle moved > skin/2
+//   forces      contact law over the list (+ drag on the intruder)
+//   kick        second half kick (with bottom friction), drive constraints
+// Observables are computed outside the step, from what the step recorded
+// when asked (contact records), so that nothing is done when nobody asks.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "granular_drag/contact.h"
+#include "granular_drag/neighbors.h"
+#include "granular_drag/scene.h"
+#include "granular_drag/state.h"
+
+namespace granular_drag {
+
+// One contact as the stress observables need it.
+struct ContactRecord {
+  int32_t i, j;
+  double fx, fy;  // force on i from j [kn d]
+  double rx, ry;  // r_i - r_j, minimum image [d]
+  double cx, cy;  // contact point (on i's surface, wrapped) [d]
+};
+
+// Energy ledger, all in kn d^2.  Balance:
+//   kinetic + elastic - initial = work_in - dissipated_*  (+ residual)
+struct EnergyLedger {
+  double kinetic = 0, elastic = 0, initial = 0;
+  double work_in = 0;             // by F_drag (force mode) or by the speed controller
+  double dissipated_normal = 0;   // normal dashpot (and no-attraction clamp)
+  double dissipated_tangential = 0;  // tangential dashpot while sticking
+  double dissipated_sliding = 0;  // Coulomb sliding between particles
+  double dissipated_bottom = 0;   // bottom-plate friction
+  double residual() const;        // signed, kn d^2
+  double relativeResidual() const;  // residual / max(work_in, total dissipated, initial)
+};
+
+struct StepProfile {
+  double kick_drift = 0, neighbors = 0, forces = 0, kick = 0;  // seconds, cumulative
+  uint64_t steps = 0;
+  int rebuilds = 0;
+  double total() const { return kick_drift + neighbors + forces + kick; }
+};
+
+struct IntruderState {
+  double x, y;    // x unwrapped [d]
+  double vx, vy;  // [d/t0]
+  double w;       // [1/t0]
+  double fx, fy;  // contact force of the grains on the intruder (the load cell) [kn d]
+  double torque;  // [kn d^2]
+};
+
+class Engine {
+ public:
+  // Validates and derives the scene, prepares the packing from scene.seed.
+  explicit Engine(Scene scene);
+
+  // New packing from `seed`; time keeps running (monotonic), ledgers restart.
+  void reset(uint64_t seed);
+
+  // Advance n steps.  If record_last, the last step also records every
+  // contact into contacts() (for stress observables).
+  void step(int n = 1, bool record_last = false);
+
+  // Drive commands: may change between any two steps.
+  void setDragForce(double f);
+  void setDrive(DriveMode mode, double velocity = 0.0);
+  DriveMode driveMode() const { return mode_; }
+  double dragForce() const { return drag_force_; }
+  double driveVelocity() const { return drive_velocity_; }
+
+  // A constant external force on one particle (a grain pushed by a probe, a
+  // test); applied in the force phase, counted as work_in by the ledger.
+  void setExternalForce(int i, double fx, double fy);
+  void clearExternalForces() { external_.clear(); }
+
+  // The energy ledger costs a few flops per contact; off by default.
+  void enableLedger(bool on);
+  bool ledgerEnabled() const { return ledger_on_; }
+
+  const Scene& scene() const { return scene_; }
+  const State& state() const { return s_; }
+  State& mutableState() { return s_; }  // tests: set up collisions by hand
+  const NeighborList& neighbors() const { return nl_; }
+  double dt() const { return dt_; }
+  double time() const { return s_.time; }
+  uint64_t stepCount() const { return s_.step; }
+
+  IntruderState intruder() const;
+  const std::vector<ContactRecord>& contacts() const { return contacts_; }
+  EnergyLedger energy() const;   // kinetic and elastic evaluated now
+  const StepProfile& profile() const { return profile_; }
+  double maxOverlapSeen() const { return max_overlap_seen_; }  // [d]
+  double currentMaxOverlap() const;                            // [d], evaluated now
+  double achievedPhi() const;
+  uint64_t stateHash() const;  // FNV-1a over positions, velocities, spins, history, time
+
+  // Tests build bespoke states (two grains, one grain on the plate): call
+  // after editing mutableState() so the list and forces are consistent.
+  void rebuildAfterEdit();
+
+ private:
+  template <bool Friction, bool Ledger, bool Record>
+  void computeForces();
+  void dispatchForces(bool record);
+  void kick();
+  void applyDriveConstraint();
+  double kineticEnergy() const;
+  double elasticEnergy() const;
+
+  Scene scene_;
+  State s_;
+  NeighborList nl_;
+  ContactParams cp_{};
+  double dt_ = 0;
+  DriveMode mode_ = DriveMode::Force;
+  double drag_force_ = 0;
+  double drive_velocity_ = 0;
+  bool friction_on_ = true;
+  bool ledger_on_ = false;
+  double intruder_cfx_ = 0, intruder_cfy_ = 0, intruder_ctq_ = 0;
+  double max_overlap_seen_ = 0;
+  EnergyLedger ledger_;
+  StepProfile profile_;
+  std::vector<ContactRecord> contacts_;
+  struct External {
+    int i;
+    double fx, fy;
+  };
+  std::vector<External> external_;
+};
+
+}  // namespace granular_drag

@@ -1,0 +1,51 @@
+// Scene files: YAML (yaml-cpp) <-> Scene + RunConfig, with command-line
+// overrides (--set key=value).  One key table drives parsing, overrides,
+// dumping (the resolved scene written into every bag) and the README's
+// parameter table, so a key cannot exist in one place and not another.
+// No ROS include.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "granular_drag/scene.h"
+
+namespace granular_drag {
+
+// What a run does with the scene, beyond the physics: duration, output rates
+// (all in sim time).
+struct RunConfig {
+  double time = 2000.0;            // run.time: simulated time [t0]
+  double transient = -1.0;         // run.transient: start of steady state [t0]; < 0: detect
+  double velocity_rate = 2.0;      // output.velocity_rate: intruder topics [1/t0]
+  double stress_rate = 0.02;       // output.stress_rate: stress grid messages [1/t0]; 0 off
+  double stress_sample_rate = 1.0; // output.stress_sample_rate: snapshots averaged [1/t0]
+  double stress_cell = 1.0;        // output.stress_cell: grid cell [d]
+  double kernel_width = 2.0;       // output.kernel_width: coarse-graining width w [d]
+  int surface_bins = 36;           // output.surface_bins: sigma_rr(theta) bins
+  bool ledger = true;              // output.ledger: energy ledger on
+};
+
+struct SceneFile {
+  Scene scene;
+  RunConfig run;
+};
+
+struct KeyInfo {
+  std::string key, type, units, range, help;
+};
+const std::vector<KeyInfo>& sceneKeys();
+
+// Load a YAML file (throws SceneError with the file and key named).
+SceneFile loadSceneFile(const std::string& path);
+// Parse YAML text.
+SceneFile parseSceneYaml(const std::string& text, const std::string& origin = "<string>");
+// Apply "key=value" (value parsed as YAML scalar); throws SceneError.
+void applyOverride(SceneFile& sf, const std::string& assignment);
+void setKey(SceneFile& sf, const std::string& key, const std::string& value);
+// Resolved scene as YAML text (every key, nested).
+std::string dumpSceneYaml(const SceneFile& sf);
+// Validate scene and run config (throws SceneError).
+void validateSceneFile(const SceneFile& sf);
+
+}  // namespace granular_drag

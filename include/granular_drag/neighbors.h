@@ -1,0 +1,65 @@
+// Neighbour search: a half Verlet list (pairs i < j) in CSR form, built from
+// a cell list, with the Cundall-Strack tangential history stored alongside it.
+//
+// Design:
+// - Cells are sized by the largest *grain/wall* diameter plus the skin, not by
+//   the intruder: the intruder (index 0, possibly 40 d across) finds its
+//   neighbours by scanning the block of cells its cut-off covers, so one big
+//   particle does not make every cell huge.
+// - x is periodic (minimum image); y is bounded by the walls.  The cell grid
+//   wraps in x only.
+// - The list is rebuilt when some particle has moved more than skin/2 since
+//   the last build (the classic sufficient criterion).
+// - History (one scalar per pair: the tangential spring stretch along the
+//   contact's tangent, which in 2D rotates with the normal for free) is
+//   carried across rebuilds by a merge of the old and new sorted rows: O(N),
+//   no hashing.  All buffers are reused; a rebuild allocates only when the
+//   list outgrows its capacity.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "granular_drag/state.h"
+
+namespace granular_drag {
+
+class NeighborList {
+ public:
+  void configure(double skin, double max_small_diameter, const State& s);
+  // Rebuild if needed (or always if force); returns true if rebuilt.
+  bool update(const State& s, bool force = false);
+
+  // CSR rows: the neighbours j > i of i are nbr[start[i] .. start[i+1]).
+  std::vector<int32_t> start;
+  std::vector<int32_t> nbr;
+  std::vector<double> history;  // tangential stretch of pair k [d]; 0 when not in contact
+
+  int rebuilds() const { return rebuilds_; }
+  double skin() const { return skin_; }
+  void clearHistory();
+
+ private:
+  void build(const State& s);
+  void binParticles(const State& s);
+
+  double skin_ = 0.3;
+  double cell_ = 1.0;
+  int ncx_ = 1, ncy_ = 1;
+  double y0_ = 0;
+  std::vector<int32_t> cell_start_, cell_items_, particle_cell_;
+  std::vector<double> x_at_build_, y_at_build_;
+  std::vector<int32_t> old_start_, old_nbr_;
+  std::vector<double> old_history_;
+  int rebuilds_ = 0;
+  bool built_ = false;
+};
+
+// Minimum-image separation in a box periodic in x.
+inline double wrapDx(double dx, double Lx) {
+  if (dx > 0.5 * Lx) return dx - Lx;
+  if (dx < -0.5 * Lx) return dx + Lx;
+  return dx;
+}
+
+}  // namespace granular_drag

@@ -1,0 +1,129 @@
+// Scene: every parameter of a run, its units, its valid range, and the
+// quantities derived from it (masses, damping, restitution per pair type,
+// collision times, time step, box size).  This is the one place that knows
+// the ranges: the YAML loader, the headless tool and the ROS node all call
+// validate() and report its message verbatim.
+//
+// Units are the paper's reduced units (../docs/physics.md): small-grain
+// diameter d = 1, small-grain mass m = 1, normal stiffness kn sets the force
+// scale (kn = 1 in the paper's scenes).  Time unit t0 = sqrt(m/kn).
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace granular_drag {
+
+// Raised by validate() and by the scene loader: names the key, the value and
+// the valid range, e.g. "phi = 0.95 is out of range: valid (0.05, 0.86]".
+struct SceneError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class DriveMode { Force, Velocity, Held };
+const char* toString(DriveMode m);
+DriveMode driveModeFromString(const std::string& s);  // throws SceneError
+
+struct Scene {
+  // ---- top level (the paper's symbols) ----
+  double phi = 0.80;          // area fraction of grains + intruder in the free area (see box)
+  double drag_force = 0.025;  // F_drag along +x on the intruder [kn d]
+  uint64_t seed = 1;          // packing seed
+  double dt_fraction = 0.02;  // dt = dt_fraction * t_c(stiffest, lightest pair)
+
+  struct Grains {
+    int n = 2000;               // number of mobile grains N
+    double size_ratio = 1.4;    // large/small diameter r
+    double small_fraction = 0.5;  // number fraction of small grains
+  } grains;
+
+  struct Intruder {
+    double diameter = 10.0;  // D [d]
+    double mass = -1.0;      // M [m]; < 0 means (D/d)^2 m (same areal density)
+  } intruder;
+
+  // Normal: F_n = kn delta - eta_n v_n (constant-coefficient dashpot, clamped
+  // at zero: no attraction).  Either e_n (restitution of a small-small pair,
+  // eta_n derived) or eta_n itself is given; the other is < 0.
+  struct Contact {
+    double kn = 1.0;
+    double kt = 1.0;        // tangential spring (paper: kt = kn)
+    double e_n = 0.8;       // restitution of the small-small pair (the model's, no attraction)
+    double eta_n = -1.0;    // normal dashpot coefficient [sqrt(m kn)]; < 0: derived from e_n
+    double eta_t = -1.0;    // tangential dashpot; < 0: eta_t = eta_n (paper)
+    double mu = 0.3;        // grain-grain (and grain-intruder, grain-wall) Coulomb coefficient
+  } contact;
+
+  struct Bottom {
+    double mu_b = 0.3;   // grain-bottom Coulomb coefficient
+    double g = 1.0e-4;   // gravitational acceleration [kn d / m]
+  } bottom;
+
+  struct Box {
+    double aspect = 1.0;  // Lx / Ly
+  } box;
+
+  // Bumpy walls: fixed particles centred on y = +-Ly/2.
+  struct Walls {
+    double diameter = 1.0;  // [d]
+    double spacing = 1.0;   // centre-to-centre [d]; adjusted so that Lx is a whole number of spacings
+  } walls;
+
+  struct Neighbor {
+    double skin = 0.3;  // Verlet skin [d]
+  } neighbor;
+
+  struct Drive {
+    DriveMode mode = DriveMode::Force;
+    double velocity = 0.0;  // prescribed v_x in Velocity mode [d/t0]
+  } drive;
+
+  struct Packing {
+    double max_overlap = 1.0e-4;  // target largest overlap after preparation [d]
+    int max_iterations = 200000;  // relaxation iteration budget
+  } packing;
+
+  // ---- derived (filled by derive(); read-only for callers) ----
+  struct Derived {
+    double d_small = 1.0, d_large = 1.4;
+    double m_small = 1.0, m_large = 1.96;
+    double intruder_mass = 100.0;
+    double eta_n = 0, eta_t = 0;
+    double Lx = 0, Ly = 0;
+    int n_wall_per_side = 0;
+    double wall_spacing = 1.0;
+    double free_area = 0;      // Lx*Ly minus the wall disks' halves inside the box
+    double t_c_min = 0;        // smallest collision time over all pair types
+    double dt = 0;
+    int n_small = 0, n_large = 0;
+  } derived;
+
+  // Restitution and collision time of one pair type, for the report.
+  struct PairType {
+    std::string name;
+    double m_eff;  // effective mass (m_i for a fixed wall)
+    double t_c;    // half period pi/omega of the damped spring (sets dt; inf if overdamped)
+    double e_n;    // normal restitution of the model (no attraction)
+    double t_contact;  // overlap duration of the model (no attraction)
+    double e_n_linear; // restitution of the linear law with attraction, exp(-gamma t_c)
+  };
+
+  // Throws SceneError naming the key, its value and the valid range.
+  void validate() const;
+  // Fills `derived`; calls validate() first.
+  void derive();
+  std::vector<PairType> pairTypes() const;  // after derive()
+  double stableDtLimit() const;              // after derive(): upper bound of dt accepted
+};
+
+// Linear spring-dashpot closed forms (physics.md, "Linear spring-dashpot facts").
+// (scene.cpp explains both laws.)
+double collisionTime(double kn, double eta, double m_eff);      // pi/omega; inf if overdamped
+double restitutionLinear(double kn, double eta, double m_eff);  // exp(-gamma t_c), with attraction
+double restitution(double kn, double eta, double m_eff);        // no attraction (the model); 0 if overdamped
+double contactDuration(double kn, double eta, double m_eff);    // no attraction
+double etaFromRestitution(double kn, double e, double m_eff);   // inverse of restitution()
+
+}  // namespace granular_drag

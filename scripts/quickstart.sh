@@ -1,0 +1,72 @@
+#!/bin/bash
+# granular_drag quick start.  Run as root (or with sudo) on Debian 12:
+#   bash scripts/quickstart.sh run    install what is missing, build, run the rig on the
+#                                     paper's default scene (bag + summary in results/default)
+#   bash scripts/quickstart.sh test   install what is missing, build, run every test;
+#                                     exits non-zero on any failure
+# Environment: BUILD_DIR (default build), JOBS (default nproc).
+set -eo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+cd "$here"
+mode=${1:-run}
+export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH   # Debian's python3 (ROS modules), not pyenv's
+export DEBIAN_FRONTEND=noninteractive
+BUILD_DIR=${BUILD_DIR:-build}
+JOBS=${JOBS:-$(nproc)}
+
+install_missing() {
+  mapfile -t pkgs < <(grep -v '^\s*#' scripts/packages.txt | grep -v '^\s*$')
+  missing=()
+  for p in "${pkgs[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+  done
+  if ((${#missing[@]})); then
+    echo "== installing ${#missing[@]} Debian packages: ${missing[*]}"
+    if [[ $(id -u) != 0 ]]; then SUDO=sudo; else SUDO=; fi
+    $SUDO apt-get update -q
+    $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+  fi
+  # roslaunch needs localhost and the host name to resolve
+  grep -q "localhost" /etc/hosts 2>/dev/null || echo "127.0.0.1 localhost" >>/etc/hosts
+}
+
+ros_env() {
+  export ROS_HOME=${ROS_HOME:-$here/$BUILD_DIR/ros_home}
+  export ROS_LOG_DIR=$ROS_HOME/log
+  export ROS_HOSTNAME=${ROS_HOSTNAME:-localhost}
+  mkdir -p "$ROS_LOG_DIR"
+}
+
+build() {
+  mkdir -p "$BUILD_DIR/devel/lib/python3/dist-packages"
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release \
+    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null
+  cmake --build "$BUILD_DIR" -j"$JOBS"
+}
+
+source_devel() {
+  set +u
+  # shellcheck disable=SC1091
+  source "$BUILD_DIR/devel/setup.bash"
+}
+
+case "$mode" in
+  run)
+    install_missing; ros_env; build; source_devel
+    mkdir -p results/default
+    "$BUILD_DIR/devel/lib/granular_drag/granular_drag_sim" --scene config/paper_phi080.yaml \
+      --bag results/default/run.bag --summary results/default/summary.json
+    echo "== bag: results/default/run.bag"
+    rosbag info results/default/run.bag | head -30
+    echo "== summary: results/default/summary.json"
+    cat results/default/summary.json
+    ;;
+  test)
+    install_missing; ros_env; build; source_devel
+    rm -rf "$BUILD_DIR/test_results"
+    cmake --build "$BUILD_DIR" --target tests -j"$JOBS"
+    ctest --test-dir "$BUILD_DIR" --output-on-failure -j"${CTEST_JOBS:-1}"
+    catkin_test_results "$BUILD_DIR/test_results"
+    ;;
+  *) echo "usage: $0 run|test" >&2; exit 2 ;;
+esac

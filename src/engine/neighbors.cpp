@@ -1,0 +1,160 @@
+// Verlet list from a cell list, with history carried across rebuilds.
+// See neighbors.h for the design.
+#include "granular_drag/neighbors.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace granular_drag {
+
+void NeighborList::configure(double skin, double max_small_diameter, const State& s) {
+  skin_ = skin;
+  // Cell edge: the largest grain/wall contact distance plus the skin, so
+  // every pair that can come within reach before the next rebuild sits in
+  // neighbouring cells.
+  cell_ = max_small_diameter + skin;
+  ncx_ = std::max(1, static_cast<int>(std::floor(s.Lx / cell_)));
+  if (ncx_ < 3) ncx_ = 1;  // tiny box: one column, every pair checked by minimum image
+  // y covers the walls' disks too.
+  double ymin = -0.5 * s.Ly - max_small_diameter, ymax = 0.5 * s.Ly + max_small_diameter;
+  y0_ = ymin;
+  ncy_ = std::max(1, static_cast<int>(std::floor((ymax - ymin) / cell_)));
+  built_ = false;
+}
+
+void NeighborList::clearHistory() { std::fill(history.begin(), history.end(), 0.0); }
+
+bool NeighborList::update(const State& s, bool force) {
+  if (!force && built_) {
+    // Rebuild when 2 * max displacement > skin (only mobile particles move).
+    const double lim = 0.25 * skin_ * skin_;
+    const int n = s.mobileEnd();
+    bool need = false;
+    for (int i = 0; i < n; ++i) {
+      double dx = wrapDx(s.x[i] - x_at_build_[i], s.Lx);
+      double dy = s.y[i] - y_at_build_[i];
+      if (dx * dx + dy * dy > lim) { need = true; break; }
+    }
+    if (!need) return false;
+  }
+  build(s);
+  return true;
+}
+
+void NeighborList::binParticles(const State& s) {
+  const int n = s.size();
+  const int ncell = ncx_ * ncy_;
+  cell_start_.assign(ncell + 1, 0);
+  particle_cell_.resize(n);
+  const double wx = ncx_ / s.Lx;
+  for (int i = 1; i < n; ++i) {  // the intruder (0) is handled separately
+    int cx = static_cast<int>((s.x[i] + 0.5 * s.Lx) * wx);
+    cx = std::min(std::max(cx, 0), ncx_ - 1);
+    int cy = static_cast<int>((s.y[i] - y0_) / cell_);
+    cy = std::min(std::max(cy, 0), ncy_ - 1);
+    int c = cy * ncx_ + cx;
+    particle_cell_[i] = c;
+    ++cell_start_[c + 1];
+  }
+  for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_items_.resize(std::max(0, n - 1));
+  // counting sort, stable in particle index: cell_start_[c] is used as the
+  // fill cursor, then shifted back by one cell.
+  for (int i = 1; i < n; ++i) {
+    int c = particle_cell_[i];
+    cell_items_[cell_start_[c]++] = i;
+  }
+  for (int c = ncell; c > 0; --c) cell_start_[c] = cell_start_[c - 1];
+  cell_start_[0] = 0;
+}
+
+void NeighborList::build(const State& s) {
+  const int n = s.size();
+  // keep the old list for the history merge
+  old_start_.swap(start);
+  old_nbr_.swap(nbr);
+  old_history_.swap(history);
+  const bool had_old = built_ && static_cast<int>(old_start_.size()) == n + 1;
+
+  binParticles(s);
+  start.assign(n + 1, 0);
+  nbr.clear();
+
+  const int mobile_end = s.mobileEnd();
+  auto isWall = [&](int i) { return i >= mobile_end; };
+  const double Lx = s.Lx;
+
+  // Row of the intruder: scan the block of cells its cut-off covers.
+  {
+    const double reach = s.radius[0] + 0.5 * (cell_ - skin_) + skin_;
+    const double wx = ncx_ / Lx;
+    int cx0 = static_cast<int>(std::floor((s.x[0] - reach + 0.5 * Lx) * wx));
+    int cx1 = static_cast<int>(std::floor((s.x[0] + reach + 0.5 * Lx) * wx));
+    int cy0 = std::max(0, static_cast<int>(std::floor((s.y[0] - reach - y0_) / cell_)));
+    int cy1 = std::min(ncy_ - 1, static_cast<int>(std::floor((s.y[0] + reach - y0_) / cell_)));
+    if (cx1 - cx0 + 1 >= ncx_) { cx0 = 0; cx1 = ncx_ - 1; }
+    const size_t row_begin = nbr.size();
+    for (int cy = cy0; cy <= cy1; ++cy) {
+      for (int cxr = cx0; cxr <= cx1; ++cxr) {
+        int cx = ((cxr % ncx_) + ncx_) % ncx_;
+        int c = cy * ncx_ + cx;
+        for (int k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+          int j = cell_items_[k];
+          double dx = wrapDx(s.x[0] - s.x[j], Lx), dy = s.y[0] - s.y[j];
+          double cut = s.radius[0] + s.radius[j] + skin_;
+          if (dx * dx + dy * dy < cut * cut) nbr.push_back(j);
+        }
+      }
+    }
+    std::sort(nbr.begin() + row_begin, nbr.end());
+    start[1] = static_cast<int32_t>(nbr.size());
+  }
+
+  // Rows of grains and walls: the 3x3 block of cells, keeping j > i.
+  for (int i = 1; i < n; ++i) {
+    const size_t row_begin = nbr.size();
+    const int c = particle_cell_[i];
+    const int cx = c % ncx_, cy = c / ncx_;
+    const bool wi = isWall(i);
+    for (int oy = -1; oy <= 1; ++oy) {
+      int y = cy + oy;
+      if (y < 0 || y >= ncy_) continue;
+      for (int ox = -1; ox <= 1; ++ox) {
+        if (ncx_ == 1 && ox != 0) continue;
+        int xx = (cx + ox + ncx_) % ncx_;
+        int cc = y * ncx_ + xx;
+        for (int k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
+          int j = cell_items_[k];
+          if (j <= i) continue;
+          if (wi && isWall(j)) continue;
+          double dx = wrapDx(s.x[i] - s.x[j], Lx), dy = s.y[i] - s.y[j];
+          double cut = s.radius[i] + s.radius[j] + skin_;
+          if (dx * dx + dy * dy < cut * cut) nbr.push_back(j);
+        }
+      }
+    }
+    std::sort(nbr.begin() + row_begin, nbr.end());
+    start[i + 1] = static_cast<int32_t>(nbr.size());
+  }
+
+  // Carry the tangential history: merge each new row with the old one.
+  history.assign(nbr.size(), 0.0);
+  if (had_old) {
+    for (int i = 0; i < n; ++i) {
+      int a = old_start_[i], ae = old_start_[i + 1];
+      int b = start[i], be = start[i + 1];
+      while (a < ae && b < be) {
+        if (old_nbr_[a] < nbr[b]) ++a;
+        else if (old_nbr_[a] > nbr[b]) ++b;
+        else { history[b] = old_history_[a]; ++a; ++b; }
+      }
+    }
+  }
+
+  x_at_build_.assign(s.x.begin(), s.x.end());
+  y_at_build_.assign(s.y.begin(), s.y.end());
+  built_ = true;
+  ++rebuilds_;
+}
+
+}  // namespace granular_drag

@@ -1,0 +1,202 @@
+// Packing preparation by staged growth and FIRE relaxation (see packing.h).
+#include "granular_drag/packing.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "granular_drag/neighbors.h"
+
+namespace granular_drag {
+
+void layoutParticles(const Scene& sc, State& s) {
+  const auto& g = sc.derived;
+  const int n_grains = sc.grains.n;
+  const int n_walls = 2 * g.n_wall_per_side;
+  s.resize(1 + n_grains + n_walls);
+  s.n_grains = n_grains;
+  s.n_walls = n_walls;
+  s.Lx = g.Lx;
+  s.Ly = g.Ly;
+  s.time = 0;
+  s.step = 0;
+  s.intruder_image = 0;
+
+  auto setParticle = [&](int i, double diameter, double mass, uint8_t species) {
+    s.radius[i] = 0.5 * diameter;
+    s.mass[i] = mass;
+    s.species[i] = species;
+    if (species == kWall) {
+      s.inv_mass[i] = 0;
+      s.inv_inertia[i] = 0;
+    } else {
+      s.inv_mass[i] = 1.0 / mass;
+      s.inv_inertia[i] = 1.0 / (0.5 * mass * s.radius[i] * s.radius[i]);  // disk: I = m a^2 / 2
+    }
+  };
+  setParticle(0, sc.intruder.diameter, g.intruder_mass, kIntruder);
+  for (int k = 0; k < n_grains; ++k) {
+    bool small = k < g.n_small;
+    setParticle(1 + k, small ? g.d_small : g.d_large, small ? g.m_small : g.m_large,
+                small ? kSmall : kLarge);
+  }
+  for (int k = 0; k < g.n_wall_per_side; ++k) {
+    double xw = -0.5 * g.Lx + (k + 0.5) * g.wall_spacing;
+    int lo = 1 + n_grains + k, hi = lo + g.n_wall_per_side;
+    setParticle(lo, sc.walls.diameter, 0.0, kWall);
+    setParticle(hi, sc.walls.diameter, 0.0, kWall);
+    s.x[lo] = xw;
+    s.y[lo] = -0.5 * g.Ly;
+    s.x[hi] = xw;
+    s.y[hi] = 0.5 * g.Ly;
+  }
+  s.x[0] = 0;
+  s.y[0] = 0;
+}
+
+namespace {
+
+// Harmonic repulsion over the list; returns the largest overlap.  Intruder
+// and walls are fixed (their forces are computed and ignored).
+double overlapForces(State& s, const NeighborList& nl, const std::vector<double>& rad) {
+  const int n = s.size();
+  std::fill(s.fx.begin(), s.fx.end(), 0.0);
+  std::fill(s.fy.begin(), s.fy.end(), 0.0);
+  double max_ov = 0;
+  for (int i = 0; i < n; ++i) {
+    for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      int j = nl.nbr[k];
+      double dx = wrapDx(s.x[i] - s.x[j], s.Lx), dy = s.y[i] - s.y[j];
+      double r2 = dx * dx + dy * dy, cut = rad[i] + rad[j];
+      if (r2 >= cut * cut) continue;
+      double r = std::sqrt(r2);
+      double delta = cut - r;
+      max_ov = std::max(max_ov, delta);
+      double f = delta / std::max(r, 1e-12);  // kn = 1
+      s.fx[i] += f * dx;
+      s.fy[i] += f * dy;
+      s.fx[j] -= f * dx;
+      s.fy[j] -= f * dy;
+    }
+  }
+  return max_ov;
+}
+
+// FIRE on the mobile grains (1..N) until max overlap < tol or budget spent.
+double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget,
+                 int& iterations) {
+  // The neighbour list works on s.radius: temporarily install the scaled radii.
+  std::vector<double> saved = s.radius;
+  s.radius = rad;
+  nl.update(s, true);
+  const int n0 = 1, n1 = s.mobileEnd();
+  std::fill(s.vx.begin(), s.vx.end(), 0.0);
+  std::fill(s.vy.begin(), s.vy.end(), 0.0);
+  const double dt_max = 0.5, f_inc = 1.1, f_dec = 0.5, alpha0 = 0.1, f_alpha = 0.99;
+  double dt = 0.1, alpha = alpha0;
+  int since_neg = 0;
+  double max_ov = overlapForces(s, nl, rad);
+  int it = 0;
+  for (; it < budget && max_ov >= tol; ++it) {
+    // P = F.v over mobile grains
+    double P = 0, vn = 0, fn = 0;
+    for (int i = n0; i < n1; ++i) {
+      P += s.fx[i] * s.vx[i] + s.fy[i] * s.vy[i];
+      vn += s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i];
+      fn += s.fx[i] * s.fx[i] + s.fy[i] * s.fy[i];
+    }
+    if (P > 0) {
+      double mix = fn > 0 ? alpha * std::sqrt(vn / fn) : 0;
+      for (int i = n0; i < n1; ++i) {
+        s.vx[i] = (1 - alpha) * s.vx[i] + mix * s.fx[i];
+        s.vy[i] = (1 - alpha) * s.vy[i] + mix * s.fy[i];
+      }
+      if (++since_neg > 5) {
+        dt = std::min(dt * f_inc, dt_max);
+        alpha *= f_alpha;
+      }
+    } else {
+      since_neg = 0;
+      dt *= f_dec;
+      alpha = alpha0;
+      for (int i = n0; i < n1; ++i) s.vx[i] = s.vy[i] = 0;
+    }
+    // semi-implicit Euler with unit masses
+    for (int i = n0; i < n1; ++i) {
+      s.vx[i] += dt * s.fx[i];
+      s.vy[i] += dt * s.fy[i];
+      double sx = dt * s.vx[i], sy = dt * s.vy[i];
+      // cap a step at 0.1 d so a large force never throws a grain through a wall
+      double st = std::sqrt(sx * sx + sy * sy);
+      if (st > 0.1) { sx *= 0.1 / st; sy *= 0.1 / st; }
+      s.x[i] += sx;
+      s.y[i] += sy;
+      if (s.x[i] >= 0.5 * s.Lx) s.x[i] -= s.Lx;
+      if (s.x[i] < -0.5 * s.Lx) s.x[i] += s.Lx;
+    }
+    nl.update(s);
+    max_ov = overlapForces(s, nl, rad);
+  }
+  iterations += it;
+  s.radius = saved;
+  std::fill(s.vx.begin(), s.vx.end(), 0.0);
+  std::fill(s.vy.begin(), s.vy.end(), 0.0);
+  std::fill(s.fx.begin(), s.fx.end(), 0.0);
+  std::fill(s.fy.begin(), s.fy.end(), 0.0);
+  return max_ov;
+}
+
+}  // namespace
+
+PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
+  auto t0 = std::chrono::steady_clock::now();
+  layoutParticles(sc, s);
+  const auto& g = sc.derived;
+  SplitMix64 rng(seed ^ 0x6772616e756c6172ull);  // "granular"
+  const int n1 = s.mobileEnd();
+
+  // Random placement inside the walls, outside the intruder, radii scaled by s0.
+  const double s0 = std::min(1.0, std::sqrt(0.2 / sc.phi));
+  const double ylim = 0.5 * g.Ly - 0.5 * sc.walls.diameter;
+  for (int i = 1; i < n1; ++i) {
+    const double a = s.radius[i] * s0;
+    for (int attempt = 0; attempt < 1000; ++attempt) {
+      double x = (rng.uniform() - 0.5) * g.Lx;
+      double y = (rng.uniform() * 2 - 1) * (ylim - a);
+      double rr = s.radius[0] + a;
+      if (x * x + y * y < rr * rr) continue;
+      s.x[i] = x;
+      s.y[i] = y;
+      break;
+    }
+  }
+
+  NeighborList nl;
+  nl.configure(0.3, std::max({g.d_small, g.d_large, sc.walls.diameter}), s);
+  std::vector<double> rad = s.radius;
+  PackingReport rep;
+  const int stages = 6;
+  double max_ov = 0;
+  for (int k = 0; k <= stages; ++k) {
+    double f = s0 + (1.0 - s0) * k / stages;
+    for (int i = 1; i < n1; ++i) rad[i] = s.radius[i] * f;
+    bool last = k == stages;
+    double tol = last ? sc.packing.max_overlap : 0.02;
+    int budget = last ? sc.packing.max_iterations : std::max(2000, sc.packing.max_iterations / 10);
+    max_ov = relaxFire(s, nl, rad, tol, budget, rep.iterations);
+  }
+  rep.max_overlap = max_ov;
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (max_ov >= sc.packing.max_overlap) {
+    std::ostringstream o;
+    o << "packing: relaxation did not reach packing.max_overlap = " << sc.packing.max_overlap
+      << " d within packing.max_iterations = " << sc.packing.max_iterations
+      << " (largest overlap " << max_ov << " d at phi = " << sc.phi
+      << "): lower phi (jamming is near 0.84) or raise packing.max_iterations";
+    throw SceneError(o.str());
+  }
+  return rep;
+}
+
+}  // namespace granular_drag

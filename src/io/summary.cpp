@@ -1,0 +1,122 @@
+#include "granular_drag/io/summary.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace granular_drag {
+
+namespace {
+double mean(const std::vector<double>& v, size_t b, size_t e) {
+  double s = 0;
+  for (size_t i = b; i < e; ++i) s += v[i];
+  return e > b ? s / static_cast<double>(e - b) : 0.0;
+}
+}  // namespace
+
+SteadyStats steadyState(const std::vector<double>& t, const std::vector<double>& v, double transient) {
+  SteadyStats r;
+  const size_t n = v.size();
+  if (n == 0) return r;
+  size_t first = 0;
+  if (transient >= 0) {
+    while (first < n && t[first] < transient) ++first;
+  } else {
+    // MSER-5 on batch means of 5 samples.
+    const size_t nb = n / 5;
+    if (nb >= 4) {
+      std::vector<double> bm(nb);
+      for (size_t k = 0; k < nb; ++k) bm[k] = mean(v, 5 * k, 5 * k + 5);
+      double best = std::numeric_limits<double>::infinity();
+      size_t best_d = 0;
+      for (size_t d = 0; d <= nb / 2; ++d) {
+        const size_t m = nb - d;
+        double mu = mean(bm, d, nb), ss = 0;
+        for (size_t k = d; k < nb; ++k) ss += (bm[k] - mu) * (bm[k] - mu);
+        double crit = ss / (static_cast<double>(m) * m);
+        if (crit < best) {
+          best = crit;
+          best_d = d;
+        }
+      }
+      first = 5 * best_d;
+    }
+  }
+  if (first >= n) first = n - 1;
+  r.transient = t[first];
+  r.samples = n - first;
+  r.mean = mean(v, first, n);
+  const size_t batches = std::min<size_t>(20, r.samples);
+  if (batches >= 2) {
+    const size_t len = r.samples / batches;
+    double ss = 0;
+    for (size_t k = 0; k < batches; ++k) {
+      double bm = mean(v, first + k * len, first + (k + 1) * len);
+      ss += (bm - r.mean) * (bm - r.mean);
+    }
+    r.stderr_ = std::sqrt(ss / (batches - 1) / batches);
+  }
+  return r;
+}
+
+std::string jsonEscape(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': o += "\\\""; break;
+      case '\\': o += "\\\\"; break;
+      case '\n': o += "\\n"; break;
+      case '\t': o += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          o += buf;
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o + "\"";
+}
+
+void JsonObject::num(const std::string& k, double v) {
+  if (!std::isfinite(v)) {
+    items_.emplace_back(k, "null");  // JSON has no NaN/inf
+    return;
+  }
+  std::ostringstream o;
+  o.precision(12);
+  o << v;
+  items_.emplace_back(k, o.str());
+}
+void JsonObject::boolean(const std::string& k, bool v) { items_.emplace_back(k, v ? "true" : "false"); }
+void JsonObject::str(const std::string& k, const std::string& v) { items_.emplace_back(k, jsonEscape(v)); }
+void JsonObject::raw(const std::string& k, const std::string& j) { items_.emplace_back(k, j); }
+
+std::string JsonObject::text() const {
+  std::string o = "{\n";
+  for (size_t i = 0; i < items_.size(); ++i) {
+    o += "  " + jsonEscape(items_[i].first) + ": " + items_[i].second;
+    o += i + 1 < items_.size() ? ",\n" : "\n";
+  }
+  return o + "}\n";
+}
+
+void JsonObject::writeAtomically(const std::string& path) const {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw std::runtime_error("cannot write summary '" + tmp + "'");
+    f << text();
+    f.flush();
+    if (!f) throw std::runtime_error("writing summary '" + tmp + "' failed (disk full?)");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "'");
+}
+
+}  // namespace granular_drag

@@ -1,0 +1,240 @@
+// granular_drag_sim: the headless run tool.  No ROS master: prepares the
+// packing, runs for the given sim time, records a bag with the node's topics
+// and writes a JSON summary.  Ctrl-C (SIGINT) or SIGTERM stops cleanly: the
+// bag is closed (indexed) and the summary says "interrupted": true.
+#include <ros/time.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "granular_drag/engine.h"
+#include "granular_drag/io/bag_recorder.h"
+#include "granular_drag/io/scene_file.h"
+#include "granular_drag/io/summary.h"
+#include "progress.h"
+
+using namespace granular_drag;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void onSignal(int) { g_stop = true; }
+
+const char* kUsage =
+    "usage: granular_drag_sim --scene FILE [options]\n"
+    "  --scene FILE        scene YAML (config/paper_phi080.yaml, config/paper_phi075.yaml)\n"
+    "  --set KEY=VALUE     override a scene key (repeatable), e.g. --set grains.n=500\n"
+    "  --drag-force F      same as --set drag_force=F   [kn d]\n"
+    "  --time T            same as --set run.time=T     [t0]\n"
+    "  --seed S            same as --set seed=S\n"
+    "  --bag PATH          record the rig's topics into a rosbag\n"
+    "  --compress          LZ4-compress the bag\n"
+    "  --summary PATH      write the JSON summary\n"
+    "  --quiet             no progress output\n"
+    "  --print-scene       print the resolved scene YAML and exit\n"
+    "  --list-keys         print every scene key with type, units and range, and exit\n";
+
+struct Args {
+  std::string scene, bag, summary;
+  std::vector<std::string> sets;
+  bool quiet = false, print_scene = false, list_keys = false, compress = false;
+};
+
+Args parse(int argc, char** argv) {
+  Args a;
+  auto need = [&](int& i) -> std::string {
+    if (i + 1 >= argc) throw SceneError(std::string(argv[i]) + " needs a value\n" + kUsage);
+    return argv[++i];
+  };
+  for (int i = 1; i < argc; ++i) {
+    std::string s = argv[i];
+    if (s == "--scene") a.scene = need(i);
+    else if (s == "--set") a.sets.push_back(need(i));
+    else if (s == "--drag-force") a.sets.push_back("drag_force=" + need(i));
+    else if (s == "--time") a.sets.push_back("run.time=" + need(i));
+    else if (s == "--seed") a.sets.push_back("seed=" + need(i));
+    else if (s == "--bag") a.bag = need(i);
+    else if (s == "--summary") a.summary = need(i);
+    else if (s == "--quiet") a.quiet = true;
+    else if (s == "--compress") a.compress = true;
+    else if (s == "--print-scene") a.print_scene = true;
+    else if (s == "--list-keys") a.list_keys = true;
+    else if (s == "-h" || s == "--help") {
+      std::cout << kUsage;
+      std::exit(0);
+    } else {
+      throw SceneError("unknown option '" + s + "'\n" + kUsage);
+    }
+  }
+  return a;
+}
+
+std::string pairTypesJson(const Scene& sc) {
+  std::string o = "{";
+  bool first = true;
+  for (const auto& p : sc.pairTypes()) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%s\"%s\": {\"e_n\": %.6f, \"t_contact\": %.6f, \"m_eff\": %.6f}",
+                  first ? "" : ", ", p.name.c_str(), p.e_n, p.t_contact, p.m_eff);
+    o += buf;
+    first = false;
+  }
+  return o + "}";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  SceneFile sf;
+  try {
+    args = parse(argc, argv);
+    if (args.list_keys) {
+      for (const auto& k : sceneKeys())
+        std::cout << k.key << "\t" << k.type << "\t" << k.units << "\t" << k.range << "\t" << k.help << "\n";
+      return 0;
+    }
+    if (!args.scene.empty()) sf = loadSceneFile(args.scene);
+    for (const auto& s : args.sets) applyOverride(sf, s);
+    validateSceneFile(sf);
+    sf.scene.derive();
+  } catch (const SceneError& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 2;
+  }
+  if (args.print_scene) {
+    std::cout << dumpSceneYaml(sf);
+    return 0;
+  }
+
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  ros::Time::init();
+
+  const auto wall0 = std::chrono::steady_clock::now();
+  std::unique_ptr<Engine> engine;
+  try {
+    if (!args.quiet) std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
+                               << ", seed = " << sf.scene.seed << "\n";
+    engine = std::make_unique<Engine>(sf.scene);
+  } catch (const SceneError& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 2;
+  }
+  Engine& e = *engine;
+  const Scene& sc = e.scene();
+  if (!args.quiet) {
+    std::fprintf(stderr, "box %.3f x %.3f d, phi %.6f, dt %.6g t0 (t_c/%.0f), %d wall particles\n", sc.derived.Lx,
+                 sc.derived.Ly, e.achievedPhi(), e.dt(), 1.0 / sc.dt_fraction, e.state().n_walls);
+    for (const auto& p : sc.pairTypes())
+      std::fprintf(stderr, "  e_n %-15s %.4f  (contact %.3f t0)\n", p.name.c_str(), p.e_n, p.t_contact);
+  }
+  e.enableLedger(sf.run.ledger);
+
+  std::unique_ptr<BagRecorder> bag;
+  struct NullSink : ObservationSink {
+    std::vector<double> t, vx;
+    void intruder(const geometry_msgs::TwistStamped& v, const geometry_msgs::PoseStamped&,
+                  const geometry_msgs::WrenchStamped&) override {
+      t.push_back(v.header.stamp.toSec());
+      vx.push_back(v.twist.linear.x);
+    }
+    void stress(const StressGrid&, const SurfaceStress&) override {}
+    bool wantStress() const override { return false; }
+  } null_sink;
+  try {
+    if (!args.bag.empty()) bag = std::make_unique<BagRecorder>(args.bag, dumpSceneYaml(sf), args.compress);
+  } catch (const std::exception& ex) {
+    std::cerr << "granular_drag_sim: " << ex.what() << "\n";
+    return 3;
+  }
+  ObservationSink& sink = bag ? static_cast<ObservationSink&>(*bag) : null_sink;
+
+  Observer obs(e, sf.run);
+  const uint64_t total_steps = static_cast<uint64_t>(std::llround(sf.run.time / e.dt()));
+  const uint64_t step0 = e.stepCount();
+  Progress progress(static_cast<double>(total_steps), "steps", args.quiet);
+  const auto run0 = std::chrono::steady_clock::now();
+  std::string error;
+  try {
+    while (!g_stop && e.stepCount() - step0 < total_steps) {
+      const uint64_t left = total_steps - (e.stepCount() - step0);
+      int k = obs.stepsUntilNext(e);
+      bool rec = obs.wantsContacts(e, sink);
+      if (static_cast<uint64_t>(k) > left) {
+        k = static_cast<int>(left);
+        rec = false;
+      }
+      e.step(k, rec);
+      obs.observe(e, sink);
+      char extra[96];
+      std::snprintf(extra, sizeof extra, "t=%.0f v=%.4f", e.time(), e.intruder().vx);
+      progress.update(static_cast<double>(e.stepCount() - step0), extra);
+    }
+  } catch (const std::exception& ex) {
+    error = ex.what();
+  }
+  const double run_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - run0).count();
+  const uint64_t steps = e.stepCount() - step0;
+  progress.finish(static_cast<double>(steps), g_stop ? "interrupted" : "");
+  const size_t bag_messages = bag ? bag->messages() : 0;
+  const std::vector<double>& ts = bag ? bag->t : null_sink.t;
+  const std::vector<double>& vs = bag ? bag->vx : null_sink.vx;
+  SteadyStats st = steadyState(ts, vs, sf.run.transient);
+  if (bag) {
+    try {
+      bag->close();
+    } catch (const std::exception& ex) {
+      if (error.empty()) error = ex.what();
+    }
+  }
+
+  const EnergyLedger L = e.energy();
+  JsonObject j;
+  j.num("mean_speed", st.mean);
+  j.num("speed_stderr", st.stderr_);
+  j.num("transient", st.transient);
+  j.num("speed_samples", static_cast<double>(st.samples));
+  j.num("phi", e.achievedPhi());
+  j.num("drag_force", e.dragForce());
+  j.str("drive_mode", toString(e.driveMode()));
+  j.num("seed", static_cast<double>(sc.seed));
+  j.num("n_grains", sc.grains.n);
+  j.num("intruder_diameter", sc.intruder.diameter);
+  j.num("dt", e.dt());
+  j.num("sim_time", e.time());
+  j.num("max_overlap", e.maxOverlapSeen());
+  j.num("energy_residual", sf.run.ledger ? L.relativeResidual() : NAN);
+  j.num("work_in", L.work_in);
+  j.num("intruder_x", e.intruder().x);
+  j.num("steps", static_cast<double>(steps));
+  j.num("wall_seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
+  j.num("run_seconds", run_seconds);
+  j.num("particle_steps_per_second", run_seconds > 0 ? steps * static_cast<double>(sc.grains.n + 1) / run_seconds : 0);
+  j.num("bag_messages", static_cast<double>(bag_messages));
+  j.raw("pair_types", pairTypesJson(sc));
+  j.boolean("interrupted", g_stop.load());
+  j.boolean("complete", !g_stop && error.empty() && steps == total_steps);
+  if (!error.empty()) j.str("error", error);
+  if (!args.summary.empty()) {
+    try {
+      j.writeAtomically(args.summary);
+    } catch (const std::exception& ex) {
+      std::cerr << "granular_drag_sim: " << ex.what() << "\n";
+      return 3;
+    }
+  }
+  if (!args.quiet) std::cerr << j.text();
+  if (!error.empty()) {
+    std::cerr << "granular_drag_sim: " << error << "\n";
+    return 1;
+  }
+  return g_stop ? 130 : 0;
+}

@@ -1,0 +1,98 @@
+// Bottom-plate friction: exact stop, static hold, kinetic acceleration.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "granular_drag/bottom.h"
+#include "granular_drag/engine.h"
+#include "test_util.h"
+
+using namespace granular_drag;
+
+namespace {
+// One free grain (index 1) away from everything, the other parked.
+Engine oneGrain(double g, double mu_b) {
+  Scene sc = test::tinyScene(2, g);
+  sc.bottom.mu_b = mu_b;
+  Engine e(sc);
+  State& s = e.mutableState();
+  test::parkGrains(s, 1, -0.25 * s.Ly);
+  s.x[1] = 0.0;
+  s.y[1] = 0.25 * s.Ly;
+  e.rebuildAfterEdit();
+  return e;
+}
+}  // namespace
+
+TEST(Bottom, KickNeverReverses) {
+  double vx = 1e-6, vy = -2e-6;
+  const double lost = bottomFrictionKick(vx, vy, 1.0, 2.0);
+  EXPECT_EQ(vx, 0.0);
+  EXPECT_EQ(vy, 0.0);
+  EXPECT_DOUBLE_EQ(lost, 0.5 * 2.0 * (1e-12 + 4e-12));
+  vx = 3.0;
+  vy = 4.0;
+  bottomFrictionKick(vx, vy, 1.0, 1.0);
+  EXPECT_NEAR(std::hypot(vx, vy), 4.0, 1e-15);
+  EXPECT_NEAR(vy / vx, 4.0 / 3.0, 1e-15);
+}
+
+TEST(Bottom, SlidingGrainStopsAtV0OverMuG) {
+  const double g = 1e-4, mu_b = 0.3, v0 = 0.01;
+  Engine e = oneGrain(g, mu_b);
+  State& s = e.mutableState();
+  s.vx[1] = v0 * 0.6;
+  s.vy[1] = v0 * 0.8;
+  e.rebuildAfterEdit();
+  const double t_stop = v0 / (mu_b * g);
+  double t_seen = -1, prev_speed = v0;
+  while (e.time() < 2 * t_stop) {
+    e.step(1);
+    const double sp = std::hypot(s.vx[1], s.vy[1]);
+    EXPECT_LE(sp, prev_speed + 1e-18);  // monotone decrease, never reverses
+    if (sp > 0) {
+      EXPECT_GT(s.vx[1], 0.0);
+      EXPECT_GT(s.vy[1], 0.0);
+    }
+    if (sp == 0 && t_seen < 0) t_seen = e.time();
+    prev_speed = sp;
+  }
+  ASSERT_GT(t_seen, 0);
+  EXPECT_NEAR(t_seen, t_stop, e.dt());
+  EXPECT_EQ(s.vx[1], 0.0);  // and stays stopped
+  EXPECT_EQ(s.vy[1], 0.0);
+}
+
+TEST(Bottom, StaticBelowThresholdKineticAbove) {
+  const double g = 1e-4, mu_b = 0.3;
+  {
+    Engine e = oneGrain(g, mu_b);
+    const double x0 = e.state().x[1];
+    e.setExternalForce(1, 0.99 * mu_b * g, 0.0);  // m = 1
+    e.step(5000);
+    EXPECT_EQ(e.state().x[1], x0);
+    EXPECT_EQ(e.state().vx[1], 0.0);
+  }
+  {
+    Engine e = oneGrain(g, mu_b);
+    const double F = 2.5 * mu_b * g;
+    e.setExternalForce(1, F, 0.0);
+    e.step(1000);
+    const double v1 = e.state().vx[1], t1 = e.time();
+    e.step(1000);
+    const double a = (e.state().vx[1] - v1) / (e.time() - t1);
+    EXPECT_NEAR(a / (F - mu_b * g), 1.0, 1e-9);
+  }
+}
+
+TEST(Bottom, IntruderFeelsNoBottomFriction) {
+  Scene sc = test::tinyScene(2, 1e-4);
+  sc.drive.mode = DriveMode::Force;
+  Engine e(sc);
+  State& s = e.mutableState();
+  test::parkGrains(s, 1, 0.3 * s.Ly);
+  s.vx[0] = 0.001;
+  e.rebuildAfterEdit();
+  e.step(100);
+  EXPECT_DOUBLE_EQ(e.state().vx[0], 0.001);
+}

@@ -1,0 +1,90 @@
+// Stress observables: the grid integrates to the total virial; sigma_rr on
+// the intruder balances the contact force; nothing is recorded unless asked.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "granular_drag/engine.h"
+#include "granular_drag/io/summary.h"
+#include "granular_drag/observables.h"
+
+using namespace granular_drag;
+
+namespace {
+Engine movingBed() {
+  Scene sc;
+  sc.drag_force = 0.05;
+  Engine e(sc);
+  e.step(4000);
+  e.step(1, true);
+  return e;
+}
+}  // namespace
+
+TEST(Observables, StressGridIntegratesToTotalVirial) {
+  Engine e = movingBed();
+  ASSERT_FALSE(e.contacts().empty());
+  StressField f;
+  f.reset(StressGridSpec::wholeBox(e.state(), 1.0, 2.0));
+  f.accumulate(e);
+  auto cv = totalContactVirial(e);
+  auto kv = totalKineticVirial(e);
+  const std::vector<double>* c[4] = {&f.c_xx, &f.c_xy, &f.c_yx, &f.c_yy};
+  const std::vector<double>* k[4] = {&f.k_xx, &f.k_xy, &f.k_yx, &f.k_yy};
+  for (int a = 0; a < 4; ++a) {
+    EXPECT_NEAR(f.integral(*c[a]), cv[a], 1e-9 * (std::fabs(cv[0]) + 1e-12)) << a;
+    EXPECT_NEAR(f.integral(*k[a]), kv[a], 1e-9 * (std::fabs(kv[0]) + 1e-300)) << a;
+  }
+  // compression positive: the mean contact pressure is positive
+  EXPECT_GT(cv[0] + cv[3], 0.0);
+  // symmetric contact stress for central + tangential forces summed: xy ~ yx
+  // up to the torque balance; not asserted (grains spin).
+}
+
+TEST(Observables, SurfaceStressBalancesTheLoadCell) {
+  Engine e = movingBed();
+  SurfaceStressAccumulator ss;
+  ss.reset(72);
+  ss.accumulate(e);
+  const auto th = ss.theta();
+  const auto sr = ss.sigmaRR();
+  double fx = 0, normal_fx = 0;
+  for (int b = 0; b < 72; ++b) fx += sr[b] * std::cos(th[b]) * (e.state().radius[0] * 2 * M_PI / 72);
+  // the normal part of the grains' force on the intruder, along x
+  for (const auto& c : e.contacts()) {
+    if (c.i != 0) continue;
+    const double r = std::hypot(c.rx, c.ry), nx = c.rx / r, ny = c.ry / r;
+    normal_fx += (c.fx * nx + c.fy * ny) * nx;
+  }
+  // bins use the bin centre's cos(theta): agreement to the binning error
+  EXPECT_NEAR(fx, -normal_fx, 0.02 * std::fabs(normal_fx));
+  EXPECT_GT(fx, 0.0);  // pushed from the front: compression ahead
+}
+
+TEST(Observables, ContactsRecordedOnlyWhenAsked) {
+  Scene sc;
+  Engine e(sc);
+  e.step(10, true);
+  EXPECT_FALSE(e.contacts().empty() && e.maxOverlapSeen() > 0);
+  e.step(1, false);
+  // the buffer keeps the last recorded step; a plain step does not refill it
+  const size_t n = e.contacts().size();
+  e.step(5, false);
+  EXPECT_EQ(e.contacts().size(), n);
+}
+
+TEST(Summary, SteadyStateDetectsTransient) {
+  std::vector<double> t, v;
+  for (int i = 0; i < 2000; ++i) {
+    t.push_back(i);
+    v.push_back(i < 300 ? 1.0 - i / 300.0 + 0.2 : 0.2 + 0.01 * std::sin(i * 0.7));
+  }
+  SteadyStats s = steadyState(t, v, -1);
+  EXPECT_NEAR(s.mean, 0.2, 2e-3);
+  EXPECT_GT(s.transient, 200);
+  EXPECT_LT(s.transient, 1000);
+  SteadyStats f = steadyState(t, v, 500);
+  EXPECT_DOUBLE_EQ(f.transient, 500);
+  EXPECT_NEAR(f.mean, 0.2, 1e-3);
+  EXPECT_GT(f.stderr_, 0);
+}

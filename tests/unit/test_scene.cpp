@@ -1,0 +1,121 @@
+// Scene validation and scene files: every bad input names its key, value
+// and range; overrides reach nested keys; the dump round-trips.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include "granular_drag/io/scene_file.h"
+#include "granular_drag/scene.h"
+
+using namespace granular_drag;
+
+namespace {
+std::string errorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const SceneError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(Scene, DefaultsDeriveThePaperScene) {
+  Scene sc;
+  sc.derive();
+  EXPECT_DOUBLE_EQ(sc.derived.intruder_mass, 100.0);
+  EXPECT_DOUBLE_EQ(sc.derived.m_large, 1.96);
+  EXPECT_EQ(sc.derived.n_small + sc.derived.n_large, 2000);
+  EXPECT_NEAR(sc.derived.Lx / sc.derived.Ly, 1.0, 0.02);
+  EXPECT_NEAR(sc.derived.dt, sc.derived.t_c_min / 50, 1e-15);
+  EXPECT_NEAR(restitution(sc.contact.kn, sc.derived.eta_n, 0.5), 0.8, 1e-10);
+  EXPECT_DOUBLE_EQ(sc.derived.eta_t, sc.derived.eta_n);
+  EXPECT_EQ(sc.pairTypes().size(), 7u);
+}
+
+TEST(Scene, OutOfRangeValuesNameKeyValueAndRange) {
+  struct Case {
+    std::function<void(Scene&)> set;
+    const char* key;
+  };
+  std::vector<Case> cases = {
+      {[](Scene& s) { s.phi = 0.95; }, "phi"},
+      {[](Scene& s) { s.phi = std::nan(""); }, "phi"},
+      {[](Scene& s) { s.contact.kn = -1; }, "contact.kn"},
+      {[](Scene& s) { s.intruder.diameter = 0.5; }, "intruder.diameter"},
+      {[](Scene& s) { s.dt_fraction = 0.5; }, "dt_fraction"},
+      {[](Scene& s) { s.contact.e_n = 1.5; }, "contact.e_n"},
+      {[](Scene& s) { s.grains.n = 0; }, "grains.n"},
+      {[](Scene& s) { s.drag_force = std::numeric_limits<double>::infinity(); }, "drag_force"},
+      {[](Scene& s) { s.walls.spacing = 3.0; }, "walls.spacing"},
+  };
+  for (auto& c : cases) {
+    Scene s;
+    c.set(s);
+    std::string msg = errorOf([&] { s.derive(); });
+    EXPECT_NE(msg.find(c.key), std::string::npos) << msg;
+    EXPECT_NE(msg.find("valid"), std::string::npos) << msg;
+  }
+  Scene small;
+  small.grains.n = 20;  // a box too small for D = 10
+  EXPECT_NE(errorOf([&] { small.derive(); }).find("too small"), std::string::npos);
+}
+
+TEST(SceneFile, ParsesNestedKeysAndOverrides) {
+  SceneFile sf = parseSceneYaml("phi: 0.75\ngrains:\n  n: 500\ncontact:\n  eta_n: 0.1\n");
+  EXPECT_DOUBLE_EQ(sf.scene.phi, 0.75);
+  EXPECT_EQ(sf.scene.grains.n, 500);
+  EXPECT_DOUBLE_EQ(sf.scene.contact.eta_n, 0.1);
+  applyOverride(sf, "phi=0.8");
+  applyOverride(sf, "grains.size_ratio=1.2");
+  applyOverride(sf, "drive.mode=velocity");
+  applyOverride(sf, "intruder.mass=auto");
+  EXPECT_DOUBLE_EQ(sf.scene.phi, 0.8);
+  EXPECT_DOUBLE_EQ(sf.scene.grains.size_ratio, 1.2);
+  EXPECT_EQ(sf.scene.drive.mode, DriveMode::Velocity);
+  EXPECT_LT(sf.scene.intruder.mass, 0);
+}
+
+TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
+  EXPECT_NE(errorOf([] { parseSceneYaml("phii: 0.8"); }).find("unknown key 'phii'"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("grains:\n  nn: 3"); }).find("grains.nn"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("phi: abc"); }).find("phi = 'abc' is not a number"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("grains:\n  n: 2.5"); }).find("integer"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("phi: [1, 2]"); }).find("scalar"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("phi: 0.8\n  bad: : :"); }).find("YAML"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("- 1\n- 2"); }).find("mapping"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("drive:\n  mode: fly"); }).find("drive.mode"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("seed: -3"); }).find("seed"), std::string::npos);
+  SceneFile sf;
+  EXPECT_NE(errorOf([&] { applyOverride(sf, "phi"); }).find("key=value"), std::string::npos);
+  EXPECT_NE(errorOf([&] { applyOverride(sf, "nope=1"); }).find("unknown key"), std::string::npos);
+  EXPECT_NE(errorOf([] { loadSceneFile("/nonexistent/x.yaml"); }).find("cannot be read"), std::string::npos);
+  sf.run.time = -1;
+  EXPECT_NE(errorOf([&] { validateSceneFile(sf); }).find("run.time"), std::string::npos);
+}
+
+TEST(SceneFile, DumpRoundTrips) {
+  SceneFile sf;
+  applyOverride(sf, "phi=0.77");
+  applyOverride(sf, "contact.mu=0.25");
+  applyOverride(sf, "seed=18446744073709551615");
+  SceneFile back = parseSceneYaml(dumpSceneYaml(sf));
+  EXPECT_DOUBLE_EQ(back.scene.phi, 0.77);
+  EXPECT_DOUBLE_EQ(back.scene.contact.mu, 0.25);
+  EXPECT_EQ(back.scene.seed, 18446744073709551615ull);
+  EXPECT_EQ(dumpSceneYaml(back), dumpSceneYaml(sf));
+}
+
+TEST(SceneFile, ShippedScenesLoadAndValidate) {
+  for (const char* f : {"paper_phi075.yaml", "paper_phi080.yaml"}) {
+    SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/" + f);
+    validateSceneFile(sf);
+    Scene s = sf.scene;
+    s.derive();
+    EXPECT_EQ(s.grains.n, 2000);
+    EXPECT_DOUBLE_EQ(s.contact.mu, 0.3);
+    EXPECT_DOUBLE_EQ(s.bottom.g, 1e-4);
+  }
+}

@@ -1,0 +1,38 @@
+// Small scenes for unit tests.
+#pragma once
+
+#include <algorithm>
+
+#include "granular_drag/engine.h"
+
+namespace granular_drag {
+namespace test {
+
+// A tiny bed: n grains of one size, a unit intruder held at the origin, no
+// gravity unless asked.  Tests move the grains by hand via mutableState().
+inline Scene tinyScene(int n = 2, double g = 0.0) {
+  Scene sc;
+  sc.grains.n = std::max(n, 30);  // room: the box scales with N; extra grains are parked
+  sc.grains.small_fraction = 1.0;
+  sc.intruder.diameter = 1.0;
+  sc.phi = 0.06;
+  sc.bottom.g = g;
+  sc.drag_force = 0.0;
+  sc.drive.mode = DriveMode::Held;
+  return sc;
+}
+
+// Park every grain except those in `keep` far apart on a line near y = y0
+// so they never touch (bespoke tests use grains 1..).
+inline void parkGrains(State& s, int first_free, double y0) {
+  const int per_row = static_cast<int>(s.Lx / 1.5);
+  for (int i = first_free; i < s.mobileEnd(); ++i) {
+    const int k = i - first_free;
+    s.x[i] = -0.5 * s.Lx + 1.5 * (k % per_row) + 0.75;
+    s.y[i] = y0 - 1.5 * (k / per_row);
+    s.vx[i] = s.vy[i] = s.w[i] = 0;
+  }
+}
+
+}  // namespace test
+}  // namespace granular_drag
