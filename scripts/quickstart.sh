@@ -44,6 +44,19 @@ build() {
   cmake --build "$BUILD_DIR" -j"$JOBS"
 }
 
+# The unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
+# (engine, scene parser, observables), in their own build folder.
+sanitized_unit_tests() {
+  local b=${BUILD_DIR}-asan
+  mkdir -p "$b/devel/lib/python3/dist-packages"
+  cmake -S . -B "$b" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGD_SANITIZE=ON \
+    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null
+  cmake --build "$b" --target granular_drag_unit_tests -j"$JOBS"
+  echo "== unit tests under ASan + UBSan"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    "$b/devel/lib/granular_drag/granular_drag_unit_tests" --gtest_brief=1
+}
+
 source_devel() {
   set +u
   # shellcheck disable=SC1091
@@ -63,6 +76,7 @@ case "$mode" in
     ;;
   test)
     install_missing; ros_env; build; source_devel
+    sanitized_unit_tests
     rm -rf "$BUILD_DIR/test_results"
     cmake --build "$BUILD_DIR" --target tests -j"$JOBS"
     ctest --test-dir "$BUILD_DIR" --output-on-failure -j"${CTEST_JOBS:-1}"

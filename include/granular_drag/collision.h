@@ -17,11 +17,16 @@ struct BinaryCollision {
   double momentum_error;  // |P_after - P_before| / |P_before|
 };
 
-// Grains of diameters d1, d2 (masses by areal density) meet with relative
-// speed `speed` at impact angle `angle` (0: head-on; the tangential
-// component is speed * sin(angle)), with bottom friction and gravity off.
+// A grain of diameter d1 meets a body of diameter d2 (masses by areal
+// density; d2 may be the intruder's size) with relative speed `speed` at
+// impact angle `angle` between the relative velocity and the line of centres
+// at contact (0: head-on), with bottom friction and gravity off.
 // `base` supplies the contact parameters and dt_fraction.
 BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed,
                                         double angle);
+
+// e_t averaged over impact parameters uniform in [0, R) (K collisions): the
+// value Eq. 3's collision model needs, for grain d1 on body d2.
+double meanTangentialRestitution(const Scene& base, double d1, double d2, int K = 16);
 
 }  // namespace granular_drag

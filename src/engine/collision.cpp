@@ -9,23 +9,24 @@ namespace granular_drag {
 
 BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed,
                                         double angle) {
-  // A tiny scene: two grains, a unit intruder held at the origin, far walls.
+  // A tiny scene: particle a is the one grain (diameter d1), particle b is
+  // the intruder (diameter d2, free: force mode with no drag, no bottom
+  // friction since g = 0), so any size ratio can be studied, grain-intruder
+  // included.  dt is the base scene's (dt_fraction of the small-small pair).
   Scene sc = base;
-  sc.grains.n = 2;
-  sc.grains.size_ratio = std::max(d1, d2) / std::min(d1, d2);
-  sc.grains.small_fraction = d1 == d2 ? 1.0 : 0.5;
-  sc.intruder.diameter = 1.0;
+  sc.grains.n = 1;
+  sc.grains.size_ratio = 1.0;
+  sc.grains.small_fraction = 1.0;
+  sc.intruder.diameter = std::max(1.0, d2);
+  sc.intruder.mass = d2 * d2;
   sc.phi = 0.06;
   sc.bottom.g = 0.0;
   sc.drag_force = 0.0;
-  sc.drive.mode = DriveMode::Held;
+  sc.drive.mode = DriveMode::Force;
   sc.box.aspect = 1.0;
-  // The collision time of this pair sets dt, not the scene's lightest pair:
-  // the tests compare against that pair's closed form.
   Engine e(sc);
   State& s = e.mutableState();
-  // grain 1 (small when sizes differ) on the left, grain 2 on the right
-  const int a = 1, b = 2;
+  const int a = 1, b = 0;
   s.radius[a] = 0.5 * d1;
   s.radius[b] = 0.5 * d2;
   s.mass[a] = d1 * d1;
@@ -39,9 +40,7 @@ BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2,
   // line of centres at first contact.
   const double R = s.radius[a] + s.radius[b];
   const double gap = 0.1 * std::min(d1, d2);
-  const double ya = 0.2 * s.Ly;
-  s.x[0] = 0.0;  // the held intruder out of the way, below the pair
-  s.y[0] = -0.3 * s.Ly;
+  const double ya = 0.0;
   s.x[b] = 0.0;
   s.y[b] = ya;
   s.x[a] = -(R * std::cos(angle) + gap);
@@ -108,6 +107,22 @@ BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2,
   const double px1 = ma * s.vx[a] + mb * s.vx[b], py1 = ma * s.vy[a] + mb * s.vy[b];
   r.momentum_error = std::hypot(px1 - px0, py1 - py0) / p_scale;
   return r;
+}
+
+}  // namespace granular_drag
+
+namespace granular_drag {
+
+// Impact parameters uniform over the collision cross-section (grains
+// arriving ballistically and uniformly, as Eq. 3's model assumes):
+// sin(angle) = b/R, b = (k + 1/2)/K.
+double meanTangentialRestitution(const Scene& base, double d1, double d2, int K) {
+  double s = 0;
+  for (int k = 0; k < K; ++k) {
+    const double b = (k + 0.5) / K;
+    s += simulateBinaryCollision(base, d1, d2, 0.02, std::asin(b)).e_t;
+  }
+  return s / K;
 }
 
 }  // namespace granular_drag

@@ -137,16 +137,29 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
   }
 }
 
+// Shortest decimal that reads back to the same double.
+std::string shortest(double v) {
+  for (int prec = 6; prec <= 17; ++prec) {
+    std::ostringstream o;
+    o.precision(prec);
+    o << v;
+    if (std::stod(o.str()) == v) return o.str();
+  }
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
+}
+
 std::string valueText(SceneFile& sf, const Entry& e) {
   void* p = e.ref(sf);
   std::ostringstream o;
-  o.precision(17);
   switch (e.type) {
-    case T::Double: o << *static_cast<double*>(p); break;
+    case T::Double: o << shortest(*static_cast<double*>(p)); break;
     case T::AutoDouble: {
       double d = *static_cast<double*>(p);
       if (d < 0) o << "auto";
-      else o << d;
+      else o << shortest(d);
       break;
     }
     case T::Int: o << *static_cast<int*>(p); break;

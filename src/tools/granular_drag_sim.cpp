@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "granular_drag/collision.h"
 #include "granular_drag/engine.h"
 #include "granular_drag/io/bag_recorder.h"
 #include "granular_drag/io/scene_file.h"
@@ -39,10 +40,13 @@ const char* kUsage =
     "  --summary PATH      write the JSON summary\n"
     "  --quiet             no progress output\n"
     "  --print-scene       print the resolved scene YAML and exit\n"
+    "  --write-packing P   write the prepared packing (before the run) as text: one line\n"
+    "                      per particle: index species diameter mass x y (species 0 small,\n"
+    "                      1 large, 2 intruder, 3 wall), with the box in a header\n"
     "  --list-keys         print every scene key with type, units and range, and exit\n";
 
 struct Args {
-  std::string scene, bag, summary;
+  std::string scene, bag, summary, packing;
   std::vector<std::string> sets;
   bool quiet = false, print_scene = false, list_keys = false, compress = false;
 };
@@ -62,6 +66,7 @@ Args parse(int argc, char** argv) {
     else if (s == "--seed") a.sets.push_back("seed=" + need(i));
     else if (s == "--bag") a.bag = need(i);
     else if (s == "--summary") a.summary = need(i);
+    else if (s == "--write-packing") a.packing = need(i);
     else if (s == "--quiet") a.quiet = true;
     else if (s == "--compress") a.compress = true;
     else if (s == "--print-scene") a.print_scene = true;
@@ -137,6 +142,20 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "  e_n %-15s %.4f  (contact %.3f t0)\n", p.name.c_str(), p.e_n, p.t_contact);
   }
   e.enableLedger(sf.run.ledger);
+  if (!args.packing.empty()) {
+    std::FILE* f = std::fopen(args.packing.c_str(), "w");
+    if (!f) {
+      std::cerr << "granular_drag_sim: cannot write packing '" << args.packing << "'\n";
+      return 3;
+    }
+    const State& s = e.state();
+    std::fprintf(f, "# granular_drag packing: Lx %.17g Ly %.17g n_grains %d n_walls %d dt %.17g\n", s.Lx, s.Ly,
+                 s.n_grains, s.n_walls, e.dt());
+    std::fprintf(f, "# index species diameter mass x y\n");
+    for (int i = 0; i < s.size(); ++i)
+      std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i], s.y[i]);
+    std::fclose(f);
+  }
 
   std::unique_ptr<BagRecorder> bag;
   struct NullSink : ObservationSink {
@@ -220,6 +239,9 @@ int main(int argc, char** argv) {
   j.num("particle_steps_per_second", run_seconds > 0 ? steps * static_cast<double>(sc.grains.n + 1) / run_seconds : 0);
   j.num("bag_messages", static_cast<double>(bag_messages));
   j.raw("pair_types", pairTypesJson(sc));
+  // e_t of a small grain on the intruder, averaged over impact parameters
+  // (two-grain simulations with this scene's law and dt): Eq. 3 needs it.
+  j.num("e_t", meanTangentialRestitution(sc, 1.0, sc.intruder.diameter));
   j.boolean("interrupted", g_stop.load());
   j.boolean("complete", !g_stop && error.empty() && steps == total_steps);
   if (!error.empty()) j.str("error", error);

@@ -1,0 +1,129 @@
+#!/usr/bin/python3
+"""End-to-end tests of the headless tool granular_drag_sim through its command
+line: bad input is refused with a clear message, a short run writes a bag with
+the rig's topics and a complete summary, and SIGINT/SIGTERM leave a bag that
+`rosbag info` and the Python rosbag API read as is, with a summary marked
+interrupted.  GD_SIM names the binary, GD_SOURCE the source tree."""
+import json
+import os
+import signal
+import subprocess
+import tempfile
+import time
+import unittest
+
+import rosbag
+
+SIM = os.environ.get("GD_SIM", "build/devel/lib/granular_drag/granular_drag_sim")
+SRC = os.environ.get("GD_SOURCE", ".")
+SCENE = os.path.join(SRC, "config", "paper_phi080.yaml")
+SMALL = ["--set", "grains.n=300", "--set", "intruder.diameter=4"]
+
+
+def run(args, timeout=120):
+    return subprocess.run([SIM] + args, capture_output=True, text=True, timeout=timeout)
+
+
+class BadInput(unittest.TestCase):
+    def test_out_of_range_names_key_value_and_range(self):
+        r = run(["--scene", SCENE, "--set", "phi=0.95"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("phi = 0.95", r.stderr)
+        self.assertIn("valid (0.05, 0.84]", r.stderr)
+
+    def test_unknown_key_and_option(self):
+        r = run(["--scene", SCENE, "--set", "grains.count=3"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("unknown key 'grains.count'", r.stderr)
+        r = run(["--frobnicate"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("unknown option", r.stderr)
+
+    def test_missing_scene_file(self):
+        r = run(["--scene", "/nonexistent.yaml"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("cannot be read", r.stderr)
+
+    def test_wrong_type_in_file(self):
+        with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+            f.write("phi: lots\n")
+        r = run(["--scene", f.name])
+        os.unlink(f.name)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("phi = 'lots' is not a number", r.stderr)
+
+
+class Runs(unittest.TestCase):
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="gd_sim_test_")
+        self.bag = os.path.join(self.dir, "run.bag")
+        self.summary = os.path.join(self.dir, "summary.json")
+
+    def test_short_run_bag_and_summary(self):
+        T = 200.0
+        r = run(["--scene", SCENE] + SMALL + ["--time", str(T), "--drag-force", "0.05", "--set",
+                 "output.stress_rate=0.05", "--bag", self.bag, "--summary", self.summary, "--quiet"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        s = json.load(open(self.summary))
+        for k in ("mean_speed", "speed_stderr", "phi", "dt", "max_overlap", "energy_residual", "steps",
+                  "wall_seconds", "particle_steps_per_second", "interrupted"):
+            self.assertIn(k, s)
+        self.assertFalse(s["interrupted"])
+        self.assertTrue(s["complete"])
+        self.assertAlmostEqual(s["phi"], 0.80, places=4)
+        self.assertEqual(s["steps"], round(T / s["dt"]))
+        self.assertLess(abs(s["energy_residual"]), 1e-3)
+        self.assertGreater(s["mean_speed"], 0.0)
+        with rosbag.Bag(self.bag) as b:
+            info = b.get_type_and_topic_info().topics
+            self.assertEqual(info["intruder/velocity"].msg_type, "geometry_msgs/TwistStamped")
+            self.assertEqual(info["intruder/wrench"].msg_type, "geometry_msgs/WrenchStamped")
+            self.assertEqual(info["intruder/pose"].msg_type, "geometry_msgs/PoseStamped")
+            self.assertEqual(info["stress_grid"].msg_type, "granular_drag/StressGrid")
+            self.assertEqual(info["surface_stress"].msg_type, "granular_drag/SurfaceStress")
+            self.assertEqual(info["scene"].msg_type, "std_msgs/String")
+            # velocity at 2 per t0, stress every 20 t0
+            self.assertAlmostEqual(info["intruder/velocity"].message_count, 2 * T, delta=2)
+            self.assertAlmostEqual(info["stress_grid"].message_count, T * 0.05, delta=1)
+            last = None
+            for _, m, t in b.read_messages(topics=["intruder/velocity"]):
+                self.assertEqual(m.header.stamp, t)  # stamps are sim time
+                if last is not None:
+                    self.assertGreater(t, last)
+                last = t
+            self.assertAlmostEqual(last.to_sec(), T, delta=1.0)
+            for _, m, _ in b.read_messages(topics=["stress_grid"]):
+                self.assertEqual(len(m.contact_xx), m.nx * m.ny)
+                self.assertGreater(m.samples, 0)
+            scene = next(b.read_messages(topics=["scene"]))[1].data
+            self.assertIn("phi: 0.8", scene)
+            self.assertIn("n: 300", scene)
+
+    def interrupt(self, sig):
+        p = subprocess.Popen([SIM, "--scene", SCENE] + SMALL + ["--time", "1e6", "--bag", self.bag,
+                             "--summary", self.summary, "--quiet"], stderr=subprocess.PIPE, text=True)
+        time.sleep(3.0)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=60)
+        self.assertEqual(p.returncode, 130, err)
+        s = json.load(open(self.summary))
+        self.assertTrue(s["interrupted"])
+        self.assertFalse(s["complete"])
+        self.assertGreater(s["steps"], 0)
+        info = subprocess.run(["rosbag", "info", self.bag], capture_output=True, text=True, timeout=60)
+        self.assertEqual(info.returncode, 0, info.stderr)
+        self.assertNotIn("reindex", info.stdout + info.stderr)
+        with rosbag.Bag(self.bag) as b:
+            n = b.get_message_count(topic_filters=["intruder/velocity"])
+            self.assertGreater(n, 0)
+            self.assertEqual(n, sum(1 for _ in b.read_messages(topics=["intruder/velocity"])))
+
+    def test_sigint_leaves_complete_bag(self):
+        self.interrupt(signal.SIGINT)
+
+    def test_sigterm_leaves_complete_bag(self):
+        self.interrupt(signal.SIGTERM)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
