@@ -1,0 +1,555 @@
+#!/usr/bin/python3
+"""Validation report: figures and docs/validation/results.json from sweep folders.
+
+    scripts/analysis/report.py results/full [results/more ...] [--out docs/validation]
+
+Reads each run folder's summary.json (only "complete": true runs) and run.bag.
+A run's parameters come from its folder name <phi>_<F>_<D>_<seed> (as
+scripts/sweep.py writes it), else from the summary and the bag's scene.
+
+results.json holds, each as {"value": x, "uncertainty": u, "paper": p, ...}:
+yield_force {"0.75", "0.80"}, theta0, C_over_eq7, sigma_xy_sim_over_airy,
+sigma_xx_sim_over_airy, dyn_coeff_over_eq3 {phi}, drop_peak_large; a value
+that the runs cannot give is null with a "note" saying why.  Methods:
+docs/VALIDATION_METHODS.md.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+from collections import defaultdict
+
+import numpy as np
+
+if __package__ in (None, ""):
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    __package__ = "analysis"
+
+from analysis import bagio, drag_law, stress_field, surface_stress, velocity_drops  # noqa: E402
+
+PAPER = dict(yield_force={"0.75": 1.1e-2, "0.80": 1.8e-2}, theta0=1.1, C_over_eq7=1.0,
+             sigma_xy_sim_over_airy=1.0, sigma_xx_sim_over_airy=2.0, drop_peak_large=1.0)
+
+
+def _entry(value, unc, paper=None, note=None, **extra):
+    def clean(x):
+        if x is None:
+            return None
+        x = float(x)
+        return x if math.isfinite(x) else None
+    e = {"value": clean(value), "uncertainty": clean(unc)}
+    if paper is not None:
+        e["paper"] = paper
+    if note:
+        e["note"] = note
+    e.update(extra)
+    return e
+
+
+def _phi_key(phi):
+    return "%.2f" % phi
+
+
+def weighted_mean(vals, errs):
+    """Inverse-variance mean; error inflated by the Birge ratio when the points
+    scatter more than their errors.  Points without a finite error get the
+    plain mean and the standard error of the scatter."""
+    v = np.asarray(vals, float)
+    e = np.asarray(errs, float)
+    if v.size == 0:
+        return math.nan, math.nan
+    ok = np.isfinite(e) & (e > 0)
+    if v.size == 1:
+        return float(v[0]), float(e[0]) if ok[0] else math.nan
+    if not np.all(ok):
+        return float(v.mean()), float(v.std(ddof=1) / math.sqrt(v.size))
+    w = 1.0 / e ** 2
+    m = float(np.sum(w * v) / np.sum(w))
+    err = math.sqrt(1.0 / np.sum(w))
+    chi2 = float(np.sum(w * (v - m) ** 2)) / (v.size - 1)
+    return m, err * math.sqrt(max(1.0, chi2))
+
+
+# ------------------------------------------------------------------ loading
+class Run:
+    def __init__(self, path, phi, F, D, seed, summary, data):
+        self.path, self.phi, self.F, self.D, self.seed = path, phi, F, D, seed
+        self.summary, self.data = summary, data
+        tr = summary.get("transient")
+        self.transient = float(tr) if isinstance(tr, (int, float)) else None
+        if data.vel_t.size:
+            self.V, self.V_err, self.transient = drag_law.steady_speed(data.vel_t, data.vel_x, self.transient)
+        else:
+            self.V = float(summary.get("mean_speed", math.nan))
+            self.V_err = float(summary.get("speed_stderr", math.nan))
+        self.e_n = bagio.grain_intruder_en(summary)
+        et = summary.get("e_t")
+        if isinstance(et, dict):
+            vals = [v for k, v in et.items() if "intruder" in k and isinstance(v, (int, float))]
+            et = float(np.mean(vals)) if vals else None
+        self.e_t = float(et) if isinstance(et, (int, float)) else None
+        scene = data.scene()
+        m = bagio.scene_value(scene, "intruder.mass")
+        self.M = float(m) if isinstance(m, (int, float)) else D ** 2
+
+
+def load_runs(dirs, want_grid, log=print):
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    from sweep import parse_run_name
+    runs = []
+    for top in dirs:
+        for d in bagio.run_dirs(top):
+            summ = bagio.load_summary(os.path.join(d, "summary.json"))
+            if not summ or summ.get("complete") is not True:
+                log("skip %s: summary not complete" % d)
+                continue
+            bag = os.path.join(d, "run.bag")
+            if not os.path.exists(bag):
+                log("skip %s: no run.bag" % d)
+                continue
+            p = parse_run_name(os.path.basename(d))
+            try:
+                pre = bagio.read_bag(bag, stress_grids=False, topics=("scene",))
+                scene = pre.scene()
+            except Exception as e:  # noqa: BLE001 - report and go on
+                log("skip %s: %s" % (d, e))
+                continue
+            if p is None:
+                phi = float(bagio.scene_value(scene, "phi", summ.get("phi", math.nan)))
+                F = float(summ.get("drag_force", bagio.scene_value(scene, "drag_force", math.nan)))
+                D = float(bagio.scene_value(scene, "intruder.diameter", 10.0))
+                seed = int(summ.get("seed", bagio.scene_value(scene, "seed", 0)))
+            else:
+                phi, F, D, seed = p
+            data = bagio.read_bag(bag, stress_grids=want_grid(phi, F, D))
+            runs.append(Run(d, phi, F, D, seed, summ, data))
+    return runs
+
+
+# ------------------------------------------------------------------ the analyses
+def analyse_drag(runs, v_min, n_boot, e_t_arg, rng):
+    out = {}
+    by_phi = defaultdict(lambda: defaultdict(list))
+    for r in runs:
+        if abs(r.D - 10.0) < 1e-9 and math.isfinite(r.V):
+            by_phi[_phi_key(r.phi)][r.F].append(r)
+    for pk, groups in sorted(by_phi.items()):
+        vg = {F: [r.V for r in rs] for F, rs in groups.items()}
+        Fs, mean, sem, n = drag_law.ensemble(vg)
+        res = dict(F=Fs.tolist(), V=mean.tolist(), V_sem=sem.tolist(), n=n.tolist())
+        try:
+            fit = drag_law.bootstrap_fit(vg, n_boot=n_boot, v_min=v_min, rng=rng)
+            res.update(fit=fit)
+        except ValueError as e:
+            res.update(error=str(e))
+        allr = [r for rs in groups.values() for r in rs]
+        ens = [r.e_n for r in allr if r.e_n is not None]
+        ets = [r.e_t for r in allr if r.e_t is not None]
+        e_n = float(np.mean(ens)) if ens else None
+        if e_t_arg is not None:
+            e_t, e_t_src = e_t_arg, "--e-t"
+        elif ets:
+            e_t, e_t_src = float(np.mean(ets)), "summary e_t"
+        else:
+            e_t, e_t_src = None, None
+        res.update(e_n=e_n, e_t=e_t, e_t_source=e_t_src)
+        if e_n is not None and "fit" in res:
+            phi = float(pk)
+            M = float(np.mean([r.M for r in allr]))
+            if e_t is not None:
+                a3 = drag_law.eq3_coefficient(phi, 10.0, e_n, e_t, M=M)
+                a3_err = 0.0
+            else:
+                # e_t unknown: the midpoint of its range [-1, 1], the half range as uncertainty
+                a3 = drag_law.eq3_coefficient(phi, 10.0, e_n, 0.0, M=M)
+                a3_err = abs(drag_law.eq3_coefficient(phi, 10.0, e_n, 1.0, M=M) - a3)
+                res["e_t_source"] = "unknown: e_t = 0 +- 1"
+            res["a_eq3"], res["a_eq3_err"] = a3, a3_err
+        out[pk] = res
+    return out
+
+
+def analyse_surface(runs, drag, v_min, n_boot, rng):
+    """Gaussian fits per (phi, F) below yield (D = 10, intruder at rest)."""
+    groups = defaultdict(list)
+    for r in runs:
+        if abs(r.D - 10.0) > 1e-9 or r.F <= 0 or not r.data.surface:
+            continue
+        fy = drag.get(_phi_key(r.phi), {}).get("fit", {}).get("F_Y")
+        below = (r.V <= v_min) and (fy is None or r.F < fy)
+        if not below:
+            continue
+        t_min = r.transient if r.transient is not None else -math.inf
+        prof = surface_stress.average_frames(r.data.surface, t_min)
+        if prof is None:
+            prof = surface_stress.average_frames(r.data.surface)
+        if prof is not None:
+            groups[(_phi_key(r.phi), r.F)].append(prof)
+    points = []
+    for (pk, F), profs in sorted(groups.items()):
+        theta = profs[0][0]
+        P = np.array([p[1] for p in profs])
+        try:
+            fit = surface_stress.ensemble_fit(theta, P, n_boot=n_boot, rng=rng)
+        except (RuntimeError, ValueError) as e:
+            points.append(dict(phi=pk, F=F, error=str(e)))
+            continue
+        ratio, ratio_err = surface_stress.c_over_eq7(fit["C"], fit["C_err"], fit["theta0"], fit["theta0_err"], F, 10.0)
+        points.append(dict(phi=pk, F=F, n_seeds=fit["n_seeds"], theta0=fit["theta0"], theta0_err=fit["theta0_err"],
+                           C=fit["C"], C_err=fit["C_err"], C_over_eq7=ratio, C_over_eq7_err=ratio_err,
+                           method=fit["method"], theta=theta.tolist(), mean=fit["mean"].tolist(),
+                           sem=None if fit["sem"] is None else fit["sem"].tolist(),
+                           force_balance=surface_stress.force_from_profile(theta, fit["mean"], 10.0) / F))
+    return points
+
+
+def pick_force(Fs, target):
+    Fs = sorted(set(Fs))
+    return min(Fs, key=lambda f: abs(f - target)) if Fs else None
+
+
+def analyse_field(runs, phi_target, F_target, theta0, n_boot, rng):
+    cand = [r for r in runs if abs(r.D - 10.0) < 1e-9 and abs(r.phi - phi_target) < 0.026 and r.data.stress_grids]
+    F = pick_force([r.F for r in cand], F_target)
+    if F is None:
+        return None
+    sel = [r for r in cand if r.F == F]
+    avgs = []
+    for r in sel:
+        t_min = r.transient if r.transient is not None else -math.inf
+        a = stress_field.average_grids(r.data.stress_grids, t_min, r.data.pose_t, r.data.pose_x, r.data.pose_y)
+        if a is None:
+            a = stress_field.average_grids(r.data.stress_grids, -math.inf, r.data.pose_t, r.data.pose_x, r.data.pose_y)
+        if a is not None:
+            avgs.append(a)
+    if not avgs:
+        return None
+    k, err = stress_field.bootstrap_ratios(avgs, F, 10.0, theta0, n_boot=n_boot, rng=rng)
+    return dict(F=F, phi=sel[0].phi, n_runs=len(avgs), ratio=k, ratio_err=err,
+                field=stress_field.ensemble_average(avgs), theta0=theta0)
+
+
+def analyse_drops(runs, v_min, n_boot, rng, bins_per_decade):
+    per_run, groups = [], defaultdict(list)
+    for r in runs:
+        if not (r.V > v_min) or r.data.vel_t.size < 3:
+            continue
+        t_min = r.transient if r.transient is not None else -math.inf
+        dV, _, _ = velocity_drops.detect_drops(r.data.vel_t, r.data.vel_x, t_min)
+        x = velocity_drops.scaled_drops(dV, r.V, r.D)
+        per_run.append(x)
+        groups[(r.D, _phi_key(r.phi), r.F)].append(x)
+    if not per_run:
+        return None
+    if not any(x.size for x in per_run):
+        return dict(peak=math.nan, n_runs=len(per_run), n_drops=0)
+    peak, unc = velocity_drops.bootstrap_large_peak(per_run, n_boot=n_boot, rng=rng, bins_per_decade=bins_per_decade)
+    pooled = np.concatenate(per_run)
+    c, dens, _, _ = velocity_drops.log_histogram(pooled, bins_per_decade)
+    pos, _ = velocity_drops.find_peaks_log(c, dens)
+    group_peaks = {}
+    for key, xs in groups.items():
+        group_peaks["D=%g phi=%s F=%g" % key] = velocity_drops.large_peak(np.concatenate(xs), bins_per_decade)
+    return dict(peak=peak, peak_err=unc, peaks=pos.tolist(), n_runs=len(per_run), n_drops=int(pooled.size),
+                groups=groups, group_peaks=group_peaks, bins_per_decade=bins_per_decade)
+
+
+# ------------------------------------------------------------------ figures
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def fig_drag(drag, path):
+    plt = _plt()
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    for (pk, res), mk in zip(sorted(drag.items()), "osd^v"):
+        F, V, e = np.array(res["F"]), np.array(res["V"]), np.array(res["V_sem"])
+        for ax in axs:
+            ax.errorbar(V, F, xerr=np.nan_to_num(e), fmt=mk, mfc="none", label="phi = %s" % pk)
+        fit = res.get("fit")
+        if fit:
+            vv = np.linspace(0, max(V.max(), 1e-3) * 1.1, 100)
+            axs[0].plot(vv, fit["F_Y"] + fit["a"] * vv ** 2, "-", lw=1,
+                        label="fit F_Y=%.3g a=%.3g" % (fit["F_Y"], fit["a"]))
+            if "a_eq3" in res:
+                axs[0].plot(vv, fit["F_Y"] + res["a_eq3"] * vv ** 2, "--", lw=1, label="F_Y + Eq. 3 (phi=%s)" % pk)
+                vl = np.logspace(-3, 0, 50)
+                axs[1].plot(vl, fit["F_Y"] + res["a_eq3"] * vl ** 2, "--", lw=1)
+    axs[0].set_xlabel("V [d sqrt(kn/m)]")
+    axs[0].set_ylabel("F_drag [kn d]")
+    axs[0].legend(fontsize=7)
+    axs[1].set_xscale("log")
+    axs[1].set_yscale("log")
+    axs[1].set_xlabel("V")
+    axs[1].set_ylabel("F_drag")
+    fig.suptitle("Drag law (Fig. 2), D = 10 d")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig_surface(points, path):
+    plt = _plt()
+    fig, axs = plt.subplots(1, 3, figsize=(13, 4))
+    for p in points:
+        if "error" in p:
+            continue
+        th = np.array(p["theta"])
+        lab = "phi=%s F=%.3g" % (p["phi"], p["F"])
+        l, = axs[0].plot(th, p["mean"], "o", ms=3, label=lab)
+        tt = np.linspace(-math.pi, math.pi, 200)
+        axs[0].plot(tt, surface_stress.gaussian(tt, p["C"], p["theta0"]), "-", color=l.get_color(), lw=1)
+    axs[0].set_xlabel("theta [rad]")
+    axs[0].set_ylabel("sigma_rr(D/2) [kn]")
+    axs[0].legend(fontsize=6)
+    for pk, mk in (("0.75", "o"), ("0.80", "s")):
+        ps = [p for p in points if p.get("phi") == pk and "error" not in p]
+        if not ps:
+            continue
+        F = [p["F"] for p in ps]
+        axs[1].errorbar(F, [p["theta0"] for p in ps], yerr=[p["theta0_err"] for p in ps], fmt=mk, mfc="none",
+                        label="phi=%s" % pk)
+        axs[2].errorbar(F, [p["C"] for p in ps], yerr=[p["C_err"] for p in ps], fmt=mk, mfc="none", label="phi=%s" % pk)
+        axs[2].plot(F, [surface_stress.eq7_C(p["F"], 10.0, p["theta0"]) for p in ps], "x", color="k")
+    axs[1].axhline(1.1, ls=":", color="gray")
+    axs[1].set_xlabel("F_drag")
+    axs[1].set_ylabel("theta0")
+    axs[2].set_xlabel("F_drag")
+    axs[2].set_ylabel("C [kn] (x: Eq. 7)")
+    for ax in axs[1:]:
+        ax.legend(fontsize=7)
+    fig.suptitle("Surface stress below yield (Fig. 3, 4)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig_field(fres, path):
+    plt = _plt()
+    f = fres["field"]
+    F, th0 = fres["F"], fres["theta0"]
+    sxx, sxy, _ = stress_field.airy_stress(f.X, f.Y, F, 10.0, th0)
+    r = np.hypot(f.X, f.Y)
+    inside = r < 5.0
+    fig, axs = plt.subplots(2, 2, figsize=(11, 9))
+    for ax, sim, airy, name, levels in ((axs[0, 0], f.xx, sxx, "sigma_xx", [5e-4, 1e-3]),
+                                        (axs[0, 1], f.xy, sxy, "sigma_xy", [-2e-4, -1e-4, 1e-4, 2e-4])):
+        s = np.where(inside, np.nan, sim)
+        a = np.where(inside, np.nan, airy)
+        vmax = np.nanpercentile(np.abs(s), 98) if np.any(np.isfinite(s)) else 1.0
+        im = ax.pcolormesh(f.X, f.Y, s, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        fig.colorbar(im, ax=ax, label="sim %s [kn]" % name)
+        lv = [l for l in levels if np.nanmin(a) < l < np.nanmax(a)]
+        if lv:
+            cs = ax.contour(f.X, f.Y, a, levels=lv, colors="k", linewidths=0.8)
+            ax.clabel(cs, fontsize=6, fmt="%.0e")
+        ax.add_patch(plt.Circle((0, 0), 5.0, color="gray"))
+        for rr in (7.0, 13.0):
+            ax.add_patch(plt.Circle((0, 0), rr, fill=False, ls=":", color="g"))
+        ax.set_aspect("equal")
+        ax.set_xlim(-25, 25)
+        ax.set_ylim(-25, 25)
+        ax.set_title("%s: sim (colour), Eq. 11 (contours); k = %.2f" % (name, fres["ratio"][name[-2:]]), fontsize=9)
+    rays = stress_field.ray_profiles(f, F, 10.0, th0)
+    for a, pr in rays.items():
+        with np.errstate(invalid="ignore", divide="ignore"):
+            axs[1, 0].plot(pr["r"], pr["sim_xx"] / pr["airy_xx"], label="theta=%.2f" % a)
+            axs[1, 1].plot(pr["r"], pr["sim_xy"] / pr["airy_xy"], label="theta=%.2f" % a)
+    for ax, n in ((axs[1, 0], "sigma_xx"), (axs[1, 1], "sigma_xy")):
+        ax.set_ylim(-2, 5)
+        ax.axhline(1, color="gray", ls=":")
+        ax.axvspan(7, 13, color="g", alpha=0.1)
+        ax.set_xlabel("r [d]")
+        ax.set_ylabel("%s sim / Eq. 11 along rays" % n)
+        ax.legend(fontsize=7)
+    fig.suptitle("Stress field, phi = %.2f, F_drag = %.3g, %d runs (Fig. 5)" % (fres["phi"], F, fres["n_runs"]))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_trace(runs, path, phi=0.80, F_target=0.025):
+    plt = _plt()
+    cand = [r for r in runs if abs(r.D - 10) < 1e-9 and abs(r.phi - phi) < 0.026 and r.data.vel_t.size and r.data.pose_t.size]
+    F = pick_force([r.F for r in cand], F_target)
+    if F is None:
+        return False
+    r = sorted([r for r in cand if r.F == F], key=lambda r: r.seed)[0]
+    x = np.interp(r.data.vel_t, r.data.pose_t, r.data.pose_x)
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.plot(x, r.data.vel_x, lw=0.7)
+    ax.axhline(r.V, color="k", ls=":", label="V = %.3g" % r.V)
+    ax.set_xlabel("x [d]")
+    ax.set_ylabel("v_x [d sqrt(kn/m)]")
+    ax.set_title("Intruder velocity, phi = %.2f, F_drag = %.3g, seed %d (Fig. 6)" % (r.phi, F, r.seed))
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def fig_drops(dres, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    bpd = dres["bins_per_decade"]
+    for key, xs in sorted(dres["groups"].items()):
+        c, dens, _, _ = velocity_drops.log_histogram(np.concatenate(xs), bpd)
+        ax.plot(c[dens > 0], dens[dens > 0], ".-", lw=0.7, ms=3, label="D=%g phi=%s F=%g" % key)
+    ax.axvline(dres["peak"], color="k", ls=":", label="large peak %.3g" % dres["peak"])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("((D/d)^2 + 1) dV / V")
+    ax.set_ylabel("P(log10 x)")
+    ax.legend(fontsize=6)
+    ax.set_title("Velocity drops (Fig. 7)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------ main
+def build_results(runs, args, log=print):
+    rng = np.random.default_rng(args.rng_seed)
+    res, details, figures = {}, {}, []
+    os.makedirs(args.out, exist_ok=True)
+
+    drag = analyse_drag(runs, args.v_min, args.n_boot, args.e_t, rng)
+    yf, dyn = {}, {}
+    for pk in ("0.75", "0.80"):
+        d = drag.get(pk)
+        fit = d.get("fit") if d else None
+        if fit:
+            yf[pk] = _entry(fit["F_Y"], fit["F_Y_err"], PAPER["yield_force"][pk], bracket=fit["bracket"],
+                            method="intercept of F = F_Y + a V^2 on moving points; bootstrap over seeds")
+        else:
+            yf[pk] = _entry(None, None, PAPER["yield_force"][pk],
+                            note=(d or {}).get("error", "no D = 10 runs at phi = %s" % pk))
+    for pk, d in sorted(drag.items()):
+        fit = d.get("fit")
+        if fit and "a_eq3" in d:
+            r, e = drag_law.ratio_with_error(fit["a"], fit["a_err"], d["a_eq3"], d["a_eq3_err"])
+            dyn[pk] = _entry(r, e, 1.0 if pk == "0.75" else None, a_fit=fit["a"], a_eq3=d["a_eq3"],
+                             e_n=d["e_n"], e_t=d["e_t"], e_t_source=d["e_t_source"])
+        else:
+            dyn[pk] = _entry(None, None, note=d.get("error") or "no grain-intruder e_n in the summaries")
+    for pk in ("0.75", "0.80"):
+        dyn.setdefault(pk, _entry(None, None, note="no D = 10 runs at phi = %s" % pk))
+    res["yield_force"], res["dyn_coeff_over_eq3"] = yf, dyn
+    details["drag"] = {pk: {k: v for k, v in d.items()} for pk, d in drag.items()}
+    if drag:
+        fig_drag(drag, os.path.join(args.out, "fig2_drag_law.png"))
+        figures.append("fig2_drag_law.png")
+
+    pts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng)
+    good = [p for p in pts if "error" not in p and math.isfinite(p["theta0"])]
+    if good:
+        t0, t0e = weighted_mean([p["theta0"] for p in good], [p["theta0_err"] for p in good])
+        cr, cre = weighted_mean([p["C_over_eq7"] for p in good], [p["C_over_eq7_err"] for p in good])
+        res["theta0"] = _entry(t0, t0e, PAPER["theta0"], n_points=len(good))
+        res["C_over_eq7"] = _entry(cr, cre, PAPER["C_over_eq7"], n_points=len(good))
+        fig_surface(good, os.path.join(args.out, "fig4_surface_stress.png"))
+        figures.append("fig4_surface_stress.png")
+    else:
+        t0 = None
+        note = "no surface_stress from runs below yield (D = 10, V <= v_min, F < F_Y)"
+        res["theta0"] = _entry(None, None, PAPER["theta0"], note=note)
+        res["C_over_eq7"] = _entry(None, None, PAPER["C_over_eq7"], note=note)
+    details["surface"] = [{k: v for k, v in p.items() if k not in ("theta", "mean", "sem")} for p in pts]
+
+    theta0_used = t0 if t0 is not None and math.isfinite(t0) else PAPER["theta0"]
+    fres = analyse_field(runs, 0.80, args.field_force, theta0_used, args.n_boot, rng)
+    if fres:
+        extra = dict(F_drag=fres["F"], phi=fres["phi"], n_runs=fres["n_runs"], theta0_used=theta0_used,
+                     annulus="D/2+2d < r < D/2+8d", method="least-squares scale sum(s a)/sum(a^2)")
+        res["sigma_xy_sim_over_airy"] = _entry(fres["ratio"]["xy"], fres["ratio_err"]["xy"],
+                                               PAPER["sigma_xy_sim_over_airy"], **extra)
+        res["sigma_xx_sim_over_airy"] = _entry(fres["ratio"]["xx"], fres["ratio_err"]["xx"],
+                                               PAPER["sigma_xx_sim_over_airy"], **extra)
+        fig_field(fres, os.path.join(args.out, "fig5_stress_field.png"))
+        figures.append("fig5_stress_field.png")
+    else:
+        note = "no stress_grid from D = 10, phi = 0.80 runs"
+        res["sigma_xy_sim_over_airy"] = _entry(None, None, PAPER["sigma_xy_sim_over_airy"], note=note)
+        res["sigma_xx_sim_over_airy"] = _entry(None, None, PAPER["sigma_xx_sim_over_airy"], note=note)
+
+    if fig_trace(runs, os.path.join(args.out, "fig6_velocity.png"), 0.80, args.trace_force):
+        figures.append("fig6_velocity.png")
+    dres = analyse_drops(runs, args.v_min, args.n_boot, rng, args.bins_per_decade)
+    if dres and math.isfinite(dres["peak"]):
+        res["drop_peak_large"] = _entry(dres["peak"], dres["peak_err"], PAPER["drop_peak_large"],
+                                        peaks=dres["peaks"], n_runs=dres["n_runs"], n_drops=dres["n_drops"],
+                                        per_group=dres["group_peaks"])
+        fig_drops(dres, os.path.join(args.out, "fig7_velocity_drops.png"))
+        figures.append("fig7_velocity_drops.png")
+    else:
+        if not dres:
+            note = "no moving runs (V > v_min) with velocity samples"
+        elif dres["n_drops"] == 0:
+            note = "%d moving runs but no velocity drops after the transient" % dres["n_runs"]
+        else:
+            note = "no peak found in the scaled drop distribution (%d drops)" % dres["n_drops"]
+        res["drop_peak_large"] = _entry(None, None, PAPER["drop_peak_large"], note=note)
+    res["meta"] = dict(results=[os.path.abspath(d) for d in args.results], n_runs=len(runs), figures=figures,
+                       v_min=args.v_min, n_boot=args.n_boot, rng_seed=args.rng_seed,
+                       methods="docs/VALIDATION_METHODS.md", details=details)
+    return res
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, tuple):
+        return list(o)
+    return str(o)
+
+
+def _finite(o):
+    """NaN/inf -> None, so results.json is strict JSON."""
+    if isinstance(o, dict):
+        return {str(k): _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
+    if isinstance(o, np.integer):
+        return int(o)
+    return o
+
+
+def main(argv=None):
+    here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("results", nargs="+", help="sweep folders (results/<sweep>)")
+    p.add_argument("--out", default=os.path.join(here, "docs", "validation"), help="results.json + figures")
+    p.add_argument("--v-min", type=float, default=1e-3, help="V above which the intruder moves [d/t0]")
+    p.add_argument("--e-t", type=float, help="tangential restitution for Eq. 3 (default: the summaries' e_t)")
+    p.add_argument("--n-boot", type=int, default=500, help="bootstrap replicates")
+    p.add_argument("--field-force", type=float, default=1.6e-2, help="F_drag of the stress-field figure")
+    p.add_argument("--trace-force", type=float, default=2.5e-2, help="F_drag of the velocity trace")
+    p.add_argument("--bins-per-decade", type=int, default=10)
+    p.add_argument("--rng-seed", type=int, default=12345)
+    args = p.parse_args(argv)
+
+    def want_grid(phi, F, D):
+        return abs(D - 10.0) < 1e-9 and abs(phi - 0.80) < 0.026
+
+    runs = load_runs(args.results, want_grid, log=lambda s: sys.stderr.write(s + "\n"))
+    sys.stderr.write("report: %d complete runs\n" % len(runs))
+    res = build_results(runs, args)
+    path = os.path.join(args.out, "results.json")
+    with open(path + ".tmp", "w") as f:
+        json.dump(_finite(json.loads(json.dumps(res, default=_json_default))), f, indent=1, allow_nan=False)
+    os.replace(path + ".tmp", path)
+    sys.stderr.write("report: wrote %s\n" % path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

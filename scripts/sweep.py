@@ -1,0 +1,249 @@
+#!/usr/bin/python3
+"""Run the headless tool over a grid of (phi, F_drag, D, seed).
+
+Layout: <results>/<sweep>/<phi>_<F>_<D>_<seed>/{run.bag, summary.json, run.log}
+plus <results>/<sweep>/sweep.json (the grid and the command used).
+
+Resumes: a run whose summary.json exists with "complete": true is skipped;
+any other run (no summary, or an interrupted one) is redone from scratch.
+Runs go in parallel over a bounded pool of --jobs processes (default: the
+number of cores), under `nice` unless --no-nice; a progress bar with ETA goes
+to stderr.
+
+Many machines: --print-commands writes one shell command per pending run
+(absolute paths), one a line, for GNU parallel or a Slurm job array:
+    scripts/sweep.py --name full ... --print-commands > runs.txt
+    parallel --sshlogin 8/host1,8/host2 --workdir $PWD < runs.txt
+    sbatch --array=1-$(wc -l < runs.txt) --wrap 'sed -n "${SLURM_ARRAY_TASK_ID}p" runs.txt | bash'
+(the results folder must be on a shared filesystem; rerunning sweep.py later
+skips what is complete).
+
+Examples:
+    scripts/sweep.py --name reduced --phi 0.75 0.80 --force 0.005 0.01 0.02 0.03 0.04 --seeds 3
+    scripts/sweep.py --name smoke --phi 0.8 --force 0.03 --D 4 --seeds 2 --time 5 --set grains.n=300
+"""
+import argparse
+import itertools
+import json
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+DEFAULT_SIM = os.path.join(ROOT, "build", "devel", "lib", "granular_drag", "granular_drag_sim")
+
+
+def run_name(phi, F, D, seed):
+    """Folder name of one run: <phi>_<F>_<D>_<seed>, e.g. 0.80_0.016_10_3."""
+    return "%.2f_%s_%s_%d" % (phi, _num(F), _num(D), seed)
+
+
+def parse_run_name(name):
+    """Inverse of run_name: (phi, F, D, seed), or None."""
+    parts = name.split("_")
+    if len(parts) != 4:
+        return None
+    try:
+        return float(parts[0]), float(parts[1]), float(parts[2]), int(parts[3])
+    except ValueError:
+        return None
+
+
+def _num(x):
+    return ("%.6g" % x)
+
+
+def summary_complete(path):
+    try:
+        with open(path) as f:
+            return json.load(f).get("complete") is True
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def build_runs(args):
+    seeds = args.seed_list if args.seed_list else list(range(args.first_seed, args.first_seed + args.seeds))
+    sweep_dir = os.path.abspath(os.path.join(args.results, args.name))
+    runs = []
+    for phi, F, D, seed in itertools.product(args.phi, args.force, args.D, seeds):
+        d = os.path.join(sweep_dir, run_name(phi, F, D, seed))
+        cmd = [os.path.abspath(args.sim), "--scene", os.path.abspath(args.scene),
+               "--set", "phi=%s" % _num(phi), "--set", "intruder.diameter=%s" % _num(D),
+               "--drag-force", _num(F), "--seed", str(seed)]
+        if args.time is not None:
+            cmd += ["--time", _num(args.time)]
+        for s in args.set:
+            cmd += ["--set", s]
+        cmd += ["--bag", os.path.join(d, "run.bag"), "--summary", os.path.join(d, "summary.json"), "--quiet"]
+        runs.append(dict(phi=phi, F=F, D=D, seed=seed, dir=d, cmd=cmd))
+    return sweep_dir, runs
+
+
+def shell_line(run, nice):
+    d = shlex.quote(run["dir"])
+    cmd = " ".join(shlex.quote(c) for c in run["cmd"])
+    pre = "nice " if nice else ""
+    return "mkdir -p %s && rm -f %s/run.bag %s/summary.json && %s%s > %s/run.log 2>&1" % (d, d, d, pre, cmd, d)
+
+
+class Progress:
+    """One-line progress bar with ETA on stderr (plain lines when not a tty)."""
+
+    def __init__(self, total, skipped, jobs, stream=sys.stderr):
+        self.total, self.done, self.failed = total, skipped, 0
+        self.skipped, self.jobs = skipped, jobs
+        self.t0 = time.time()
+        self.stream = stream
+        self.tty = stream.isatty()
+        self.lock = threading.Lock()
+        self.durations = []
+
+    def update(self, ok, seconds, label=""):
+        with self.lock:
+            self.done += 1
+            self.failed += 0 if ok else 1
+            self.durations.append(seconds)
+            self.draw(label)
+
+    def eta(self):
+        ran = self.done - self.skipped
+        left = self.total - self.done
+        if ran <= 0:
+            return None
+        return (time.time() - self.t0) / ran * left
+
+    def draw(self, label=""):
+        width = 30
+        frac = self.done / self.total if self.total else 1.0
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        eta = self.eta()
+        line = "[%s] %d/%d %3.0f%%  elapsed %s  ETA %s%s%s" % (
+            bar, self.done, self.total, 100 * frac, _hms(time.time() - self.t0),
+            _hms(eta) if eta is not None else "--:--:--",
+            "  failed %d" % self.failed if self.failed else "", ("  " + label) if label else "")
+        if self.tty:
+            self.stream.write("\r" + line[:160] + "\033[K")
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def _hms(s):
+    s = int(max(0, s))
+    return "%02d:%02d:%02d" % (s // 3600, s // 60 % 60, s % 60)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--name", required=True, help="sweep name: results/<name>/")
+    p.add_argument("--results", default=os.path.join(ROOT, "results"), help="results root (default: results/)")
+    p.add_argument("--phi", type=float, nargs="+", default=[0.75, 0.80])
+    p.add_argument("--force", type=float, nargs="+", required=True, help="drag forces [kn d]")
+    p.add_argument("--D", type=float, nargs="+", default=[10.0], help="intruder diameters [d]")
+    p.add_argument("--seeds", type=int, default=10, help="seeds first_seed .. first_seed+seeds-1 (default 10)")
+    p.add_argument("--first-seed", type=int, default=1)
+    p.add_argument("--seed-list", type=int, nargs="+", help="explicit seeds (overrides --seeds)")
+    p.add_argument("--time", type=float, help="run.time [t0] (default: the scene's)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="extra scene override")
+    p.add_argument("--scene", default=os.path.join(ROOT, "config", "paper_phi080.yaml"),
+                   help="base scene (phi and D are set per run)")
+    p.add_argument("--sim", default=os.environ.get("GD_SIM", DEFAULT_SIM), help="headless tool (env GD_SIM)")
+    p.add_argument("--jobs", "-j", type=int, default=os.cpu_count() or 1, help="parallel runs (default: cores)")
+    p.add_argument("--no-nice", action="store_true", help="do not run under nice")
+    p.add_argument("--print-commands", action="store_true",
+                   help="print one shell command per pending run and exit (GNU parallel / Slurm)")
+    p.add_argument("--all", action="store_true", help="with --print-commands: complete runs too")
+    p.add_argument("--dry-run", action="store_true", help="list what would run and exit")
+    args = p.parse_args(argv)
+
+    sweep_dir, runs = build_runs(args)
+    pending = [r for r in runs if not summary_complete(os.path.join(r["dir"], "summary.json"))]
+    nice = not args.no_nice
+
+    if args.print_commands:
+        for r in (runs if args.all else pending):
+            print(shell_line(r, nice))
+        return 0
+    if args.dry_run:
+        print("%d runs, %d complete, %d to run in %s" % (len(runs), len(runs) - len(pending), len(pending), sweep_dir))
+        for r in pending:
+            print("  " + os.path.basename(r["dir"]))
+        return 0
+    if pending and not os.access(args.sim, os.X_OK):
+        sys.stderr.write("sweep: the tool %s is not there (build first, or --sim / GD_SIM)\n" % args.sim)
+        return 2
+
+    os.makedirs(sweep_dir, exist_ok=True)
+    manifest = dict(name=args.name, phi=args.phi, force=args.force, D=args.D,
+                    seeds=sorted({r["seed"] for r in runs}), time=args.time, set=args.set,
+                    scene=os.path.abspath(args.scene), sim=os.path.abspath(args.sim),
+                    argv=sys.argv if argv is None else ["sweep.py"] + list(argv))
+    with open(os.path.join(sweep_dir, "sweep.json.tmp"), "w") as f:
+        json.dump(manifest, f, indent=1)
+    os.replace(os.path.join(sweep_dir, "sweep.json.tmp"), os.path.join(sweep_dir, "sweep.json"))
+
+    prog = Progress(len(runs), len(runs) - len(pending), args.jobs)
+    prog.draw("resuming: %d complete" % (len(runs) - len(pending)) if len(pending) < len(runs) else "")
+    stop = threading.Event()
+    procs = {}
+    lock = threading.Lock()
+    failures = []
+
+    def one(r):
+        if stop.is_set():
+            return
+        os.makedirs(r["dir"], exist_ok=True)
+        for f in ("run.bag", "summary.json", "run.bag.active"):
+            try:
+                os.remove(os.path.join(r["dir"], f))
+            except FileNotFoundError:
+                pass
+        cmd = (["nice"] if nice else []) + r["cmd"]
+        t = time.time()
+        with open(os.path.join(r["dir"], "run.log"), "w") as log:
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            with lock:
+                procs[proc.pid] = proc
+            rc = proc.wait()
+            with lock:
+                procs.pop(proc.pid, None)
+        ok = rc == 0 and summary_complete(os.path.join(r["dir"], "summary.json"))
+        if not ok and not stop.is_set():
+            failures.append((os.path.basename(r["dir"]), rc))
+        prog.update(ok, time.time() - t, os.path.basename(r["dir"]) + ("" if ok else " FAILED rc=%d" % rc))
+
+    def on_signal(signum, frame):
+        stop.set()
+        with lock:
+            for proc in procs.values():
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)   # the tool writes an interrupted summary
+                except ProcessLookupError:
+                    pass
+
+    old = signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+            list(pool.map(one, pending))
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if prog.tty:
+        sys.stderr.write("\n")
+    if stop.is_set():
+        sys.stderr.write("sweep: interrupted; rerun the same command to resume\n")
+        return 130
+    for name, rc in failures:
+        sys.stderr.write("sweep: %s failed (rc %d): see %s\n" % (name, rc, os.path.join(sweep_dir, name, "run.log")))
+    sys.stderr.write("sweep: %d runs complete in %s\n" % (len(runs) - len(failures), sweep_dir))
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
