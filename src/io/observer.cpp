@@ -6,18 +6,34 @@
 
 namespace granular_drag {
 
-namespace {
-uint64_t every(double rate, double dt) {
-  if (rate <= 0) return std::numeric_limits<uint64_t>::max() / 4;
-  return std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(1.0 / (rate * dt))));
-}
-uint64_t nextMultiple(uint64_t step, uint64_t k) { return (step / k + 1) * k; }
-}  // namespace
+// Schedules are in sim time: the k-th event of a stream at rate r falls on
+// the first step at or after t = k/r, so the mean rate is exact even when
+// 1/(r dt) is not a whole number of steps.
+Observer::Clock::Clock(double rate, double dt) : period(rate > 0 ? 1.0 / rate : 0.0), dt(dt) {}
 
-Observer::Observer(const Engine& e, const RunConfig& rc) : rc_(rc), dt_(e.dt()) {
-  vel_every_ = every(rc.velocity_rate, dt_);
-  msg_every_ = every(rc.stress_rate, dt_);
-  sample_every_ = std::min(every(rc.stress_sample_rate, dt_), msg_every_);
+void Observer::Clock::restart(uint64_t step) {
+  if (period <= 0) {
+    next = std::numeric_limits<uint64_t>::max();
+    return;
+  }
+  k = static_cast<uint64_t>(std::floor(static_cast<double>(step) * dt / period + 1e-9));
+  advance(step);
+}
+
+void Observer::Clock::advance(uint64_t step) {
+  if (period <= 0) return;
+  do {
+    ++k;
+    next = static_cast<uint64_t>(std::ceil(static_cast<double>(k) * period / dt - 1e-9));
+  } while (next <= step);
+}
+
+Observer::Observer(const Engine& e, const RunConfig& rc)
+    : rc_(rc),
+      dt_(e.dt()),
+      vel_(rc.velocity_rate, e.dt()),
+      sample_(rc.stress_rate > 0 ? std::max(rc.stress_sample_rate, rc.stress_rate) : 0.0, e.dt()),
+      msg_(rc.stress_rate, e.dt()) {
   field_.reset(StressGridSpec::wholeBox(e.state(), rc.stress_cell, rc.kernel_width));
   surface_.reset(rc.surface_bins);
   restart(e);
@@ -25,9 +41,9 @@ Observer::Observer(const Engine& e, const RunConfig& rc) : rc_(rc), dt_(e.dt()) 
 
 void Observer::restart(const Engine& e) {
   const uint64_t s = e.stepCount();
-  next_vel_ = nextMultiple(s, vel_every_);
-  next_sample_ = nextMultiple(s, sample_every_);
-  next_msg_ = rc_.stress_rate > 0 ? nextMultiple(s, msg_every_) : std::numeric_limits<uint64_t>::max();
+  vel_.restart(s);
+  sample_.restart(s);
+  msg_.restart(s);
   window_start_ = s;
   field_.reset(field_.spec);
   surface_.reset(rc_.surface_bins);
@@ -35,7 +51,7 @@ void Observer::restart(const Engine& e) {
 
 int Observer::stepsUntilNext(const Engine& e) const {
   const uint64_t s = e.stepCount();
-  uint64_t next = std::min(next_vel_, rc_.stress_rate > 0 ? std::min(next_sample_, next_msg_) : next_vel_);
+  uint64_t next = std::min({vel_.next, sample_.next, msg_.next});
   uint64_t k = next > s ? next - s : 1;
   return static_cast<int>(std::min<uint64_t>(k, 1u << 30));
 }
@@ -43,26 +59,27 @@ int Observer::stepsUntilNext(const Engine& e) const {
 bool Observer::wantsContacts(const Engine& e, const ObservationSink& sink) const {
   if (rc_.stress_rate <= 0 || !sink.wantStress()) return false;
   const uint64_t target = e.stepCount() + stepsUntilNext(e);
-  return target == next_sample_ || target == next_msg_;
+  return target == sample_.next || target == msg_.next;
 }
 
 void Observer::observe(const Engine& e, ObservationSink& sink) {
   const uint64_t s = e.stepCount();
-  if (s >= next_vel_) {
+  if (s >= vel_.next) {
     sink.intruder(toTwist(e), toPose(e), toWrench(e));
-    next_vel_ = nextMultiple(s, vel_every_);
+    vel_.advance(s);
   }
   if (rc_.stress_rate <= 0) return;
   const bool want = sink.wantStress();
-  if (s >= next_sample_) {
+  // a snapshot at every sample tick, and one closing each message window
+  if (s >= sample_.next || s >= msg_.next) {
     if (want) {
       field_.accumulate(e);
       surface_.accumulate(e);
       ++stress_snapshots_;
     }
-    next_sample_ = nextMultiple(s, sample_every_);
+    if (s >= sample_.next) sample_.advance(s);
   }
-  if (s >= next_msg_) {
+  if (s >= msg_.next) {
     if (want && field_.samples > 0) {
       const double window = static_cast<double>(s - window_start_) * dt_;
       sink.stress(toStressGrid(field_.averaged(), e.time(), window),
@@ -71,7 +88,7 @@ void Observer::observe(const Engine& e, ObservationSink& sink) {
     field_.reset(field_.spec);
     surface_.reset(rc_.surface_bins);
     window_start_ = s;
-    next_msg_ = nextMultiple(s, msg_every_);
+    msg_.advance(s);
   }
 }
 

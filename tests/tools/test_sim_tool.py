@@ -20,6 +20,11 @@ SCENE = os.path.join(SRC, "config", "paper_phi080.yaml")
 SMALL = ["--set", "grains.n=300", "--set", "intruder.diameter=4"]
 
 
+def load(path):
+    with open(path) as f:
+        return json.load(f)
+
+
 def run(args, timeout=120):
     return subprocess.run([SIM] + args, capture_output=True, text=True, timeout=timeout)
 
@@ -64,7 +69,7 @@ class Runs(unittest.TestCase):
         r = run(["--scene", SCENE] + SMALL + ["--time", str(T), "--drag-force", "0.05", "--set",
                  "output.stress_rate=0.05", "--bag", self.bag, "--summary", self.summary, "--quiet"])
         self.assertEqual(r.returncode, 0, r.stderr)
-        s = json.load(open(self.summary))
+        s = load(self.summary)
         for k in ("mean_speed", "speed_stderr", "phi", "dt", "max_overlap", "energy_residual", "steps",
                   "wall_seconds", "particle_steps_per_second", "interrupted"):
             self.assertIn(k, s)
@@ -106,7 +111,7 @@ class Runs(unittest.TestCase):
         p.send_signal(sig)
         _, err = p.communicate(timeout=60)
         self.assertEqual(p.returncode, 130, err)
-        s = json.load(open(self.summary))
+        s = load(self.summary)
         self.assertTrue(s["interrupted"])
         self.assertFalse(s["complete"])
         self.assertGreater(s["steps"], 0)

@@ -44,10 +44,16 @@ class Observer {
   uint64_t stressSnapshots() const { return stress_snapshots_; }
 
  private:
+  struct Clock {
+    Clock(double rate, double dt);
+    void restart(uint64_t step);  // next event strictly after `step`
+    void advance(uint64_t step);
+    double period, dt;
+    uint64_t k = 0, next = 0;  // events so far, step of the next one
+  };
   RunConfig rc_;
   double dt_;
-  uint64_t next_vel_, next_sample_, next_msg_;  // step indices
-  uint64_t vel_every_, sample_every_, msg_every_;
+  Clock vel_, sample_, msg_;
   uint64_t window_start_;
   StressField field_;
   SurfaceStressAccumulator surface_;
