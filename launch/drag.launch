@@ -1,0 +1,72 @@
+<?xml version="1.0"?>
+<!--
+  The granular drag rig: granular_drag_node with a scene file, optional rviz
+  (on screen or headless under a virtual X display), optional rosbag record.
+
+    roslaunch granular_drag drag.launch
+    roslaunch granular_drag drag.launch drag_force:=0.05 rviz:=true
+    roslaunch granular_drag drag.launch rviz:=true headless:=true record:=true bag:=/tmp/run.bag
+
+  The master (roscore started by roslaunch) takes ROS_IP / ROS_HOSTNAME from
+  the environment, not from a launch file: export ROS_HOSTNAME=localhost (or
+  ROS_IP) before roslaunch on a machine whose host name does not resolve.
+  Stop with Ctrl-C (SIGINT) so that rosbag closes the bag.
+-->
+<launch>
+  <!-- scene file (YAML, the same files as granular_drag_sim) -->
+  <arg name="scene" default="$(find granular_drag)/config/paper_phi080.yaml"/>
+  <!-- optional second YAML file whose keys override the scene's -->
+  <arg name="scene_overrides" default=""/>
+  <!-- initial drag force [kn d]; empty: the scene's drag_force -->
+  <arg name="drag_force" default=""/>
+  <arg name="rviz" default="false"/>
+  <!-- true: rviz runs on a virtual X display (Xvfb), for servers and screenshots -->
+  <arg name="headless" default="false"/>
+  <arg name="record" default="false"/>
+  <!-- bag file written when record is true (a relative path is relative to ROS_HOME) -->
+  <arg name="bag" default="granular_drag.bag"/>
+  <!-- true: the node publishes /clock and every node runs on sim time -->
+  <arg name="use_sim_time" default="true"/>
+  <!-- node parameters (see docs/NODE.md) -->
+  <arg name="real_time_factor" default="1.0"/>
+  <arg name="clock_rate" default="10.0"/>
+  <arg name="marker_rate" default="5.0"/>
+  <arg name="marker_color" default="speed"/>
+  <arg name="stress_marker_component" default="pressure"/>
+  <arg name="command_timeout" default="0.0"/>
+  <arg name="start_paused" default="false"/>
+  <arg name="node_name" default="granular_drag"/>
+  <!-- headless rviz only: write a screenshot of its display to this PNG after screenshot_delay wall seconds -->
+  <arg name="screenshot" default=""/>
+  <arg name="screenshot_delay" default="10"/>
+
+  <param name="/use_sim_time" value="$(arg use_sim_time)"/>
+
+  <node pkg="granular_drag" type="granular_drag_node" name="$(arg node_name)" output="screen" required="true">
+    <rosparam command="load" file="$(arg scene)" ns="scene"/>
+    <rosparam if="$(eval arg('scene_overrides') != '')" command="load" file="$(arg scene_overrides)" ns="scene"/>
+    <param if="$(eval arg('drag_force') != '')" name="scene/drag_force" type="double" value="$(arg drag_force)"/>
+    <param name="real_time_factor" type="double" value="$(arg real_time_factor)"/>
+    <param name="clock_rate" type="double" value="$(arg clock_rate)"/>
+    <param name="marker_rate" type="double" value="$(arg marker_rate)"/>
+    <param name="marker_color" type="str" value="$(arg marker_color)"/>
+    <param name="stress_marker_component" type="str" value="$(arg stress_marker_component)"/>
+    <param name="command_timeout" type="double" value="$(arg command_timeout)"/>
+    <param name="start_paused" type="bool" value="$(arg start_paused)"/>
+  </node>
+
+  <group if="$(arg rviz)">
+    <node unless="$(arg headless)" pkg="rviz" type="rviz" name="rviz"
+          args="-d $(find granular_drag)/rviz/drag.rviz"/>
+    <node if="$(arg headless)" pkg="rviz" type="rviz" name="rviz"
+          launch-prefix="$(find granular_drag)/scripts/rviz_screenshot.sh --headless-exec"
+          args="-d $(find granular_drag)/rviz/drag.rviz">
+      <env name="GD_RVIZ_SHOT" value="$(arg screenshot)"/>
+      <env name="GD_RVIZ_SHOT_DELAY" value="$(arg screenshot_delay)"/>
+    </node>
+  </group>
+
+  <!-- every topic of the rig (names relative to the launch namespace) -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record"
+        args="-O $(arg bag) intruder/velocity intruder/pose intruder/wrench stress_grid surface_stress scene /clock /tf /diagnostics"/>
+</launch>

@@ -1,0 +1,118 @@
+#!/usr/bin/python3
+"""drag.launch from the command line, as a user runs it: a bad scene
+parameter stops the node with a ROS_FATAL naming it; record:=true writes a
+bag that rosbag info and the Python rosbag API read after SIGINT, with the
+rig's topics, types and message counts."""
+import os
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+import unittest
+
+import rosbag
+import rospkg
+import rostest
+
+PKG = rospkg.RosPack().get_path("granular_drag")
+SMALL = os.path.join(PKG, "tests", "rostest", "small_scene.yaml")
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+def roslaunch(*args):
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
+    return subprocess.Popen(["roslaunch", "-p", str(port), "granular_drag", "drag.launch"] + list(args),
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+class LaunchCliTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="gd_rostest_")
+
+    def bad_scene(self, text, must_contain):
+        path = os.path.join(self.tmp, "bad.yaml")
+        with open(path, "w") as f:
+            f.write(text)
+        p = roslaunch("scene_overrides:=" + path)
+        try:
+            out, _ = p.communicate(timeout=60)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        self.assertIn("FATAL", out)
+        for s in must_contain:
+            self.assertIn(s, out)
+        self.assertIn("process has died", out)
+
+    def test_bad_scene_range(self):
+        self.bad_scene("phi: 0.95\n", ["phi = 0.95 is out of range", "(0.05, 0.84]"])
+
+    def test_bad_scene_type(self):
+        self.bad_scene("grains:\n  n: many\n", ["~scene/grains/n", "grains.n"])
+
+    def test_record_bag_after_sigint(self):
+        bag = os.path.join(self.tmp, "run.bag")
+        p = roslaunch("scene_overrides:=" + SMALL, "record:=true", "bag:=" + bag, "real_time_factor:=20")
+        try:
+            t0 = time.time()
+            while time.time() - t0 < 60 and not os.path.exists(bag + ".active"):
+                time.sleep(0.2)
+            self.assertTrue(os.path.exists(bag + ".active"), "rosbag record did not start")
+            time.sleep(8.0)  # about 160 t0 of sim time
+            p.send_signal(signal.SIGINT)
+            out, _ = p.communicate(timeout=60)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        self.assertTrue(os.path.exists(bag), "no closed bag after SIGINT:\n" + out[-2000:])
+        self.assertFalse(os.path.exists(bag + ".active"))
+
+        info = subprocess.run(["rosbag", "info", "--yaml", bag], capture_output=True, text=True, timeout=60)
+        self.assertEqual(info.returncode, 0, info.stderr)
+        self.assertIn("intruder/velocity", info.stdout)
+
+        # rosbag record stores the rig's relative names as given, like the headless tool's bags
+        expected = {
+            "/intruder/velocity": "geometry_msgs/TwistStamped", "/intruder/pose": "geometry_msgs/PoseStamped",
+            "/intruder/wrench": "geometry_msgs/WrenchStamped", "/stress_grid": "granular_drag/StressGrid",
+            "/surface_stress": "granular_drag/SurfaceStress", "/scene": "std_msgs/String",
+            "/clock": "rosgraph_msgs/Clock", "/tf": "tf2_msgs/TFMessage",
+            "/diagnostics": "diagnostic_msgs/DiagnosticArray",
+        }
+        with rosbag.Bag(bag) as b:
+            topics = b.get_type_and_topic_info().topics
+            expected = {t if t in ("/clock", "/tf", "/diagnostics") else t[1:]: ty for t, ty in expected.items()}
+            for t, ty in expected.items():
+                self.assertIn(t, topics)
+                self.assertEqual(topics[t].msg_type, ty, t)
+            stamps = {t: [m.header.stamp.to_sec() for _, m, _ in b.read_messages(topics=[t])]
+                      for t in ("intruder/velocity", "intruder/pose", "intruder/wrench", "stress_grid")}
+            clock = [m.clock.to_sec() for _, m, _ in b.read_messages(topics=["/clock"])]
+        # message counts match the run: the three intruder topics come together, at 2 per t0 of sim time
+        n = len(stamps["intruder/velocity"])
+        self.assertGreater(n, 100)
+        for t in ("intruder/pose", "intruder/wrench"):
+            self.assertLessEqual(abs(len(stamps[t]) - n), 1, t)
+        self.assertEqual(topics["intruder/velocity"].message_count, n)
+        v = stamps["intruder/velocity"]
+        self.assertAlmostEqual((n - 1) / (v[-1] - v[0]), 2.0, delta=0.1)
+        # stress grids: recorded, hence computed, one per 2 t0
+        g = stamps["stress_grid"]
+        self.assertGreater(len(g), 20)
+        self.assertAlmostEqual((len(g) - 1) / (g[-1] - g[0]), 0.5, delta=0.05)
+        # the bag's clock covers the run
+        self.assertGreater(clock[-1] - clock[0], 100.0)
+        self.assertEqual(topics["scene"].message_count, 1)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("granular_drag", "rig_launch_cli", LaunchCliTest)

@@ -1,0 +1,101 @@
+#!/usr/bin/python3
+"""pause, step K and resume do what they say (sim time advances by exactly
+K dt on a step), reset keeps time monotonic, the watchdog drops the force."""
+import os
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import TwistStamped
+from std_msgs.msg import Float64
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rig import Collector, Rig, spacings, stamp, wait_until  # noqa: E402
+
+
+class ServicesTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_services")
+        cls.rig = Rig()
+        cls.vel = Collector("intruder/velocity", TwistStamped)
+        cls.force = rospy.Publisher("drag_force", Float64, queue_size=10)
+        wait_until(lambda: cls.force.get_num_connections() > 0, 30, "the rig's drag_force subscriber")
+        cls.rig.wait_sim(1.0)
+        cls.dt = rospy.get_param("/granular_drag/dt")
+
+    def test_1_pause_step_resume(self):
+        ok, p1, _ = self.rig.call("pause")
+        self.assertTrue(ok)
+        self.assertEqual(p1["paused"], "true")
+        t1, n1 = float(p1["sim_time"]), int(p1["step"])
+        time.sleep(1.0)  # 20 t0 of sim time if it were running
+        ok, p2, _ = self.rig.call("pause")
+        self.assertEqual(float(p2["sim_time"]), t1)
+        self.assertEqual(int(p2["step"]), n1)
+        wait_until(lambda: abs(self.rig.sim_time() - t1) < 1e-9, 5, "/clock at the paused time")
+        n_vel = len(self.vel.snapshot())
+
+        for k in (1, 25, 300):
+            rospy.set_param("/granular_drag/step_count", k)
+            ok, s, msg = self.rig.call("step")
+            self.assertTrue(ok, msg)
+            t2, n2 = float(s["sim_time"]), int(s["step"])
+            self.assertEqual(n2 - n1, k)
+            self.assertAlmostEqual(t2 - t1, k * self.dt, delta=1e-9 * max(1.0, t2))
+            # /clock shows the new time, and it stays there (still paused)
+            wait_until(lambda: abs(self.rig.sim_time() - t2) < 1e-9, 5, "/clock after the step")
+            t1, n1 = t2, n2
+        time.sleep(0.5)
+        self.assertAlmostEqual(self.rig.sim_time(), t1, delta=1e-9)
+        # the 326 steps (14.5 t0) published intruder messages at the configured rate
+        self.assertGreaterEqual(len(self.vel.snapshot()) - n_vel, 25)
+
+        ok, r, _ = self.rig.call("resume")
+        self.assertTrue(ok)
+        self.assertEqual(r["paused"], "false")
+        self.assertEqual(float(r["sim_time"]), t1)
+        self.rig.wait_sim(t1 + 5.0, timeout=10)
+        # step is refused while running
+        ok, s, msg = self.rig.call("step")
+        self.assertFalse(ok)
+        self.assertIn("not paused", msg)
+
+    def test_2_reset_keeps_time_monotonic(self):
+        self.rig.wait_sim_advance(2.0)
+        d0 = self.rig.diagnostics()
+        t_before = self.rig.sim_time()
+        rospy.set_param("/granular_drag/reset_seed", 7)
+        ok, r, msg = self.rig.call("reset")
+        self.assertTrue(ok, msg)
+        self.assertEqual(int(r["seed"]), 7)
+        self.assertGreaterEqual(float(r["sim_time"]), t_before)
+        self.rig.wait_sim(float(r["sim_time"]) + 10.0)
+        d1 = self.rig.diagnostics()
+        self.assertEqual(int(d1["resets"]), int(d0["resets"]) + 1)
+        for name, ts in (("/clock", [m.clock.to_sec() for m in self.rig.clock.snapshot()]),
+                         ("intruder/velocity", [stamp(m) for m in self.vel.snapshot()])):
+            self.assertGreater(len(ts), 10)
+            self.assertGreaterEqual(min(spacings(ts)), 0.0, "%s went back in time" % name)
+
+    def test_3_watchdog(self):
+        # command_timeout is 100 t0 (5 s wall at 20x): it tripped long ago on the scene's command
+        d = wait_until(lambda: (lambda d: d["watchdog tripped"] == "True" and d)(self.rig.diagnostics()),
+                       20, "the watchdog to trip")
+        self.assertEqual(float(d["command"]), 0.0)
+        self.assertEqual(d["_level"], 1)  # WARN
+        self.force.publish(Float64(0.002))
+        d = wait_until(lambda: (lambda d: d["watchdog tripped"] == "False" and d)(self.rig.diagnostics()),
+                       10, "a command to re-arm the watchdog")
+        self.assertEqual(float(d["command"]), 0.002)
+        t = float(d["sim time [t0]"])
+        d = wait_until(lambda: (lambda d: d["watchdog tripped"] == "True" and d)(self.rig.diagnostics()),
+                       20, "the watchdog to trip again")
+        self.assertGreaterEqual(float(d["sim time [t0]"]), t + 100.0 - 25.0)
+        self.assertEqual(float(d["command"]), 0.0)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("granular_drag", "rig_services", ServicesTest)

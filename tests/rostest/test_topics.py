@@ -1,0 +1,148 @@
+#!/usr/bin/python3
+"""Every documented topic appears with its type and publishes at its configured
+rate (sim time); the stress grid costs nothing while nobody subscribes."""
+import os
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from std_msgs.msg import String
+import struct
+from visualization_msgs.msg import Marker, MarkerArray
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rig import Collector, Rig, median, spacings, stamp, wait_until  # noqa: E402
+
+from granular_drag.msg import StressGrid, SurfaceStress  # noqa: E402
+
+VELOCITY_RATE = 2.0   # small_scene.yaml output.velocity_rate [1/t0]
+STRESS_RATE = 0.5     # output.stress_rate
+CLOCK_RATE = 10.0     # topics.test clock_rate
+MARKER_RATE = 2.0
+
+
+def parse_tf(buf):
+    """tf2_msgs/TFMessage wire format -> [(frame_id, child_frame_id, (x, y, z))]
+    (python3-tf2-msgs is not needed for this one check)."""
+    out, o = [], 0
+    n, = struct.unpack_from("<I", buf, o); o += 4
+    for _ in range(n):
+        o += 12  # seq, stamp
+        ln, = struct.unpack_from("<I", buf, o); o += 4
+        frame = buf[o:o + ln].decode(); o += ln
+        ln, = struct.unpack_from("<I", buf, o); o += 4
+        child = buf[o:o + ln].decode(); o += ln
+        xyz = struct.unpack_from("<3d", buf, o); o += 7 * 8
+        out.append((frame, child, xyz))
+    return out
+
+
+class TopicsTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_topics")
+        cls.rig = Rig()
+        cls.rig.wait_sim(1.0, timeout=60)
+        cls.dt = rospy.get_param("/granular_drag/dt")
+
+    def test_1_no_stress_work_without_subscribers(self):
+        # nobody (not this test, not rviz, not rosbag) subscribes to stress_grid / surface_stress / stress_markers
+        d0 = self.rig.diagnostics()
+        t0 = float(d0["sim time [t0]"])
+        # 20 t0 of sim time: 40 snapshots and 10 grids if anybody listened
+        self.rig.wait_sim(t0 + 20.0)
+        d1 = self.rig.diagnostics()
+        self.assertGreaterEqual(float(d1["sim time [t0]"]), t0 + 20.0)
+        self.assertEqual(int(d1["stress snapshots"]), 0)
+        self.assertEqual(int(d1["stress messages"]), 0)
+        self.assertEqual(int(d1["marker snapshots"]), 0, "particle markers built with no subscriber")
+
+    def test_2_topics_types_rates(self):
+        topics = {
+            "/intruder/velocity": TwistStamped, "/intruder/pose": PoseStamped,
+            "/intruder/wrench": WrenchStamped, "/stress_grid": StressGrid,
+            "/surface_stress": SurfaceStress, "/particles": MarkerArray,
+            "/stress_markers": Marker, "/scene": String, "/tf": rospy.AnyMsg,
+        }
+        cols = {t: Collector(t, c) for t, c in topics.items()}
+        t_start = self.rig.sim_time()
+        # three stress windows (2 t0 each) plus a margin
+        self.rig.wait_sim(t_start + 30.0)
+        d = self.rig.diagnostics()
+        for c in cols.values():
+            c.close()
+
+        published = dict(rospy.get_published_topics())
+        expected_types = {t: c._type for t, c in topics.items() if c is not rospy.AnyMsg}
+        expected_types.update({"/tf": "tf2_msgs/TFMessage"})
+        expected_types.update({"/clock": "rosgraph_msgs/Clock", "/diagnostics": "diagnostic_msgs/DiagnosticArray"})
+        for t, ty in expected_types.items():
+            self.assertEqual(published.get(t), ty, "topic %s" % t)
+        for t, c in cols.items():
+            self.assertGreater(len(c.snapshot()), 0, "no message on %s" % t)
+
+        # stress work happens now that somebody listens
+        self.assertGreater(int(d["stress snapshots"]), 0)
+        self.assertGreater(int(d["stress messages"]), 0)
+
+        # rates in sim time: the stamps are every round(1/(rate dt)) steps apart
+        def check_rate(name, ts, rate):
+            period = max(1, round(1.0 / (rate * self.dt))) * self.dt
+            self.assertAlmostEqual(period, 1.0 / rate, delta=self.dt / 2 + 1e-12)
+            sp = spacings(ts)
+            self.assertGreater(len(sp), 3, name)
+            self.assertAlmostEqual(median(sp), period, delta=1e-6, msg=name)
+            # no gaps either: the count matches the span
+            span = ts[-1] - ts[0]
+            self.assertAlmostEqual((len(ts) - 1) / span, 1.0 / period, delta=0.05 / period, msg=name)
+
+        vel = [stamp(m) for m in cols["/intruder/velocity"].snapshot()]
+        check_rate("intruder/velocity", vel, VELOCITY_RATE)
+        check_rate("intruder/pose", [stamp(m) for m in cols["/intruder/pose"].snapshot()], VELOCITY_RATE)
+        check_rate("intruder/wrench", [stamp(m) for m in cols["/intruder/wrench"].snapshot()], VELOCITY_RATE)
+        grids = cols["/stress_grid"].snapshot()
+        check_rate("stress_grid", [stamp(m) for m in grids], STRESS_RATE)
+        clk = [m.clock.to_sec() for m in self.rig.clock.snapshot() if m.clock.to_sec() >= t_start]
+        check_rate("/clock", clk, CLOCK_RATE)
+        # markers: at most marker_rate (snapshots are skipped while one is still being sent)
+        mk = [m.markers[0].header.stamp.to_sec() for m in cols["/particles"].snapshot()]
+        self.assertGreater(len(mk), 3)
+        self.assertGreaterEqual(min(spacings(mk)), 1.0 / MARKER_RATE - self.dt)
+
+        # content: a grid of the documented shape; one list marker per size class + walls + intruder
+        g = grids[-1]
+        self.assertEqual(len(g.contact_xx), g.nx * g.ny)
+        self.assertGreater(g.samples, 0)
+        arr = cols["/particles"].last()
+        by_ns = {m.ns: m for m in arr.markers}
+        self.assertEqual(by_ns["grains_small"].type, Marker.SPHERE_LIST)
+        self.assertEqual(by_ns["grains_large"].type, Marker.SPHERE_LIST)
+        self.assertEqual(len(by_ns["grains_small"].points) + len(by_ns["grains_large"].points), 300)
+        self.assertAlmostEqual(by_ns["grains_small"].scale.x, 1.0)
+        self.assertAlmostEqual(by_ns["grains_large"].scale.x, 1.4)
+        self.assertEqual(len(by_ns["grains_small"].colors), len(by_ns["grains_small"].points))
+        self.assertGreater(len(by_ns["walls"].points), 0)
+        self.assertAlmostEqual(by_ns["intruder"].scale.x, 4.0)
+        self.assertLess(len(arr.markers), 10)  # never one marker per grain
+        hm = cols["/stress_markers"].last()
+        self.assertEqual(hm.type, Marker.CUBE_LIST)
+        self.assertEqual(len(hm.points), g.nx * g.ny)
+        tfs = [t for m in cols["/tf"].snapshot() for t in parse_tf(m._buff)]
+        self.assertTrue(any(f == "bed" and c == "intruder" for f, c, _ in tfs))
+        self.assertIn("grains:", cols["/scene"].last().data)
+
+        # diagnostics carry what issue 3 lists, and the rig keeps 20x real time
+        for k in ("real-time factor", "particle-steps per second", "largest overlap now [d]",
+                  "energy residual [kn d^2]", "mode", "command"):
+            self.assertIn(k, d)
+        self.assertEqual(d["mode"], "force")
+        self.assertAlmostEqual(float(d["command"]), 0.001)
+        self.assertAlmostEqual(float(d["real-time factor"]), 20.0, delta=4.0)
+        self.assertGreater(float(d["particle-steps per second"]), 0)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("granular_drag", "rig_topics", TopicsTest)
