@@ -29,7 +29,7 @@ catkin_package(
                  diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros)
 
 # ---------------------------------------------------------------- the engine (no ROS)
-add_library(granular_drag_engine
+add_library(granular_drag_engine STATIC
   src/engine/scene.cpp
   src/engine/state.cpp
   src/engine/neighbors.cpp
@@ -57,12 +57,13 @@ endfunction()
 gd_flags(granular_drag_engine)
 
 # ---------------------------------------------------------------- ROS message conversion + bag writing
-add_library(granular_drag_ros_io src/io/ros_conversions.cpp src/io/observer.cpp src/io/bag_recorder.cpp)
+add_library(granular_drag_ros_io STATIC src/io/ros_conversions.cpp src/io/observer.cpp src/io/bag_recorder.cpp)
 target_include_directories(granular_drag_ros_io PUBLIC include ${catkin_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(granular_drag_ros_io PUBLIC granular_drag_engine ${catkin_LIBRARIES})
 target_compile_options(granular_drag_ros_io PRIVATE ${GD_WARNINGS})
 add_dependencies(granular_drag_ros_io ${PROJECT_NAME}_generate_messages_cpp)
 gd_flags(granular_drag_ros_io)
+set_target_properties(granular_drag_ros_io PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---------------------------------------------------------------- headless tool
 add_executable(granular_drag_sim src/tools/granular_drag_sim.cpp src/tools/progress.cpp)

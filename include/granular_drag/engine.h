@@ -13,7 +13,10 @@
 #pragma once
 
 #include <array>
+#include <stdexcept>
+#include <string>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "granular_drag/contact.h"
@@ -22,6 +25,22 @@
 #include "granular_drag/state.h"
 
 namespace granular_drag {
+
+// The engine watches its own health every step at negligible cost: any
+// non-finite velocity (a NaN or inf anywhere), an overlap above
+// scene.health.max_overlap, or (ledger on) an energy residual above
+// scene.health.max_energy_residual of the work stops the step with this
+// error, which says what happened, when, and which particles.  Further
+// step() calls throw the same error until
+// reset(), so nothing non-finite is ever handed on (the state is left where
+// the failing step stopped, for inspection).
+struct HealthError : std::runtime_error {
+  HealthError(const std::string& what, uint64_t step, double time, std::vector<int> particles)
+      : std::runtime_error(what), step(step), time(time), particles(std::move(particles)) {}
+  uint64_t step;
+  double time;
+  std::vector<int> particles;
+};
 
 // One contact as the stress observables need it.
 struct ContactRecord {
@@ -108,9 +127,17 @@ class Engine {
   // after editing mutableState() so the list and forces are consistent.
   void rebuildAfterEdit();
 
+  // Set when a HealthError stopped the engine; cleared by reset().
+  bool failed() const { return failure_ != nullptr; }
+  const HealthError* failure() const { return failure_.get(); }
+
  private:
   template <bool Friction, bool Ledger, bool Record>
   void computeForces();
+  [[noreturn]] void fail(const std::string& what, std::vector<int> particles);
+  void checkOverlap(double max_ov);
+  void checkFinite(double checksum);
+  void checkEnergy();
   void dispatchForces(bool record);
   void kick();
   void applyDriveConstraint();
@@ -137,6 +164,7 @@ class Engine {
     double fx, fy;
   };
   std::vector<External> external_;
+  std::shared_ptr<HealthError> failure_;
 };
 
 }  // namespace granular_drag

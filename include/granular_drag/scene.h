@@ -80,6 +80,13 @@ struct Scene {
     double velocity = 0.0;  // prescribed v_x in Velocity mode [d/t0]
   } drive;
 
+  // The engine's self-check (engine.h, HealthError).
+  struct Health {
+    double max_overlap = 0.5;          // largest overlap tolerated [d]
+    double max_energy_residual = 0.1;  // |ledger residual| / work tolerated (ledger on)
+    int check_interval = 1000;         // steps between energy checks
+  } health;
+
   struct Packing {
     double max_overlap = 1.0e-4;  // target largest overlap after preparation [d]
     int max_iterations = 200000;  // relaxation iteration budget

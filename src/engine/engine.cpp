@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include "granular_drag/bottom.h"
@@ -64,6 +65,7 @@ void Engine::reset(uint64_t seed) {
   s_.step = st;
   ledger_ = EnergyLedger{};
   max_overlap_seen_ = 0;
+  failure_.reset();
   rebuildAfterEdit();
 }
 
@@ -137,6 +139,8 @@ void Engine::kick() {
   } else {
     applyDriveConstraint();
   }
+  // NaN and inf propagate through a sum: one add per particle checks all.
+  double checksum = s.vx[0] + s.vy[0] + s.w[0];
   for (int i = 1; i < n1; ++i) {
     double vx = s.vx[i] + h * s.fx[i] * s.inv_mass[i];
     double vy = s.vy[i] + h * s.fy[i] * s.inv_mass[i];
@@ -144,8 +148,10 @@ void Engine::kick() {
     s.vx[i] = vx;
     s.vy[i] = vy;
     s.w[i] += h * s.tq[i] * s.inv_inertia[i];
+    checksum += vx + vy + s.w[i];
   }
   if (ledger_on_) ledger_.dissipated_bottom += diss;
+  if (!std::isfinite(checksum)) checkFinite(checksum);
 }
 
 // ---------------------------------------------------------------- forces
@@ -238,6 +244,7 @@ void Engine::computeForces() {
   }
 
   max_overlap_seen_ = std::max(max_overlap_seen_, max_ov);
+  if (max_ov > scene_.health.max_overlap) checkOverlap(max_ov);
   intruder_cfx_ = fx[0];
   intruder_cfy_ = fy[0];
   intruder_ctq_ = tq[0];
@@ -270,7 +277,70 @@ void Engine::dispatchForces(bool record) {
 
 // ---------------------------------------------------------------- step
 
+// ---------------------------------------------------------------- health
+
+void Engine::fail(const std::string& what, std::vector<int> particles) {
+  char when[96];
+  std::snprintf(when, sizeof when, " (step %llu, t = %.6g t0)", static_cast<unsigned long long>(s_.step), s_.time);
+  failure_ = std::make_shared<HealthError>(what + when, s_.step, s_.time, std::move(particles));
+  throw *failure_;
+}
+
+void Engine::checkFinite(double) {
+  std::vector<int> bad;
+  std::string first;
+  for (int i = 0; i < s_.mobileEnd(); ++i) {
+    if (std::isfinite(s_.vx[i]) && std::isfinite(s_.vy[i]) && std::isfinite(s_.w[i]) && std::isfinite(s_.x[i]) &&
+        std::isfinite(s_.y[i]))
+      continue;
+    if (bad.size() < 16) bad.push_back(i);
+  }
+  std::string list;
+  for (int i : bad) list += (list.empty() ? "" : ", ") + std::to_string(i);
+  fail("health: non-finite velocity or position of particle(s) " + list +
+           " (0 is the intruder): the integration blew up; lower dt_fraction or the drive",
+       bad);
+}
+
+void Engine::checkOverlap(double max_ov) {
+  // Find the pair (rare path: only when the bound is crossed).
+  int bi = -1, bj = -1;
+  const State& s = s_;
+  for (int i = 0; i < s.size() && bi < 0; ++i) {
+    for (int k = nl_.start[i]; k < nl_.start[i + 1]; ++k) {
+      const int j = nl_.nbr[k];
+      double dx = wrapDx(s.x[i] - s.x[j], s.Lx), dy = s.y[i] - s.y[j];
+      double cut = s.radius[i] + s.radius[j];
+      if (cut - std::sqrt(dx * dx + dy * dy) >= max_ov) {
+        bi = i;
+        bj = j;
+        break;
+      }
+    }
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "health: overlap %.4g d between particles %d and %d exceeds health.max_overlap = %.4g d "
+                "(0 is the intruder; indices above N are walls): contacts are too soft for this drive or dt is too large",
+                max_ov, bi, bj, scene_.health.max_overlap);
+  fail(buf, {bi, bj});
+}
+
+void Engine::checkEnergy() {
+  const EnergyLedger L = energy();
+  const double scale = std::max(std::fabs(L.work_in), 1e-12);
+  if (std::fabs(L.residual()) / scale > scene_.health.max_energy_residual && std::fabs(L.residual()) > 1e-9) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "health: energy residual %.4g kn d^2 is %.3g of the work done (bound health.max_energy_residual = %.3g): "
+                  "the integration is inaccurate; lower dt_fraction",
+                  L.residual(), std::fabs(L.residual()) / scale, scene_.health.max_energy_residual);
+    fail(buf, {});
+  }
+}
+
 void Engine::step(int n, bool record_last) {
+  if (failure_) throw *failure_;
   State& s = s_;
   const int n1 = s.mobileEnd();
   const double dt = dt_;
@@ -329,6 +399,7 @@ void Engine::step(int n, bool record_last) {
     s.time += dt;
     ++s.step;
     ++profile_.steps;
+    if (ledger_on_ && s.step % static_cast<uint64_t>(scene_.health.check_interval) == 0) checkEnergy();
   }
 }
 

@@ -134,6 +134,9 @@ void Scene::validate() const {
   checkRange("walls.spacing", walls.spacing, 0.0, walls.diameter, true, false);
   checkRange("neighbor.skin", neighbor.skin, 0.0, 2.0, true, false);
   checkRange("drive.velocity", drive.velocity, -10.0, 10.0);
+  checkRange("health.max_overlap", health.max_overlap, 0.0, 2.0, true, false);
+  checkRange("health.max_energy_residual", health.max_energy_residual, 0.0, 10.0, true, false);
+  checkRange("health.check_interval", health.check_interval, 1, 1e9);
   checkRange("packing.max_overlap", packing.max_overlap, 0.0, 1e-2, true, false);
   checkRange("packing.max_iterations", packing.max_iterations, 100, 1e8);
 }

@@ -439,7 +439,21 @@ void DragNode::runSteps(uint64_t n, bool paced) {
     const bool marker_take = marker_due && want_markers_ && !marker_in_flight_;
     const bool pressure = marker_take && p_.marker_color == "pressure";
     const bool obs_contacts = k == until_obs && observer_->wantsContacts(e, *sink_);
-    e.step(static_cast<int>(k), obs_contacts || pressure);
+    try {
+      e.step(static_cast<int>(k), obs_contacts || pressure);
+    } catch (const HealthError& err) {
+      // The engine stopped itself: pause, report ERROR on /diagnostics, keep
+      // serving the interface (reset clears it).  Nothing of this step is
+      // published.
+      ROS_ERROR("%s; the rig is paused (call reset to start afresh)", err.what());
+      paused_ = true;
+      {
+        std::lock_guard<std::mutex> lk(stats_mu_);
+        health_error_ = err.what();
+      }
+      updateStats(wallNow());
+      return;
+    }
     if (pressure) ++pressure_records_;
     n -= k;
     observer_->observe(e, *sink_);
@@ -746,6 +760,10 @@ bool DragNode::onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response&
       engine_->enableLedger(true);
     }
     observer_->restart(*engine_);
+    {
+      std::lock_guard<std::mutex> lk(stats_mu_);
+      health_error_.clear();  // a reset clears a health stop
+    }
     ++resets_;
     last_cmd_time_ = engine_->time();
     pace_wall0_ = wallNow();
@@ -801,7 +819,14 @@ void DragNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& st) {
     std::lock_guard<std::mutex> lk(stats_mu_);
     s = stats_;
   }
-  if (s.watchdog_tripped) {
+  std::string health;
+  {
+    std::lock_guard<std::mutex> lk(stats_mu_);
+    health = health_error_;
+  }
+  if (!health.empty()) {
+    st.summary(diagnostic_msgs::DiagnosticStatus::ERROR, health);
+  } else if (s.watchdog_tripped) {
     st.summary(diagnostic_msgs::DiagnosticStatus::WARN, "command watchdog tripped: drag force 0");
   } else {
     st.summary(diagnostic_msgs::DiagnosticStatus::OK, s.paused ? "paused" : "running");

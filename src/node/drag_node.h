@@ -162,6 +162,7 @@ class DragNode {
 
   std::mutex stats_mu_;
   RigStats stats_;
+  std::string health_error_;  // set when the engine's health guard stopped it (guarded by stats_mu_)
 
   // publish queue
   std::mutex pub_mu_;

@@ -43,7 +43,9 @@ const char* kUsage =
     "  --write-packing P   write the prepared packing (before the run) as text: one line\n"
     "                      per particle: index species diameter mass x y (species 0 small,\n"
     "                      1 large, 2 intruder, 3 wall), with the box in a header\n"
-    "  --list-keys         print every scene key with type, units and range, and exit\n";
+    "  --list-keys         print every scene key with type, units and range, and exit\n"
+    "exit status: 0 done, 2 bad input, 3 cannot write output, 4 the engine's health\n"
+    "guard stopped the run (NaN, overlap or energy bound), 130 interrupted\n";
 
 struct Args {
   std::string scene, bag, summary, packing;
@@ -182,6 +184,7 @@ int main(int argc, char** argv) {
   Progress progress(static_cast<double>(total_steps), "steps", args.quiet);
   const auto run0 = std::chrono::steady_clock::now();
   std::string error;
+  bool health_failure = false;
   try {
     while (!g_stop && e.stepCount() - step0 < total_steps) {
       const uint64_t left = total_steps - (e.stepCount() - step0);
@@ -197,6 +200,10 @@ int main(int argc, char** argv) {
       std::snprintf(extra, sizeof extra, "t=%.0f v=%.4f", e.time(), e.intruder().vx);
       progress.update(static_cast<double>(e.stepCount() - step0), extra);
     }
+  } catch (const HealthError& ex) {
+    // the engine stopped itself; nothing of the failing step was recorded
+    error = ex.what();
+    health_failure = true;
   } catch (const std::exception& ex) {
     error = ex.what();
   }
@@ -256,7 +263,7 @@ int main(int argc, char** argv) {
   if (!args.quiet) std::cerr << j.text();
   if (!error.empty()) {
     std::cerr << "granular_drag_sim: " << error << "\n";
-    return 1;
+    return health_failure ? 4 : 1;
   }
   return g_stop ? 130 : 0;
 }

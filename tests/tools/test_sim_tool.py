@@ -5,6 +5,7 @@ the rig's topics and a complete summary, and SIGINT/SIGTERM leave a bag that
 `rosbag info` and the Python rosbag API read as is, with a summary marked
 interrupted.  GD_SIM names the binary, GD_SOURCE the source tree."""
 import json
+import math
 import os
 import signal
 import subprocess
@@ -103,6 +104,21 @@ class Runs(unittest.TestCase):
             scene = next(b.read_messages(topics=["scene"]))[1].data
             self.assertIn("phi: 0.8", scene)
             self.assertIn("n: 300", scene)
+
+    def test_health_guard_stops_with_clear_error(self):
+        # a violent drag against a tight overlap bound: the guard stops the
+        # run (exit 4), says what and which particles, and the bag is intact
+        r = run(["--scene", SCENE] + SMALL + ["--drag-force", "5", "--set", "health.max_overlap=0.02",
+                 "--time", "500", "--bag", self.bag, "--summary", self.summary, "--quiet"])
+        self.assertEqual(r.returncode, 4, r.stderr)
+        self.assertIn("health: overlap", r.stderr)
+        self.assertIn("between particles", r.stderr)
+        s = load(self.summary)
+        self.assertFalse(s["complete"])
+        self.assertIn("health.max_overlap", s["error"])
+        with rosbag.Bag(self.bag) as b:
+            for _, m, _ in b.read_messages(topics=["intruder/velocity"]):
+                self.assertTrue(all(map(math.isfinite, (m.twist.linear.x, m.twist.linear.y))))
 
     def interrupt(self, sig):
         p = subprocess.Popen([SIM, "--scene", SCENE] + SMALL + ["--time", "1e6", "--bag", self.bag,

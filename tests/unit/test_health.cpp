@@ -1,0 +1,77 @@
+// The engine's health guard: NaN, overlap and energy-balance violations stop
+// the run with a message saying what, when and which particles.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "granular_drag/collision.h"
+#include "granular_drag/engine.h"
+#include "test_util.h"
+
+using namespace granular_drag;
+
+TEST(Health, NonFiniteVelocityStopsAndNamesTheParticle) {
+  Scene sc;
+  sc.grains.n = 300;
+  sc.intruder.diameter = 4;
+  Engine e(sc);
+  e.step(10);
+  e.mutableState().vx[17] = std::numeric_limits<double>::quiet_NaN();
+  try {
+    e.step(5);
+    FAIL() << "no HealthError";
+  } catch (const HealthError& err) {
+    EXPECT_NE(std::string(err.what()).find("non-finite"), std::string::npos) << err.what();
+    EXPECT_NE(std::string(err.what()).find("17"), std::string::npos) << err.what();
+    EXPECT_NE(std::string(err.what()).find("step 10"), std::string::npos) << err.what();
+    ASSERT_FALSE(err.particles.empty());
+    EXPECT_EQ(err.particles[0], 17);
+  }
+  EXPECT_TRUE(e.failed());
+  EXPECT_THROW(e.step(1), HealthError);  // stays stopped
+  e.reset(3);                            // a reset clears it
+  EXPECT_FALSE(e.failed());
+  e.step(10);
+  EXPECT_TRUE(std::isfinite(e.state().vx[17]));
+}
+
+TEST(Health, OverlapAboveBoundStopsAndNamesThePair) {
+  Scene sc;
+  sc.health.max_overlap = 0.05;
+  EXPECT_THROW(
+      {
+        try {
+          simulateBinaryCollision(sc, 1.0, 1.0, 1.0, 0.0);  // fast head-on: overlap ~0.7 d
+        } catch (const HealthError& err) {
+          EXPECT_NE(std::string(err.what()).find("health.max_overlap"), std::string::npos) << err.what();
+          EXPECT_EQ(err.particles.size(), 2u);
+          throw;
+        }
+      },
+      HealthError);
+  // the same impact at a gentle speed passes
+  EXPECT_NO_THROW(simulateBinaryCollision(sc, 1.0, 1.0, 0.02, 0.0));
+}
+
+TEST(Health, EnergyResidualAboveBoundStops) {
+  Scene sc;
+  sc.drag_force = 0.05;
+  sc.health.max_energy_residual = 1e-9;  // far below what any dt achieves
+  sc.health.check_interval = 200;
+  Engine e(sc);
+  e.enableLedger(true);
+  try {
+    e.step(5000);
+    FAIL() << "no HealthError";
+  } catch (const HealthError& err) {
+    EXPECT_NE(std::string(err.what()).find("energy residual"), std::string::npos) << err.what();
+    EXPECT_EQ(err.step % 200, 0u);
+  }
+  // the default bound is not hit by a default run
+  Scene ok;
+  ok.drag_force = 0.05;
+  Engine f(ok);
+  f.enableLedger(true);
+  EXPECT_NO_THROW(f.step(5000));
+}
