@@ -37,6 +37,7 @@ add_library(granular_drag_engine STATIC
   src/engine/engine.cpp
   src/engine/observables.cpp
   src/engine/collision.cpp
+  src/engine/checkpoint.cpp
   src/io/scene_file.cpp
   src/io/summary.cpp)
 

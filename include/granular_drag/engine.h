@@ -83,6 +83,9 @@ class Engine {
   // Validates and derives the scene, prepares the packing from scene.seed.
   explicit Engine(Scene scene);
 
+  // Checkpoint and restart (checkpoint.h) restore the full state through this.
+  friend struct CheckpointIO;
+
   // New packing from `seed`; time keeps running (monotonic), ledgers restart.
   void reset(uint64_t seed);
 
@@ -132,6 +135,9 @@ class Engine {
   const HealthError* failure() const { return failure_.get(); }
 
  private:
+  struct FromState {};
+  Engine(Scene scene, State state, FromState);  // no packing: for CheckpointIO
+  void configureFromScene();
   template <bool Friction, bool Ledger, bool Record>
   void computeForces();
   [[noreturn]] void fail(const std::string& what, std::vector<int> particles);

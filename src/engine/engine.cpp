@@ -45,6 +45,16 @@ double EnergyLedger::relativeResidual() const {
 }
 
 Engine::Engine(Scene scene) : scene_(std::move(scene)) {
+  configureFromScene();
+  preparePacking(scene_, scene_.seed, s_);
+  rebuildAfterEdit();
+}
+
+Engine::Engine(Scene scene, State state, FromState) : scene_(std::move(scene)), s_(std::move(state)) {
+  configureFromScene();
+}
+
+void Engine::configureFromScene() {
   scene_.derive();
   dt_ = scene_.derived.dt;
   cp_ = {scene_.contact.kn, scene_.contact.kt, scene_.derived.eta_n, scene_.derived.eta_t,
@@ -53,8 +63,6 @@ Engine::Engine(Scene scene) : scene_(std::move(scene)) {
   mode_ = scene_.drive.mode;
   drag_force_ = scene_.drag_force;
   drive_velocity_ = scene_.drive.velocity;
-  preparePacking(scene_, scene_.seed, s_);
-  rebuildAfterEdit();
 }
 
 void Engine::reset(uint64_t seed) {
@@ -476,7 +484,17 @@ uint64_t Engine::stateHash() const {
   };
   for (const auto* v : {&s_.x, &s_.y, &s_.vx, &s_.vy, &s_.w})
     mix(v->data(), v->size() * sizeof(double));
-  mix(nl_.history.data(), nl_.history.size() * sizeof(double));
+  // the tangential history of the pairs in contact, with their indices: the
+  // list's other (zero) entries depend on when it was last rebuilt, which
+  // does not change the dynamics (a restarted run rebuilds at another step)
+  for (int i = 0; i < s_.size(); ++i) {
+    for (int k = nl_.start[i]; k < nl_.start[i + 1]; ++k) {
+      if (nl_.history[k] == 0.0) continue;
+      const int32_t ij[2] = {i, nl_.nbr[k]};
+      mix(ij, sizeof ij);
+      mix(&nl_.history[k], sizeof(double));
+    }
+  }
   mix(&s_.time, sizeof(s_.time));
   mix(&s_.intruder_image, sizeof(s_.intruder_image));
   return h;

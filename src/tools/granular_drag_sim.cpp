@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "granular_drag/checkpoint.h"
 #include "granular_drag/collision.h"
 #include "granular_drag/engine.h"
 #include "granular_drag/io/bag_recorder.h"
@@ -39,6 +40,10 @@ const char* kUsage =
     "  --compress          LZ4-compress the bag\n"
     "  --summary PATH      write the JSON summary\n"
     "  --quiet             no progress output\n"
+    "  --checkpoint PATH   save the full state at the end (also when interrupted)\n"
+    "  --checkpoint-every T  and every T of sim time during the run [t0]\n"
+    "  --resume PATH       continue from a checkpoint (its scene; --set may change\n"
+    "                      run.* and output.* keys only); run.time more is simulated\n"
     "  --print-scene       print the resolved scene YAML and exit\n"
     "  --write-packing P   write the prepared packing (before the run) as text: one line\n"
     "                      per particle: index species diameter mass x y (species 0 small,\n"
@@ -48,7 +53,8 @@ const char* kUsage =
     "guard stopped the run (NaN, overlap or energy bound), 130 interrupted\n";
 
 struct Args {
-  std::string scene, bag, summary, packing;
+  std::string scene, bag, summary, packing, checkpoint, resume;
+  double checkpoint_every = 0;
   std::vector<std::string> sets;
   bool quiet = false, print_scene = false, list_keys = false, compress = false;
 };
@@ -69,6 +75,15 @@ Args parse(int argc, char** argv) {
     else if (s == "--bag") a.bag = need(i);
     else if (s == "--summary") a.summary = need(i);
     else if (s == "--write-packing") a.packing = need(i);
+    else if (s == "--checkpoint") a.checkpoint = need(i);
+    else if (s == "--resume") a.resume = need(i);
+    else if (s == "--checkpoint-every") {
+      const std::string v = need(i);
+      char* end = nullptr;
+      a.checkpoint_every = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(a.checkpoint_every > 0))
+        throw SceneError("--checkpoint-every = '" + v + "' is not valid: a sim time > 0 [t0]");
+    }
     else if (s == "--quiet") a.quiet = true;
     else if (s == "--compress") a.compress = true;
     else if (s == "--print-scene") a.print_scene = true;
@@ -108,7 +123,16 @@ int main(int argc, char** argv) {
         std::cout << k.key << "\t" << k.type << "\t" << k.units << "\t" << k.range << "\t" << k.help << "\n";
       return 0;
     }
+    if (!args.resume.empty() && !args.scene.empty())
+      throw SceneError("--resume takes the scene from the checkpoint: drop --scene");
     if (!args.scene.empty()) sf = loadSceneFile(args.scene);
+    if (!args.resume.empty()) {
+      for (const auto& s : args.sets) {
+        const std::string key = s.substr(0, s.find('='));
+        if (key.rfind("run.", 0) != 0 && key.rfind("output.", 0) != 0)
+          throw SceneError("--set " + key + ": a resumed run keeps the checkpoint's physics; only run.* and output.* keys may change");
+      }
+    }
     for (const auto& s : args.sets) applyOverride(sf, s);
     validateSceneFile(sf);
     sf.scene.derive();
@@ -128,13 +152,30 @@ int main(int argc, char** argv) {
   const auto wall0 = std::chrono::steady_clock::now();
   std::unique_ptr<Engine> engine;
   try {
-    if (!args.quiet) std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
-                               << ", seed = " << sf.scene.seed << "\n";
-    engine = std::make_unique<Engine>(sf.scene);
+    if (!args.resume.empty()) {
+      Restored r = loadCheckpoint(args.resume);
+      // physics from the checkpoint, run.* and output.* from it unless --set
+      SceneFile saved = parseSceneYaml(r.scene_yaml, args.resume);
+      for (const auto& s : args.sets) applyOverride(saved, s);
+      validateSceneFile(saved);
+      sf = saved;
+      engine = std::move(r.engine);
+      if (!args.quiet)
+        std::cerr << "resumed from " << args.resume << " at t = " << engine->time() << " t0, step " << engine->stepCount()
+                  << "\n";
+    } else {
+      if (!args.quiet) std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
+                                 << ", seed = " << sf.scene.seed << "\n";
+      engine = std::make_unique<Engine>(sf.scene);
+    }
   } catch (const SceneError& e) {
     std::cerr << "granular_drag_sim: " << e.what() << "\n";
     return 2;
+  } catch (const CheckpointError& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 2;
   }
+  const std::string scene_yaml = dumpSceneYaml(sf);
   Engine& e = *engine;
   const Scene& sc = e.scene();
   if (!args.quiet) {
@@ -171,7 +212,7 @@ int main(int argc, char** argv) {
     bool wantStress() const override { return false; }
   } null_sink;
   try {
-    if (!args.bag.empty()) bag = std::make_unique<BagRecorder>(args.bag, dumpSceneYaml(sf), args.compress);
+    if (!args.bag.empty()) bag = std::make_unique<BagRecorder>(args.bag, scene_yaml, args.compress);
   } catch (const std::exception& ex) {
     std::cerr << "granular_drag_sim: " << ex.what() << "\n";
     return 3;
@@ -194,8 +235,21 @@ int main(int argc, char** argv) {
         k = static_cast<int>(left);
         rec = false;
       }
+      if (args.checkpoint_every > 0) {
+        // stop the chunk at the next checkpoint time
+        const uint64_t every = std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
+        const uint64_t to_ckpt = every - (e.stepCount() - step0) % every;
+        if (static_cast<uint64_t>(k) > to_ckpt) {
+          k = static_cast<int>(to_ckpt);
+          rec = false;
+        }
+      }
       e.step(k, rec);
       obs.observe(e, sink);
+      if (args.checkpoint_every > 0 && !args.checkpoint.empty()) {
+        const uint64_t every = std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
+        if ((e.stepCount() - step0) % every == 0) saveCheckpoint(e, scene_yaml, args.checkpoint);
+      }
       char extra[96];
       std::snprintf(extra, sizeof extra, "t=%.0f v=%.4f", e.time(), e.intruder().vx);
       progress.update(static_cast<double>(e.stepCount() - step0), extra);
@@ -222,6 +276,13 @@ int main(int argc, char** argv) {
     }
   }
 
+  if (!args.checkpoint.empty() && !health_failure) {
+    try {
+      saveCheckpoint(e, scene_yaml, args.checkpoint);
+    } catch (const std::exception& ex) {
+      if (error.empty()) error = ex.what();
+    }
+  }
   const EnergyLedger L = e.energy();
   JsonObject j;
   j.num("mean_speed", st.mean);
@@ -241,6 +302,12 @@ int main(int argc, char** argv) {
   j.num("work_in", L.work_in);
   j.num("intruder_x", e.intruder().x);
   j.num("steps", static_cast<double>(steps));
+  j.num("step_count", static_cast<double>(e.stepCount()));
+  {
+    char hash[32];
+    std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(e.stateHash()));
+    j.str("state_hash", hash);
+  }
   j.num("wall_seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
   j.num("run_seconds", run_seconds);
   j.num("particle_steps_per_second", run_seconds > 0 ? steps * static_cast<double>(sc.grains.n + 1) / run_seconds : 0);

@@ -120,6 +120,39 @@ class Runs(unittest.TestCase):
             for _, m, _ in b.read_messages(topics=["intruder/velocity"]):
                 self.assertTrue(all(map(math.isfinite, (m.twist.linear.x, m.twist.linear.y))))
 
+    def test_checkpoint_resume_is_bit_identical(self):
+        ck = os.path.join(self.dir, "state.ckpt")
+        common = ["--drag-force", "0.05", "--quiet"]
+        # one straight run of T, and the same split in two with a checkpoint
+        T1 = 60.0
+        r = run(["--scene", SCENE] + SMALL + common + ["--time", str(T1), "--checkpoint", ck,
+                 "--summary", self.summary])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        first = load(self.summary)
+        dt, n1 = first["dt"], first["steps"]
+        n_total = 2 * n1
+        r = run(["--resume", ck, "--time", repr((n_total - n1) * dt), "--summary", self.summary, "--quiet"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        resumed = load(self.summary)
+        self.assertEqual(resumed["step_count"], n_total)
+        straight_summary = os.path.join(self.dir, "straight.json")
+        r = run(["--scene", SCENE] + SMALL + common + ["--time", repr(n_total * dt), "--summary", straight_summary])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        straight = load(straight_summary)
+        self.assertEqual(straight["step_count"], n_total)
+        self.assertEqual(resumed["state_hash"], straight["state_hash"])
+        self.assertEqual(resumed["intruder_x"], straight["intruder_x"])
+        # physics cannot change on resume; a damaged checkpoint is refused
+        r = run(["--resume", ck, "--set", "phi=0.7"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("only run.* and output.*", r.stderr)
+        with open(ck, "r+b") as f:
+            f.seek(100)
+            f.write(b"garbage")
+        r = run(["--resume", ck])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("corrupt", r.stderr)
+
     def interrupt(self, sig):
         p = subprocess.Popen([SIM, "--scene", SCENE] + SMALL + ["--time", "1e6", "--bag", self.bag,
                              "--summary", self.summary, "--quiet"], stderr=subprocess.PIPE, text=True)

@@ -1,0 +1,40 @@
+// Checkpoint and restart: the full engine state in one file, so a run can be
+// stopped and resumed and continue bit-identically to one that never stopped
+// (tested by state hash).
+//
+// What is saved: the scene (as the YAML the run was started from, so a
+// resumed run is validated like a new one), every per-particle array (the
+// forces too: the first half kick of the next step uses them), time, step,
+// the intruder's image count, the tangential history of every pair in
+// contact (as (i, j, stretch)), the drive (mode, command, external forces),
+// the energy ledger, the largest overlap seen and the load-cell reading.
+// The neighbour list is rebuilt on load: which non-touching pairs it holds
+// does not change any force (they add nothing), so the dynamics are the
+// same.  No random numbers are drawn after packing, so there is no RNG state.
+//
+// Format: "GDCKPT" + version, then little-endian fields; the reader checks
+// magic, version, sizes and a trailing checksum and names what is wrong.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "granular_drag/engine.h"
+
+namespace granular_drag {
+
+struct CheckpointError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Writes to path.tmp then renames: a checkpoint is never half written.
+void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::string& path);
+
+struct Restored {
+  std::unique_ptr<Engine> engine;
+  std::string scene_yaml;  // as saved
+};
+// Throws CheckpointError (unreadable, wrong format, truncated, corrupt).
+Restored loadCheckpoint(const std::string& path);
+
+}  // namespace granular_drag

@@ -1,0 +1,248 @@
+// Checkpoint and restart (see checkpoint.h).
+#include "granular_drag/checkpoint.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "granular_drag/io/scene_file.h"
+
+namespace granular_drag {
+
+namespace {
+
+constexpr char kMagic[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '1'};
+
+class Writer {
+ public:
+  template <class T>
+  void pod(const T& v) {
+    raw(&v, sizeof v);
+  }
+  void raw(const void* p, size_t n) {
+    const char* c = static_cast<const char*>(p);
+    buf.insert(buf.end(), c, c + n);
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    pod<uint64_t>(v.size());
+    raw(v.data(), v.size() * sizeof(T));
+  }
+  void str(const std::string& s) {
+    pod<uint64_t>(s.size());
+    raw(s.data(), s.size());
+  }
+  std::vector<char> buf;
+};
+
+class Reader {
+ public:
+  Reader(const std::vector<char>& b, const std::string& path) : buf(b), path(path) {}
+  template <class T>
+  T pod() {
+    T v;
+    raw(&v, sizeof v);
+    return v;
+  }
+  void raw(void* p, size_t n) {
+    if (pos + n > buf.size()) throw CheckpointError("checkpoint '" + path + "' is truncated");
+    std::memcpy(p, buf.data() + pos, n);
+    pos += n;
+  }
+  template <class T>
+  void vec(std::vector<T>& v, size_t expect) {
+    const uint64_t n = pod<uint64_t>();
+    if (n != expect) throw CheckpointError("checkpoint '" + path + "' is corrupt (array size)");
+    v.resize(n);
+    raw(v.data(), n * sizeof(T));
+  }
+  std::string str() {
+    const uint64_t n = pod<uint64_t>();
+    if (n > buf.size()) throw CheckpointError("checkpoint '" + path + "' is corrupt (string size)");
+    std::string s(n, '\0');
+    raw(&s[0], n);
+    return s;
+  }
+  const std::vector<char>& buf;
+  std::string path;
+  size_t pos = 0;
+};
+
+uint64_t fnv(const char* p, size_t n) {
+  uint64_t h = 1469598103934665603ull;
+  for (size_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(p[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace
+
+// Friend of Engine: reads and writes its private state.
+struct CheckpointIO {
+  static void write(const Engine& e, Writer& w) {
+    const State& s = e.s_;
+    w.pod<int32_t>(s.n_grains);
+    w.pod<int32_t>(s.n_walls);
+    w.pod(s.Lx);
+    w.pod(s.Ly);
+    w.pod(s.time);
+    w.pod(s.step);
+    w.pod(s.intruder_image);
+    for (const auto* v : {&s.x, &s.y, &s.vx, &s.vy, &s.w, &s.fx, &s.fy, &s.tq, &s.vpx, &s.vpy, &s.wp, &s.radius,
+                          &s.inv_mass, &s.inv_inertia, &s.mass})
+      w.vec(*v);
+    w.vec(s.species);
+    // contact history
+    std::vector<int32_t> pi, pj;
+    std::vector<double> ph;
+    const NeighborList& nl = e.nl_;
+    for (int i = 0; i < s.size(); ++i)
+      for (int k = nl.start[i]; k < nl.start[i + 1]; ++k)
+        if (nl.history[k] != 0.0) {
+          pi.push_back(i);
+          pj.push_back(nl.nbr[k]);
+          ph.push_back(nl.history[k]);
+        }
+    w.vec(pi);
+    w.vec(pj);
+    w.vec(ph);
+    // drive, ledger, observables state
+    w.pod(static_cast<int32_t>(e.mode_));
+    w.pod(e.drag_force_);
+    w.pod(e.drive_velocity_);
+    w.pod<uint64_t>(e.external_.size());
+    for (const auto& x : e.external_) {
+      w.pod<int32_t>(x.i);
+      w.pod(x.fx);
+      w.pod(x.fy);
+    }
+    w.pod<uint8_t>(e.ledger_on_);
+    const EnergyLedger& L = e.ledger_;
+    for (double v : {L.initial, L.work_in, L.dissipated_normal, L.dissipated_tangential, L.dissipated_sliding,
+                     L.dissipated_bottom})
+      w.pod(v);
+    w.pod(e.max_overlap_seen_);
+    w.pod(e.intruder_cfx_);
+    w.pod(e.intruder_cfy_);
+    w.pod(e.intruder_ctq_);
+  }
+
+  static std::unique_ptr<Engine> read(Scene scene, Reader& r) {
+    State s;
+    s.n_grains = r.pod<int32_t>();
+    s.n_walls = r.pod<int32_t>();
+    s.Lx = r.pod<double>();
+    s.Ly = r.pod<double>();
+    s.time = r.pod<double>();
+    s.step = r.pod<uint64_t>();
+    s.intruder_image = r.pod<int64_t>();
+    const size_t n = static_cast<size_t>(1 + s.n_grains + s.n_walls);
+    if (s.n_grains != scene.grains.n) throw CheckpointError("checkpoint '" + r.path + "' does not match its scene");
+    for (auto* v : {&s.x, &s.y, &s.vx, &s.vy, &s.w, &s.fx, &s.fy, &s.tq, &s.vpx, &s.vpy, &s.wp, &s.radius,
+                    &s.inv_mass, &s.inv_inertia, &s.mass})
+      r.vec(*v, n);
+    r.vec(s.species, n);
+    std::unique_ptr<Engine> e(new Engine(std::move(scene), std::move(s), Engine::FromState{}));
+    std::vector<int32_t> pi, pj;
+    std::vector<double> ph;
+    const uint64_t nc = r.pod<uint64_t>();
+    r.pos -= sizeof(uint64_t);
+    r.vec(pi, nc);
+    r.vec(pj, nc);
+    r.vec(ph, nc);
+    e->mode_ = static_cast<DriveMode>(r.pod<int32_t>());
+    e->drag_force_ = r.pod<double>();
+    e->drive_velocity_ = r.pod<double>();
+    const uint64_t next = r.pod<uint64_t>();
+    if (next > n) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (external forces)");
+    for (uint64_t k = 0; k < next; ++k) {
+      Engine::External x;
+      x.i = r.pod<int32_t>();
+      x.fx = r.pod<double>();
+      x.fy = r.pod<double>();
+      e->external_.push_back(x);
+    }
+    e->ledger_on_ = r.pod<uint8_t>() != 0;
+    EnergyLedger& L = e->ledger_;
+    for (double* v : {&L.initial, &L.work_in, &L.dissipated_normal, &L.dissipated_tangential, &L.dissipated_sliding,
+                      &L.dissipated_bottom})
+      *v = r.pod<double>();
+    e->max_overlap_seen_ = r.pod<double>();
+    e->intruder_cfx_ = r.pod<double>();
+    e->intruder_cfy_ = r.pod<double>();
+    e->intruder_ctq_ = r.pod<double>();
+    // Rebuild the list and put the history back on its pairs.
+    const double dmax = std::max({e->scene_.derived.d_small, e->scene_.derived.d_large, e->scene_.walls.diameter});
+    NeighborList& nl = e->nl_;
+    nl.configure(e->scene_.neighbor.skin, dmax, e->s_);
+    nl.update(e->s_, true);
+    for (uint64_t c = 0; c < nc; ++c) {
+      const int i = pi[c];
+      if (i < 0 || static_cast<size_t>(i) >= n) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (pair)");
+      bool found = false;
+      for (int k = nl.start[i]; k < nl.start[i + 1]; ++k)
+        if (nl.nbr[k] == pj[c]) {
+          nl.history[k] = ph[c];
+          found = true;
+          break;
+        }
+      if (!found) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (a contact is not a neighbour)");
+    }
+    return e;
+  }
+};
+
+void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::string& path) {
+  Writer w;
+  w.raw(kMagic, sizeof kMagic);
+  w.str(scene_yaml);
+  CheckpointIO::write(e, w);
+  const uint64_t sum = fnv(w.buf.data(), w.buf.size());
+  w.pod(sum);
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw CheckpointError("cannot write checkpoint '" + tmp + "'");
+    f.write(w.buf.data(), static_cast<std::streamsize>(w.buf.size()));
+    f.flush();
+    if (!f) throw CheckpointError("writing checkpoint '" + tmp + "' failed (disk full?)");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw CheckpointError("cannot rename '" + tmp + "' to '" + path + "'");
+}
+
+Restored loadCheckpoint(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw CheckpointError("checkpoint '" + path + "' cannot be read");
+  std::vector<char> buf((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (buf.size() < sizeof kMagic + 8 || std::memcmp(buf.data(), kMagic, 6) != 0)
+    throw CheckpointError("'" + path + "' is not a granular_drag checkpoint");
+  if (std::memcmp(buf.data(), kMagic, sizeof kMagic) != 0)
+    throw CheckpointError("checkpoint '" + path + "' has an unsupported version");
+  uint64_t sum;
+  std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
+  if (fnv(buf.data(), buf.size() - 8) != sum) throw CheckpointError("checkpoint '" + path + "' is corrupt (checksum)");
+  std::vector<char> body(buf.begin(), buf.end() - 8);
+  Reader r(body, path);
+  char magic[8];
+  r.raw(magic, 8);
+  Restored out;
+  out.scene_yaml = r.str();
+  SceneFile sf;
+  try {
+    sf = parseSceneYaml(out.scene_yaml, path);
+    validateSceneFile(sf);
+  } catch (const SceneError& e) {
+    throw CheckpointError(std::string("checkpoint scene: ") + e.what());
+  }
+  out.engine = CheckpointIO::read(sf.scene, r);
+  if (r.pos != body.size()) throw CheckpointError("checkpoint '" + path + "' is corrupt (trailing data)");
+  return out;
+}
+
+}  // namespace granular_drag

@@ -1,0 +1,90 @@
+// Checkpoint and restart: a resumed run continues bit-identically.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include "granular_drag/checkpoint.h"
+#include "granular_drag/io/scene_file.h"
+
+using namespace granular_drag;
+
+namespace {
+std::string tmpPath(const char* name) { return std::string(::testing::TempDir()) + name; }
+}  // namespace
+
+TEST(Checkpoint, ResumedRunIsBitIdentical) {
+  SceneFile sf;
+  sf.scene.drag_force = 0.05;  // a moving intruder: contacts open and close, lists rebuild
+  Engine a(sf.scene), b(sf.scene);
+  a.enableLedger(true);
+  b.enableLedger(true);
+  a.step(6000);
+  b.step(3000);
+  const std::string path = tmpPath("gd_ckpt.bin");
+  saveCheckpoint(b, dumpSceneYaml(sf), path);
+  Restored r = loadCheckpoint(path);
+  ASSERT_TRUE(r.engine);
+  EXPECT_EQ(r.engine->stateHash(), b.stateHash());
+  r.engine->step(3000);
+  EXPECT_EQ(r.engine->stateHash(), a.stateHash());
+  EXPECT_EQ(r.engine->stepCount(), a.stepCount());
+  EXPECT_DOUBLE_EQ(r.engine->time(), a.time());
+  EXPECT_DOUBLE_EQ(r.engine->energy().residual(), a.energy().residual());
+  EXPECT_DOUBLE_EQ(r.engine->intruder().x, a.intruder().x);
+  std::remove(path.c_str());
+}
+
+TEST(Checkpoint, DriveAndCommandsSurvive) {
+  SceneFile sf;
+  sf.scene.grains.n = 300;
+  sf.scene.intruder.diameter = 4;
+  Engine a(sf.scene);
+  a.setDrive(DriveMode::Velocity, 0.03);
+  a.step(500);
+  const std::string path = tmpPath("gd_ckpt2.bin");
+  saveCheckpoint(a, dumpSceneYaml(sf), path);
+  Restored r = loadCheckpoint(path);
+  EXPECT_EQ(r.engine->driveMode(), DriveMode::Velocity);
+  EXPECT_DOUBLE_EQ(r.engine->driveVelocity(), 0.03);
+  a.step(200);
+  r.engine->step(200);
+  EXPECT_EQ(r.engine->stateHash(), a.stateHash());
+  std::remove(path.c_str());
+}
+
+TEST(Checkpoint, DamagedFilesAreRefusedWithAReason) {
+  SceneFile sf;
+  sf.scene.grains.n = 300;
+  sf.scene.intruder.diameter = 4;
+  Engine a(sf.scene);
+  const std::string path = tmpPath("gd_ckpt3.bin");
+  saveCheckpoint(a, dumpSceneYaml(sf), path);
+  std::string bytes;
+  {
+    std::ifstream f(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  }
+  auto expectError = [&](const std::string& content, const char* what) {
+    {
+      std::ofstream f(path, std::ios::binary | std::ios::trunc);
+      f << content;
+    }
+    try {
+      loadCheckpoint(path);
+      ADD_FAILURE() << "accepted: " << what;
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expectError(bytes.substr(0, bytes.size() / 2), "checksum");
+  std::string flipped = bytes;
+  flipped[bytes.size() / 3] ^= 0x40;
+  expectError(flipped, "checksum");
+  expectError("hello world, not a checkpoint", "not a granular_drag checkpoint");
+  std::string v2 = bytes;
+  v2[7] = '9';
+  expectError(v2, "version");
+  EXPECT_THROW(loadCheckpoint("/nonexistent/ckpt"), CheckpointError);
+  std::remove(path.c_str());
+}
