@@ -43,6 +43,11 @@ add_library(granular_drag_engine STATIC
 
 target_include_directories(granular_drag_engine PUBLIC include ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(granular_drag_engine PUBLIC yaml-cpp)
+# compute.threads: the step on several cores (results bitwise independent of it)
+find_package(OpenMP)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(granular_drag_engine PUBLIC OpenMP::OpenMP_CXX)
+endif()
 target_compile_options(granular_drag_engine PRIVATE ${GD_WARNINGS})
 set_target_properties(granular_drag_engine PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

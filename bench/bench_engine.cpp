@@ -1,11 +1,20 @@
-// Engine throughput on the phi = 0.80 paper scene: particle-steps per second
-// on one core, for several N.  A plain timing harness (no assertions: speed
-// is measured here, never asserted in a test).
+// Engine throughput on the paper scene: particle-steps per second for
+// several N.  A plain timing harness (no assertions: speed is measured here,
+// never asserted in a test).
 //
 //   granular_drag_bench [--n 2000,20000,200000] [--particle-steps 2e8] [--ledger]
+//                       [--threads T] [--sleep] [--sleep-velocity v] [--sleep-time t]
+//                       [--phi p] [--drag-force F] [--dt-fraction f] [--skin s] [--seed k]
+//                       [--time T0 [--transient T1]] [--record-every K [--stress] [--surface]]
 // Each N: prepare the packing (timed apart), run 200 warm-up steps, then
-// enough steps for ~particle-steps particle updates; print one line per N.
+// enough steps for ~particle-steps particle updates (or --time t0 of
+// simulated time); print one line per N.  With --time the line also has the
+// mean intruder speed after --transient (default: half the run), the energy
+// residual per unit work (ledger on) and the mean fraction asleep.
+// --record-every K records the contacts every K steps (the stress
+// observables' input) to measure that cost.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
@@ -13,55 +22,115 @@
 #include <vector>
 
 #include "granular_drag/engine.h"
+#include "granular_drag/collision.h"
+#include "granular_drag/observables.h"
 
 using namespace granular_drag;
 
 int main(int argc, char** argv) {
   std::vector<int> ns = {2000, 20000, 200000};
-  double budget = 2e8;
+  double budget = 2e8, sim_time = 0, transient = -1;
   bool ledger = false;
-  double F = 0.025;
+  Scene base;
+  int record_every = 0;
+  bool stress = false, surface = false;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
-    if (a == "--n" && i + 1 < argc) {
+    auto next = [&]() -> const char* {
+      if (i + 1 >= argc) { std::fprintf(stderr, "%s needs a value\n", a.c_str()); std::exit(2); }
+      return argv[++i];
+    };
+    if (a == "--n") {
       ns.clear();
-      std::stringstream ss(argv[++i]);
+      std::stringstream ss(next());
       std::string tok;
-      while (std::getline(ss, tok, ',')) ns.push_back(std::atoi(tok.c_str()));
-    } else if (a == "--particle-steps" && i + 1 < argc) {
-      budget = std::atof(argv[++i]);
-    } else if (a == "--drag-force" && i + 1 < argc) {
-      F = std::atof(argv[++i]);
-    } else if (a == "--ledger") {
-      ledger = true;
-    } else {
-      std::fprintf(stderr, "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger]\n", argv[0]);
+      while (std::getline(ss, tok, ',')) ns.push_back(static_cast<int>(std::atof(tok.c_str())));
+    } else if (a == "--particle-steps") budget = std::atof(next());
+    else if (a == "--drag-force") base.drag_force = std::atof(next());
+    else if (a == "--ledger") ledger = true;
+    else if (a == "--threads") base.compute.threads = std::atoi(next());
+    else if (a == "--sleep") base.sleep.enabled = true;
+    else if (a == "--sleep-velocity") base.sleep.velocity = std::atof(next());
+    else if (a == "--sleep-time") base.sleep.time = std::atof(next());
+    else if (a == "--phi") base.phi = std::atof(next());
+    else if (a == "--dt-fraction") base.dt_fraction = std::atof(next());
+    else if (a == "--skin") base.neighbor.skin = std::atof(next());
+    else if (a == "--seed") base.seed = std::strtoull(next(), nullptr, 10);
+    else if (a == "--time") sim_time = std::atof(next());
+    else if (a == "--transient") transient = std::atof(next());
+    else if (a == "--record-every") record_every = std::atoi(next());
+    else if (a == "--restitution") {
+      // error of a head-on small-small collision's e_n against the clamped
+      // law's closed form at this dt_fraction (phase-averaged over 8 offsets
+      // is the test's job; one collision here)
+      base.derive();
+      const BinaryCollision c = simulateBinaryCollision(base, 1.0, 1.0, 0.01, 0.0);
+      const double e = restitution(base.contact.kn, base.derived.eta_n, 0.5);
+      std::printf("restitution dt_fraction=%g e_n=%.8f closed=%.8f rel_err=%.3e\n", base.dt_fraction, c.e_n, e,
+                  std::fabs(c.e_n - e) / e);
+      return 0;
+    }
+    else if (a == "--stress") stress = true;    // with --record-every: whole-box grid, cell 1 d, w = 2 d
+    else if (a == "--surface") surface = true;  // with --record-every: sigma_rr(theta), 36 bins
+    else {
+      std::fprintf(stderr, "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
+                   "[--sleep] [--sleep-velocity v] [--sleep-time t] [--phi p] [--dt-fraction f] [--skin s] [--seed k] "
+                   "[--time T0] [--transient T1] [--record-every K]\n", argv[0]);
       return 2;
     }
   }
-  std::printf("# phi=0.80 paper scene, F_drag=%g, one core, ledger %s\n", F, ledger ? "on" : "off");
-  std::printf("%10s %12s %10s %12s %14s %8s %8s %8s %8s\n", "N", "pack_s", "steps", "run_s", "pstep_per_s",
-              "kick_%", "nbr_%", "force_%", "kick2_%");
+  std::printf("# phi=%g, F_drag=%g, dt=t_c*%g, skin=%g, threads %d, sleep %s, ledger %s, seed %llu\n", base.phi,
+              base.drag_force, base.dt_fraction, base.neighbor.skin, base.compute.threads,
+              base.sleep.enabled ? "on" : "off", ledger ? "on" : "off", static_cast<unsigned long long>(base.seed));
+  std::printf("%10s %10s %10s %10s %12s %8s %8s %8s %8s %8s %12s %12s %8s\n", "N", "pack_s", "steps", "run_s",
+              "pstep_per_s", "kick_%", "nbr_%", "force_%", "kick2_%", "rebuilds", "V", "res/work", "asleep");
   for (int n : ns) {
-    Scene sc;
+    Scene sc = base;
     sc.grains.n = n;
-    sc.drag_force = F;
     auto t0 = std::chrono::steady_clock::now();
     Engine e(sc);
     double pack = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     e.enableLedger(ledger);
-    e.step(200);
+    const int warm = sim_time > 0 ? 0 : 200;
+    e.step(warm);
     const StepProfile p0 = e.profile();
-    int steps = std::max(100, static_cast<int>(budget / (n + 1)));
+    long steps = sim_time > 0 ? std::lround(sim_time / e.dt()) : std::max(100L, static_cast<long>(budget / (n + 1)));
+    const long t_start = sim_time > 0 ? std::lround((transient >= 0 ? transient : 0.5 * sim_time) / e.dt()) : steps;
+    double x_start = 0, sleep_sum = 0;
+    long sleep_samples = 0;
+    const long chunk = record_every > 0 ? record_every : 100;
+    StressField field;
+    SurfaceStressAccumulator surf;
+    if (stress) field.reset(StressGridSpec::wholeBox(e.state(), 1.0, 2.0));
+    if (surface) surf.reset(36);
     t0 = std::chrono::steady_clock::now();
-    e.step(steps);
+    for (long k = 0; k < steps;) {
+      if (k == t_start) x_start = e.intruder().x;
+      long m = std::min(chunk, steps - k);
+      if (k < t_start && k + m > t_start) m = t_start - k;
+      e.step(static_cast<int>(m), record_every > 0);
+      k += m;
+      if (stress) field.accumulate(e);
+      if (surface) surf.accumulate(e);
+      if (sc.sleep.enabled) {
+        sleep_sum += e.sleepingCount() / double(n);
+        ++sleep_samples;
+      }
+    }
     double run = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const StepProfile& p = e.profile();
     double tot = p.total() - p0.total();
-    std::printf("%10d %12.2f %10d %12.3f %14.4g %8.1f %8.1f %8.1f %8.1f\n", n, pack, steps, run,
-                steps * double(n + 1) / run, 100 * (p.kick_drift - p0.kick_drift) / tot,
+    double V = sim_time > 0 ? (e.intruder().x - x_start) / ((steps - t_start) * e.dt()) : NAN;
+    double res = NAN;
+    if (ledger) {
+      EnergyLedger L = e.energy();
+      res = L.residual() / std::max(std::fabs(L.work_in), 1e-300);
+    }
+    std::printf("%10d %10.2f %10ld %10.3f %12.4g %8.1f %8.1f %8.1f %8.1f %8d %12.6g %12.4g %8.3f\n", n, pack, steps,
+                run, steps * double(n + 1) / run, 100 * (p.kick_drift - p0.kick_drift) / tot,
                 100 * (p.neighbors - p0.neighbors) / tot, 100 * (p.forces - p0.forces) / tot,
-                100 * (p.kick - p0.kick) / tot);
+                100 * (p.kick - p0.kick) / tot, p.rebuilds - p0.rebuilds, V, res,
+                sleep_samples ? sleep_sum / sleep_samples : 0.0);
     std::fflush(stdout);
   }
   return 0;

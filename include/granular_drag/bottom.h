@@ -11,6 +11,8 @@
 //     step where its speed would cross zero, never reversing (no chatter);
 //   - above the threshold it accelerates at (F - mu_b m g)/m.
 // The kinetic energy removed is returned, so the ledger is exact.
+// With bottom.mass_weighted = false (Eq. 1 as printed: a force mu_b g per
+// grain whatever its mass) the cap is J m_s/m_i instead.
 #pragma once
 
 #include <cmath>

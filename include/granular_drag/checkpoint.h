@@ -5,12 +5,13 @@
 // What is saved: the scene (as the YAML the run was started from, so a
 // resumed run is validated like a new one), every per-particle array (the
 // forces too: the first half kick of the next step uses them), time, step,
-// the intruder's image count, the tangential history of every pair in
-// contact (as (i, j, stretch)), the drive (mode, command, external forces),
-// the energy ledger, the largest overlap seen and the load-cell reading.
-// The neighbour list is rebuilt on load: which non-touching pairs it holds
-// does not change any force (they add nothing), so the dynamics are the
-// same.  No random numbers are drawn after packing, so there is no RNG state.
+// the intruder's image count, the neighbour list as it stands (rows,
+// tangential history, the positions of its last build, so the next rebuild
+// falls on the same step), the per-pair force buffers of the threaded and
+// sleeping kernels, the sleep state, the drive (mode, command, external
+// forces), the energy ledger, the largest overlap seen and the load-cell
+// reading.  No random numbers are drawn after packing, so there is no RNG
+// state.
 //
 // Format: "GDCKPT" + version, then little-endian fields; the reader checks
 // magic, version, sizes and a trailing checksum and names what is wrong.

@@ -59,6 +59,7 @@ struct EnergyLedger {
   double dissipated_tangential = 0;  // tangential dashpot while sticking
   double dissipated_sliding = 0;  // Coulomb sliding between particles
   double dissipated_bottom = 0;   // bottom-plate friction
+  double dissipated_sleep = 0;    // kinetic energy a grain had when it fell asleep (sleep.enabled)
   double residual() const;        // signed, kn d^2
   double relativeResidual() const;  // residual / max(work_in, total dissipated, initial)
 };
@@ -130,6 +131,17 @@ class Engine {
   // after editing mutableState() so the list and forces are consistent.
   void rebuildAfterEdit();
 
+  // Sleeping (scene.sleep): which particles are asleep now (walls always
+  // count as asleep); empty unless sleep.enabled.
+  const std::vector<uint8_t>& asleep() const { return asleep_; }
+  int sleepingCount() const;
+  int threads() const { return nt_; }
+
+  // The energy check of the health guard now (it also runs every
+  // health.check_interval steps): a caller ending a short run calls it so
+  // that no run escapes the check.  Throws HealthError.
+  void checkHealthNow();
+
   // Set when a HealthError stopped the engine; cleared by reset().
   bool failed() const { return failure_ != nullptr; }
   const HealthError* failure() const { return failure_.get(); }
@@ -140,10 +152,18 @@ class Engine {
   void configureFromScene();
   template <bool Friction, bool Ledger, bool Record>
   void computeForces();
+  template <bool Friction, bool Ledger, bool Sleep>
+  void computeForcesBuffered(bool record);
+  bool ensurePairBuffers();  // true when the list was rebuilt since the last call
+  void initSleep();
+  void wakePass();
+  void sleepPass();
+  void setAsleep(int i, bool on);
   [[noreturn]] void fail(const std::string& what, std::vector<int> particles);
   void checkOverlap(double max_ov);
   void checkFinite(double checksum);
   void checkEnergy();
+  double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
   void dispatchForces(bool record);
   void kick();
   void applyDriveConstraint();
@@ -171,6 +191,18 @@ class Engine {
   };
   std::vector<External> external_;
   std::shared_ptr<HealthError> failure_;
+
+  // Multi-core and sleeping (engine.cpp, "The buffered kernel").
+  int nt_ = 1;            // scene.compute.threads
+  bool sleep_on_ = false; // scene.sleep.enabled
+  bool buffered_ = false; // nt_ > 1 || sleep_on_: per-pair force buffer + gather
+  int pairs_for_rebuild_ = -1;  // nl_.rebuilds() the pair buffers belong to
+  std::vector<double> pfx_, pfy_, pft_;      // force on i (row owner) and F_t of pair k
+  std::vector<int32_t> rstart_, rpair_;      // reverse index: pairs k with nbr[k] == j, in row order
+  std::vector<double> blk_;                  // per-block ledger partials (fixed blocks: order-independent)
+  std::vector<uint8_t> asleep_;              // 1: asleep (walls always)
+  std::vector<int32_t> awake_nbrs_;          // awake list neighbours of each particle
+  std::vector<double> calm_time_;            // time each grain has stayed calm [t0]
 };
 
 }  // namespace granular_drag

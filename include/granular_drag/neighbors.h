@@ -26,6 +26,8 @@ namespace granular_drag {
 
 class NeighborList {
  public:
+  friend struct CheckpointIO;  // restores the list exactly (checkpoint.h)
+
   void configure(double skin, double max_small_diameter, const State& s);
   // Rebuild if needed (or always if force); returns true if rebuilt.
   bool update(const State& s, bool force = false);
@@ -36,6 +38,8 @@ class NeighborList {
   std::vector<double> history;  // tangential stretch of pair k [d]; 0 when not in contact
 
   int rebuilds() const { return rebuilds_; }
+  // Threads for the per-step displacement check (the build itself is serial).
+  void setThreads(int n) { threads_ = n; }
   double skin() const { return skin_; }
   void clearHistory();
 
@@ -52,6 +56,7 @@ class NeighborList {
   std::vector<int32_t> old_start_, old_nbr_;
   std::vector<double> old_history_;
   int rebuilds_ = 0;
+  int threads_ = 1;
   bool built_ = false;
 };
 

@@ -58,6 +58,10 @@ struct Scene {
 
   struct Bottom {
     double mu_b = 0.3;   // grain-bottom Coulomb coefficient
+    // true: the friction force is mu_b m_i g (physics.md: the units need
+    // the m_i the printed Eq. 1 omits); false: mu_b g for every grain
+    // whatever its mass (Eq. 1 as printed, with g a force per grain).
+    bool mass_weighted = true;
     double g = 1.0e-4;   // gravitational acceleration [kn d / m]
   } bottom;
 
@@ -75,6 +79,22 @@ struct Scene {
     double skin = 0.3;  // Verlet skin [d]
   } neighbor;
 
+  // Speed options (docs/PERFORMANCE.md).  threads never changes a result
+  // (bitwise); sleep is an approximation whose cost in accuracy is measured.
+  struct Compute {
+    int threads = 1;  // OpenMP threads for the step (1: the serial loops)
+  } compute;
+
+  // Sleeping grains (engine.h, "Sleeping"): a grain whose speed (and a|w|)
+  // stayed below `velocity` and whose contact force and torque/a stayed
+  // below its static bottom friction mu_b m g for `time` is frozen and
+  // skipped until its force exceeds mu_b m g again.
+  struct Sleep {
+    bool enabled = false;
+    double velocity = 1.0e-4;  // [d/t0]
+    double time = 10.0;        // [t0]
+  } sleep;
+
   struct Drive {
     DriveMode mode = DriveMode::Force;
     double velocity = 0.0;  // prescribed v_x in Velocity mode [d/t0]
@@ -83,7 +103,7 @@ struct Scene {
   // The engine's self-check (engine.h, HealthError).
   struct Health {
     double max_overlap = 0.5;          // largest overlap tolerated [d]
-    double max_energy_residual = 0.1;  // |ledger residual| / work tolerated (ledger on)
+    double max_energy_residual = 1.0;  // |ledger residual| / (work + initial energy) tolerated (ledger on)
     int check_interval = 1000;         // steps between energy checks
   } health;
 

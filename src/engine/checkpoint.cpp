@@ -97,20 +97,24 @@ struct CheckpointIO {
                           &s.inv_mass, &s.inv_inertia, &s.mass})
       w.vec(*v);
     w.vec(s.species);
-    // contact history
-    std::vector<int32_t> pi, pj;
-    std::vector<double> ph;
+    // The neighbour list exactly as it is (rows, history, the positions of
+    // the last build that time the next rebuild), and the per-pair force
+    // buffers of the threaded / sleeping kernel, so the resumed run rebuilds
+    // and re-evaluates at the same steps as the original.
     const NeighborList& nl = e.nl_;
-    for (int i = 0; i < s.size(); ++i)
-      for (int k = nl.start[i]; k < nl.start[i + 1]; ++k)
-        if (nl.history[k] != 0.0) {
-          pi.push_back(i);
-          pj.push_back(nl.nbr[k]);
-          ph.push_back(nl.history[k]);
-        }
-    w.vec(pi);
-    w.vec(pj);
-    w.vec(ph);
+    w.vec(nl.start);
+    w.vec(nl.nbr);
+    w.vec(nl.history);
+    w.vec(nl.x_at_build_);
+    w.vec(nl.y_at_build_);
+    w.pod<int32_t>(nl.rebuilds_);
+    const bool buffers = e.buffered_ && e.pairs_for_rebuild_ == nl.rebuilds_ && e.pfx_.size() == nl.nbr.size();
+    w.pod<uint8_t>(buffers);
+    if (buffers) {
+      w.vec(e.pfx_);
+      w.vec(e.pfy_);
+      w.vec(e.pft_);
+    }
     // drive, ledger, observables state
     w.pod(static_cast<int32_t>(e.mode_));
     w.pod(e.drag_force_);
@@ -124,8 +128,11 @@ struct CheckpointIO {
     w.pod<uint8_t>(e.ledger_on_);
     const EnergyLedger& L = e.ledger_;
     for (double v : {L.initial, L.work_in, L.dissipated_normal, L.dissipated_tangential, L.dissipated_sliding,
-                     L.dissipated_bottom})
+                     L.dissipated_bottom, L.dissipated_sleep})
       w.pod(v);
+    // sleeping grains (sleep.enabled): who sleeps and how long each has been calm
+    w.vec(e.asleep_);
+    w.vec(e.calm_time_);
     w.pod(e.max_overlap_seen_);
     w.pod(e.intruder_cfx_);
     w.pod(e.intruder_cfy_);
@@ -148,13 +155,32 @@ struct CheckpointIO {
       r.vec(*v, n);
     r.vec(s.species, n);
     std::unique_ptr<Engine> e(new Engine(std::move(scene), std::move(s), Engine::FromState{}));
-    std::vector<int32_t> pi, pj;
-    std::vector<double> ph;
-    const uint64_t nc = r.pod<uint64_t>();
-    r.pos -= sizeof(uint64_t);
-    r.vec(pi, nc);
-    r.vec(pj, nc);
-    r.vec(ph, nc);
+    NeighborList& nl = e->nl_;
+    {
+      const double dmax = std::max({e->scene_.derived.d_small, e->scene_.derived.d_large, e->scene_.walls.diameter});
+      nl.configure(e->scene_.neighbor.skin, dmax, e->s_);
+      r.vec(nl.start, n + 1);
+      const uint64_t np = r.pod<uint64_t>();
+      r.pos -= sizeof(uint64_t);
+      r.vec(nl.nbr, np);
+      r.vec(nl.history, np);
+      r.vec(nl.x_at_build_, n);
+      r.vec(nl.y_at_build_, n);
+      nl.rebuilds_ = r.pod<int32_t>();
+      nl.built_ = true;
+      if (nl.start[0] != 0 || static_cast<uint64_t>(nl.start[n]) != np)
+        throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour rows)");
+      for (uint64_t k = 0; k < np; ++k)
+        if (nl.nbr[k] < 0 || static_cast<size_t>(nl.nbr[k]) >= n)
+          throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour index)");
+    }
+    const bool buffers = r.pod<uint8_t>() != 0;
+    std::vector<double> pfx, pfy, pft;
+    if (buffers) {
+      r.vec(pfx, nl.nbr.size());
+      r.vec(pfy, nl.nbr.size());
+      r.vec(pft, nl.nbr.size());
+    }
     e->mode_ = static_cast<DriveMode>(r.pod<int32_t>());
     e->drag_force_ = r.pod<double>();
     e->drive_velocity_ = r.pod<double>();
@@ -170,28 +196,37 @@ struct CheckpointIO {
     e->ledger_on_ = r.pod<uint8_t>() != 0;
     EnergyLedger& L = e->ledger_;
     for (double* v : {&L.initial, &L.work_in, &L.dissipated_normal, &L.dissipated_tangential, &L.dissipated_sliding,
-                      &L.dissipated_bottom})
+                      &L.dissipated_bottom, &L.dissipated_sleep})
       *v = r.pod<double>();
+    std::vector<uint8_t> asleep;
+    std::vector<double> calm;
+    const uint64_t na = r.pod<uint64_t>();
+    r.pos -= sizeof(uint64_t);
+    if (na != 0 && na != n) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (sleep state)");
+    r.vec(asleep, na);
+    const uint64_t nct = r.pod<uint64_t>();
+    r.pos -= sizeof(uint64_t);
+    if (nct != 0 && nct != n) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (sleep state)");
+    r.vec(calm, nct);
     e->max_overlap_seen_ = r.pod<double>();
     e->intruder_cfx_ = r.pod<double>();
     e->intruder_cfy_ = r.pod<double>();
     e->intruder_ctq_ = r.pod<double>();
-    // Rebuild the list and put the history back on its pairs.
-    const double dmax = std::max({e->scene_.derived.d_small, e->scene_.derived.d_large, e->scene_.walls.diameter});
-    NeighborList& nl = e->nl_;
-    nl.configure(e->scene_.neighbor.skin, dmax, e->s_);
-    nl.update(e->s_, true);
-    for (uint64_t c = 0; c < nc; ++c) {
-      const int i = pi[c];
-      if (i < 0 || static_cast<size_t>(i) >= n) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (pair)");
-      bool found = false;
-      for (int k = nl.start[i]; k < nl.start[i + 1]; ++k)
-        if (nl.nbr[k] == pj[c]) {
-          nl.history[k] = ph[c];
-          found = true;
-          break;
-        }
-      if (!found) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (a contact is not a neighbour)");
+    e->initSleep();
+    if (e->sleep_on_) {
+      if (asleep.size() != n || calm.size() != n)
+        throw CheckpointError("checkpoint '" + r.path + "' has no sleep state but its scene sleeps");
+      e->asleep_ = asleep;
+      e->calm_time_ = calm;
+    }
+    if (buffers && e->buffered_) {
+      // reverse index and awake counts from the restored list; then the
+      // stored pair forces, as valid for the current list
+      e->pairs_for_rebuild_ = -1;
+      e->ensurePairBuffers();
+      e->pfx_ = pfx;
+      e->pfy_ = pfy;
+      e->pft_ = pft;
     }
     return e;
   }

@@ -30,10 +30,22 @@ bool NeighborList::update(const State& s, bool force) {
     const double lim = 0.25 * skin_ * skin_;
     const int n = s.mobileEnd();
     bool need = false;
-    for (int i = 0; i < n; ++i) {
-      double dx = wrapDx(s.x[i] - x_at_build_[i], s.Lx);
-      double dy = s.y[i] - y_at_build_[i];
-      if (dx * dx + dy * dy > lim) { need = true; break; }
+    if (threads_ > 1) {
+      // no early exit, but every core scans a share; the answer is the same
+      int over = 0;
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : over)
+      for (int i = 0; i < n; ++i) {
+        double dx = wrapDx(s.x[i] - x_at_build_[i], s.Lx);
+        double dy = s.y[i] - y_at_build_[i];
+        over += dx * dx + dy * dy > lim;
+      }
+      need = over > 0;
+    } else {
+      for (int i = 0; i < n; ++i) {
+        double dx = wrapDx(s.x[i] - x_at_build_[i], s.Lx);
+        double dy = s.y[i] - y_at_build_[i];
+        if (dx * dx + dy * dy > lim) { need = true; break; }
+      }
     }
     if (!need) return false;
   }

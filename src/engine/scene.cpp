@@ -110,7 +110,7 @@ double etaFromRestitution(double kn, double e, double m_eff) {
 void Scene::validate() const {
   checkRange("phi", phi, 0.05, 0.84, true, false);
   checkRange("drag_force", drag_force, -10.0, 10.0);
-  checkRange("dt_fraction", dt_fraction, 0.0, 0.25, true, false);
+  checkRange("dt_fraction", dt_fraction, 0.0, 0.1, true, false);  // unstable from 0.14 (docs/STABILITY.md)
   checkRange("grains.n", grains.n, 1, 20000000);
   checkRange("grains.size_ratio", grains.size_ratio, 1.0, 3.0);
   checkRange("grains.small_fraction", grains.small_fraction, 0.0, 1.0);
@@ -119,6 +119,8 @@ void Scene::validate() const {
     checkRange("intruder.mass", intruder.mass, 0.0, 1e9, true, false);
   checkRange("contact.kn", contact.kn, 0.0, 1e6, true, false);
   checkRange("contact.kt", contact.kt, 0.0, 1e6, true, false);
+  // dt is set by kn; a stiffer tangential spring is unstable (docs/STABILITY.md)
+  checkRange("contact.kt", contact.kt, 0.0, 2.0 * contact.kn, true, false);
   if (contact.eta_n >= 0 || !std::isfinite(contact.eta_n)) {
     checkRange("contact.eta_n", contact.eta_n, 0.0, 1e6);
   } else {
@@ -131,9 +133,12 @@ void Scene::validate() const {
   checkRange("bottom.g", bottom.g, 0.0, 1.0);
   checkRange("box.aspect", box.aspect, 0.1, 20.0);
   checkRange("walls.diameter", walls.diameter, 0.2, 5.0);
-  checkRange("walls.spacing", walls.spacing, 0.0, walls.diameter, true, false);
+  checkRange("walls.spacing", walls.spacing, 0.5 * walls.diameter, walls.diameter);
   checkRange("neighbor.skin", neighbor.skin, 0.0, 2.0, true, false);
   checkRange("drive.velocity", drive.velocity, -10.0, 10.0);
+  checkRange("compute.threads", compute.threads, 1, 1024);
+  checkRange("sleep.velocity", sleep.velocity, 0.0, 1.0);
+  checkRange("sleep.time", sleep.time, 0.0, 1e6);
   checkRange("health.max_overlap", health.max_overlap, 0.0, 2.0, true, false);
   checkRange("health.max_energy_residual", health.max_energy_residual, 0.0, 10.0, true, false);
   checkRange("health.check_interval", health.check_interval, 1, 1e9);
@@ -198,10 +203,14 @@ void Scene::derive() {
     g.t_c_min = std::min(g.t_c_min, tc);
   }
   g.dt = dt_fraction * g.t_c_min;
-  // Explicit dashpot stability: dt < m_eff/eta for the lightest pair.
-  if (g.eta_n > 0 && g.dt > 0.5 * m_ss / g.eta_n) {
-    throw SceneError("dt = " + fmt(g.dt) + " exceeds the dashpot stability limit m_eff/(2 eta_n) = " +
-                     fmt(0.5 * m_ss / g.eta_n) + ": lower dt_fraction or contact.eta_n");
+  // Explicit dashpot stability for the lightest pair: measured stable up to
+  // dt = 0.27 m_eff/(2 eta) and unstable from 0.36 (docs/STABILITY.md); the
+  // bound keeps a margin: dt <= 0.15 m_eff / max(eta_n, eta_t).
+  const double eta_max = std::max(g.eta_n, g.eta_t);
+  if (eta_max > 0 && g.dt > 0.15 * m_ss / eta_max) {
+    throw SceneError("dt = " + fmt(g.dt) + " exceeds the dashpot stability limit 0.15 m_eff/max(eta_n, eta_t) = " +
+                     fmt(0.15 * m_ss / eta_max) + ": lower dt_fraction to at most " +
+                     fmt(dt_fraction * 0.15 * m_ss / eta_max / g.dt) + ", or raise contact.e_n / lower contact.eta_t");
   }
 }
 
@@ -224,6 +233,6 @@ std::vector<Scene::PairType> Scene::pairTypes() const {
   return out;
 }
 
-double Scene::stableDtLimit() const { return 0.25 * derived.t_c_min; }
+double Scene::stableDtLimit() const { return 0.1 * derived.t_c_min; }
 
 }  // namespace granular_drag

@@ -31,28 +31,33 @@ const std::vector<Entry>& table() {
       {"phi", T::Double, "-", "(0.05, 0.84]", "area fraction of grains + intruder in the free area", REF(scene.phi)},
       {"drag_force", T::Double, "kn d", "[-10, 10]", "F_drag on the intruder along +x (force mode)", REF(scene.drag_force)},
       {"seed", T::UInt64, "-", "any unsigned 64-bit", "packing seed", REF(scene.seed)},
-      {"dt_fraction", T::Double, "-", "(0, 0.25]", "dt as a fraction of the smallest collision time", REF(scene.dt_fraction)},
+      {"dt_fraction", T::Double, "-", "(0, 0.1]", "dt as a fraction of the smallest collision time", REF(scene.dt_fraction)},
       {"grains.n", T::Int, "-", "[1, 2e7]", "number of mobile grains N", REF(scene.grains.n)},
       {"grains.size_ratio", T::Double, "-", "[1, 3]", "large/small diameter", REF(scene.grains.size_ratio)},
       {"grains.small_fraction", T::Double, "-", "[0, 1]", "number fraction of small grains", REF(scene.grains.small_fraction)},
       {"intruder.diameter", T::Double, "d", "[1, 100]", "intruder diameter D", REF(scene.intruder.diameter)},
       {"intruder.mass", T::AutoDouble, "m", "auto or > 0", "intruder mass M; auto: (D/d)^2 m", REF(scene.intruder.mass)},
       {"contact.kn", T::Double, "kn", "(0, 1e6]", "normal spring", REF(scene.contact.kn)},
-      {"contact.kt", T::Double, "kn", "(0, 1e6]", "tangential spring", REF(scene.contact.kt)},
+      {"contact.kt", T::Double, "kn", "(0, 2 contact.kn]", "tangential spring", REF(scene.contact.kt)},
       {"contact.e_n", T::Double, "-", "(0, 1]", "restitution of a small-small pair (eta_n derived)", REF(scene.contact.e_n)},
       {"contact.eta_n", T::AutoDouble, "sqrt(m kn)", "auto or [0, 1e6]", "normal dashpot; auto: from e_n", REF(scene.contact.eta_n)},
       {"contact.eta_t", T::AutoDouble, "sqrt(m kn)", "auto or [0, 1e6]", "tangential dashpot; auto: eta_n", REF(scene.contact.eta_t)},
       {"contact.mu", T::Double, "-", "[0, 10]", "Coulomb coefficient between particles", REF(scene.contact.mu)},
       {"bottom.mu_b", T::Double, "-", "[0, 10]", "Coulomb coefficient grain-bottom", REF(scene.bottom.mu_b)},
+      {"bottom.mass_weighted", T::Bool, "-", "true, false", "friction mu_b m_i g (true) or mu_b g per grain as Eq. 1 is printed (false)", REF(scene.bottom.mass_weighted)},
       {"bottom.g", T::Double, "kn d/m", "[0, 1]", "gravitational acceleration", REF(scene.bottom.g)},
       {"box.aspect", T::Double, "-", "[0.1, 20]", "Lx/Ly", REF(scene.box.aspect)},
       {"walls.diameter", T::Double, "d", "[0.2, 5]", "wall particle diameter", REF(scene.walls.diameter)},
-      {"walls.spacing", T::Double, "d", "(0, walls.diameter]", "wall particle centre spacing (adjusted to tile Lx)", REF(scene.walls.spacing)},
+      {"walls.spacing", T::Double, "d", "[walls.diameter/2, walls.diameter]", "wall particle centre spacing (adjusted to tile Lx)", REF(scene.walls.spacing)},
       {"neighbor.skin", T::Double, "d", "(0, 2]", "Verlet skin", REF(scene.neighbor.skin)},
+      {"compute.threads", T::Int, "-", "[1, 1024]", "OpenMP threads of the step (results bitwise independent of it)", REF(scene.compute.threads)},
+      {"sleep.enabled", T::Bool, "-", "true, false", "put resting grains to sleep (skipped until pushed)", REF(scene.sleep.enabled)},
+      {"sleep.velocity", T::Double, "d/t0", "[0, 1]", "speed (and a|w|) below which a grain may fall asleep", REF(scene.sleep.velocity)},
+      {"sleep.time", T::Double, "t0", "[0, 1e6]", "time a grain must stay calm before it sleeps", REF(scene.sleep.time)},
       {"drive.mode", T::Mode, "-", "force, velocity, held", "how the intruder is driven", REF(scene.drive.mode)},
       {"drive.velocity", T::Double, "d/t0", "[-10, 10]", "prescribed v_x in velocity mode", REF(scene.drive.velocity)},
       {"health.max_overlap", T::Double, "d", "(0, 2]", "largest overlap before the run stops with an error", REF(scene.health.max_overlap)},
-      {"health.max_energy_residual", T::Double, "-", "(0, 10]", "energy residual / work before the run stops (ledger on)", REF(scene.health.max_energy_residual)},
+      {"health.max_energy_residual", T::Double, "-", "(0, 10]", "energy residual / (work + initial energy) before the run stops (ledger on)", REF(scene.health.max_energy_residual)},
       {"health.check_interval", T::Int, "steps", "[1, 1e9]", "steps between energy-balance checks", REF(scene.health.check_interval)},
       {"packing.max_overlap", T::Double, "d", "(0, 0.01]", "largest overlap accepted after preparation", REF(scene.packing.max_overlap)},
       {"packing.max_iterations", T::Int, "-", "[100, 1e8]", "relaxation budget", REF(scene.packing.max_iterations)},
@@ -173,7 +178,24 @@ std::string valueText(SceneFile& sf, const Entry& e) {
   return o.str();
 }
 
-void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, const std::string& origin) {
+// True if some key of the table lies under the group `prefix` ("grains" for grains.n).
+bool isGroup(const std::string& prefix) {
+  for (const auto& e : table()) {
+    const std::string k = e.key;
+    if (k.size() > prefix.size() && k.compare(0, prefix.size(), prefix) == 0 && k[prefix.size()] == '.') return true;
+  }
+  return false;
+}
+
+// Nesting is bounded by the key table (a map is only descended into when it is
+// a group of known keys), so a recursive alias (`a: &x {b: *x}`, a cycle in
+// yaml-cpp's node graph) or a deep document ends as an unknown key, never as
+// unbounded recursion.  kMaxDepth is a second guard.
+constexpr int kMaxDepth = 16;
+
+void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, const std::string& origin,
+          int depth = 0) {
+  if (depth > kMaxDepth) throw SceneError(origin + ": " + prefix + ": nesting is too deep");
   if (!node.IsMap()) {
     throw SceneError(origin + ": " + (prefix.empty() ? std::string("the document") : prefix) +
                      " must be a mapping of keys");
@@ -188,7 +210,9 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
     const std::string full = prefix.empty() ? k : prefix + "." + k;
     const YAML::Node& v = kv.second;
     if (v.IsMap()) {
-      walk(v, full, sf, origin);
+      if (!isGroup(full))
+        throw SceneError(origin + ": unknown key '" + full + "' (a mapping): valid keys are " + validKeys());
+      walk(v, full, sf, origin, depth + 1);
       continue;
     }
     const Entry* e = find(full);
@@ -262,7 +286,11 @@ SceneFile parseSceneYaml(const std::string& text, const std::string& origin) {
     throw SceneError(origin + ": not valid YAML: " + e.what());
   }
   if (root.IsNull()) return sf;  // empty file: all defaults
-  walk(root, "", sf, origin);
+  try {
+    walk(root, "", sf, origin);
+  } catch (const YAML::Exception& e) {
+    throw SceneError(origin + ": not a valid scene: " + e.what());
+  }
   return sf;
 }
 
@@ -276,7 +304,11 @@ SceneFile loadSceneFile(const std::string& path) {
     throw SceneError(path + ": not valid YAML: " + e.what());
   }
   SceneFile sf;
-  if (!root.IsNull()) walk(root, "", sf, path);
+  try {
+    if (!root.IsNull()) walk(root, "", sf, path);
+  } catch (const YAML::Exception& e) {
+    throw SceneError(path + ": not a valid scene: " + e.what());
+  }
   return sf;
 }
 

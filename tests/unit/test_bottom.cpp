@@ -96,3 +96,26 @@ TEST(Bottom, IntruderFeelsNoBottomFriction) {
   e.step(100);
   EXPECT_DOUBLE_EQ(e.state().vx[0], 0.001);
 }
+
+TEST(Bottom, PerGrainLawDeceleratesHeavyGrainsLess) {
+  // bottom.mass_weighted = false: a force mu_b g on every grain, so a grain
+  // of mass m decelerates at mu_b g / m (Eq. 1 as printed in the paper).
+  const double g = 1e-4, mu_b = 0.3, v0 = 0.005;
+  Scene sc = test::tinyScene(2, g);
+  sc.bottom.mu_b = mu_b;
+  sc.bottom.mass_weighted = false;
+  Engine e(sc);
+  State& s = e.mutableState();
+  test::parkGrains(s, 1, -0.25 * s.Ly);
+  s.x[1] = 0.0;
+  s.y[1] = 0.25 * s.Ly;
+  const double m = 1.96;  // make grain 1 a large one
+  s.mass[1] = m;
+  s.inv_mass[1] = 1.0 / m;
+  s.vx[1] = v0;
+  e.rebuildAfterEdit();
+  const double t_stop = v0 * m / (mu_b * g);
+  while (e.time() < 1.5 * t_stop && s.vx[1] > 0) e.step(1);
+  EXPECT_NEAR(e.time(), t_stop, e.dt());
+  EXPECT_EQ(s.vx[1], 0.0);
+}

@@ -35,6 +35,24 @@ TEST(Checkpoint, ResumedRunIsBitIdentical) {
   std::remove(path.c_str());
 }
 
+TEST(Checkpoint, SleepingBedResumesBitIdentically) {
+  SceneFile sf;
+  sf.scene.drag_force = 0.05;
+  sf.scene.sleep.enabled = true;
+  Engine a(sf.scene), b(sf.scene);
+  a.step(6000);
+  b.step(3000);
+  ASSERT_GT(b.sleepingCount(), 0);
+  const std::string path = tmpPath("gd_ckpt_sleep.bin");
+  saveCheckpoint(b, dumpSceneYaml(sf), path);
+  Restored r = loadCheckpoint(path);
+  EXPECT_EQ(r.engine->sleepingCount(), b.sleepingCount());
+  r.engine->step(3000);
+  EXPECT_EQ(r.engine->stateHash(), a.stateHash());
+  EXPECT_EQ(r.engine->sleepingCount(), a.sleepingCount());
+  std::remove(path.c_str());
+}
+
 TEST(Checkpoint, DriveAndCommandsSurvive) {
   SceneFile sf;
   sf.scene.grains.n = 300;

@@ -54,24 +54,34 @@ TEST(Health, OverlapAboveBoundStopsAndNamesThePair) {
   EXPECT_NO_THROW(simulateBinaryCollision(sc, 1.0, 1.0, 0.02, 0.0));
 }
 
-TEST(Health, EnergyResidualAboveBoundStops) {
+TEST(Health, EnergyFromNowhereStops) {
+  // Energy that appears outside the ledger (here: a grain kicked by hand,
+  // as a blow-up would) trips the energy check at the default bound.
   Scene sc;
   sc.drag_force = 0.05;
-  sc.health.max_energy_residual = 1e-9;  // far below what any dt achieves
   sc.health.check_interval = 200;
   Engine e(sc);
   e.enableLedger(true);
+  e.step(1000);
+  // spin a grain up by hand: 0.5 I w^2 = 0.56 kn d^2 from nowhere (a spin,
+  // so no overlap grows large enough to trip the overlap check first)
+  e.mutableState().w[42] += 3.0 / e.state().radius[42];
   try {
-    e.step(5000);
+    e.step(1000);
     FAIL() << "no HealthError";
   } catch (const HealthError& err) {
     EXPECT_NE(std::string(err.what()).find("energy residual"), std::string::npos) << err.what();
     EXPECT_EQ(err.step % 200, 0u);
   }
-  // the default bound is not hit by a default run
-  Scene ok;
-  ok.drag_force = 0.05;
-  Engine f(ok);
-  f.enableLedger(true);
-  EXPECT_NO_THROW(f.step(5000));
+  // the same runs without the kick pass, also at drag_force = 0 (nothing put
+  // in: round-off must not read as a blow-up) and with a final check
+  for (double F : {0.05, 0.0}) {
+    Scene ok;
+    ok.drag_force = F;
+    ok.health.check_interval = 200;
+    Engine f(ok);
+    f.enableLedger(true);
+    EXPECT_NO_THROW(f.step(3000)) << F;
+    EXPECT_NO_THROW(f.checkHealthNow()) << F;
+  }
 }
