@@ -7,9 +7,16 @@
     roslaunch granular_drag drag.launch drag_force:=0.05 rviz:=true
     roslaunch granular_drag drag.launch rviz:=true headless:=true record:=true bag:=/tmp/run.bag
 
-  The master (roscore started by roslaunch) takes ROS_IP / ROS_HOSTNAME from
-  the environment, not from a launch file: export ROS_HOSTNAME=localhost (or
-  ROS_IP) before roslaunch on a machine whose host name does not resolve.
+  Who may talk to the rig: ROS 1 has no authentication; anyone who reaches
+  the master can command the rig.  The nodes this file starts default to the
+  loopback interface (ROS_IP = 127.0.0.1 unless the caller sets ROS_IP;
+  ROS_HOSTNAME, which takes precedence, is passed through when set).  The
+  master (roscore started by roslaunch) takes ROS_IP / ROS_HOSTNAME from the
+  caller's environment, not from a launch file, so start it on loopback with
+      ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost ROS_MASTER_URI=http://localhost:11311 roslaunch granular_drag drag.launch
+  To open the rig to a trusted network, export ROS_IP=<this host's address on
+  that network> (and unset ROS_HOSTNAME, or set it to a name that resolves
+  there) before roslaunch; see docs/SECURITY_SECTION.md.
   Stop with Ctrl-C (SIGINT) so that rosbag closes the bag.
 -->
 <launch>
@@ -39,6 +46,9 @@
   <!-- headless rviz only: write a screenshot of its display to this PNG after screenshot_delay wall seconds -->
   <arg name="screenshot" default=""/>
   <arg name="screenshot_delay" default="10"/>
+
+  <!-- loopback unless the caller asks for another interface (ROS_IP / ROS_HOSTNAME in the environment) -->
+  <env name="ROS_IP" value="$(optenv ROS_IP 127.0.0.1)"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
 

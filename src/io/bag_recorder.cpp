@@ -1,19 +1,35 @@
 #include "granular_drag/io/bag_recorder.h"
 
 #include <rosbag/exceptions.h>
+#include <sys/resource.h>
+#include <sys/statvfs.h>
 
+#include <cstdio>
 #include <stdexcept>
 
 namespace granular_drag {
 
+namespace {
+std::string dirOf(const std::string& path) {
+  auto slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+std::string mib(uint64_t b) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f MiB", b / 1048576.0);
+  return buf;
+}
+}  // namespace
+
 BagRecorder::BagRecorder(const std::string& path, const std::string& scene_yaml, bool compress)
-    : path_(path) {
+    : bag_(std::make_unique<rosbag::Bag>()), path_(path) {
   try {
-    bag_.open(path, rosbag::bagmode::Write);
+    bag_->open(path, rosbag::bagmode::Write);
   } catch (const rosbag::BagException& e) {
     throw std::runtime_error("cannot open bag '" + path + "' for writing: " + e.what());
   }
-  if (compress) bag_.setCompression(rosbag::compression::LZ4);
+  if (compress) bag_->setCompression(rosbag::compression::LZ4);
   open_ = true;
   write(topics::kScene, simTime(0), toSceneMsg(scene_yaml));
 }
@@ -25,15 +41,52 @@ BagRecorder::~BagRecorder() {
   }
 }
 
+uint64_t BagRecorder::headroom() const {
+  // one chunk (written when it closes) + the index: one 12-byte entry per
+  // message, connection and chunk records; generous factors
+  return 2ull * bag_->getChunkThreshold() + 32ull * messages_ + (256u << 10);
+}
+
+// Throws (after closing the bag) when the room left is below the headroom.
+void BagRecorder::checkRoom() {
+  const uint64_t size = bag_->getSize();
+  uint64_t room = UINT64_MAX;
+  struct statvfs fs;
+  if (statvfs(dirOf(path_).c_str(), &fs) == 0) room = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
+  struct rlimit rl;
+  if (getrlimit(RLIMIT_FSIZE, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY) {
+    const uint64_t lim = static_cast<uint64_t>(rl.rlim_cur);
+    room = std::min(room, lim > size ? lim - size : 0);
+  }
+  if (room < headroom()) {
+    const size_t n = messages_;
+    close();
+    throw std::runtime_error("bag '" + path_ + "': disk full (" + mib(room) + " left for it, " + mib(headroom()) +
+                             " needed to go on and still close it): recording stopped after " + std::to_string(n) +
+                             " messages; the bag is closed and readable");
+  }
+}
+
+void BagRecorder::failWrite(const std::string& why) {
+  const size_t n = messages_;
+  std::string state;
+  try {
+    close();
+    state = "the bag is closed and readable with the first " + std::to_string(n) + " messages";
+  } catch (const std::exception& e) {
+    state = std::string("closing it failed too (") + e.what() + "): run `rosbag reindex " + path_ + "`";
+  }
+  throw std::runtime_error("writing bag '" + path_ + "' failed (disk full?): " + why + "; " + state);
+}
+
 template <class M>
 void BagRecorder::write(const char* topic, const ros::Time& stamp, const M& m) {
   if (!open_) return;
+  checkRoom();
   try {
-    bag_.write(topic, stamp, m);
+    bag_->write(topic, stamp, m);
   } catch (const rosbag::BagException& e) {
-    // e.g. the disk is full: close what was written so it stays readable
-    close();
-    throw std::runtime_error("writing bag '" + path_ + "' failed: " + e.what());
+    failWrite(e.what());
   }
   ++messages_;
 }
@@ -55,7 +108,13 @@ void BagRecorder::stress(const StressGrid& g, const SurfaceStress& s) {
 void BagRecorder::close() {
   if (!open_) return;
   open_ = false;
-  bag_.close();
+  try {
+    bag_->close();
+  } catch (...) {
+    // the Bag's destructor would try again and throw: leak it instead
+    (void)bag_.release();
+    throw;
+  }
 }
 
 }  // namespace granular_drag

@@ -113,7 +113,11 @@ void JsonObject::writeAtomically(const std::string& path) const {
     if (!f) throw std::runtime_error("cannot write summary '" + tmp + "'");
     f << text();
     f.flush();
-    if (!f) throw std::runtime_error("writing summary '" + tmp + "' failed (disk full?)");
+    f.close();
+    if (f.fail()) {
+      std::remove(tmp.c_str());  // no partial summary left behind
+      throw std::runtime_error("writing summary '" + tmp + "' failed (disk full?)");
+    }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0)
     throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "'");

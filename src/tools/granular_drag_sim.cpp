@@ -147,6 +147,7 @@ int main(int argc, char** argv) {
 
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: writes fail (EFBIG) and are reported, not fatal
   ros::Time::init();
 
   const auto wall0 = std::chrono::steady_clock::now();
@@ -225,7 +226,7 @@ int main(int argc, char** argv) {
   Progress progress(static_cast<double>(total_steps), "steps", args.quiet);
   const auto run0 = std::chrono::steady_clock::now();
   std::string error;
-  bool health_failure = false;
+  bool health_failure = false, output_failure = false;
   try {
     while (!g_stop && e.stepCount() - step0 < total_steps) {
       const uint64_t left = total_steps - (e.stepCount() - step0);
@@ -254,12 +255,14 @@ int main(int argc, char** argv) {
       std::snprintf(extra, sizeof extra, "t=%.0f v=%.4f", e.time(), e.intruder().vx);
       progress.update(static_cast<double>(e.stepCount() - step0), extra);
     }
+    e.checkHealthNow();  // the energy check also for runs shorter than health.check_interval
   } catch (const HealthError& ex) {
     // the engine stopped itself; nothing of the failing step was recorded
     error = ex.what();
     health_failure = true;
   } catch (const std::exception& ex) {
-    error = ex.what();
+    error = ex.what();  // writing the bag or a checkpoint failed (e.g. disk full)
+    output_failure = true;
   }
   const double run_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - run0).count();
   const uint64_t steps = e.stepCount() - step0;
@@ -330,7 +333,7 @@ int main(int argc, char** argv) {
   if (!args.quiet) std::cerr << j.text();
   if (!error.empty()) {
     std::cerr << "granular_drag_sim: " << error << "\n";
-    return health_failure ? 4 : 1;
+    return health_failure ? 4 : output_failure ? 3 : 1;
   }
   return g_stop ? 130 : 0;
 }

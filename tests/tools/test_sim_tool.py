@@ -179,5 +179,61 @@ class Runs(unittest.TestCase):
         self.interrupt(signal.SIGTERM)
 
 
+def limited(fsize):
+    """preexec_fn: files the child writes may not grow past `fsize` bytes
+    (RLIMIT_FSIZE), and SIGXFSZ is ignored (inherited through exec), so a
+    write past it fails with EFBIG as on a full disk."""
+    def pre():
+        import resource
+        resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    return pre
+
+
+class DiskFull(unittest.TestCase):
+    """A full disk (simulated with RLIMIT_FSIZE) stops the run with a clear
+    error and keeps what was written readable."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="gd_sim_full_")
+        self.bag = os.path.join(self.dir, "run.bag")
+        self.summary = os.path.join(self.dir, "summary.json")
+
+    def test_full_disk_bag_stops_with_clear_error_and_readable_bag(self):
+        limit = 4000000  # the run would write far more (stress grids every t0); headroom ~1.8 MB
+        r = subprocess.run([SIM, "--scene", SCENE, "--quiet"] + SMALL +
+                           ["--time", "2000", "--set", "output.stress_rate=1", "--bag", self.bag,
+                            "--summary", self.summary],
+                           capture_output=True, text=True, timeout=120, preexec_fn=limited(limit))
+        # stopped with an error (exit 3: cannot write output), not killed by a signal
+        self.assertEqual(r.returncode, 3, r.stderr)
+        self.assertIn("disk full", r.stderr)
+        self.assertIn("closed and readable", r.stderr)
+        self.assertNotIn("terminate called", r.stderr)
+        self.assertLessEqual(os.path.getsize(self.bag), limit)
+        # rosbag info reads it without reindexing; Python rosbag reads every message
+        info = subprocess.run(["rosbag", "info", self.bag], capture_output=True, text=True, timeout=60)
+        self.assertEqual(info.returncode, 0, info.stdout + info.stderr)
+        self.assertNotIn("unindexed", info.stdout + info.stderr)
+        with rosbag.Bag(self.bag) as b:
+            n = b.get_message_count(topic_filters=["intruder/velocity"])
+            self.assertGreater(n, 10)
+            self.assertEqual(n, sum(1 for _ in b.read_messages(topics=["intruder/velocity"])))
+            self.assertGreater(b.get_message_count(topic_filters=["stress_grid"]), 0)
+        s = load(self.summary)
+        self.assertFalse(s["complete"])
+        self.assertIn("disk full", s["error"])
+
+    def test_full_disk_summary_fails_cleanly(self):
+        r = subprocess.run([SIM, "--scene", SCENE, "--quiet"] + SMALL + ["--time", "5", "--summary", self.summary],
+                           capture_output=True, text=True, timeout=120, preexec_fn=limited(300))
+        self.assertEqual(r.returncode, 3, r.stderr)
+        self.assertIn("summary", r.stderr)
+        self.assertIn("disk full", r.stderr)
+        # no partial summary is left behind: neither the file nor its temporary
+        self.assertFalse(os.path.exists(self.summary))
+        self.assertFalse(os.path.exists(self.summary + ".tmp"))
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

@@ -2,10 +2,19 @@
 // observation into a rosbag, stamped in sim time, with the same topics and
 // types the node publishes.  close() (also from the destructor) writes the
 // index, so a run stopped by Ctrl-C leaves a bag `rosbag info` reads as is.
+//
+// Full disk: before each write the recorder checks the room left for the bag
+// (free space of its file system, and RLIMIT_FSIZE).  When less than the
+// headroom for one chunk and the index is left, it stops: the bag is closed
+// (indexed, readable as is) and write() throws std::runtime_error saying so.
+// A write that fails anyway (the disk filled between two checks) is reported
+// the same way, with the bag closed if the index still fits.
 #pragma once
 
 #include <rosbag/bag.h>
 
+#include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -23,6 +32,8 @@ class BagRecorder : public ObservationSink {
   void stress(const StressGrid& g, const SurfaceStress& s) override;
   void close();
   size_t messages() const { return messages_; }
+  // Bytes the recorder keeps free for closing the bag (index, last chunk).
+  uint64_t headroom() const;
 
   // The intruder's v_x series, kept for the summary's steady-state speed.
   std::vector<double> t, vx;
@@ -30,7 +41,11 @@ class BagRecorder : public ObservationSink {
  private:
   template <class M>
   void write(const char* topic, const ros::Time& stamp, const M& m);
-  rosbag::Bag bag_;
+  void checkRoom();
+  [[noreturn]] void failWrite(const std::string& why);
+  // unique_ptr: after a close that failed (no room for the index) the Bag is
+  // released, not destroyed, because its destructor would retry and throw.
+  std::unique_ptr<rosbag::Bag> bag_;
   std::string path_;
   bool open_ = false;
   size_t messages_ = 0;
