@@ -32,6 +32,10 @@ PAPER = dict(yield_force={"0.75": 1.1e-2, "0.80": 1.8e-2}, theta0=1.1, C_over_eq
              sigma_xy_sim_over_airy=1.0, sigma_xx_sim_over_airy=2.0, drop_peak_large=1.0)
 
 
+# coarse-graining width of Eq. 4 in the paper (2 d), used to smooth sigma_rr(theta)
+SURFACE_SMOOTHING_W = 2.0
+
+
 def _entry(value, unc, paper=None, note=None, **extra):
     def clean(x):
         if x is None:
@@ -185,7 +189,12 @@ def analyse_surface(runs, drag, v_min, n_boot, rng):
         if prof is None:
             prof = surface_stress.average_frames(r.data.surface)
         if prof is not None:
-            groups[(_phi_key(r.phi), r.F)].append(prof)
+            # smooth over the angle the paper's 2 d coarse-graining spans at
+            # r = D/2 (w / (D/2) rad): the contact forces on the intruder are
+            # a few dozen spikes, Eq. 4's field at r = D/2 is not
+            theta_p, sig_p = prof[0], prof[1]
+            sm = surface_stress.smooth_periodic(theta_p, sig_p, SURFACE_SMOOTHING_W / (0.5 * r.D))
+            groups[(_phi_key(r.phi), r.F)].append((theta_p, sm) + tuple(prof[2:]))
     points = []
     for (pk, F), profs in sorted(groups.items()):
         theta = profs[0][0]
@@ -195,6 +204,16 @@ def analyse_surface(runs, drag, v_min, n_boot, rng):
         except (RuntimeError, ValueError) as e:
             points.append(dict(phi=pk, F=F, error=str(e)))
             continue
+        # undo the smoothing's widening: a Gaussian of width theta0 smoothed by
+        # a Gaussian kernel of width ws has width sqrt(theta0^2 + ws^2) and
+        # peak C theta0 / sqrt(theta0^2 + ws^2)
+        ws = SURFACE_SMOOTHING_W / 5.0
+        tf = fit["theta0"]
+        if tf > ws:
+            t0 = math.sqrt(tf * tf - ws * ws)
+            fit["C"], fit["C_err"] = fit["C"] * tf / t0, fit["C_err"] * tf / t0
+            fit["theta0_err"] = fit["theta0_err"] * tf / t0
+            fit["theta0"] = t0
         ratio, ratio_err = surface_stress.c_over_eq7(fit["C"], fit["C_err"], fit["theta0"], fit["theta0_err"], F, 10.0)
         points.append(dict(phi=pk, F=F, n_seeds=fit["n_seeds"], theta0=fit["theta0"], theta0_err=fit["theta0_err"],
                            C=fit["C"], C_err=fit["C_err"], C_over_eq7=ratio, C_over_eq7_err=ratio_err,

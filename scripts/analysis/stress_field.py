@@ -168,11 +168,26 @@ def _shift(a, s, axis):
 
 def ensemble_average(avgs: Sequence[FieldAverage]) -> FieldAverage:
     """Mean of several runs' time averages on the same intruder-frame grid."""
+    # Runs of one scene share the grid up to where each intruder started
+    # inside its cell (a sub-cell offset): each run is interpolated linearly
+    # onto the first run's coordinates.  Different shapes or cells are an
+    # error.
+    from scipy import ndimage
     a0 = avgs[0]
+    h = abs(a0.X[0, 1] - a0.X[0, 0]) if a0.X.shape[1] > 1 else 1.0
+    fields = {c: [] for c in ("xx", "xy", "yy")}
     for a in avgs:
-        if a.xx.shape != a0.xx.shape or not np.allclose(a.X, a0.X) or not np.allclose(a.Y, a0.Y):
+        dx, dy = float(a.X[0, 0] - a0.X[0, 0]), float(a.Y[0, 0] - a0.Y[0, 0])
+        same_cells = a.X.shape[1] < 2 or abs(abs(a.X[0, 1] - a.X[0, 0]) - h) < 1e-9
+        if a.xx.shape != a0.xx.shape or not same_cells or abs(dx) > h + 1e-9 or abs(dy) > h + 1e-9:
             raise ValueError("runs have different stress grids")
-    mean = {c: np.nanmean(np.stack([getattr(a, c) for a in avgs]), axis=0) for c in ("xx", "xy", "yy")}
+        for c in fields:
+            f = getattr(a, c)
+            if abs(dx) > 1e-12 or abs(dy) > 1e-12:
+                f = ndimage.shift(f, (dy / h, dx / h), order=1, mode="constant", cval=np.nan)
+            fields[c].append(f)
+    with np.errstate(invalid="ignore"):
+        mean = {c: np.nanmean(np.stack(fields[c]), axis=0) for c in ("xx", "xy", "yy")}
     return FieldAverage(X=a0.X, Y=a0.Y, samples=sum(a.samples for a in avgs), frames=sum(a.frames for a in avgs),
                         **mean)
 

@@ -58,6 +58,22 @@ def average_frames(frames, t_min: float = -math.inf):
     return theta, s
 
 
+def smooth_periodic(theta, sigma, width: float):
+    """Periodic Gaussian smoothing of a binned profile, exp(-(dtheta/width)^2)
+    normalised per bin: the angular counterpart of the paper's 2 d
+    coarse-graining (width = w / (D/2)).  A Gaussian of width theta0 comes out
+    with width sqrt(theta0^2 + width^2); the integral is kept."""
+    theta = np.asarray(theta, float)
+    sigma = np.asarray(sigma, float)
+    if width <= 0:
+        return sigma.copy()
+    d = theta[:, None] - theta[None, :]
+    d = (d + math.pi) % (2 * math.pi) - math.pi
+    k = np.exp(-(d / width) ** 2)
+    k /= k.sum(axis=1, keepdims=True)
+    return k @ sigma
+
+
 def fit_gaussian(theta, sigma, sigma_err: Optional[Sequence[float]] = None):
     """Fit Eq. 5.  Returns dict C, theta0, C_err, theta0_err (from the covariance;
     with sigma_err None the residual scatter sets the scale)."""
@@ -76,7 +92,7 @@ def fit_gaussian(theta, sigma, sigma_err: Optional[Sequence[float]] = None):
     t0 = float(above.max() / math.sqrt(math.log(2.0))) if above.size and above.max() > 0 else 1.0
     p, cov = curve_fit(gaussian, theta, sigma, p0=(C0, max(t0, 0.1)), sigma=err,
                        absolute_sigma=err is not None,
-                       bounds=([-np.inf, 1e-3], [np.inf, 20.0]), maxfev=20000)
+                       bounds=([-np.inf, 1e-3], [np.inf, math.pi]), maxfev=20000)
     perr = np.sqrt(np.diag(cov)) if np.all(np.isfinite(cov)) else (math.nan, math.nan)
     return dict(C=float(p[0]), theta0=float(abs(p[1])), C_err=float(perr[0]), theta0_err=float(perr[1]))
 

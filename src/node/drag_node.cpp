@@ -1,5 +1,7 @@
 #include "drag_node.h"
 
+#include "granular_drag/checkpoint.h"
+
 #include <geometry_msgs/TransformStamped.h>
 #include <rosgraph_msgs/Clock.h>
 #include <visualization_msgs/Marker.h>
@@ -294,13 +296,32 @@ bool DragNode::init() {
   }
 
   if (!readScene(sf_)) return false;
+  pnh_.param("checkpoint_path", checkpoint_path_, std::string("granular_drag.ckpt"));
+  std::string resume_from;
+  pnh_.param("resume_from", resume_from, std::string());
   try {
     const double t0 = wallNow();
-    engine_ = std::make_unique<Engine>(sf_.scene);
-    ROS_INFO("packing of %d grains ready in %.2f s (phi %.4f, dt %.6g t0)", engine_->state().n_grains,
-             wallNow() - t0, engine_->achievedPhi(), engine_->dt());
+    if (!resume_from.empty()) {
+      // The checkpoint's scene replaces ~scene (its physics); run/output
+      // settings of ~scene stay.
+      Restored r = loadCheckpoint(resume_from);
+      SceneFile saved = parseSceneYaml(r.scene_yaml, resume_from);
+      saved.run = sf_.run;
+      validateSceneFile(saved);
+      sf_ = saved;
+      engine_ = std::move(r.engine);
+      ROS_INFO("resumed from checkpoint %s at sim time %.6g (step %llu)", resume_from.c_str(), engine_->time(),
+               static_cast<unsigned long long>(engine_->stepCount()));
+    } else {
+      engine_ = std::make_unique<Engine>(sf_.scene);
+      ROS_INFO("packing of %d grains ready in %.2f s (phi %.4f, dt %.6g t0)", engine_->state().n_grains,
+               wallNow() - t0, engine_->achievedPhi(), engine_->dt());
+    }
   } catch (const SceneError& e) {
     ROS_FATAL("invalid scene: %s", e.what());
+    return false;
+  } catch (const CheckpointError& e) {
+    ROS_FATAL("invalid parameter ~resume_from = '%s': %s", resume_from.c_str(), e.what());
     return false;
   }
   engine_->enableLedger(sf_.run.ledger);
@@ -347,6 +368,7 @@ void DragNode::advertise() {
   srv_resume_ = nh_.advertiseService("resume", &DragNode::onResume, this);
   srv_reset_ = nh_.advertiseService("reset", &DragNode::onReset, this);
   srv_step_ = nh_.advertiseService("step", &DragNode::onStep, this);
+  srv_save_ = nh_.advertiseService("save_checkpoint", &DragNode::onSaveCheckpoint, this);
 
   updater_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
   updater_->setHardwareID("granular_drag");
@@ -739,6 +761,28 @@ bool DragNode::onResume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response
     return info(*engine_, false);
   });
   res.success = true;
+  return true;
+}
+
+// Saves the full state between two steps (the sim thread runs it), to
+// ~checkpoint_path (read at each call); resume with ~resume_from.
+bool DragNode::onSaveCheckpoint(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  std::string path = checkpoint_path_;
+  pnh_.getParam("checkpoint_path", path);
+  bool ok = true;
+  res.message = runOnSim([this, path, &ok] {
+    try {
+      saveCheckpoint(*engine_, scene_yaml_, path);
+    } catch (const std::exception& e) {
+      ok = false;
+      return std::string("checkpoint failed: ") + e.what();
+    }
+    char buf[64];
+    std::snprintf(buf, sizeof buf, " at sim time %.9g (step %llu)", engine_->time(),
+                  static_cast<unsigned long long>(engine_->stepCount()));
+    return "saved " + path + buf;
+  });
+  res.success = ok;
   return true;
 }
 

@@ -109,6 +109,7 @@ class DragNode {
   bool onResume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool onStep(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool onSaveCheckpoint(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   void pollSubscribers(const ros::WallTimerEvent&);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& st);
   // Runs `fn` on the sim thread between steps and waits for it.
@@ -125,7 +126,8 @@ class DragNode {
   ros::Publisher pub_vel_, pub_pose_, pub_wrench_, pub_grid_, pub_surface_, pub_scene_;
   ros::Publisher pub_particles_, pub_stress_markers_, pub_clock_;
   ros::Subscriber sub_force_, sub_velocity_;
-  ros::ServiceServer srv_pause_, srv_resume_, srv_reset_, srv_step_;
+  ros::ServiceServer srv_pause_, srv_resume_, srv_reset_, srv_step_, srv_save_;
+  std::string checkpoint_path_;
   ros::WallTimer poll_timer_, diag_timer_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;

@@ -143,3 +143,25 @@ class TestGridAveraging(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class TestEnsembleOffsets(unittest.TestCase):
+    def test_sub_cell_offsets_are_interpolated(self):
+        # two runs whose grids are the same lattice shifted by 0.3 and -0.4
+        # cells; a linear field must come back exact on the first run's grid
+        h = 1.0
+        xs, ys = np.arange(20) * h, np.arange(10) * h
+        X, Y = np.meshgrid(xs, ys)
+        lin = lambda x, y: 2.0 * x - 0.5 * y + 1.0  # noqa: E731
+        avgs = []
+        for off in ((0.0, 0.0), (0.3, -0.4)):
+            Xa, Ya = X + off[0], Y + off[1]
+            avgs.append(sf.FieldAverage(X=Xa, Y=Ya, xx=lin(Xa, Ya), xy=lin(Xa, Ya), yy=lin(Xa, Ya), samples=1, frames=1))
+        m = sf.ensemble_average(avgs)
+        inner = np.isfinite(m.xx)
+        inner[:, :2] = inner[:, -2:] = False
+        inner[:2, :] = inner[-2:, :] = False
+        np.testing.assert_allclose(m.xx[inner], lin(X, Y)[inner], atol=1e-9)
+        bad = sf.FieldAverage(X=X[:, :5], Y=Y[:, :5], xx=X[:, :5], xy=X[:, :5], yy=X[:, :5], samples=1, frames=1)
+        with self.assertRaises(ValueError):
+            sf.ensemble_average([avgs[0], bad])

@@ -1,0 +1,92 @@
+#!/usr/bin/python3
+"""Render docs/validation/results.json as the side-by-side table of
+docs/VALIDATION.md: for every quantity the paper's value, ours with its
+uncertainty, the difference, and whether they agree within the uncertainty
+(|ours - paper| <= 2 u).  The table replaces the text between the markers
+<!-- results:NAME:begin --> and <!-- results:NAME:end --> of the target file.
+
+    scripts/analysis/validation_table.py docs/validation/results.json \
+        --doc docs/VALIDATION.md --name reduced
+"""
+import argparse
+import json
+import math
+import re
+import sys
+
+ROWS = [
+    ("yield_force/0.75", "yield force F_Y at phi = 0.75 [kn d]"),
+    ("yield_force/0.80", "yield force F_Y at phi = 0.80 [kn d]"),
+    ("theta0", "theta0 of the Gaussian sigma_rr (Eq. 5)"),
+    ("C_over_eq7", "C / C(Eq. 7), below yield"),
+    ("sigma_xy_sim_over_airy", "sigma_xy sim / Airy (Eq. 11), D/2+2d < r < D/2+8d"),
+    ("sigma_xx_sim_over_airy", "sigma_xx sim / Airy (Eq. 11), same annulus"),
+    ("dyn_coeff_over_eq3/0.75", "V^2 coefficient / Eq. 3 at phi = 0.75"),
+    ("dyn_coeff_over_eq3/0.80", "V^2 coefficient / Eq. 3 at phi = 0.80"),
+    ("drop_peak_large", "larger peak of ((D/d)^2+1) dV/V"),
+]
+
+
+def fmt(x):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return "%.3g" % x
+
+
+def lookup(res, key):
+    node = res
+    for part in key.split("/"):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def table(res):
+    out = ["| quantity | paper | ours | ours - paper | agrees (2 sigma) |", "|---|---|---|---|---|"]
+    for key, label in ROWS:
+        e = lookup(res, key)
+        if not isinstance(e, dict):
+            out.append("| %s | - | not computed | - | - |" % label)
+            continue
+        v, u, p = e.get("value"), e.get("uncertainty"), e.get("paper")
+        if v is None:
+            note = e.get("note", "not available")
+            out.append("| %s | %s | n/a (%s) | - | - |" % (label, fmt(p), note))
+            continue
+        ours = "%s +- %s" % (fmt(v), fmt(u)) if u is not None else fmt(v)
+        if p is None:
+            out.append("| %s | (not given) | %s | - | - |" % (label, ours))
+            continue
+        diff = v - p
+        agree = "yes" if (u is not None and abs(diff) <= 2 * u) else "no"
+        out.append("| %s | %s | %s | %s | %s |" % (label, fmt(p), ours, fmt(diff), agree))
+    return "\n".join(out)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("results")
+    ap.add_argument("--doc", help="markdown file to update in place (else print)")
+    ap.add_argument("--name", default="main", help="marker name")
+    a = ap.parse_args()
+    with open(a.results) as f:
+        res = json.load(f)
+    t = table(res)
+    if not a.doc:
+        print(t)
+        return 0
+    with open(a.doc) as f:
+        doc = f.read()
+    begin, end = "<!-- results:%s:begin -->" % a.name, "<!-- results:%s:end -->" % a.name
+    pat = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
+    if not pat.search(doc):
+        sys.exit("%s has no %s ... %s markers" % (a.doc, begin, end))
+    doc = pat.sub(lambda m: begin + "\n" + t + "\n" + end, doc)
+    with open(a.doc, "w") as f:
+        f.write(doc)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

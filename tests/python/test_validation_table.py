@@ -1,0 +1,41 @@
+import os
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts", "analysis"))
+import validation_table  # noqa: E402
+
+
+class ValidationTable(unittest.TestCase):
+    def test_rows_compare_within_two_sigma(self):
+        res = {"theta0": {"value": 1.15, "uncertainty": 0.03, "paper": 1.1},
+               "C_over_eq7": {"value": 1.5, "uncertainty": 0.1, "paper": 1.0},
+               "yield_force": {"0.75": {"value": None, "uncertainty": None, "paper": 0.011, "note": "all moving"}}}
+        t = validation_table.table(res)
+        theta = [l for l in t.splitlines() if l.startswith("| theta0")][0]
+        self.assertTrue(theta.endswith("| yes |"), theta)
+        c = [l for l in t.splitlines() if l.startswith("| C /")][0]
+        self.assertTrue(c.endswith("| no |"), c)
+        self.assertIn("n/a (all moving)", t)
+        self.assertIn("not computed", t)  # a key the results lack
+
+    def test_splices_between_markers(self):
+        with tempfile.NamedTemporaryFile("w", suffix=".md", delete=False) as f:
+            f.write("head\n<!-- results:x:begin -->\nold\n<!-- results:x:end -->\ntail\n")
+        res_path = f.name + ".json"
+        with open(res_path, "w") as g:
+            g.write('{"theta0": {"value": 1.0, "uncertainty": 0.1, "paper": 1.1}}')
+        sys.argv = ["validation_table.py", res_path, "--doc", f.name, "--name", "x"]
+        validation_table.main()
+        with open(f.name) as g:
+            doc = g.read()
+        self.assertNotIn("old", doc)
+        self.assertIn("| theta0", doc)
+        self.assertTrue(doc.startswith("head\n") and doc.endswith("tail\n"))
+        os.unlink(f.name)
+        os.unlink(res_path)
+
+
+if __name__ == "__main__":
+    unittest.main()
