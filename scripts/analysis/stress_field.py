@@ -168,9 +168,10 @@ def _shift(a, s, axis):
 
 def ensemble_average(avgs: Sequence[FieldAverage]) -> FieldAverage:
     """Mean of several runs' time averages on the same intruder-frame grid."""
-    # Runs of one scene share the grid up to where each intruder started
-    # inside its cell (a sub-cell offset): each run is interpolated linearly
-    # onto the first run's coordinates.  Different shapes or cells are an
+    # Runs of one scene share the grid up to where each intruder sat (a
+    # sub-cell offset in x, any offset in y): each run is interpolated
+    # linearly onto the first run's coordinates (cells with no data become
+    # NaN and are left out of the mean).  Different shapes or cells are an
     # error.
     from scipy import ndimage
     a0 = avgs[0]
@@ -179,7 +180,12 @@ def ensemble_average(avgs: Sequence[FieldAverage]) -> FieldAverage:
     for a in avgs:
         dx, dy = float(a.X[0, 0] - a0.X[0, 0]), float(a.Y[0, 0] - a0.Y[0, 0])
         same_cells = a.X.shape[1] < 2 or abs(abs(a.X[0, 1] - a.X[0, 0]) - h) < 1e-9
-        if a.xx.shape != a0.xx.shape or not same_cells or abs(dx) > h + 1e-9 or abs(dy) > h + 1e-9:
+        ny_, nx_ = a0.xx.shape
+        # x offsets are below a cell (each run is centred on its intruder);
+        # y offsets are where the intruder sat across the bed: any shift that
+        # keeps most of the grid overlapping is interpolated
+        if (a.xx.shape != a0.xx.shape or not same_cells or abs(dx) > 0.25 * nx_ * h
+                or abs(dy) > 0.25 * ny_ * h):
             raise ValueError("runs have different stress grids")
         for c in fields:
             f = getattr(a, c)
