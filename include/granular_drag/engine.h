@@ -163,6 +163,7 @@ class Engine {
   void checkOverlap(double max_ov);
   void checkFinite(double checksum);
   void checkEnergy();
+  void finishForces(double max_ov);  // overlap guard, load cell, drive, external forces
   double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
   void dispatchForces(bool record);
   void kick();

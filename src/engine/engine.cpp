@@ -210,6 +210,67 @@ void Engine::kick() {
 
 // ---------------------------------------------------------------- forces
 
+namespace {
+
+// One pair in contact (r2 < cut^2): unit normal, overlap, relative normal
+// and slip velocities, and the contact law (contact.h).  The serial and the
+// buffered kernels both call this, so every pair is evaluated with the same
+// operations in the same order (bitwise the same forces).
+struct PairEval {
+  double nx, ny, delta, v_t, xi_old, Fx, Fy;
+  PairForce pf;
+};
+
+template <bool Friction>
+inline PairEval evaluatePair(const ContactParams& c, double dt, double dx, double dy, double r2, double cut,
+                             double dvx, double dvy, double ai, double aj, double wi, double wj, double xi_old) {
+  PairEval e;
+  const double r = std::sqrt(r2);
+  const double inv_r = 1.0 / r;
+  e.nx = dx * inv_r;
+  e.ny = dy * inv_r;
+  e.delta = cut - r;
+  const double v_n = dvx * e.nx + dvy * e.ny;
+  // t = (-ny, nx); slip of i's contact point relative to j's
+  e.v_t = -dvx * e.ny + dvy * e.nx - (ai * wi + aj * wj);
+  e.xi_old = xi_old;
+  e.pf = contactForce<Friction>(c, e.delta, v_n, e.v_t, xi_old, dt);
+  e.Fx = e.pf.fn * e.nx - e.pf.ft * e.ny;
+  e.Fy = e.pf.fn * e.ny + e.pf.ft * e.nx;
+  return e;
+}
+
+// The ledger's share of one pair: the normal dashpot, and the tangential
+// energy lost this step (work taken from the motion minus what the spring
+// stored), booked as sliding or as tangential dashpot.
+template <bool Friction>
+inline void ledgerPair(const ContactParams& c, double dt, const PairEval& e, double& d_n, double& d_t, double& d_s) {
+  d_n += e.pf.p_n * dt;
+  if constexpr (Friction) {
+    const double lost = -e.pf.ft * e.v_t * dt - 0.5 * c.kt * (e.pf.xi * e.pf.xi - e.xi_old * e.xi_old);
+    if (e.pf.sliding) d_s += lost;
+    else d_t += lost;
+  }
+}
+
+}  // namespace
+
+// After either kernel: overlap bookkeeping and guard, the load cell, drive
+// and external forces.
+void Engine::finishForces(double max_ov) {
+  State& s = s_;
+  max_overlap_seen_ = std::max(max_overlap_seen_, max_ov);
+  if (max_ov > scene_.health.max_overlap) checkOverlap(max_ov);
+  intruder_cfx_ = s.fx[0];
+  intruder_cfy_ = s.fy[0];
+  intruder_ctq_ = s.tq[0];
+  if (mode_ == DriveMode::Force) s.fx[0] += drag_force_;
+  for (const External& ex : external_) {
+    s.fx[ex.i] += ex.fx;
+    s.fy[ex.i] += ex.fy;
+  }
+}
+
 template <bool Friction, bool Ledger, bool Record>
 void Engine::computeForces() {
   State& s = s_;
@@ -254,43 +315,24 @@ void Engine::computeForces() {
         }
         continue;
       }
-      const double r = std::sqrt(r2);
-      const double inv_r = 1.0 / r;
-      const double nx = dx * inv_r, ny = dy * inv_r;
-      const double delta = cut - r;
-      max_ov = std::max(max_ov, delta);
-      const double dvx = vxi - vx[j], dvy = vyi - vy[j];
-      const double v_n = dvx * nx + dvy * ny;
-      // t = (-ny, nx); slip of i's contact point relative to j's
-      const double v_t = -dvx * ny + dvy * nx - (ai * wi + aj * w[j]);
-      const double xi_old = Friction ? hist[k] : 0.0;
-      const PairForce pf = contactForce<Friction>(c, delta, v_n, v_t, xi_old, dt);
-      const double Fx = pf.fn * nx - pf.ft * ny;
-      const double Fy = pf.fn * ny + pf.ft * nx;
-      fxi += Fx;
-      fyi += Fy;
-      fx[j] -= Fx;
-      fy[j] -= Fy;
+      const PairEval e = evaluatePair<Friction>(c, dt, dx, dy, r2, cut, vxi - vx[j], vyi - vy[j], ai, aj, wi, w[j],
+                                                Friction ? hist[k] : 0.0);
+      max_ov = std::max(max_ov, e.delta);
+      fxi += e.Fx;
+      fyi += e.Fy;
+      fx[j] -= e.Fx;
+      fy[j] -= e.Fy;
       if constexpr (Friction) {
-        hist[k] = pf.xi;
-        tqi -= ai * pf.ft;
-        tq[j] -= aj * pf.ft;
+        hist[k] = e.pf.xi;
+        tqi -= ai * e.pf.ft;
+        tq[j] -= aj * e.pf.ft;
       }
-      if constexpr (Ledger) {
-        d_n += pf.p_n * dt;
-        if constexpr (Friction) {
-          // tangential energy lost this step: work taken from the motion
-          // minus what the spring stored
-          const double lost = -pf.ft * v_t * dt - 0.5 * c.kt * (pf.xi * pf.xi - xi_old * xi_old);
-          if (pf.sliding) d_s += lost;
-          else d_t += lost;
-        }
-      }
+      if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
       if constexpr (Record) {
-        double cx = xi - ai * nx;
+        double cx = xi - ai * e.nx;
         if (cx >= 0.5 * Lx) cx -= Lx;
         if (cx < -0.5 * Lx) cx += Lx;
-        contacts_.push_back({i, j, Fx, Fy, dx, dy, cx, yi - ai * ny});
+        contacts_.push_back({i, j, e.Fx, e.Fy, dx, dy, cx, yi - ai * e.ny});
       }
     }
     fx[i] += fxi;
@@ -307,16 +349,7 @@ void Engine::computeForces() {
     }
   }
 
-  max_overlap_seen_ = std::max(max_overlap_seen_, max_ov);
-  if (max_ov > scene_.health.max_overlap) checkOverlap(max_ov);
-  intruder_cfx_ = fx[0];
-  intruder_cfy_ = fy[0];
-  intruder_ctq_ = tq[0];
-  if (mode_ == DriveMode::Force) fx[0] += drag_force_;
-  for (const External& ex : external_) {
-    fx[ex.i] += ex.fx;
-    fy[ex.i] += ex.fy;
-  }
+  finishForces(max_ov);
   if constexpr (Ledger) {
     ledger_.dissipated_normal += t_n;
     ledger_.dissipated_tangential += t_t;
@@ -447,35 +480,19 @@ void Engine::computeForcesBuffered(bool record) {
             pft[k] = 0.0;
             continue;
           }
-          const double r = std::sqrt(r2);
-          const double inv_r = 1.0 / r;
-          const double nx = dx * inv_r, ny = dy * inv_r;
-          const double delta = cut - r;
-          max_ov = std::max(max_ov, delta);
-          const double dvx = vxi - vx[j], dvy = vyi - vy[j];
-          const double v_n = dvx * nx + dvy * ny;
-          const double v_t = -dvx * ny + dvy * nx - (ai * wi + aj * w[j]);
-          const double xi_old = Friction ? hist[k] : 0.0;
-          const PairForce pf = contactForce<Friction>(c, delta, v_n, v_t, xi_old, dt);
-          const double Fx = pf.fn * nx - pf.ft * ny;
-          const double Fy = pf.fn * ny + pf.ft * nx;
-          fxi += Fx;
-          fyi += Fy;
-          pfx[k] = Fx;
-          pfy[k] = Fy;
-          pft[k] = pf.ft;
+          const PairEval e = evaluatePair<Friction>(c, dt, dx, dy, r2, cut, vxi - vx[j], vyi - vy[j], ai, aj, wi,
+                                                    w[j], Friction ? hist[k] : 0.0);
+          max_ov = std::max(max_ov, e.delta);
+          fxi += e.Fx;
+          fyi += e.Fy;
+          pfx[k] = e.Fx;
+          pfy[k] = e.Fy;
+          pft[k] = e.pf.ft;
           if constexpr (Friction) {
-            hist[k] = pf.xi;
-            tqi -= ai * pf.ft;
+            hist[k] = e.pf.xi;
+            tqi -= ai * e.pf.ft;
           }
-          if constexpr (Ledger) {
-            d_n += pf.p_n * dt;
-            if constexpr (Friction) {
-              const double lost = -pf.ft * v_t * dt - 0.5 * c.kt * (pf.xi * pf.xi - xi_old * xi_old);
-              if (pf.sliding) d_s += lost;
-              else d_t += lost;
-            }
-          }
+          if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
         }
         fx[i] = fxi;
         fy[i] = fyi;
@@ -505,16 +522,7 @@ void Engine::computeForcesBuffered(bool record) {
     }
   }
 
-  max_overlap_seen_ = std::max(max_overlap_seen_, max_ov);
-  if (max_ov > scene_.health.max_overlap) checkOverlap(max_ov);
-  intruder_cfx_ = fx[0];
-  intruder_cfy_ = fy[0];
-  intruder_ctq_ = tq[0];
-  if (mode_ == DriveMode::Force) fx[0] += drag_force_;
-  for (const External& ex : external_) {
-    fx[ex.i] += ex.fx;
-    fy[ex.i] += ex.fy;
-  }
+  finishForces(max_ov);
   if constexpr (Ledger) {
     double t_n = 0, t_t = 0, t_s = 0;
     for (int b = 0; b < nb; ++b) {
