@@ -23,6 +23,7 @@ class Writer {
     raw(&v, sizeof v);
   }
   void raw(const void* p, size_t n) {
+    if (n == 0) return;  // an empty vector's data() may be null
     const char* c = static_cast<const char*>(p);
     buf.insert(buf.end(), c, c + n);
   }
@@ -48,6 +49,7 @@ class Reader {
     return v;
   }
   void raw(void* p, size_t n) {
+    if (n == 0) return;  // an empty vector's data() may be null
     if (pos + n > buf.size()) throw CheckpointError("checkpoint '" + path + "' is truncated");
     std::memcpy(p, buf.data() + pos, n);
     pos += n;
