@@ -34,7 +34,7 @@
   <arg name="bag" default="granular_drag.bag"/>
   <!-- true: the node publishes /clock and every node runs on sim time -->
   <arg name="use_sim_time" default="true"/>
-  <!-- node parameters (see docs/NODE.md) -->
+  <!-- node parameters (README, "The ROS rig") -->
   <arg name="real_time_factor" default="1.0"/>
   <arg name="clock_rate" default="10.0"/>
   <arg name="marker_rate" default="5.0"/>
@@ -42,6 +42,9 @@
   <arg name="stress_marker_component" default="pressure"/>
   <arg name="command_timeout" default="0.0"/>
   <arg name="start_paused" default="false"/>
+  <!-- checkpoints: file the save_checkpoint service writes; a checkpoint to start from (empty: a new packing) -->
+  <arg name="checkpoint_path" default="granular_drag.ckpt"/>
+  <arg name="resume_from" default=""/>
   <arg name="node_name" default="granular_drag"/>
   <!-- headless rviz only: write a screenshot of its display to this PNG after screenshot_delay wall seconds -->
   <arg name="screenshot" default=""/>
@@ -63,6 +66,8 @@
     <param name="stress_marker_component" type="str" value="$(arg stress_marker_component)"/>
     <param name="command_timeout" type="double" value="$(arg command_timeout)"/>
     <param name="start_paused" type="bool" value="$(arg start_paused)"/>
+    <param name="checkpoint_path" type="str" value="$(arg checkpoint_path)"/>
+    <param if="$(eval arg('resume_from') != '')" name="resume_from" type="str" value="$(arg resume_from)"/>
   </node>
 
   <group if="$(arg rviz)">

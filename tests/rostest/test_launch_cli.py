@@ -27,11 +27,36 @@ def free_port():
     return p
 
 
-def roslaunch(*args):
-    port = free_port()
+def roslaunch(*args, port=None):
+    port = port or free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
     return subprocess.Popen(["roslaunch", "-p", str(port), "granular_drag", "drag.launch"] + list(args),
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def ros_cmd(port, *cmd, timeout=30):
+    env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
+    return subprocess.run(list(cmd), env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def wait_service(port, name, timeout=60):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        r = ros_cmd(port, "rosservice", "list")
+        if name in r.stdout.split():
+            return True
+        time.sleep(0.5)
+    return False
+
+
+def stop(p):
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            return p.communicate(timeout=60)[0]
+        except subprocess.TimeoutExpired:
+            p.kill()
+    return p.communicate()[0] if p.stdout else ""
 
 
 class LaunchCliTest(unittest.TestCase):
@@ -58,6 +83,48 @@ class LaunchCliTest(unittest.TestCase):
 
     def test_bad_scene_type(self):
         self.bad_scene("grains:\n  n: many\n", ["~scene/grains/n", "grains.n"])
+
+    def test_checkpoint_and_resume(self):
+        # save_checkpoint while running, then a new launch with resume_from
+        # starts at the saved sim time instead of a new packing at t = 0
+        ckpt = os.path.join(self.tmp, "rig.ckpt")
+        port = free_port()
+        p = roslaunch("scene_overrides:=" + SMALL, "real_time_factor:=20", "checkpoint_path:=" + ckpt, port=port)
+        try:
+            self.assertTrue(wait_service(port, "/save_checkpoint"), "no save_checkpoint service")
+            time.sleep(3.0)
+            r = ros_cmd(port, "rosservice", "call", "/save_checkpoint")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("success: True", r.stdout)
+            saved = float(r.stdout.split("at sim time ")[1].split()[0])
+        finally:
+            stop(p)
+        self.assertTrue(os.path.exists(ckpt))
+        self.assertGreater(saved, 10.0)
+        port = free_port()
+        p = roslaunch("scene_overrides:=" + SMALL, "real_time_factor:=1", "resume_from:=" + ckpt, port=port)
+        try:
+            self.assertTrue(wait_service(port, "/save_checkpoint"), "resumed node did not come up")
+            r = ros_cmd(port, "rostopic", "echo", "-n", "1", "/clock")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            secs = int(r.stdout.split("secs:")[1].split()[0])
+            self.assertGreaterEqual(secs, int(saved) - 1)
+            self.assertLess(secs, saved + 60)
+        finally:
+            out = stop(p)
+        self.assertIn("resumed from checkpoint", out)
+        # a damaged checkpoint stops the node with a FATAL naming the parameter
+        with open(ckpt, "r+b") as f:
+            f.seek(64)
+            f.write(b"garbage")
+        p = roslaunch("scene_overrides:=" + SMALL, "resume_from:=" + ckpt)
+        try:
+            out, _ = p.communicate(timeout=60)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        self.assertIn("FATAL", out)
+        self.assertIn("~resume_from", out)
 
     def test_record_bag_after_sigint(self):
         bag = os.path.join(self.tmp, "run.bag")
