@@ -10,5 +10,5 @@ build=${1:-$root/build}
 out=${2:-$build/stability_probe}
 lib=$(find "$build" -name libgranular_drag_engine.a -print -quit)
 [ -n "$lib" ] || { echo "no libgranular_drag_engine.a under $build: build the package first" >&2; exit 1; }
-g++ -std=c++17 -O2 -DNDEBUG -I"$root/include" -I/usr/include/eigen3 "$here/probe.cpp" "$lib" -lyaml-cpp -o "$out"
+g++ -std=c++17 -O2 -DNDEBUG -I"$root/include" -I/usr/include/eigen3 "$here/probe.cpp" "$lib" -lyaml-cpp -fopenmp -o "$out"
 echo "$out"

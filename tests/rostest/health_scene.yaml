@@ -1,0 +1,12 @@
+# The small rostest bed pushed hard against a tight overlap bound, so the
+# engine's health guard stops it within a few t0 (tests/rostest/health.test).
+grains:
+  n: 300
+intruder:
+  diameter: 4.0
+drag_force: 0.5
+health:
+  max_overlap: 0.005
+output:
+  velocity_rate: 2.0
+  stress_rate: 0.0
