@@ -3,7 +3,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cmath>
+#include <numeric>
 #include <sstream>
 
 #include "granular_drag/neighbors.h"
@@ -147,6 +149,49 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
   return max_ov;
 }
 
+
+// Memory locality: grains numbered in the order of the cells they sit in.
+//
+// The contact loop reads particle j's data for every pair (i, j); with
+// grains numbered at random those reads are scattered over the whole arrays,
+// and once the arrays outgrow the caches (N ~ 1e5: 48 B read per j) every
+// pair costs a cache miss.  Renumbering the grains row by row over cells of
+// one large diameter puts a grain's neighbours at index distance ~1 (same
+// row) or ~Lx/d (next row), so the rows of the list walk the arrays almost
+// sequentially.  Done once, on the random placement (velocities are still
+// zero, so only the placement and the per-grain constants move); grains
+// rearrange little in a dense bed, so the order stays good for the run.  It
+// also speeds up the packing's own relaxation.  The intruder (0) and the
+// walls keep their places in the index layout (state.h).
+void sortGrainsByCell(State& s, double cell) {
+  const int n1 = s.mobileEnd();
+  const int ng = n1 - 1;
+  if (ng < 2) return;
+  const double x0 = -0.5 * s.Lx, y0 = -0.5 * s.Ly;
+  const int64_t ncx = std::max<int64_t>(1, static_cast<int64_t>(s.Lx / cell));
+  std::vector<int64_t> key(ng);
+  for (int k = 0; k < ng; ++k) {
+    const int i = 1 + k;
+    const int64_t cx = std::min<int64_t>(ncx - 1, std::max<int64_t>(0, static_cast<int64_t>((s.x[i] - x0) / cell)));
+    const int64_t cy = std::max<int64_t>(0, static_cast<int64_t>((s.y[i] - y0) / cell));
+    key[k] = cy * ncx + cx;
+  }
+  std::vector<int> order(ng);
+  std::iota(order.begin(), order.end(), 1);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key[a - 1] < key[b - 1]; });
+  auto permute = [&](auto& v) {
+    auto old = v;
+    for (int k = 0; k < ng; ++k) v[1 + k] = old[order[k]];
+  };
+  permute(s.x);
+  permute(s.y);
+  permute(s.radius);
+  permute(s.mass);
+  permute(s.inv_mass);
+  permute(s.inv_inertia);
+  permute(s.species);
+}
+
 }  // namespace
 
 PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
@@ -171,9 +216,11 @@ PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
       break;
     }
   }
+  const double cell = std::max({g.d_small, g.d_large, sc.walls.diameter});
+  sortGrainsByCell(s, cell);
 
   NeighborList nl;
-  nl.configure(0.3, std::max({g.d_small, g.d_large, sc.walls.diameter}), s);
+  nl.configure(0.3, cell, s);
   std::vector<double> rad = s.radius;
   PackingReport rep;
   const int stages = 6;
