@@ -22,48 +22,54 @@
 
 namespace granular_drag {
 
-struct ContactParams {
-  double kn, kt, eta_n, eta_t, mu;
+// R is the arithmetic of the velocity-dependent part of the law: double, or
+// float under compute.mixed_precision (engine.cpp, "Mixed precision"); the
+// overlap itself always arrives in double.
+template <typename R>
+struct ContactParamsT {
+  R kn, kt, eta_n, eta_t, mu;
 };
+using ContactParams = ContactParamsT<double>;
 
-struct PairForce {
-  double fn;       // normal force on i (>= 0)
-  double ft;       // tangential force on i along t
-  double xi;       // updated tangential stretch
-  double p_n;      // dissipation rate of the normal part (kn delta - F_n) v_n
-  double p_tdash;  // tangential dashpot dissipation rate eta_t v_t^2 (while sticking)
+template <typename R>
+struct PairForceT {
+  R fn;       // normal force on i (>= 0)
+  R ft;       // tangential force on i along t
+  R xi;       // updated tangential stretch
+  R p_n;      // dissipation rate of the normal part (kn delta - F_n) v_n
+  R p_tdash;  // tangential dashpot dissipation rate eta_t v_t^2 (while sticking)
   bool sliding;
 };
+using PairForce = PairForceT<double>;
 
 // Evaluates the law for one pair in contact (delta > 0).  `xi_old` is the
 // stretch from the previous step; `dt` advances it.  Friction terms are
 // skipped entirely at compile time when Friction is false.
-template <bool Friction>
-inline PairForce contactForce(const ContactParams& c, double delta, double v_n, double v_t,
-                              double xi_old, double dt) {
-  PairForce r;
-  double fn = c.kn * delta - c.eta_n * v_n;
-  if (fn < 0.0) fn = 0.0;  // no attraction
+template <bool Friction, typename R = double>
+inline PairForceT<R> contactForce(const ContactParamsT<R>& c, R delta, R v_n, R v_t, R xi_old, R dt) {
+  PairForceT<R> r;
+  R fn = c.kn * delta - c.eta_n * v_n;
+  if (fn < R(0)) fn = R(0);  // no attraction
   r.fn = fn;
   r.p_n = (c.kn * delta - fn) * v_n;
   if constexpr (Friction) {
-    double xi = xi_old + v_t * dt;
-    double ft = -c.kt * xi - c.eta_t * v_t;
-    const double cap = c.mu * fn;
+    R xi = xi_old + v_t * dt;
+    R ft = -c.kt * xi - c.eta_t * v_t;
+    const R cap = c.mu * fn;
     r.sliding = std::fabs(ft) > cap;
     if (r.sliding) {
       ft = std::copysign(cap, ft);
       xi = -(ft + c.eta_t * v_t) / c.kt;
-      r.p_tdash = 0.0;
+      r.p_tdash = R(0);
     } else {
       r.p_tdash = c.eta_t * v_t * v_t;
     }
     r.ft = ft;
     r.xi = xi;
   } else {
-    r.ft = 0.0;
-    r.xi = 0.0;
-    r.p_tdash = 0.0;
+    r.ft = R(0);
+    r.xi = R(0);
+    r.p_tdash = R(0);
     r.sliding = false;
   }
   return r;

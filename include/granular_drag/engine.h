@@ -17,6 +17,7 @@
 #include <string>
 #include <cstdint>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 #include "granular_drag/contact.h"
@@ -150,8 +151,15 @@ class Engine {
   struct FromState {};
   Engine(Scene scene, State state, FromState);  // no packing: for CheckpointIO
   void configureFromScene();
-  template <bool Friction, bool Ledger, bool Record>
+  template <bool Friction, bool Ledger, bool Record, bool Mixed>
   void computeForces();
+  template <bool Mixed>
+  void dispatchSerial(bool record);
+  void refreshPacked();  // all particles' packed float records (compute.mixed_precision)
+  void refreshPacked(int i) {
+    jf_[i] = {static_cast<float>(s_.vpx[i]), static_cast<float>(s_.vpy[i]), static_cast<float>(s_.wp[i]),
+              static_cast<float>(s_.radius[i])};
+  }
   template <bool Friction, bool Ledger, bool Sleep>
   void computeForcesBuffered(bool record);
   bool ensurePairBuffers();  // true when the list was rebuilt since the last call
@@ -204,6 +212,14 @@ class Engine {
   std::vector<uint8_t> asleep_;              // 1: asleep (walls always)
   std::vector<int32_t> awake_nbrs_;          // awake list neighbours of each particle
   std::vector<double> calm_time_;            // time each grain has stayed calm [t0]
+
+  // Mixed precision (engine.cpp, "Mixed precision"): j's predicted
+  // velocity, spin and radius as one 16-byte float record.
+  struct PackedJ {
+    float vx, vy, w, a;
+  };
+  bool mixed_ = false;  // scene.compute.mixed_precision
+  std::vector<PackedJ> jf_;
 };
 
 }  // namespace granular_drag

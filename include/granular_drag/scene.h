@@ -83,6 +83,11 @@ struct Scene {
   // (bitwise); sleep is an approximation whose cost in accuracy is measured.
   struct Compute {
     int threads = 1;  // OpenMP threads for the step (1: the serial loops)
+    // float for j's velocity, spin and radius and for the velocity-dependent
+    // part of the contact law; positions, geometry, forces, history double.
+    // An approximation (its error is measured in docs/PERFORMANCE.md);
+    // serial kernel only: needs threads = 1 and sleep.enabled = false.
+    bool mixed_precision = false;
   } compute;
 
   // Sleeping grains (engine.h, "Sleeping"): a grain whose speed (and a|w|)

@@ -78,6 +78,7 @@ void Engine::configureFromScene() {
 #endif
   sleep_on_ = scene_.sleep.enabled;
   buffered_ = nt_ > 1 || sleep_on_;
+  mixed_ = scene_.compute.mixed_precision;  // validated: serial kernel only
   nl_.setThreads(nt_);
 }
 
@@ -104,6 +105,7 @@ void Engine::rebuildAfterEdit() {
     s_.wp[i] = s_.w[i];
   }
   applyDriveConstraint();
+  if (mixed_) refreshPacked();
   dispatchForces(false);
   ledger_.initial = kineticEnergy() + elasticEnergy();
 }
@@ -215,26 +217,30 @@ namespace {
 // One pair in contact (r2 < cut^2): unit normal, overlap, relative normal
 // and slip velocities, and the contact law (contact.h).  The serial and the
 // buffered kernels both call this, so every pair is evaluated with the same
-// operations in the same order (bitwise the same forces).
-struct PairEval {
-  double nx, ny, delta, v_t, xi_old, Fx, Fy;
-  PairForce pf;
+// operations in the same order (bitwise the same forces).  The geometry (r,
+// the normal, the overlap) is always double; R is the arithmetic of the
+// rest (float under compute.mixed_precision).
+template <typename R>
+struct PairEvalT {
+  R nx, ny, delta, v_t, xi_old, Fx, Fy;
+  PairForceT<R> pf;
 };
+using PairEval = PairEvalT<double>;
 
-template <bool Friction>
-inline PairEval evaluatePair(const ContactParams& c, double dt, double dx, double dy, double r2, double cut,
-                             double dvx, double dvy, double ai, double aj, double wi, double wj, double xi_old) {
-  PairEval e;
+template <bool Friction, typename R = double>
+inline PairEvalT<R> evaluatePair(const ContactParamsT<R>& c, R dt, double dx, double dy, double r2, double cut,
+                                 R dvx, R dvy, R ai, R aj, R wi, R wj, R xi_old) {
+  PairEvalT<R> e;
   const double r = std::sqrt(r2);
   const double inv_r = 1.0 / r;
-  e.nx = dx * inv_r;
-  e.ny = dy * inv_r;
-  e.delta = cut - r;
-  const double v_n = dvx * e.nx + dvy * e.ny;
+  e.nx = static_cast<R>(dx * inv_r);
+  e.ny = static_cast<R>(dy * inv_r);
+  e.delta = static_cast<R>(cut - r);
+  const R v_n = dvx * e.nx + dvy * e.ny;
   // t = (-ny, nx); slip of i's contact point relative to j's
   e.v_t = -dvx * e.ny + dvy * e.nx - (ai * wi + aj * wj);
   e.xi_old = xi_old;
-  e.pf = contactForce<Friction>(c, e.delta, v_n, e.v_t, xi_old, dt);
+  e.pf = contactForce<Friction, R>(c, e.delta, v_n, e.v_t, xi_old, dt);
   e.Fx = e.pf.fn * e.nx - e.pf.ft * e.ny;
   e.Fy = e.pf.fn * e.ny + e.pf.ft * e.nx;
   return e;
@@ -242,12 +248,14 @@ inline PairEval evaluatePair(const ContactParams& c, double dt, double dx, doubl
 
 // The ledger's share of one pair: the normal dashpot, and the tangential
 // energy lost this step (work taken from the motion minus what the spring
-// stored), booked as sliding or as tangential dashpot.
-template <bool Friction>
-inline void ledgerPair(const ContactParams& c, double dt, const PairEval& e, double& d_n, double& d_t, double& d_s) {
-  d_n += e.pf.p_n * dt;
+// stored), booked as sliding or as tangential dashpot.  Summed in double.
+template <bool Friction, typename R = double>
+inline void ledgerPair(const ContactParamsT<R>& c, R dt, const PairEvalT<R>& e, double& d_n, double& d_t,
+                       double& d_s) {
+  d_n += static_cast<double>(e.pf.p_n * dt);
   if constexpr (Friction) {
-    const double lost = -e.pf.ft * e.v_t * dt - 0.5 * c.kt * (e.pf.xi * e.pf.xi - e.xi_old * e.xi_old);
+    const double lost =
+        static_cast<double>(-e.pf.ft * e.v_t * dt - R(0.5) * c.kt * (e.pf.xi * e.pf.xi - e.xi_old * e.xi_old));
     if (e.pf.sliding) d_s += lost;
     else d_t += lost;
   }
@@ -271,13 +279,35 @@ void Engine::finishForces(double max_ov) {
   }
 }
 
-template <bool Friction, bool Ledger, bool Record>
+// ---------------------------------------------------------------- mixed precision
+//
+// compute.mixed_precision (default off; docs/PERFORMANCE.md measures it):
+// the contact loop reads, for every pair, particle j's position, predicted
+// velocity, spin and radius.  Positions stay double (a float position 50 d
+// from the origin is good to 3e-6 d, a tenth of a typical overlap), and so
+// does the geometry of the pair (r, the normal, the overlap); the velocity,
+// spin and radius of j come from one packed float record (16 B in one cache
+// line instead of 32 B from four arrays), and the dashpots, the tangential
+// spring and the Coulomb cap are evaluated in float.  Integration, forces on
+// the particles, the history and the ledger stay double.  The radius is used
+// rounded to float in the pair (a fixed relative change of < 6e-8).  Serial
+// kernel only (scene validation refuses it with threads > 1 or sleeping).
+void Engine::refreshPacked() {
+  const State& s = s_;
+  const int n = s.size();
+  jf_.resize(n);
+  for (int i = 0; i < n; ++i) refreshPacked(i);
+}
+
+template <bool Friction, bool Ledger, bool Record, bool Mixed>
 void Engine::computeForces() {
+  using R = std::conditional_t<Mixed, float, double>;
   State& s = s_;
   const int n = s.size();
   const double Lx = s.Lx;
-  const ContactParams c = cp_;
-  const double dt = dt_;
+  const ContactParamsT<R> c{static_cast<R>(cp_.kn), static_cast<R>(cp_.kt), static_cast<R>(cp_.eta_n),
+                            static_cast<R>(cp_.eta_t), static_cast<R>(cp_.mu)};
+  const R dt = static_cast<R>(dt_);
   double* __restrict fx = s.fx.data();
   double* __restrict fy = s.fy.data();
   double* __restrict tq = s.tq.data();
@@ -287,6 +317,26 @@ void Engine::computeForces() {
   const double* __restrict vy = s.vpy.data();
   const double* __restrict w = s.wp.data();
   const double* __restrict rad = s.radius.data();
+  if constexpr (Mixed) {
+    if (static_cast<int>(jf_.size()) != n) refreshPacked();
+    refreshPacked(0);  // the drive may have changed the intruder's velocity after the drift
+  }
+  const PackedJ* __restrict jf = jf_.data();
+  // j's (and i's) velocity, spin and radius in the kernel's arithmetic
+  auto get = [&](int j, R& vxj, R& vyj, R& wj, R& aj) {
+    if constexpr (Mixed) {
+      const PackedJ p = jf[j];
+      vxj = p.vx;
+      vyj = p.vy;
+      wj = p.w;
+      aj = p.a;
+    } else {
+      vxj = vx[j];
+      vyj = vy[j];
+      wj = w[j];
+      aj = rad[j];
+    }
+  };
   const int32_t* __restrict start = nl_.start.data();
   const int32_t* __restrict nbr = nl_.nbr.data();
   double* __restrict hist = nl_.history.data();
@@ -298,26 +348,28 @@ void Engine::computeForces() {
   double t_n = 0, t_t = 0, t_s = 0;
 
   for (int i = 0; i < n; ++i) {
-    const double xi = x[i], yi = y[i], ai = rad[i];
-    const double vxi = vx[i], vyi = vy[i], wi = w[i];
+    const double xi = x[i], yi = y[i];
+    R vxi, vyi, wi, ai;
+    get(i, vxi, vyi, wi, ai);
     double fxi = 0, fyi = 0, tqi = 0;
     for (int k = start[i], ke = start[i + 1]; k < ke; ++k) {
       const int j = nbr[k];
       double dx = wrapDx(xi - x[j], Lx);
       const double dy = yi - y[j];
-      const double aj = rad[j];
-      const double cut = ai + aj;
+      R vxj, vyj, wj, aj;
+      get(j, vxj, vyj, wj, aj);
+      const double cut = static_cast<double>(ai) + static_cast<double>(aj);
       const double r2 = dx * dx + dy * dy;
       if (r2 >= cut * cut) {
         if constexpr (Friction) {
-          if constexpr (Ledger) d_s += 0.5 * c.kt * hist[k] * hist[k];  // spring lost on separation
+          if constexpr (Ledger) d_s += 0.5 * cp_.kt * hist[k] * hist[k];  // spring lost on separation
           hist[k] = 0.0;
         }
         continue;
       }
-      const PairEval e = evaluatePair<Friction>(c, dt, dx, dy, r2, cut, vxi - vx[j], vyi - vy[j], ai, aj, wi, w[j],
-                                                Friction ? hist[k] : 0.0);
-      max_ov = std::max(max_ov, e.delta);
+      const PairEvalT<R> e = evaluatePair<Friction, R>(c, dt, dx, dy, r2, cut, vxi - vxj, vyi - vyj, ai, aj, wi, wj,
+                                                       Friction ? static_cast<R>(hist[k]) : R(0));
+      max_ov = std::max(max_ov, static_cast<double>(e.delta));
       fxi += e.Fx;
       fyi += e.Fy;
       fx[j] -= e.Fx;
@@ -327,12 +379,12 @@ void Engine::computeForces() {
         tqi -= ai * e.pf.ft;
         tq[j] -= aj * e.pf.ft;
       }
-      if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
+      if constexpr (Ledger) ledgerPair<Friction, R>(c, dt, e, d_n, d_t, d_s);
       if constexpr (Record) {
-        double cx = xi - ai * e.nx;
+        double cx = xi - static_cast<double>(ai) * e.nx;
         if (cx >= 0.5 * Lx) cx -= Lx;
         if (cx < -0.5 * Lx) cx += Lx;
-        contacts_.push_back({i, j, e.Fx, e.Fy, dx, dy, cx, yi - ai * e.ny});
+        contacts_.push_back({i, j, e.Fx, e.Fy, dx, dy, cx, yi - static_cast<double>(ai) * e.ny});
       }
     }
     fx[i] += fxi;
@@ -675,16 +727,23 @@ void Engine::dispatchForces(bool record) {
     }
     return;
   }
+  if (mixed_) dispatchSerial<true>(record);
+  else dispatchSerial<false>(record);
+}
+
+template <bool Mixed>
+void Engine::dispatchSerial(bool record) {
+  const bool f = friction_on_, l = ledger_on_;
   if (record) {
-    if (f && l) computeForces<true, true, true>();
-    else if (f) computeForces<true, false, true>();
-    else if (l) computeForces<false, true, true>();
-    else computeForces<false, false, true>();
+    if (f && l) computeForces<true, true, true, Mixed>();
+    else if (f) computeForces<true, false, true, Mixed>();
+    else if (l) computeForces<false, true, true, Mixed>();
+    else computeForces<false, false, true, Mixed>();
   } else {
-    if (f && l) computeForces<true, true, false>();
-    else if (f) computeForces<true, false, false>();
-    else if (l) computeForces<false, true, false>();
-    else computeForces<false, false, false>();
+    if (f && l) computeForces<true, true, false, Mixed>();
+    else if (f) computeForces<true, false, false, Mixed>();
+    else if (l) computeForces<false, true, false, Mixed>();
+    else computeForces<false, false, false, Mixed>();
   }
 }
 
@@ -809,6 +868,7 @@ void Engine::step(int n, bool record_last) {
       s.vpx[i] = 2.0 * s.vx[i] - s.vpx[i];
       s.vpy[i] = 2.0 * s.vy[i] - s.vpy[i];
       s.wp[i] = 2.0 * s.w[i] - s.wp[i];
+      if (mixed_) refreshPacked(i);
       double xn = s.x[i] + dt * s.vx[i];
       if (xn >= halfLx) xn -= s.Lx;
       else if (xn < -halfLx) xn += s.Lx;

@@ -137,6 +137,10 @@ void Scene::validate() const {
   checkRange("neighbor.skin", neighbor.skin, 0.0, 2.0, true, false);
   checkRange("drive.velocity", drive.velocity, -10.0, 10.0);
   checkRange("compute.threads", compute.threads, 1, 1024);
+  if (compute.mixed_precision && (compute.threads > 1 || sleep.enabled))
+    throw SceneError("compute.mixed_precision = true needs compute.threads = 1 and sleep.enabled = false (got "
+                     "compute.threads = " + std::to_string(compute.threads) + ", sleep.enabled = " +
+                     (sleep.enabled ? "true" : "false") + "): the mixed-precision kernel is the serial one");
   checkRange("sleep.velocity", sleep.velocity, 0.0, 1.0);
   checkRange("sleep.time", sleep.time, 0.0, 1e6);
   checkRange("health.max_overlap", health.max_overlap, 0.0, 2.0, true, false);
