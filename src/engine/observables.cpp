@@ -48,26 +48,55 @@ struct Depositor {
     double wx[kMax], wy[kMax];
     int ixs[kMax];
     const double inv_w2 = 1.0 / (w * w);
+    // The Gaussian at equally spaced cell centres by recurrence (3 exp per
+    // axis instead of one per cell; exp was most of the deposit's cost):
+    // with u_q = u_0 + q h,  G_{q+1} = G_q r_q,  r_q = exp(-(2 u_q h + h^2)/w^2),
+    // r_{q+1} = r_q exp(-2 h^2/w^2).  Relative rounding ~span * 1e-16.
+    const double h = g.cell;
+    const double step2 = std::exp(-2.0 * h * h * inv_w2);
+    const double ux0 = ox + (ix0 + 0.5) * h - px, uy0 = oy + (iy0 + 0.5) * h - py;
+    double gx = std::exp(-ux0 * ux0 * inv_w2), rx = std::exp(-(2.0 * ux0 * h + h * h) * inv_w2);
+    double gy = std::exp(-uy0 * uy0 * inv_w2), ry = std::exp(-(2.0 * uy0 * h + h * h) * inv_w2);
     double sx = 0, sy = 0;
     for (int q = 0; q < span; ++q) {
       int ix = ix0 + q;
-      const double dx = ox + (ix + 0.5) * g.cell - px;
       if (periodic) ix = ((ix % g.nx) + g.nx) % g.nx;
       const bool in = periodic || (ix >= 0 && ix < g.nx);
-      wx[q] = in ? std::exp(-dx * dx * inv_w2) : 0.0;
+      wx[q] = in ? gx : 0.0;
       ixs[q] = in ? ix : 0;
       sx += wx[q];
+      gx *= rx;
+      rx *= step2;
       const int iy = iy0 + q;
-      const double dy = oy + (iy + 0.5) * g.cell - py;
-      wy[q] = (iy >= 0 && iy < g.ny) ? std::exp(-dy * dy * inv_w2) : 0.0;
+      wy[q] = (iy >= 0 && iy < g.ny) ? gy : 0.0;
       sy += wy[q];
+      gy *= ry;
+      ry *= step2;
     }
     if (sx <= 0 || sy <= 0) return;  // point outside the grid
     const double norm = 1.0 / (sx * sy * g.cell * g.cell);
+    // Fast path: the x window lies inside the grid without wrapping, so a
+    // row of the window is contiguous in memory and the four updates are
+    // unit-stride loops the compiler vectorises (same sums, same order).
+    const bool contiguous = ix0 >= 0 && ix0 + span <= g.nx;
     for (int qy = 0; qy < span; ++qy) {
       if (wy[qy] == 0.0) continue;
       const size_t row = static_cast<size_t>(iy0 + qy) * g.nx;
       const double fyw = wy[qy] * norm;
+      if (contiguous) {
+        double* __restrict pxx = xx.data() + row + ix0;
+        double* __restrict pxy = xy.data() + row + ix0;
+        double* __restrict pyx = yx.data() + row + ix0;
+        double* __restrict pyy = yy.data() + row + ix0;
+        for (int qx = 0; qx < span; ++qx) {
+          const double f = wx[qx] * fyw;
+          pxx[qx] += f * a;
+          pxy[qx] += f * b;
+          pyx[qx] += f * c;
+          pyy[qx] += f * d;
+        }
+        continue;
+      }
       for (int qx = 0; qx < span; ++qx) {
         const double f = wx[qx] * fyw;
         const size_t k = row + ixs[qx];
