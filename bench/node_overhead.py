@@ -1,18 +1,61 @@
 #!/usr/bin/python3
 """The node's publishing overhead: particle-steps per second of
 granular_drag_node running as fast as possible (real_time_factor 0) on the
-default scene with rviz-rate markers and the stress grid subscribed, against
-the headless tool on the same scene, alternating, several times.
+default scene (config/paper_phi080.yaml, drag_force 0.05) with rviz-rate
+markers and the stress grid subscribed, against the headless tool on the same
+scene, alternating, several times.
 
-    bench/node_overhead.py [--reps 3] [--seconds 40] [--time 600]
+    bench/node_overhead.py [--build build] [--reps 3] [--seconds 30] [--time 3000]
+                           [--marker-rate 5] [--no-pin] [--echo] [--idle] [--bag]
 
-Needs a built tree (build/) with the environment of build/devel/setup.bash
-(roslaunch finds the package).  Prints one line per repetition and the
-median ratio node/tool; publishing should cost under 10 %.
+Needs a built tree (--build DIR, default build/: the tool in
+DIR/devel/lib/granular_drag, the node found by roslaunch, so source
+DIR/devel/setup.bash first).  Prints one line per repetition and the median
+ratio node/tool; publishing should cost under 10 %.
+
+What is compared, and why:
+
+* Baseline: the headless tool with no outputs at all (no --bag: the
+  observer's sink wants no stress, only the intruder velocity is kept in
+  memory).  The issue asks for the publishing cost relative to simulation
+  throughput, so the baseline is the pure simulation, not the tool writing a
+  bag (which is itself output work).  The node therefore pays here for
+  everything it does beyond stepping: the stress grid and surface stress
+  (sampled every 1/stress_sample_rate, sent every 1/stress_rate), the
+  intruder topics and tf, /clock, the marker snapshots and MarkerArrays,
+  the heat map, serialisation and socket writes, diagnostics.
+
+* Subscribers: one light process (rospy with rospy.AnyMsg: the bytes are
+  read off the socket and counted, never deserialised) on `particles`,
+  `stress_grid`, `stress_markers`, `intruder/velocity`, and `/diagnostics`
+  (the only one it deserialises, once a wall second, for the step counter).
+  Their own cost is a subscriber's, not the node's, so by default (--pin)
+  the node (all its threads: sim, publish, spinner) and the tool each run on
+  CPU 0 alone, and roslaunch, the master, rosout and the subscriber on CPU 1.
+  The node's publish thread thus shares CPU 0 with its sim thread: every
+  cycle spent building, serialising or writing a message is charged to the
+  node's throughput.  --no-pin leaves scheduling to the kernel (the node
+  can then use the second core for publishing).  --echo uses four
+  `rostopic echo --noarr` processes instead (the earlier measurement: it
+  deserialises every message in Python on the same cores).
+
+* Rate: the node's steps are read from /diagnostics at the start and the
+  end of a --seconds window (wall time of receipt) and converted to
+  particle-steps/s with n_grains + 1 particles, as the tool counts them.
+  The counts of messages received per topic are printed, so one can see
+  that the node really did the publishing work.
+
+* Markers: `particles` goes out at most every 1/marker_rate t0 of sim time
+  and a snapshot is skipped while the previous one is still being sent.  At
+  real_time_factor 0 the default 5/t0 asks for ~1000 MarkerArrays a wall
+  second, so the marker stream is limited by how fast the node can send
+  them; --marker-rate sets it (e.g. 0.1/t0 gives ~25 per wall second, what
+  rviz draws).
 """
 import argparse
 import json
 import os
+import resource
 import socket
 import statistics
 import subprocess
@@ -22,8 +65,52 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-SIM = os.path.join(ROOT, "build", "devel", "lib", "granular_drag", "granular_drag_sim")
 SCENE = os.path.join(ROOT, "config", "paper_phi080.yaml")
+TOPICS = ("particles", "stress_grid", "stress_markers", "intruder/velocity")
+
+# The light subscriber: counts messages and bytes, reads the step counter
+# from /diagnostics.  argv: seconds warmup
+COUNTER = r'''
+import json, sys, time, threading
+import rospy
+from diagnostic_msgs.msg import DiagnosticArray
+topics = sys.argv[4:]
+seconds, warmup, pid = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+def cpu():  # utime + stime of every thread of the node [clock ticks]
+    f = open("/proc/%d/stat" % pid).read().rsplit(")", 1)[1].split()
+    return int(f[11]) + int(f[12])
+rospy.init_node("overhead_counter", anonymous=True, disable_signals=True)
+lock = threading.Lock()
+counting = [False]
+count = {t: 0 for t in topics}
+nbytes = {t: 0 for t in topics}
+diag = []
+def cb(m, t):
+    if counting[0]:
+        with lock:
+            count[t] += 1
+            nbytes[t] += len(m._buff)
+def dcb(m):
+    now = time.monotonic()
+    for s in m.status:
+        kv = {v.key: v.value for v in s.values}
+        if "particle-steps per second" in kv:
+            diag.append((now, int(kv["step"]), float(kv["sim time [t0]"]), cpu()))
+subs = [rospy.Subscriber(t, rospy.AnyMsg, cb, callback_args=t, queue_size=1, tcp_nodelay=True) for t in topics]
+rospy.Subscriber("/diagnostics", DiagnosticArray, dcb, queue_size=10)
+time.sleep(warmup)
+counting[0] = True
+d0 = len(diag)
+time.sleep(seconds)
+counting[0] = False
+w = diag[max(0, d0 - 1):]
+out = {"count": count, "bytes": nbytes, "window": w[-1][0] - w[0][0] if len(w) > 1 else 0.0,
+       "steps": w[-1][1] - w[0][1] if len(w) > 1 else 0,
+       "sim_time": [w[0][2], w[-1][2]] if w else [], "diag_samples": len(w),
+       "cpu_s": (w[-1][3] - w[0][3]) / 100.0 if len(w) > 1 else 0.0}
+print(json.dumps(out), flush=True)
+rospy.signal_shutdown("done")
+'''
 
 
 def free_port():
@@ -34,39 +121,85 @@ def free_port():
     return p
 
 
-def tool_rate(T):
+def tool_run(sim, T, pin, bag=False):
+    """(summary, CPU seconds of the process)"""
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
         out = f.name
-    # the same outputs the node computes: intruder topics, stress grid
-    subprocess.run([SIM, "--scene", SCENE, "--time", str(T), "--drag-force", "0.05", "--bag", out + ".bag",
-                    "--summary", out, "--quiet"], check=True)
+    cmd = (["taskset", "-c", "0"] if pin else []) + [sim, "--scene", SCENE, "--time", str(T), "--drag-force", "0.05",
+                                                     "--summary", out, "--quiet"] + (["--bag", out + ".bag"] if bag else [])
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(cmd, check=True)
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     with open(out) as f:
         s = json.load(f)
     os.unlink(out)
-    os.unlink(out + ".bag")
-    return s["particle_steps_per_second"]
+    if bag:
+        os.unlink(out + ".bag")
+    return s, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
 
 
-def node_rate(seconds):
+def tool_rate(sim, T, pin, particles, bag=False):
+    """Wall particle-steps/s of the run (the tool's own figure) and per CPU
+    second, the set-up (packing) removed by a second, 10 t0 run."""
+    s, cpu = tool_run(sim, T, pin, bag)
+    s0, cpu0 = tool_run(sim, 10.0, pin, bag)
+    return s["particle_steps_per_second"], (s["steps"] - s0["steps"]) * particles / (cpu - cpu0)
+
+
+def node_pid(launch_pid):
+    """The granular_drag_node child of roslaunch (None until it runs)."""
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open("/proc/%s/stat" % d) as f:
+                st = f.read()
+            exe = os.readlink("/proc/%s/exe" % d)
+        except OSError:
+            continue
+        ppid = int(st.rsplit(")", 1)[1].split()[1])
+        if ppid == launch_pid and os.path.basename(exe) == "granular_drag_node":
+            return int(d)
+    return None
+
+
+def node_rate(a, subscribed=True):
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
-    launch = subprocess.Popen(["roslaunch", "-p", str(port), "granular_drag", "drag.launch", "real_time_factor:=0",
-                               "drag_force:=0.05"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    pin1 = ["taskset", "-c", "1"] if a.pin else []
+    launch = subprocess.Popen(pin1 + ["roslaunch", "-p", str(port), "granular_drag", "drag.launch",
+                                      "real_time_factor:=0", "drag_force:=0.05", "marker_rate:=%g" % a.marker_rate],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     subs = []
     try:
-        time.sleep(8)  # master, packing
-        for topic in ("/particles", "/stress_grid", "/stress_markers", "/intruder/velocity"):
-            subs.append(subprocess.Popen(["rostopic", "echo", "--noarr", topic], env=env, stdout=subprocess.DEVNULL,
-                                         stderr=subprocess.DEVNULL))
-        time.sleep(seconds)
-        r = subprocess.run(["rostopic", "echo", "-n", "3", "/diagnostics"], env=env, capture_output=True, text=True,
-                           timeout=60)
-        vals = []
-        lines = r.stdout.splitlines()
-        for i, line in enumerate(lines):
-            if "particle-steps per second" in line and i + 1 < len(lines):
-                vals.append(float(lines[i + 1].split(":", 1)[1].strip().strip('"')))
-        return max(vals) if vals else float("nan")
+        pid = None
+        for _ in range(200):
+            pid = node_pid(launch.pid)
+            if pid:
+                break
+            time.sleep(0.05)
+        if pid is None:
+            raise RuntimeError("granular_drag_node did not start")
+        if a.pin:  # every thread of the node (sim, publish, spinner, roscpp) on CPU 0
+            subprocess.run(["taskset", "-a", "-p", "-c", "0", str(pid)], check=True, stdout=subprocess.DEVNULL)
+        time.sleep(6)  # master, packing
+        topics = list(TOPICS) if subscribed else []
+        if a.echo and subscribed:
+            for topic in TOPICS:
+                subs.append(subprocess.Popen(pin1 + ["rostopic", "echo", "--noarr", topic], env=env,
+                                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            topics = []
+        r = subprocess.run(pin1 + [sys.executable, "-c", COUNTER, str(a.seconds), "4", str(pid)] + topics, env=env,
+                           capture_output=True, text=True, timeout=a.seconds + 90)
+        res = json.loads(r.stdout.strip().splitlines()[-1])
+        if a.pin:  # the affinity must still hold for every thread
+            for t in os.listdir("/proc/%d/task" % pid):
+                aff = os.sched_getaffinity(int(t))
+                if aff != {0}:
+                    print("warning: node thread %s affinity %s" % (t, sorted(aff)), file=sys.stderr)
+        rate = res["steps"] * a.particles / res["window"] if res["window"] > 0 else float("nan")
+        res["cpu_rate"] = res["steps"] * a.particles / res["cpu_s"] if res["cpu_s"] > 0 else float("nan")
+        return rate, res
     finally:
         for p in subs:
             p.terminate()
@@ -75,21 +208,64 @@ def node_rate(seconds):
             launch.wait(timeout=30)
         except subprocess.TimeoutExpired:
             launch.kill()
+        for p in subs:
+            p.wait()
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"), help="build tree (default build/)")
     ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--seconds", type=float, default=40.0, help="wall seconds the node runs with subscribers")
-    ap.add_argument("--time", type=float, default=600.0, help="sim time of each tool run [t0]")
+    ap.add_argument("--seconds", type=float, default=30.0, help="wall seconds the node is measured with subscribers")
+    ap.add_argument("--time", type=float, default=3000.0, help="sim time of each tool run [t0]")
+    ap.add_argument("--marker-rate", type=float, default=5.0, help="node ~marker_rate [1/t0] (launch default 5)")
+    ap.add_argument("--no-pin", dest="pin", action="store_false", help="do not pin node/tool and subscribers")
+    ap.add_argument("--echo", action="store_true", help="four `rostopic echo` subscribers (the old measurement)")
+    ap.add_argument("--idle", action="store_true", help="also measure the node with no subscribers")
+    ap.add_argument("--bag", action="store_true",
+                    help="also measure the tool writing a bag with the intruder topics and stress grids")
     a = ap.parse_args()
-    ratios = []
+    a.particles = 2001  # n_grains + intruder, as the tool's particle_steps_per_second counts
+    sim = os.path.join(os.path.abspath(a.build), "devel", "lib", "granular_drag", "granular_drag_sim")
+    print("tool %s; pin %s; subscribers %s; marker_rate %g/t0" %
+          (sim, a.pin, "rostopic echo" if a.echo else "AnyMsg counter", a.marker_rate), flush=True)
+    ratios, idles, cratios, bags = [], [], [], []
     for k in range(a.reps):
-        t = tool_rate(a.time)
-        n = node_rate(a.seconds)
+        t, tc = tool_rate(sim, a.time, a.pin, a.particles)
+        if a.bag:
+            b, bc = tool_rate(sim, a.time, a.pin, a.particles, bag=True)
+        n, res = node_rate(a)
+        nc = res["cpu_rate"]
         ratios.append(n / t)
-        print("rep %d: tool %.4g, node %.4g particle-steps/s, node/tool %.3f" % (k + 1, t, n, n / t), flush=True)
-    print("node/tool median %.3f (overhead %.1f %%)" % (statistics.median(ratios), 100 * (1 - statistics.median(ratios))))
+        cratios.append(nc / tc)
+        line = "rep %d: tool %.4g, node %.4g particle-steps/s, node/tool %.3f; per CPU s: tool %.4g, node %.4g, %.3f" % (
+            k + 1, t, n, n / t, tc, nc, nc / tc)
+        if a.idle:
+            ni, ri = node_rate(a, subscribed=False)
+            idles.append((ni / t, ri["cpu_rate"] / tc))
+            line += "; no subscribers: node %.4g (%.3f), per CPU s %.4g (%.3f)" % (ni, ni / t, ri["cpu_rate"],
+                                                                                 ri["cpu_rate"] / tc)
+        print(line, flush=True)
+        if a.bag:
+            bags.append((n / b, nc / bc))
+            print("   tool writing a bag (intruder topics + stress grids, the same observables): %.4g (node/that %.3f), "
+                  "per CPU s %.4g (%.3f)" % (b, n / b, bc, nc / bc), flush=True)
+        if res["count"]:
+            w = res["window"]
+            print("   received in %.1f s (sim t %.0f..%.0f, node CPU %.1f s): %s" % (
+                w, res["sim_time"][0], res["sim_time"][1], res["cpu_s"],
+                ", ".join("%s %d (%.1f/s, %.2g MB/s)" % (tp, c, c / w, res["bytes"][tp] / w / 1e6)
+                          for tp, c in res["count"].items())), flush=True)
+    med = statistics.median(ratios)
+    print("node/tool median %.3f (overhead %.1f %%)" % (med, 100 * (1 - med)))
+    cm = statistics.median(cratios)
+    print("per CPU second: node/tool median %.3f (overhead %.1f %%)" % (cm, 100 * (1 - cm)))
+    if bags:
+        print("against the tool writing a bag: node/tool median %.3f, per CPU second %.3f" % (
+            statistics.median([x[0] for x in bags]), statistics.median([x[1] for x in bags])))
+    if idles:
+        print("without subscribers: node/tool median %.3f, per CPU second %.3f" % (
+            statistics.median([x[0] for x in idles]), statistics.median([x[1] for x in idles])))
     return 0
 
 

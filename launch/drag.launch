@@ -37,6 +37,8 @@
   <!-- node parameters (README, "The ROS rig") -->
   <arg name="real_time_factor" default="1.0"/>
   <arg name="clock_rate" default="10.0"/>
+  <arg name="clock_max_wall_rate" default="1000.0"/>
+  <arg name="marker_max_wall_rate" default="30.0"/>
   <arg name="marker_rate" default="5.0"/>
   <arg name="marker_color" default="speed"/>
   <arg name="stress_marker_component" default="pressure"/>
@@ -61,6 +63,8 @@
     <param if="$(eval arg('drag_force') != '')" name="scene/drag_force" type="double" value="$(arg drag_force)"/>
     <param name="real_time_factor" type="double" value="$(arg real_time_factor)"/>
     <param name="clock_rate" type="double" value="$(arg clock_rate)"/>
+    <param name="clock_max_wall_rate" type="double" value="$(arg clock_max_wall_rate)"/>
+    <param name="marker_max_wall_rate" type="double" value="$(arg marker_max_wall_rate)"/>
     <param name="marker_rate" type="double" value="$(arg marker_rate)"/>
     <param name="marker_color" type="str" value="$(arg marker_color)"/>
     <param name="stress_marker_component" type="str" value="$(arg stress_marker_component)"/>

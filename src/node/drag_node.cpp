@@ -25,6 +25,7 @@ namespace granular_drag {
 namespace {
 
 using SteadyClock = std::chrono::steady_clock;
+constexpr double kFlushPeriod = 0.002;  // wall s between hand-overs to the publish thread (flushJobs)
 double wallNow() {
   return std::chrono::duration<double>(SteadyClock::now().time_since_epoch()).count();
 }
@@ -160,15 +161,18 @@ visualization_msgs::Marker stressHeatMap(const StressGrid& g, const std::string&
   return m;
 }
 
-// What the sim thread copies for one particles MarkerArray.
+}  // namespace
+
+// What the sim thread copies for one particles MarkerArray.  One buffer,
+// reused: the sim thread fills it only while no marker job is pending or
+// being sent (marker_in_flight_ false), the publish thread reads it while the
+// job runs.
 struct MarkerSnapshot {
   double time = 0, Lx = 0, Ly = 0;
   std::vector<float> x, y, vx, vy, radius, pressure;
   std::vector<uint8_t> species;
   bool by_pressure = false;
 };
-
-}  // namespace
 
 // ---------------------------------------------------------------- the sink
 // Runs in the sim thread: copies the finished messages into publish jobs.
@@ -253,6 +257,8 @@ bool DragNode::readScene(SceneFile& sf) {
 void DragNode::readParams() {
   pnh_.param("real_time_factor", p_.real_time_factor, p_.real_time_factor);
   pnh_.param("clock_rate", p_.clock_rate, p_.clock_rate);
+  pnh_.param("clock_max_wall_rate", p_.clock_max_wall_rate, p_.clock_max_wall_rate);
+  pnh_.param("marker_max_wall_rate", p_.marker_max_wall_rate, p_.marker_max_wall_rate);
   pnh_.param("marker_rate", p_.marker_rate, p_.marker_rate);
   pnh_.param("marker_color", p_.marker_color, p_.marker_color);
   pnh_.param("stress_marker_component", p_.stress_marker_component, p_.stress_marker_component);
@@ -274,6 +280,10 @@ bool DragNode::init() {
   if (!(p_.real_time_factor >= 0) || !std::isfinite(p_.real_time_factor) || p_.real_time_factor > 1e6)
     return bad("real_time_factor", p_.real_time_factor, "0 (as fast as possible) or (0, 1e6]");
   if (!(p_.clock_rate > 0) || p_.clock_rate > 1e6) return bad("clock_rate", p_.clock_rate, "(0, 1e6]");
+  if (!(p_.clock_max_wall_rate > 0) || p_.clock_max_wall_rate > 1e6)
+    return bad("clock_max_wall_rate", p_.clock_max_wall_rate, "(0, 1e6]");
+  if (!(p_.marker_max_wall_rate > 0) || p_.marker_max_wall_rate > 1e3)
+    return bad("marker_max_wall_rate", p_.marker_max_wall_rate, "(0, 1e3]");
   if (!(p_.marker_rate > 0) || p_.marker_rate > 1e3) return bad("marker_rate", p_.marker_rate, "(0, 1e3]");
   if (!(p_.command_timeout >= 0) || !std::isfinite(p_.command_timeout))
     return bad("command_timeout", p_.command_timeout, "0 (off) or > 0");
@@ -396,6 +406,7 @@ void DragNode::shutdown() {
 // ---------------------------------------------------------------- sim thread
 void DragNode::simLoop() {
   publishClock();
+  flushJobs(wallNow());
   pace_wall0_ = wallNow();
   pace_sim0_ = engine_->time();
   while (!stop_) {
@@ -406,6 +417,7 @@ void DragNode::simLoop() {
         requests_.pop_front();
         lk.unlock();
         fn();
+        flushJobs(wallNow());  // what the request published (e.g. /clock after reset)
         lk.lock();
       }
       if (paused_) {
@@ -458,7 +470,11 @@ void DragNode::runSteps(uint64_t n, bool paced) {
     uint64_t k = std::min<uint64_t>({n, until_obs, next_clock_step_ - s, next_marker_step_ - s});
     k = std::max<uint64_t>(k, 1);
     const bool marker_due = s + k >= next_marker_step_;
-    const bool marker_take = marker_due && want_markers_ && !marker_in_flight_;
+    // a display draws a few tens of frames a second: snapshots closer than
+    // 1/marker_max_wall_rate of wall time are skipped (as fast as possible,
+    // marker_rate alone would ask for thousands a second)
+    const bool marker_take = marker_due && want_markers_ && !marker_in_flight_ &&
+                             wallNow() - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
     const bool pressure = marker_take && p_.marker_color == "pressure";
     const bool obs_contacts = k == until_obs && observer_->wantsContacts(e, *sink_);
     try {
@@ -474,17 +490,21 @@ void DragNode::runSteps(uint64_t n, bool paced) {
         health_error_ = err.what();
       }
       updateStats(wallNow());
+      flushJobs(wallNow());
       return;
     }
     if (pressure) ++pressure_records_;
     n -= k;
     observer_->observe(e, *sink_);
     if (e.stepCount() >= next_clock_step_) {
-      publishClock();
+      publishClockTick(wallNow());
       next_clock_step_ = nextMultiple(e.stepCount(), clock_every_);
     }
     if (marker_due) {
-      if (marker_take) snapshotMarkers(pressure);
+      if (marker_take) {
+        last_marker_wall_ = wallNow();
+        snapshotMarkers(pressure);
+      }
       next_marker_step_ = nextMultiple(e.stepCount(), marker_every_);
     }
     applyPending();  // watchdog
@@ -493,13 +513,31 @@ void DragNode::runSteps(uint64_t n, bool paced) {
     if (paced && p_.real_time_factor > 0) {
       const double target = pace_wall0_ + (e.time() - pace_sim0_) / p_.real_time_factor;
       if (target > now) {
+        flushJobs(now);  // nothing waits while the sim sleeps
         std::this_thread::sleep_for(std::chrono::duration<double>(target - now));
+        continue;
       } else if (now - target > 0.5) {  // cannot keep up: do not burst to catch up
         pace_wall0_ = now;
         pace_sim0_ = e.time();
       }
     }
+    if (now - last_flush_wall_ >= kFlushPeriod) flushJobs(now);
   }
+  flushJobs(wallNow());
+}
+
+// The timed /clock tick.  As fast as possible (real_time_factor 0) the
+// default scene advances ~1000 t0 a wall second, i.e. ~10^4 ticks a second
+// at clock_rate 10/t0: more than any sim-time consumer can use, and each
+// tick goes to every node with /use_sim_time.  Like Gazebo's
+// pub_clock_frequency, ticks closer than 1/clock_max_wall_rate of wall time
+// are left out (time still advances: the next tick carries it).  At
+// real_time_factor 1 and the defaults (10 ticks a second) the cap never
+// acts.  Pause, single steps and resets always publish.
+void DragNode::publishClockTick(double now) {
+  if (now - last_clock_wall_ < 1.0 / p_.clock_max_wall_rate) return;
+  last_clock_wall_ = now;
+  publishClock();
 }
 
 void DragNode::publishClock() {
@@ -512,17 +550,19 @@ void DragNode::publishClock() {
 void DragNode::snapshotMarkers(bool have_contacts) {
   const Engine& e = *engine_;
   const State& s = e.state();
-  auto snap = std::make_shared<MarkerSnapshot>();
+  if (!marker_snap_) marker_snap_ = std::make_unique<MarkerSnapshot>();
+  MarkerSnapshot* snap = marker_snap_.get();
   snap->time = e.time();
   snap->Lx = s.Lx;
   snap->Ly = s.Ly;
   const int n = s.size();
+  // assign() into the kept vectors: no allocation after the first snapshot
   snap->x.assign(s.x.begin(), s.x.end());
   snap->y.assign(s.y.begin(), s.y.end());
   snap->vx.assign(s.vx.begin(), s.vx.end());
   snap->vy.assign(s.vy.begin(), s.vy.end());
   snap->radius.assign(s.radius.begin(), s.radius.end());
-  snap->species = s.species;
+  snap->species.assign(s.species.begin(), s.species.end());
   snap->by_pressure = have_contacts;
   if (have_contacts) {
     // Contact pressure of a grain: sum of its contact force magnitudes per
@@ -537,78 +577,88 @@ void DragNode::snapshotMarkers(bool have_contacts) {
       snap->pressure[i] /= static_cast<float>(2.0 * M_PI * std::max(1e-9f, snap->radius[i]));
     }
   }
-  const double arrow_scale = 20.0;  // d per (d/t0)
   ++marker_snapshots_;
   marker_in_flight_ = true;
   // The marker job has its own slot (never dropped by the FIFO, at most one
-  // pending: a slow rviz makes the sim skip snapshots, not queue them).
-  setMarkerJob([this, snap, arrow_scale] {
-    visualization_msgs::MarkerArray arr;
-    const ros::Time stamp = simTime(snap->time);
-    auto base = [&](const std::string& ns, int id, int type) {
-      visualization_msgs::Marker m;
-      m.header.stamp = stamp;
-      m.header.frame_id = topics::kBedFrame;
-      m.ns = ns;
-      m.id = id;
-      m.type = type;
-      m.action = visualization_msgs::Marker::ADD;
-      m.pose.orientation.w = 1.0;
-      return m;
-    };
-    const int n = static_cast<int>(snap->x.size());
-    // colour scale over the grains of this snapshot
-    std::vector<float> val(n, 0.0f);
-    float vmax = 0;
-    for (int i = 0; i < n; ++i) {
-      if (snap->species[i] > kLarge) continue;
-      val[i] = snap->by_pressure ? snap->pressure[i] : std::hypot(snap->vx[i], snap->vy[i]);
-      vmax = std::max(vmax, val[i]);
-    }
-    if (vmax <= 0) vmax = 1;
-    visualization_msgs::Marker cls[2] = {base("grains_small", 0, visualization_msgs::Marker::SPHERE_LIST),
-                                         base("grains_large", 1, visualization_msgs::Marker::SPHERE_LIST)};
-    visualization_msgs::Marker walls = base("walls", 2, visualization_msgs::Marker::SPHERE_LIST);
-    walls.color = rgba(0.45, 0.45, 0.5);
-    for (int i = 0; i < n; ++i) {
-      const uint8_t sp = snap->species[i];
-      const double d = 2.0 * snap->radius[i];
-      if (sp <= kLarge) {
-        auto& m = cls[sp];
-        m.scale.x = m.scale.y = d;
-        m.scale.z = 0.3 * d;
-        m.points.push_back(point(snap->x[i], snap->y[i]));
-        m.colors.push_back(sequential(val[i] / vmax));
-      } else if (sp == kWall) {
-        walls.scale.x = walls.scale.y = d;
-        walls.scale.z = 0.3 * d;
-        walls.points.push_back(point(snap->x[i], snap->y[i]));
-      }
-    }
-    for (auto& m : cls) {
-      if (m.points.empty()) m.action = visualization_msgs::Marker::DELETE;
-      arr.markers.push_back(m);
-    }
-    arr.markers.push_back(walls);
-    if (n > 0) {
-      visualization_msgs::Marker in = base("intruder", 3, visualization_msgs::Marker::CYLINDER);
-      in.pose.position = point(snap->x[0], snap->y[0]);
-      in.scale.x = in.scale.y = 2.0 * snap->radius[0];
-      in.scale.z = 0.4;
-      in.color = rgba(0.95, 0.55, 0.1);
-      arr.markers.push_back(in);
-      visualization_msgs::Marker v = base("intruder_velocity", 4, visualization_msgs::Marker::ARROW);
-      v.points.push_back(point(snap->x[0], snap->y[0], 0.5));
-      v.points.push_back(point(snap->x[0] + arrow_scale * snap->vx[0], snap->y[0] + arrow_scale * snap->vy[0], 0.5));
-      v.scale.x = 0.3;  // shaft diameter
-      v.scale.y = 0.6;  // head diameter
-      v.scale.z = 0.8;  // head length
-      v.color = rgba(0.9, 0.1, 0.9);
-      arr.markers.push_back(v);
-    }
-    pub_particles_.publish(arr);
+  // pending: a slow rviz makes the sim skip snapshots, not queue them).  The
+  // MarkerArray is built on the publish thread.
+  setMarkerJob([this, snap] {
+    buildParticleMarkers(*snap, marker_arr_);
+    pub_particles_.publish(marker_arr_);
     marker_in_flight_ = false;
   });
+}
+
+// Publish thread: fills `arr` in place from a snapshot (the message and its
+// point/colour vectors are kept between snapshots, so a steady stream
+// allocates nothing).
+void DragNode::buildParticleMarkers(const MarkerSnapshot& snap, visualization_msgs::MarkerArray& arr) {
+  const double arrow_scale = 20.0;  // d per (d/t0)
+  const ros::Time stamp = simTime(snap.time);
+  const int n = static_cast<int>(snap.x.size());
+  const size_t count = n > 0 ? 5 : 3;
+  arr.markers.resize(count);
+  auto base = [&](size_t slot, const char* ns, int type) -> visualization_msgs::Marker& {
+    visualization_msgs::Marker& m = arr.markers[slot];
+    m.header.stamp = stamp;
+    m.header.frame_id = topics::kBedFrame;
+    m.ns = ns;
+    m.id = static_cast<int>(slot);
+    m.type = type;
+    m.action = visualization_msgs::Marker::ADD;
+    m.pose = geometry_msgs::Pose();
+    m.pose.orientation.w = 1.0;
+    m.scale = geometry_msgs::Vector3();
+    m.color = std_msgs::ColorRGBA();
+    m.points.clear();
+    m.colors.clear();
+    return m;
+  };
+  // colour scale over the grains of this snapshot
+  marker_val_.assign(n, 0.0f);
+  float vmax = 0;
+  for (int i = 0; i < n; ++i) {
+    if (snap.species[i] > kLarge) continue;
+    marker_val_[i] = snap.by_pressure ? snap.pressure[i] : std::hypot(snap.vx[i], snap.vy[i]);
+    vmax = std::max(vmax, marker_val_[i]);
+  }
+  if (vmax <= 0) vmax = 1;
+  visualization_msgs::Marker* cls[2] = {&base(0, "grains_small", visualization_msgs::Marker::SPHERE_LIST),
+                                        &base(1, "grains_large", visualization_msgs::Marker::SPHERE_LIST)};
+  visualization_msgs::Marker& walls = base(2, "walls", visualization_msgs::Marker::SPHERE_LIST);
+  walls.color = rgba(0.45, 0.45, 0.5);
+  for (int i = 0; i < n; ++i) {
+    const uint8_t sp = snap.species[i];
+    const double d = 2.0 * snap.radius[i];
+    if (sp <= kLarge) {
+      auto& m = *cls[sp];
+      m.scale.x = m.scale.y = d;
+      m.scale.z = 0.3 * d;
+      m.points.push_back(point(snap.x[i], snap.y[i]));
+      m.colors.push_back(sequential(marker_val_[i] / vmax));
+    } else if (sp == kWall) {
+      walls.scale.x = walls.scale.y = d;
+      walls.scale.z = 0.3 * d;
+      walls.points.push_back(point(snap.x[i], snap.y[i]));
+    }
+  }
+  for (auto* m : cls) {
+    if (m->points.empty()) m->action = visualization_msgs::Marker::DELETE;
+  }
+  if (n > 0) {
+    visualization_msgs::Marker& in = base(3, "intruder", visualization_msgs::Marker::CYLINDER);
+    in.pose.position = point(snap.x[0], snap.y[0]);
+    in.scale.x = in.scale.y = 2.0 * snap.radius[0];
+    in.scale.z = 0.4;
+    in.color = rgba(0.95, 0.55, 0.1);
+    visualization_msgs::Marker& v = base(4, "intruder_velocity", visualization_msgs::Marker::ARROW);
+    v.points.push_back(point(snap.x[0], snap.y[0], 0.5));
+    v.points.push_back(point(snap.x[0] + arrow_scale * snap.vx[0], snap.y[0] + arrow_scale * snap.vy[0], 0.5));
+    v.scale.x = 0.3;  // shaft diameter
+    v.scale.y = 0.6;  // head diameter
+    v.scale.z = 0.8;  // head length
+    v.color = rgba(0.9, 0.1, 0.9);
+  }
 }
 
 void DragNode::updateStats(double now) {
@@ -654,41 +704,58 @@ void DragNode::updateStats(double now) {
 }
 
 // ---------------------------------------------------------------- publish thread
-void DragNode::pushJob(std::function<void()> job) {
-  {
-    std::lock_guard<std::mutex> lk(pub_mu_);
-    if (static_cast<int>(jobs_.size()) >= p_.publish_queue) {
-      jobs_.pop_front();
-      ++dropped_;
-    }
-    jobs_.push_back(std::move(job));
-  }
-  pub_cv_.notify_one();
-}
+// The sim thread collects its jobs in batch_ (its own, no lock) and hands
+// them over in one go (flushJobs): after at most kFlushPeriod of wall time,
+// before it sleeps to hold the real-time factor, and at the end of every
+// stretch of steps or request.  One wake-up of the publish thread per batch
+// instead of one per message: at real_time_factor 0 the default scene makes
+// ~4000 /clock and intruder messages a wall second, and a wake-up (two
+// context switches when the node shares a core) cost more than the message.
+// Stamps and order are unchanged; delivery is at most kFlushPeriod later.
+void DragNode::pushJob(std::function<void()> job) { batch_.push_back(std::move(job)); }
 
 void DragNode::setMarkerJob(std::function<void()> job) {
+  std::lock_guard<std::mutex> lk(pub_mu_);
+  marker_job_ = std::move(job);  // sent with the next flush
+}
+
+void DragNode::flushJobs(double now) {
+  last_flush_wall_ = now;
+  bool wake = false;
   {
     std::lock_guard<std::mutex> lk(pub_mu_);
-    marker_job_ = std::move(job);
+    for (auto& job : batch_) {
+      if (static_cast<int>(jobs_.size()) >= p_.publish_queue) {
+        jobs_.pop_front();
+        ++dropped_;
+      }
+      jobs_.push_back(std::move(job));
+    }
+    wake = !jobs_.empty() || static_cast<bool>(marker_job_);
   }
-  pub_cv_.notify_one();
+  batch_.clear();
+  if (wake) pub_cv_.notify_one();
 }
 
 void DragNode::publishLoop() {
+  std::deque<std::function<void()>> todo;
+  std::function<void()> marker;
   std::unique_lock<std::mutex> lk(pub_mu_);
   while (!stop_) {
     pub_cv_.wait(lk, [this] { return stop_ || !jobs_.empty() || marker_job_; });
     while ((!jobs_.empty() || marker_job_) && !stop_) {
-      std::function<void()> job;
-      if (!jobs_.empty()) {
-        job = std::move(jobs_.front());
-        jobs_.pop_front();
-      } else {
-        job = std::move(marker_job_);
-        marker_job_ = nullptr;
-      }
+      // everything queued so far, FIFO first, then the marker slot
+      todo.swap(jobs_);
+      marker = std::move(marker_job_);
+      marker_job_ = nullptr;
       lk.unlock();
-      job();
+      for (auto& job : todo) {
+        if (stop_) break;
+        job();
+      }
+      todo.clear();
+      if (marker && !stop_) marker();
+      marker = nullptr;
       lk.lock();
     }
   }

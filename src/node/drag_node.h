@@ -7,9 +7,12 @@
 // Threads:
 //   sim thread     owns Engine + Observer; applies commands and service
 //                  requests between steps; copies what is to be published
-//                  into jobs (no ROS call, no waiting on subscribers).
+//                  into jobs (no ROS call, no waiting on subscribers) and
+//                  hands them over in batches (every 2 ms of wall time at
+//                  most, and before it sleeps to hold the real-time factor).
 //   publish thread pops jobs from a bounded FIFO (oldest dropped when full,
-//                  counted) and calls ros::Publisher::publish / tf.
+//                  counted), builds the particle markers from the sim
+//                  thread's raw copy, and calls ros::Publisher::publish / tf.
 //   spinner        (AsyncSpinner, 2 threads) subscribers, services, wall
 //                  timers (diagnostics, subscriber-count polling).
 #pragma once
@@ -31,6 +34,7 @@
 #include <std_msgs/Float64.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_ros/transform_broadcaster.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include "granular_drag/engine.h"
 #include "granular_drag/io/observer.h"
@@ -42,6 +46,8 @@ namespace granular_drag {
 struct NodeParams {
   double real_time_factor = 1.0;   // sim t0 per wall second; 0: as fast as possible
   double clock_rate = 10.0;        // /clock messages per t0 of sim time
+  double clock_max_wall_rate = 1000.0;  // at most this many timed /clock messages per wall second [Hz]
+  double marker_max_wall_rate = 30.0;   // at most this many `particles` snapshots per wall second [Hz]
   double marker_rate = 5.0;        // particles MarkerArray per t0 of sim time
   std::string marker_color = "speed";  // speed | pressure
   std::string stress_marker_component = "pressure";  // contact_xx .. kinetic_yy | pressure
@@ -69,6 +75,8 @@ struct RigStats {
   uint64_t resets = 0;
 };
 
+struct MarkerSnapshot;
+
 class DragNode {
  public:
   DragNode(ros::NodeHandle nh, ros::NodeHandle pnh);
@@ -94,12 +102,15 @@ class DragNode {
   void runSteps(uint64_t n, bool paced);
   void afterChunk();
   void publishClock();
+  void publishClockTick(double now);  // the timed tick, capped at ~clock_max_wall_rate
   void snapshotMarkers(bool have_contacts);
+  void buildParticleMarkers(const MarkerSnapshot& snap, visualization_msgs::MarkerArray& arr);
   void updateStats(double wall_now);
 
   // ---- publish thread
   void pushJob(std::function<void()> job);
   void setMarkerJob(std::function<void()> job);
+  void flushJobs(double wall_now);  // sim thread: hands batch_ to the publish thread
   void publishLoop();
 
   // ---- ROS callbacks (spinner threads)
@@ -172,6 +183,13 @@ class DragNode {
   std::deque<std::function<void()>> jobs_;
   std::function<void()> marker_job_;
   std::atomic<uint64_t> dropped_{0};
+  std::vector<std::function<void()>> batch_;  // sim thread only: jobs not yet handed over
+  double last_flush_wall_ = 0;                // sim thread only
+  double last_clock_wall_ = -1e300;           // sim thread only: wall time of the last timed tick
+  double last_marker_wall_ = -1e300;          // sim thread only: wall time of the last marker snapshot
+  std::unique_ptr<MarkerSnapshot> marker_snap_;  // filled by the sim thread while no marker job is in flight
+  visualization_msgs::MarkerArray marker_arr_;   // publish thread only, reused
+  std::vector<float> marker_val_;                // publish thread only
 
   std::thread sim_thread_, pub_thread_;
 };
