@@ -5,7 +5,7 @@
 phi: 0.80                 # (paper) area fraction of grains + intruder in the free area
 drag_force: 0.025       # F_drag [kn d] (paper's Fig. 6 uses 2.5e-2)
 seed: 1
-dt_fraction: 0.02       # dt = t_c/50 of the small-small pair
+dt_fraction: 0.04       # dt = t_c/25 of the small-small pair: the cheapest setting within tolerance (docs/PERFORMANCE.md, "Run time against error")
 grains:
   n: 2000               # (paper)
   size_ratio: 1.4       # (paper)

@@ -31,7 +31,7 @@ struct Scene {
   double phi = 0.80;          // area fraction of grains + intruder in the free area (see box)
   double drag_force = 0.025;  // F_drag along +x on the intruder [kn d]
   uint64_t seed = 1;          // packing seed
-  double dt_fraction = 0.02;  // dt = dt_fraction * t_c(stiffest, lightest pair)
+  double dt_fraction = 0.04;  // dt = dt_fraction * t_c(stiffest, lightest pair); t_c/25 chosen from the run-time/error sweep (docs/PERFORMANCE.md)
 
   struct Grains {
     int n = 2000;               // number of mobile grains N

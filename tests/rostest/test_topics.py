@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Every documented topic appears with its type and publishes at its configured
 rate (sim time); the stress grid costs nothing while nobody subscribes."""
+import math
 import os
 import sys
 import time
@@ -88,7 +89,10 @@ class TopicsTest(unittest.TestCase):
         self.assertGreater(int(d["stress snapshots"]), 0)
         self.assertGreater(int(d["stress messages"]), 0)
 
-        # rates in sim time: the stamps are every round(1/(rate dt)) steps apart
+        # rates in sim time.  /clock: every round(1/(rate dt)) steps (the node's
+        # tick).  The observer's topics: the first step at or after each k/rate
+        # (src/io/observer.cpp), so spacings are floor or ceil of 1/(rate dt)
+        # steps and the mean rate is the rate itself.
         def check_rate(name, ts, rate):
             period = max(1, round(1.0 / (rate * self.dt))) * self.dt
             self.assertAlmostEqual(period, 1.0 / rate, delta=self.dt / 2 + 1e-12)
@@ -99,12 +103,22 @@ class TopicsTest(unittest.TestCase):
             span = ts[-1] - ts[0]
             self.assertAlmostEqual((len(ts) - 1) / span, 1.0 / period, delta=0.05 / period, msg=name)
 
+        def check_rate_mean(name, ts, rate):
+            x = 1.0 / (rate * self.dt)
+            lo, hi = math.floor(x + 1e-9) * self.dt, math.ceil(x - 1e-9) * self.dt
+            sp = spacings(ts)
+            self.assertGreater(len(sp), 3, name)
+            for s in sp:
+                self.assertTrue(lo - 1e-6 <= s <= hi + 1e-6, "%s: spacing %g outside [%g, %g]" % (name, s, lo, hi))
+            span = ts[-1] - ts[0]
+            self.assertAlmostEqual((len(ts) - 1) / span, rate, delta=max(0.02 * rate, 1.0 / span), msg=name)
+
         vel = [stamp(m) for m in cols["/intruder/velocity"].snapshot()]
-        check_rate("intruder/velocity", vel, VELOCITY_RATE)
-        check_rate("intruder/pose", [stamp(m) for m in cols["/intruder/pose"].snapshot()], VELOCITY_RATE)
-        check_rate("intruder/wrench", [stamp(m) for m in cols["/intruder/wrench"].snapshot()], VELOCITY_RATE)
+        check_rate_mean("intruder/velocity", vel, VELOCITY_RATE)
+        check_rate_mean("intruder/pose", [stamp(m) for m in cols["/intruder/pose"].snapshot()], VELOCITY_RATE)
+        check_rate_mean("intruder/wrench", [stamp(m) for m in cols["/intruder/wrench"].snapshot()], VELOCITY_RATE)
         grids = cols["/stress_grid"].snapshot()
-        check_rate("stress_grid", [stamp(m) for m in grids], STRESS_RATE)
+        check_rate_mean("stress_grid", [stamp(m) for m in grids], STRESS_RATE)
         clk = [m.clock.to_sec() for m in self.rig.clock.snapshot() if m.clock.to_sec() >= t_start]
         check_rate("/clock", clk, CLOCK_RATE)
         # markers: at most marker_rate (snapshots are skipped while one is still being sent)

@@ -39,7 +39,7 @@ Errors phaseAveragedError(double dt_fraction, double d1, double d2) {
 }  // namespace
 
 TEST(Collision, HeadOnMatchesClosedFormsAtDefaultStep) {
-  Scene sc;  // default e_n = 0.8 for small-small, dt = t_c/50
+  Scene sc;  // default e_n = 0.8 for small-small, dt = t_c/25
   sc.derive();
   for (auto sizes : {std::pair<double, double>{1.0, 1.0}, {1.0, 1.4}, {1.4, 1.4}, {1.0, 10.0}}) {
     const double m1 = sizes.first * sizes.first, m2 = sizes.second * sizes.second;

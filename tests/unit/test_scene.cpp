@@ -29,7 +29,7 @@ TEST(Scene, DefaultsDeriveThePaperScene) {
   EXPECT_DOUBLE_EQ(sc.derived.m_large, 1.96);
   EXPECT_EQ(sc.derived.n_small + sc.derived.n_large, 2000);
   EXPECT_NEAR(sc.derived.Lx / sc.derived.Ly, 1.0, 0.02);
-  EXPECT_NEAR(sc.derived.dt, sc.derived.t_c_min / 50, 1e-15);
+  EXPECT_NEAR(sc.derived.dt, sc.derived.t_c_min / 25, 1e-15);
   EXPECT_NEAR(restitution(sc.contact.kn, sc.derived.eta_n, 0.5), 0.8, 1e-10);
   EXPECT_DOUBLE_EQ(sc.derived.eta_t, sc.derived.eta_n);
   EXPECT_EQ(sc.pairTypes().size(), 7u);

@@ -19,6 +19,7 @@ inline Scene tinyScene(int n = 2, double g = 0.0) {
   sc.bottom.g = g;
   sc.drag_force = 0.0;
   sc.drive.mode = DriveMode::Held;
+  sc.dt_fraction = 0.02;  // the hand-built contacts below are sized for t_c/50, not the default
   return sc;
 }
 
