@@ -84,6 +84,20 @@ class LaunchCliTest(unittest.TestCase):
     def test_bad_scene_type(self):
         self.bad_scene("grains:\n  n: many\n", ["~scene/grains/n", "grains.n"])
 
+    def test_bad_node_parameter(self):
+        # a node parameter out of its range stops start-up, naming it, its value and the range
+        for arg, must in (("clock_max_wall_rate:=-1", "invalid parameter ~clock_max_wall_rate = -1: valid (0, 1e6]"),
+                          ("marker_max_wall_rate:=0", "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]")):
+            p = roslaunch(arg)
+            try:
+                out, _ = p.communicate(timeout=60)
+            finally:
+                if p.poll() is None:
+                    p.kill()
+            self.assertIn("FATAL", out, arg)
+            self.assertIn(must, out, arg)
+            self.assertIn("process has died", out, arg)
+
     def test_checkpoint_and_resume(self):
         # save_checkpoint while running, then a new launch with resume_from
         # starts at the saved sim time instead of a new packing at t = 0
