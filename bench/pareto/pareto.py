@@ -190,14 +190,14 @@ def report(a, data):
     seeds = sorted(ref, key=int)
     Vr = statistics.mean(ref[k]["V"] for k in seeds)
     Vr_se = statistics.stdev(ref[k]["V"] for k in seeds) / math.sqrt(len(seeds))
+    ve = v_errors(acc)
     rows = []
     for s in SETTINGS:
         rr = runs[s["name"]]
         V = statistics.mean(rr[k]["V"] for k in seeds)
-        d = [(rr[k]["V"] - ref[k]["V"]) / Vr for k in seeds]
-        dse = statistics.stdev(d) / math.sqrt(len(d)) if s["name"] != ref_name else 0.0
+        dV, dse = ve[s["name"]]
         t = tim.get(s["name"], {})
-        rows.append(dict(name=s["name"], V=V, dV=statistics.mean(d), dse=dse,
+        rows.append(dict(name=s["name"], V=V, dV=dV, dse=dse,
                          res=statistics.median(abs(rr[k]["res"]) for k in seeds),
                          resmax=max(abs(rr[k]["res"]) for k in seeds),
                          asleep=statistics.mean(rr[k]["asleep"] for k in seeds), e_err=acc["e_err"][s["name"]],

@@ -473,8 +473,9 @@ void DragNode::runSteps(uint64_t n, bool paced) {
     // a display draws a few tens of frames a second: snapshots closer than
     // 1/marker_max_wall_rate of wall time are skipped (as fast as possible,
     // marker_rate alone would ask for thousands a second)
+    const double chunk_wall = wallNow();
     const bool marker_take = marker_due && want_markers_ && !marker_in_flight_ &&
-                             wallNow() - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
+                             chunk_wall - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
     const bool pressure = marker_take && p_.marker_color == "pressure";
     const bool obs_contacts = k == until_obs && observer_->wantsContacts(e, *sink_);
     try {
@@ -496,19 +497,19 @@ void DragNode::runSteps(uint64_t n, bool paced) {
     if (pressure) ++pressure_records_;
     n -= k;
     observer_->observe(e, *sink_);
+    const double now = wallNow();  // one reading for the tick, the stats and the pacing
     if (e.stepCount() >= next_clock_step_) {
-      publishClockTick(wallNow());
+      publishClockTick(now);
       next_clock_step_ = nextMultiple(e.stepCount(), clock_every_);
     }
     if (marker_due) {
       if (marker_take) {
-        last_marker_wall_ = wallNow();
+        last_marker_wall_ = chunk_wall;
         snapshotMarkers(pressure);
       }
       next_marker_step_ = nextMultiple(e.stepCount(), marker_every_);
     }
     applyPending();  // watchdog
-    const double now = wallNow();
     updateStats(now);
     if (paced && p_.real_time_factor > 0) {
       const double target = pace_wall0_ + (e.time() - pace_sim0_) / p_.real_time_factor;

@@ -34,6 +34,16 @@ def roslaunch(*args, port=None):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def run_to_exit(*args, timeout=60):
+    """roslaunch that is expected to stop by itself (a refused start-up): its output."""
+    p = roslaunch(*args)
+    try:
+        return p.communicate(timeout=timeout)[0]
+    finally:
+        if p.poll() is None:
+            p.kill()
+
+
 def ros_cmd(port, *cmd, timeout=30):
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
     return subprocess.run(list(cmd), env=env, capture_output=True, text=True, timeout=timeout)
@@ -67,16 +77,13 @@ class LaunchCliTest(unittest.TestCase):
         path = os.path.join(self.tmp, "bad.yaml")
         with open(path, "w") as f:
             f.write(text)
-        p = roslaunch("scene_overrides:=" + path)
-        try:
-            out, _ = p.communicate(timeout=60)
-        finally:
-            if p.poll() is None:
-                p.kill()
-        self.assertIn("FATAL", out)
+        self.assertRefused(run_to_exit("scene_overrides:=" + path), must_contain)
+
+    def assertRefused(self, out, must_contain, msg=None):
+        self.assertIn("FATAL", out, msg)
         for s in must_contain:
-            self.assertIn(s, out)
-        self.assertIn("process has died", out)
+            self.assertIn(s, out, msg)
+        self.assertIn("process has died", out, msg)
 
     def test_bad_scene_range(self):
         self.bad_scene("phi: 0.95\n", ["phi = 0.95 is out of range", "(0.05, 0.84]"])
@@ -88,15 +95,7 @@ class LaunchCliTest(unittest.TestCase):
         # a node parameter out of its range stops start-up, naming it, its value and the range
         for arg, must in (("clock_max_wall_rate:=-1", "invalid parameter ~clock_max_wall_rate = -1: valid (0, 1e6]"),
                           ("marker_max_wall_rate:=0", "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]")):
-            p = roslaunch(arg)
-            try:
-                out, _ = p.communicate(timeout=60)
-            finally:
-                if p.poll() is None:
-                    p.kill()
-            self.assertIn("FATAL", out, arg)
-            self.assertIn(must, out, arg)
-            self.assertIn("process has died", out, arg)
+            self.assertRefused(run_to_exit(arg), [must], arg)
 
     def test_checkpoint_and_resume(self):
         # save_checkpoint while running, then a new launch with resume_from
@@ -131,12 +130,7 @@ class LaunchCliTest(unittest.TestCase):
         with open(ckpt, "r+b") as f:
             f.seek(64)
             f.write(b"garbage")
-        p = roslaunch("scene_overrides:=" + SMALL, "resume_from:=" + ckpt)
-        try:
-            out, _ = p.communicate(timeout=60)
-        finally:
-            if p.poll() is None:
-                p.kill()
+        out = run_to_exit("scene_overrides:=" + SMALL, "resume_from:=" + ckpt)
         self.assertIn("FATAL", out)
         self.assertIn("~resume_from", out)
 
