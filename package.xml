@@ -13,7 +13,6 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>message_generation</build_depend>
-  <build_depend>eigen</build_depend>
   <build_depend>yaml-cpp</build_depend>
   <depend>roscpp</depend>
   <depend>rosbag</depend>

@@ -21,9 +21,9 @@
 #include <string>
 #include <vector>
 
-#include "granular_drag/engine.h"
-#include "granular_drag/collision.h"
-#include "granular_drag/observables.h"
+#include "granular_drag/core/engine.h"
+#include "granular_drag/core/collision.h"
+#include "granular_drag/core/observables.h"
 
 using namespace granular_drag;
 

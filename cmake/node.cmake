@@ -1,13 +1,11 @@
-# The ROS node (issue 3): included by CMakeLists.txt when present.
-add_executable(granular_drag_node src/node/main.cpp src/node/drag_node.cpp)
-target_include_directories(granular_drag_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/node)
+# The ROS node (issue 3).
+file(GLOB GD_NODE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/ros/node/*.cpp)
+add_executable(granular_drag_node ${GD_NODE_SOURCES})
+target_include_directories(granular_drag_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/ros/node)
 find_package(Threads REQUIRED)
-target_link_libraries(granular_drag_node granular_drag_ros_io ${catkin_LIBRARIES} Threads::Threads)
-target_compile_options(granular_drag_node PRIVATE ${GD_WARNINGS})
+target_link_libraries(granular_drag_node granular_drag_ros ${catkin_LIBRARIES} Threads::Threads)
 add_dependencies(granular_drag_node ${PROJECT_NAME}_generate_messages_cpp)
-if(COMMAND gd_flags)
-  gd_flags(granular_drag_node)
-endif()
+gd_flags(granular_drag_node)
 # catkin's devel space: rosrun / roslaunch find it under lib/granular_drag
 set_target_properties(granular_drag_node PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})

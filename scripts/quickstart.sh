@@ -40,7 +40,7 @@ ros_env() {
 build() {
   mkdir -p "$BUILD_DIR/devel/lib/python3/dist-packages"
   cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release \
-    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null
+    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON -DGD_WERROR=ON >/dev/null
   cmake --build "$BUILD_DIR" -j"$JOBS"
 }
 
@@ -50,7 +50,7 @@ sanitized_unit_tests() {
   local b=${BUILD_DIR}-asan
   mkdir -p "$b/devel/lib/python3/dist-packages"
   cmake -S . -B "$b" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGD_SANITIZE=ON \
-    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON >/dev/null
+    -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON -DGD_WERROR=ON >/dev/null
   cmake --build "$b" --target granular_drag_unit_tests -j"$JOBS"
   echo "== unit tests under ASan + UBSan"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \

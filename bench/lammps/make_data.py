@@ -18,7 +18,7 @@ convention cannot silently change the masses (1, 1.96, 100; walls 1, frozen).
 
 eta_n: our engine takes e_n (small-small, m_eff = 1/2) and inverts the
 closed form of the *clamped* linear law (F_n = max(0, kn delta - eta_n v_n)),
-src/engine/scene.cpp; the same bisection is done here.  The resulting
+src/core/scene.cpp; the same bisection is done here.  The resulting
 constants are written to VARSFILE as LAMMPS `variable ... equal` lines.
 """
 import argparse

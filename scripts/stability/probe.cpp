@@ -4,7 +4,7 @@
 // and for time steps beyond the scene's dt_fraction <= 0.25.
 //
 // Not part of the package build: scripts/stability/build_probe.sh compiles
-// it against a build folder's libgranular_drag_engine.a.
+// it against a build folder's libgranular_drag_core.a and libgranular_drag_io.a.
 //
 //   probe --set KEY=VALUE ... --steps N --every K [--dt-fraction-unchecked F]
 //
@@ -25,7 +25,7 @@
 #include <vector>
 
 #define private public
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 #undef private
 #include "granular_drag/io/scene_file.h"
 

@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "granular_drag/checkpoint.h"
-#include "granular_drag/collision.h"
-#include "granular_drag/engine.h"
-#include "granular_drag/io/bag_recorder.h"
+#include "granular_drag/io/checkpoint.h"
+#include "granular_drag/core/collision.h"
+#include "granular_drag/core/engine.h"
+#include "granular_drag/ros/bag_recorder.h"
 #include "granular_drag/io/scene_file.h"
 #include "granular_drag/io/summary.h"
 #include "progress.h"

@@ -91,7 +91,7 @@ class TopicsTest(unittest.TestCase):
 
         # rates in sim time.  /clock: every round(1/(rate dt)) steps (the node's
         # tick).  The observer's topics: the first step at or after each k/rate
-        # (src/io/observer.cpp), so spacings are floor or ceil of 1/(rate dt)
+        # (src/ros/observer.cpp), so spacings are floor or ceil of 1/(rate dt)
         # steps and the mean rate is the rate itself.
         def check_rate(name, ts, rate):
             period = max(1, round(1.0 / (rate * self.dt))) * self.dt

@@ -3,8 +3,8 @@
 
 #include <cmath>
 
-#include "granular_drag/bottom.h"
-#include "granular_drag/engine.h"
+#include "granular_drag/core/bottom.h"
+#include "granular_drag/core/engine.h"
 #include "test_util.h"
 
 using namespace granular_drag;

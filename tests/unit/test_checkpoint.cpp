@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <fstream>
 
-#include "granular_drag/checkpoint.h"
+#include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/scene_file.h"
 
 using namespace granular_drag;
@@ -58,7 +58,7 @@ TEST(Checkpoint, DriveAndCommandsSurvive) {
   sf.scene.grains.n = 300;
   sf.scene.intruder.diameter = 4;
   Engine a(sf.scene);
-  a.setDrive(DriveMode::Velocity, 0.03);
+  a.command(DriveMode::Velocity, 0.03);
   a.step(500);
   const std::string path = tmpPath("gd_ckpt2.bin");
   saveCheckpoint(a, dumpSceneYaml(sf), path);

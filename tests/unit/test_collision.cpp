@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "granular_drag/collision.h"
-#include "granular_drag/engine.h"
+#include "granular_drag/core/collision.h"
+#include "granular_drag/core/engine.h"
 #include "test_util.h"
 
 using namespace granular_drag;

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <random>
 
-#include "granular_drag/engine.h"
-#include "granular_drag/packing.h"
+#include "granular_drag/core/engine.h"
+#include "granular_drag/core/packing.h"
 #include "test_util.h"
 
 using namespace granular_drag;

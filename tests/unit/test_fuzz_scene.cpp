@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "granular_drag/io/scene_file.h"
-#include "granular_drag/scene.h"
+#include "granular_drag/core/scene.h"
 
 using namespace granular_drag;
 

@@ -4,9 +4,9 @@
 
 #include <cmath>
 
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 #include "granular_drag/io/summary.h"
-#include "granular_drag/observables.h"
+#include "granular_drag/core/observables.h"
 
 using namespace granular_drag;
 

@@ -8,9 +8,9 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "granular_drag/collision.h"
-#include "granular_drag/contact.h"
-#include "granular_drag/engine.h"
+#include "granular_drag/core/collision.h"
+#include "granular_drag/core/contact.h"
+#include "granular_drag/core/engine.h"
 
 using namespace granular_drag;
 

@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "granular_drag/io/scene_file.h"
-#include "granular_drag/scene.h"
+#include "granular_drag/core/scene.h"
 
 using namespace granular_drag;
 

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 
 using namespace granular_drag;
 

@@ -3,7 +3,7 @@
 // sleeping, and in velocity mode.
 #include <gtest/gtest.h>
 
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 
 using namespace granular_drag;
 
@@ -22,7 +22,7 @@ ThreadRun runScene(int threads, bool ledger, bool sleep, DriveMode mode, int ste
   sc.sleep.time = 2.0;
   Engine e(sc);
   e.enableLedger(ledger);
-  if (mode == DriveMode::Velocity) e.setDrive(DriveMode::Velocity, 0.02);
+  if (mode == DriveMode::Velocity) e.command(DriveMode::Velocity, 0.02);
   e.step(steps, true);
   return {e.stateHash(), e.energy(), e.contacts().size()};
 }

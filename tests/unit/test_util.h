@@ -3,7 +3,7 @@
 
 #include <algorithm>
 
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 
 namespace granular_drag {
 namespace test {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "granular_drag/scene.h"
+#include "granular_drag/core/scene.h"
 
 namespace granular_drag {
 

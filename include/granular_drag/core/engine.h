@@ -20,10 +20,10 @@
 #include <type_traits>
 #include <vector>
 
-#include "granular_drag/contact.h"
-#include "granular_drag/neighbors.h"
-#include "granular_drag/scene.h"
-#include "granular_drag/state.h"
+#include "granular_drag/core/contact.h"
+#include "granular_drag/core/neighbors.h"
+#include "granular_drag/core/scene.h"
+#include "granular_drag/core/state.h"
 
 namespace granular_drag {
 
@@ -95,9 +95,13 @@ class Engine {
   // contact into contacts() (for stress observables).
   void step(int n = 1, bool record_last = false);
 
-  // Drive commands: may change between any two steps.
-  void setDragForce(double f);
-  void setDrive(DriveMode mode, double velocity = 0.0);
+  // The one drive command; may change between any two steps.  It owns the
+  // mode switch:
+  //   Force     value = F_drag on the intruder along +x [kn d]; the intruder is free
+  //   Velocity  value = the intruder's imposed speed along +x [d/t0]; no rotation
+  //   Held      value ignored; the intruder is held at rest
+  // A switch that changes the intruder's velocity is counted as work by the drive.
+  void command(DriveMode mode, double value);
   DriveMode driveMode() const { return mode_; }
   double dragForce() const { return drag_force_; }
   double driveVelocity() const { return drive_velocity_; }

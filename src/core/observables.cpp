@@ -1,5 +1,5 @@
 // Stress observables (Eq. 4, Eq. 5).  See observables.h.
-#include "granular_drag/observables.h"
+#include "granular_drag/core/observables.h"
 
 #include <algorithm>
 #include <cmath>

@@ -9,7 +9,7 @@
 
 #include <vector>
 
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 
 namespace granular_drag {
 

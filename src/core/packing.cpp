@@ -1,5 +1,5 @@
 // Packing preparation by staged growth and FIRE relaxation (see packing.h).
-#include "granular_drag/packing.h"
+#include "granular_drag/core/packing.h"
 
 #include <algorithm>
 #include <chrono>
@@ -8,7 +8,7 @@
 #include <numeric>
 #include <sstream>
 
-#include "granular_drag/neighbors.h"
+#include "granular_drag/core/neighbors.h"
 
 namespace granular_drag {
 

@@ -1,6 +1,6 @@
 // Verlet list from a cell list, with history carried across rebuilds.
 // See neighbors.h for the design.
-#include "granular_drag/neighbors.h"
+#include "granular_drag/core/neighbors.h"
 
 #include <algorithm>
 #include <cmath>

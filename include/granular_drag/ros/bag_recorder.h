@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "granular_drag/io/observer.h"
+#include "granular_drag/ros/observer.h"
 
 namespace granular_drag {
 

@@ -1,4 +1,4 @@
-#include "granular_drag/io/observer.h"
+#include "granular_drag/ros/observer.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "granular_drag/io/bag_recorder.h"
+#include "granular_drag/ros/bag_recorder.h"
 
 #include <rosbag/exceptions.h>
 #include <sys/resource.h>

@@ -1,9 +1,9 @@
 // Two-grain collision experiments (see collision.h).
-#include "granular_drag/collision.h"
+#include "granular_drag/core/collision.h"
 
 #include <cmath>
 
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 
 namespace granular_drag {
 

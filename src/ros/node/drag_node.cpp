@@ -1,6 +1,6 @@
 #include "drag_node.h"
 
-#include "granular_drag/checkpoint.h"
+#include "granular_drag/io/checkpoint.h"
 
 #include <geometry_msgs/TransformStamped.h>
 #include <rosgraph_msgs/Clock.h>
@@ -18,7 +18,7 @@
 #include <limits>
 #include <sstream>
 
-#include "granular_drag/io/ros_conversions.h"
+#include "granular_drag/ros/ros_conversions.h"
 
 namespace granular_drag {
 
@@ -441,10 +441,9 @@ void DragNode::applyPending() {
     if (cmd_pending_) {
       cmd_pending_ = false;
       if (cmd_mode_ == DriveMode::Force) {
-        if (e.driveMode() != DriveMode::Force) e.setDrive(DriveMode::Force);
-        e.setDragForce(cmd_value_);
+        e.command(DriveMode::Force, cmd_value_);
       } else {
-        e.setDrive(DriveMode::Velocity, cmd_value_);
+        e.command(DriveMode::Velocity, cmd_value_);
       }
       last_cmd_time_ = e.time();
       if (watchdog_tripped_) ROS_INFO("command received: watchdog re-armed");
@@ -453,8 +452,7 @@ void DragNode::applyPending() {
   }
   if (p_.command_timeout > 0 && !watchdog_tripped_ && e.time() - last_cmd_time_ > p_.command_timeout) {
     watchdog_tripped_ = true;
-    if (e.driveMode() != DriveMode::Force) e.setDrive(DriveMode::Force);
-    e.setDragForce(0.0);
+    e.command(DriveMode::Force, 0.0);
     ROS_WARN("no drag command for %.3g t0 (~command_timeout): drag force set to 0", p_.command_timeout);
   }
 }

@@ -20,7 +20,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "granular_drag/state.h"
+#include "granular_drag/core/state.h"
 
 namespace granular_drag {
 

@@ -13,8 +13,8 @@
 
 #include <cstdint>
 
-#include "granular_drag/scene.h"
-#include "granular_drag/state.h"
+#include "granular_drag/core/scene.h"
+#include "granular_drag/core/state.h"
 
 namespace granular_drag {
 

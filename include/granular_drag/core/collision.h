@@ -5,7 +5,7 @@
 // Coulomb-capped tangential spring-dashpot with kt = kn, eta_t = eta_n).
 #pragma once
 
-#include "granular_drag/scene.h"
+#include "granular_drag/core/scene.h"
 
 namespace granular_drag {
 

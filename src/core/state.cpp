@@ -1,4 +1,4 @@
-#include "granular_drag/state.h"
+#include "granular_drag/core/state.h"
 
 namespace granular_drag {
 

@@ -14,8 +14,8 @@
 
 #include "granular_drag/StressGrid.h"
 #include "granular_drag/SurfaceStress.h"
-#include "granular_drag/engine.h"
-#include "granular_drag/observables.h"
+#include "granular_drag/core/engine.h"
+#include "granular_drag/core/observables.h"
 
 namespace granular_drag {
 

@@ -14,10 +14,10 @@
 
 #include <functional>
 
-#include "granular_drag/engine.h"
-#include "granular_drag/io/ros_conversions.h"
+#include "granular_drag/core/engine.h"
+#include "granular_drag/ros/ros_conversions.h"
 #include "granular_drag/io/scene_file.h"
-#include "granular_drag/observables.h"
+#include "granular_drag/core/observables.h"
 
 namespace granular_drag {
 

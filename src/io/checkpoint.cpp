@@ -1,5 +1,5 @@
 // Checkpoint and restart (see checkpoint.h).
-#include "granular_drag/checkpoint.h"
+#include "granular_drag/io/checkpoint.h"
 
 #include <algorithm>
 #include <cstdio>

@@ -12,7 +12,7 @@
 // Energy ledger (when enabled): work by the drive and every dissipation
 // channel are accumulated per step from the same quantities the integrator
 // uses, so the balance residual measures the integration error alone.
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 
 #include <algorithm>
 #include <chrono>
@@ -20,8 +20,8 @@
 #include <cstdio>
 #include <cstring>
 
-#include "granular_drag/bottom.h"
-#include "granular_drag/packing.h"
+#include "granular_drag/core/bottom.h"
+#include "granular_drag/core/packing.h"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -110,7 +110,6 @@ void Engine::rebuildAfterEdit() {
   ledger_.initial = kineticEnergy() + elasticEnergy();
 }
 
-void Engine::setDragForce(double f) { drag_force_ = f; }
 
 void Engine::setExternalForce(int i, double fx, double fy) {
   for (auto& x : external_)
@@ -122,12 +121,14 @@ void Engine::setExternalForce(int i, double fx, double fy) {
   external_.push_back({i, fx, fy});
 }
 
-void Engine::setDrive(DriveMode mode, double velocity) {
+void Engine::command(DriveMode mode, double value) {
+  if (mode == DriveMode::Force) drag_force_ = value;
+  if (mode == DriveMode::Velocity) drive_velocity_ = value;
+  if (mode == mode_ && mode != DriveMode::Velocity) return;  // nothing imposed changes
   // A switch that changes the intruder's velocity is work done by the drive.
   const double ke0 = 0.5 * s_.mass[0] * (s_.vx[0] * s_.vx[0] + s_.vy[0] * s_.vy[0]) +
                      0.5 * s_.w[0] * s_.w[0] / s_.inv_inertia[0];
   mode_ = mode;
-  drive_velocity_ = velocity;
   applyDriveConstraint();
   const double ke1 = 0.5 * s_.mass[0] * (s_.vx[0] * s_.vx[0] + s_.vy[0] * s_.vy[0]) +
                      0.5 * s_.w[0] * s_.w[0] / s_.inv_inertia[0];

@@ -20,7 +20,7 @@
 #include <memory>
 #include <string>
 
-#include "granular_drag/engine.h"
+#include "granular_drag/core/engine.h"
 
 namespace granular_drag {
 

@@ -1,6 +1,6 @@
 // Scene validation and derived quantities.  The ranges below are the single
 // source of truth; README.md's parameter table quotes them.
-#include "granular_drag/scene.h"
+#include "granular_drag/core/scene.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "granular_drag/io/ros_conversions.h"
+#include "granular_drag/ros/ros_conversions.h"
 
 #include <cmath>
 

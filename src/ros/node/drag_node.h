@@ -36,8 +36,8 @@
 #include <tf2_ros/transform_broadcaster.h>
 #include <visualization_msgs/MarkerArray.h>
 
-#include "granular_drag/engine.h"
-#include "granular_drag/io/observer.h"
+#include "granular_drag/core/engine.h"
+#include "granular_drag/ros/observer.h"
 #include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {

@@ -1,0 +1,5 @@
+# The one-way layering (docs/ARCHITECTURE.md), checked as a test:
+#   core/ includes nothing of io/ or ros/ and no ROS or yaml-cpp header;
+#   io/ includes nothing of ros/ and no ROS header.
+add_test(NAME layering
+         COMMAND /bin/bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/layering.sh ${CMAKE_CURRENT_SOURCE_DIR})
