@@ -270,15 +270,38 @@ Restored loadCheckpoint(const std::string& path) {
   r.raw(magic, 8);
   Restored out;
   out.scene_yaml = r.str();
-  SceneFile sf;
   try {
-    sf = parseSceneYaml(out.scene_yaml, path);
-    validateSceneFile(sf);
+    out.scene = parseSceneYaml(out.scene_yaml, path);
+    validateSceneFile(out.scene);
   } catch (const SceneError& e) {
     throw CheckpointError(std::string("checkpoint scene: ") + e.what());
   }
-  out.engine = CheckpointIO::read(sf.scene, r);
+  out.engine = CheckpointIO::read(out.scene.scene, r);
   if (r.pos != body.size()) throw CheckpointError("checkpoint '" + path + "' is corrupt (trailing data)");
+  return out;
+}
+
+// The policy is stated in checkpoint.h.
+Resumed resumeRun(const std::string& path, const std::vector<std::string>& overrides) {
+  Restored r = loadCheckpoint(path);
+  Resumed out;
+  out.scene = std::move(r.scene);
+  const std::string saved = dumpSceneYaml(out.scene);
+  for (const std::string& o : overrides) {
+    const std::string key = o.substr(0, o.find('='));
+    if (key.rfind("run.", 0) == 0 || key.rfind("output.", 0) == 0) {
+      applyOverride(out.scene, o);
+      continue;
+    }
+    SceneFile probe = out.scene;
+    applyOverride(probe, o);
+    if (dumpSceneYaml(probe) != saved)
+      throw SceneError(key + " = " + o.substr(o.find('=') + 1) +
+                       " differs from the checkpoint's: a resumed run keeps the checkpoint's physics; only run.* and "
+                       "output.* keys may change");
+  }
+  validateSceneFile(out.scene);
+  out.engine = std::move(r.engine);
   return out;
 }
 

@@ -1,5 +1,7 @@
 #include "granular_drag/ros/bag_recorder.h"
 
+#include "granular_drag/ros/ros_conversions.h"
+
 #include <rosbag/exceptions.h>
 #include <sys/resource.h>
 #include <sys/statvfs.h>
@@ -91,17 +93,19 @@ void BagRecorder::write(const char* topic, const ros::Time& stamp, const M& m) {
   ++messages_;
 }
 
-void BagRecorder::intruder(const geometry_msgs::TwistStamped& v, const geometry_msgs::PoseStamped& p,
-                           const geometry_msgs::WrenchStamped& w) {
+void BagRecorder::intruder(const IntruderSample& s) {
+  const auto v = toTwist(s);
   write(topics::kVelocity, v.header.stamp, v);
+  const auto p = toPose(s);
   write(topics::kPose, p.header.stamp, p);
+  const auto w = toWrench(s);
   write(topics::kWrench, w.header.stamp, w);
-  t.push_back(v.header.stamp.toSec());
-  vx.push_back(v.twist.linear.x);
 }
 
-void BagRecorder::stress(const StressGrid& g, const SurfaceStress& s) {
+void BagRecorder::stress(const StressWindow& w) {
+  const StressGrid g = toStressGrid(w);
   write(topics::kStressGrid, g.header.stamp, g);
+  const SurfaceStress s = toSurfaceStress(w);
   write(topics::kSurfaceStress, s.header.stamp, s);
 }
 

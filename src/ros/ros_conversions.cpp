@@ -21,20 +21,20 @@ std_msgs::Header header(double t, const char* frame) {
 }
 }  // namespace
 
-geometry_msgs::TwistStamped toTwist(const Engine& e) {
-  const IntruderState in = e.intruder();
+geometry_msgs::TwistStamped toTwist(const IntruderSample& s) {
+  const IntruderState& in = s.state;
   geometry_msgs::TwistStamped m;
-  m.header = header(e.time(), topics::kBedFrame);
+  m.header = header(s.time, topics::kBedFrame);
   m.twist.linear.x = in.vx;
   m.twist.linear.y = in.vy;
   m.twist.angular.z = in.w;
   return m;
 }
 
-geometry_msgs::PoseStamped toPose(const Engine& e) {
-  const IntruderState in = e.intruder();
+geometry_msgs::PoseStamped toPose(const IntruderSample& s) {
+  const IntruderState& in = s.state;
   geometry_msgs::PoseStamped m;
-  m.header = header(e.time(), topics::kBedFrame);
+  m.header = header(s.time, topics::kBedFrame);
   // x is unwrapped (distance travelled); wrap with the bed's Lx for display.
   m.pose.position.x = in.x;
   m.pose.position.y = in.y;
@@ -42,27 +42,28 @@ geometry_msgs::PoseStamped toPose(const Engine& e) {
   return m;
 }
 
-geometry_msgs::WrenchStamped toWrench(const Engine& e) {
-  const IntruderState in = e.intruder();
+geometry_msgs::WrenchStamped toWrench(const IntruderSample& s) {
+  const IntruderState& in = s.state;
   geometry_msgs::WrenchStamped m;
-  m.header = header(e.time(), topics::kBedFrame);
+  m.header = header(s.time, topics::kBedFrame);
   m.wrench.force.x = in.fx;
   m.wrench.force.y = in.fy;
   m.wrench.torque.z = in.torque;
   return m;
 }
 
-StressGrid toStressGrid(const StressField& f, double stamp, double window) {
+StressGrid toStressGrid(const StressWindow& w) {
+  const StressField& f = w.grid;
   StressGrid m;
-  m.header = header(stamp, f.spec.intruder_frame ? topics::kIntruderFrame : topics::kBedFrame);
+  m.header = header(w.time, f.spec.intruder_frame ? topics::kIntruderFrame : topics::kBedFrame);
   m.origin_x = f.spec.origin_x;
   m.origin_y = f.spec.origin_y;
   m.cell_size = f.spec.cell;
   m.nx = f.spec.nx;
   m.ny = f.spec.ny;
   m.kernel_width = f.spec.kernel_width;
-  m.averaging_window = window;
-  m.samples = f.samples;
+  m.averaging_window = w.length;
+  m.samples = w.samples;  // the snapshots averaged (the averaged field itself counts as 1)
   m.intruder_frame = f.spec.intruder_frame;
   m.contact_xx = f.c_xx;
   m.contact_xy = f.c_xy;
@@ -75,11 +76,12 @@ StressGrid toStressGrid(const StressField& f, double stamp, double window) {
   return m;
 }
 
-SurfaceStress toSurfaceStress(const SurfaceStressAccumulator& s, double stamp, double window) {
+SurfaceStress toSurfaceStress(const StressWindow& w) {
+  const SurfaceStressAccumulator& s = w.surface;
   SurfaceStress m;
-  m.header = header(stamp, topics::kBedFrame);
+  m.header = header(w.time, topics::kBedFrame);
   m.intruder_diameter = 2 * s.radius;
-  m.averaging_window = window;
+  m.averaging_window = w.length;
   m.samples = s.samples;
   m.theta = s.theta();
   m.sigma_rr = s.sigmaRR();

@@ -18,8 +18,11 @@
 #include "granular_drag/core/collision.h"
 #include "granular_drag/core/engine.h"
 #include "granular_drag/ros/bag_recorder.h"
+#include "granular_drag/io/output_rates.h"
 #include "granular_drag/io/scene_file.h"
 #include "granular_drag/io/summary.h"
+#include "granular_drag/core/scheduler.h"
+#include "granular_drag/ros/ros_conversions.h"
 #include "progress.h"
 
 using namespace granular_drag;
@@ -116,6 +119,7 @@ std::string pairTypesJson(const Scene& sc) {
 int main(int argc, char** argv) {
   Args args;
   SceneFile sf;
+  std::unique_ptr<Engine> resumed;  // --resume: the checkpoint's engine
   try {
     args = parse(argc, argv);
     if (args.list_keys) {
@@ -125,18 +129,22 @@ int main(int argc, char** argv) {
     }
     if (!args.resume.empty() && !args.scene.empty())
       throw SceneError("--resume takes the scene from the checkpoint: drop --scene");
-    if (!args.scene.empty()) sf = loadSceneFile(args.scene);
     if (!args.resume.empty()) {
-      for (const auto& s : args.sets) {
-        const std::string key = s.substr(0, s.find('='));
-        if (key.rfind("run.", 0) != 0 && key.rfind("output.", 0) != 0)
-          throw SceneError("--set " + key + ": a resumed run keeps the checkpoint's physics; only run.* and output.* keys may change");
-      }
+      // the one resume policy (io/checkpoint.h): physics from the checkpoint,
+      // --set may change run.* and output.* keys
+      Resumed r = resumeRun(args.resume, args.sets);
+      sf = std::move(r.scene);
+      resumed = std::move(r.engine);
+    } else {
+      if (!args.scene.empty()) sf = loadSceneFile(args.scene);
+      for (const auto& s : args.sets) applyOverride(sf, s);
+      validateSceneFile(sf);
+      sf.scene.derive();
     }
-    for (const auto& s : args.sets) applyOverride(sf, s);
-    validateSceneFile(sf);
-    sf.scene.derive();
   } catch (const SceneError& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 2;
+  } catch (const CheckpointError& e) {
     std::cerr << "granular_drag_sim: " << e.what() << "\n";
     return 2;
   }
@@ -152,29 +160,20 @@ int main(int argc, char** argv) {
 
   const auto wall0 = std::chrono::steady_clock::now();
   std::unique_ptr<Engine> engine;
-  try {
-    if (!args.resume.empty()) {
-      Restored r = loadCheckpoint(args.resume);
-      // physics from the checkpoint, run.* and output.* from it unless --set
-      SceneFile saved = parseSceneYaml(r.scene_yaml, args.resume);
-      for (const auto& s : args.sets) applyOverride(saved, s);
-      validateSceneFile(saved);
-      sf = saved;
-      engine = std::move(r.engine);
-      if (!args.quiet)
-        std::cerr << "resumed from " << args.resume << " at t = " << engine->time() << " t0, step " << engine->stepCount()
-                  << "\n";
-    } else {
+  if (resumed) {
+    engine = std::move(resumed);
+    if (!args.quiet)
+      std::cerr << "resumed from " << args.resume << " at t = " << engine->time() << " t0, step " << engine->stepCount()
+                << "\n";
+  } else {
+    try {
       if (!args.quiet) std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
                                  << ", seed = " << sf.scene.seed << "\n";
       engine = std::make_unique<Engine>(sf.scene);
+    } catch (const SceneError& e) {
+      std::cerr << "granular_drag_sim: " << e.what() << "\n";
+      return 2;
     }
-  } catch (const SceneError& e) {
-    std::cerr << "granular_drag_sim: " << e.what() << "\n";
-    return 2;
-  } catch (const CheckpointError& e) {
-    std::cerr << "granular_drag_sim: " << e.what() << "\n";
-    return 2;
   }
   const std::string scene_yaml = dumpSceneYaml(sf);
   Engine& e = *engine;
@@ -202,25 +201,20 @@ int main(int argc, char** argv) {
   }
 
   std::unique_ptr<BagRecorder> bag;
-  struct NullSink : ObservationSink {
-    std::vector<double> t, vx;
-    void intruder(const geometry_msgs::TwistStamped& v, const geometry_msgs::PoseStamped&,
-                  const geometry_msgs::WrenchStamped&) override {
-      t.push_back(v.header.stamp.toSec());
-      vx.push_back(v.twist.linear.x);
-    }
-    void stress(const StressGrid&, const SurfaceStress&) override {}
-    bool wantStress() const override { return false; }
-  } null_sink;
   try {
     if (!args.bag.empty()) bag = std::make_unique<BagRecorder>(args.bag, scene_yaml, args.compress);
   } catch (const std::exception& ex) {
     std::cerr << "granular_drag_sim: " << ex.what() << "\n";
     return 3;
   }
-  ObservationSink& sink = bag ? static_cast<ObservationSink&>(*bag) : null_sink;
 
-  Observer obs(e, sf.run);
+  // The run loop (core/scheduler.h): stress only when a bag records it.
+  ExtraStops stops;
+  if (args.checkpoint_every > 0)
+    stops.checkpoint_every = std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
+  Scheduler sched(e, outputRates(sf.run), stops);
+  const Wants wants{/*stress=*/bag != nullptr, /*markers=*/false, /*marker_contacts=*/false};
+  std::vector<double> ts, vs;  // the intruder's v_x series, for the summary's steady-state speed
   const uint64_t total_steps = static_cast<uint64_t>(std::llround(sf.run.time / e.dt()));
   const uint64_t step0 = e.stepCount();
   Progress progress(static_cast<double>(total_steps), "steps", args.quiet);
@@ -229,28 +223,15 @@ int main(int argc, char** argv) {
   bool health_failure = false, output_failure = false;
   try {
     while (!g_stop && e.stepCount() - step0 < total_steps) {
-      const uint64_t left = total_steps - (e.stepCount() - step0);
-      int k = obs.stepsUntilNext(e);
-      bool rec = obs.wantsContacts(e, sink);
-      if (static_cast<uint64_t>(k) > left) {
-        k = static_cast<int>(left);
-        rec = false;
+      const StopEvents ev = sched.advance(e, wants, total_steps - (e.stepCount() - step0));
+      if (ev.intruder) {
+        const IntruderSample& is = sched.intruderSample();
+        if (bag) bag->intruder(is);
+        ts.push_back(simTime(is.time).toSec());  // the bag's stamp, as the analysis reads it
+        vs.push_back(is.state.vx);
       }
-      if (args.checkpoint_every > 0) {
-        // stop the chunk at the next checkpoint time
-        const uint64_t every = std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
-        const uint64_t to_ckpt = every - (e.stepCount() - step0) % every;
-        if (static_cast<uint64_t>(k) > to_ckpt) {
-          k = static_cast<int>(to_ckpt);
-          rec = false;
-        }
-      }
-      e.step(k, rec);
-      obs.observe(e, sink);
-      if (args.checkpoint_every > 0 && !args.checkpoint.empty()) {
-        const uint64_t every = std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
-        if ((e.stepCount() - step0) % every == 0) saveCheckpoint(e, scene_yaml, args.checkpoint);
-      }
+      if (ev.stress && bag) bag->stress(sched.stressWindow());
+      if (ev.checkpoint && !args.checkpoint.empty()) saveCheckpoint(e, scene_yaml, args.checkpoint);
       char extra[96];
       std::snprintf(extra, sizeof extra, "t=%.0f v=%.4f", e.time(), e.intruder().vx);
       progress.update(static_cast<double>(e.stepCount() - step0), extra);
@@ -268,8 +249,6 @@ int main(int argc, char** argv) {
   const uint64_t steps = e.stepCount() - step0;
   progress.finish(static_cast<double>(steps), g_stop ? "interrupted" : "");
   const size_t bag_messages = bag ? bag->messages() : 0;
-  const std::vector<double>& ts = bag ? bag->t : null_sink.t;
-  const std::vector<double>& vs = bag ? bag->vx : null_sink.vx;
   SteadyStats st = steadyState(ts, vs, sf.run.transient);
   if (bag) {
     try {

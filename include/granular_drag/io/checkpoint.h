@@ -19,8 +19,10 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "granular_drag/core/engine.h"
+#include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {
 
@@ -34,8 +36,27 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
 struct Restored {
   std::unique_ptr<Engine> engine;
   std::string scene_yaml;  // as saved
+  SceneFile scene;         // scene_yaml parsed and validated (the one parse of it)
 };
-// Throws CheckpointError (unreadable, wrong format, truncated, corrupt).
+// Throws CheckpointError (unreadable, wrong format, truncated, corrupt, or a
+// saved scene that no longer validates).
 Restored loadCheckpoint(const std::string& path);
+
+// Resuming a run: the one policy of the headless tool (--resume, --set) and
+// the node (~resume_from, the ~scene parameters).
+//   - The engine comes from the checkpoint: physics, state, drive (mode and
+//     command), ledger.  Its scene is the checkpoint's, parsed once.
+//   - `overrides` ("key=value", the key table's keys) are applied over the
+//     checkpoint's scene: run.* and output.* keys freely; any other key only
+//     to the value the checkpoint already has (so a launch file that
+//     reloads the run's own scene passes), else SceneError naming the key
+//     and both values, "only run.* and output.* keys may change".
+//   - The result is validated like a new run's scene (SceneError).
+// File problems throw CheckpointError.
+struct Resumed {
+  std::unique_ptr<Engine> engine;
+  SceneFile scene;  // the checkpoint's, with the overrides
+};
+Resumed resumeRun(const std::string& path, const std::vector<std::string>& overrides);
 
 }  // namespace granular_drag

@@ -1,5 +1,5 @@
-// Bag recording for the headless tool: an ObservationSink that writes every
-// observation into a rosbag, stamped in sim time, with the same topics and
+// Bag recording for the headless tool: writes every result the scheduler
+// hands out (core/scheduler.h) into a rosbag, stamped in sim time, with the same topics and
 // types the node publishes.  close() (also from the destructor) writes the
 // index, so a run stopped by Ctrl-C leaves a bag `rosbag info` reads as is.
 //
@@ -16,27 +16,24 @@
 #include <cstdint>
 #include <memory>
 #include <string>
-#include <vector>
 
-#include "granular_drag/ros/observer.h"
+#include "granular_drag/core/scheduler.h"
 
 namespace granular_drag {
 
-class BagRecorder : public ObservationSink {
+class BagRecorder {
  public:
   // Opens `path` for writing (throws std::runtime_error naming the path).
   BagRecorder(const std::string& path, const std::string& scene_yaml, bool compress = false);
-  ~BagRecorder() override;
-  void intruder(const geometry_msgs::TwistStamped& v, const geometry_msgs::PoseStamped& p,
-                const geometry_msgs::WrenchStamped& w) override;
-  void stress(const StressGrid& g, const SurfaceStress& s) override;
+  ~BagRecorder();
+  // Both throw std::runtime_error (disk full: see above).
+  void intruder(const IntruderSample& s);
+  void stress(const StressWindow& w);
   void close();
   size_t messages() const { return messages_; }
   // Bytes the recorder keeps free for closing the bag (index, last chunk).
   uint64_t headroom() const;
 
-  // The intruder's v_x series, kept for the summary's steady-state speed.
-  std::vector<double> t, vx;
 
  private:
   template <class M>

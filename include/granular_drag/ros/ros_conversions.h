@@ -1,7 +1,7 @@
-// The one place that turns engine observables into ROS messages.  The node
-// and the headless bag writer both call these, so a bag from either is read
-// by the same analysis.  Every stamp is sim time (engine time in t0, as
-// ros::Time seconds).
+// The one place that turns the scheduler's plain results (core/scheduler.h)
+// into ROS messages.  The node and the headless bag writer both call these,
+// so a bag from either is read by the same analysis.  Every stamp is sim time
+// (engine time in t0, as ros::Time seconds).
 #pragma once
 
 #include <geometry_msgs/PoseStamped.h>
@@ -14,8 +14,7 @@
 
 #include "granular_drag/StressGrid.h"
 #include "granular_drag/SurfaceStress.h"
-#include "granular_drag/core/engine.h"
-#include "granular_drag/core/observables.h"
+#include "granular_drag/core/scheduler.h"
 
 namespace granular_drag {
 
@@ -33,11 +32,11 @@ constexpr const char* kIntruderFrame = "intruder";
 
 ros::Time simTime(double t);  // t0 -> ros::Time (t0 taken as one second)
 
-geometry_msgs::TwistStamped toTwist(const Engine& e);
-geometry_msgs::PoseStamped toPose(const Engine& e);
-geometry_msgs::WrenchStamped toWrench(const Engine& e);  // force of the grains on the intruder
-StressGrid toStressGrid(const StressField& avg, double stamp, double window);
-SurfaceStress toSurfaceStress(const SurfaceStressAccumulator& s, double stamp, double window);
+geometry_msgs::TwistStamped toTwist(const IntruderSample& s);
+geometry_msgs::PoseStamped toPose(const IntruderSample& s);
+geometry_msgs::WrenchStamped toWrench(const IntruderSample& s);  // force of the grains on the intruder
+StressGrid toStressGrid(const StressWindow& w);
+SurfaceStress toSurfaceStress(const StressWindow& w);
 std_msgs::String toSceneMsg(const std::string& yaml);
 
 }  // namespace granular_drag

@@ -1,6 +1,7 @@
 #include "drag_node.h"
 
 #include "granular_drag/io/checkpoint.h"
+#include "granular_drag/io/output_rates.h"
 
 #include <geometry_msgs/TransformStamped.h>
 #include <rosgraph_msgs/Clock.h>
@@ -31,10 +32,9 @@ double wallNow() {
 }
 
 uint64_t everySteps(double rate, double dt) {
-  if (rate <= 0) return std::numeric_limits<uint64_t>::max() / 4;
+  if (rate <= 0) return 0;
   return std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(1.0 / (rate * dt))));
 }
-uint64_t nextMultiple(uint64_t step, uint64_t k) { return (step / k + 1) * k; }
 
 // XmlRpc scalar -> the text setKey() parses.
 std::string scalarText(XmlRpc::XmlRpcValue& v, const std::string& key) {
@@ -176,11 +176,13 @@ struct MarkerSnapshot {
 
 // ---------------------------------------------------------------- the sink
 // Runs in the sim thread: copies the finished messages into publish jobs.
-class DragNode::Sink : public ObservationSink {
+class DragNode::Sink {
  public:
   explicit Sink(DragNode& n) : n_(n) {}
-  void intruder(const geometry_msgs::TwistStamped& v, const geometry_msgs::PoseStamped& p,
-                const geometry_msgs::WrenchStamped& w) override {
+  void intruder(const IntruderSample& is) {
+    const geometry_msgs::TwistStamped v = toTwist(is);
+    const geometry_msgs::PoseStamped p = toPose(is);
+    const geometry_msgs::WrenchStamped w = toWrench(is);
     const double Lx = lx_;
     DragNode& n = n_;
     n_.pushJob([&n, v, p, w, Lx] {
@@ -198,10 +200,10 @@ class DragNode::Sink : public ObservationSink {
       n.tf_->sendTransform(t);
     });
   }
-  void stress(const StressGrid& g, const SurfaceStress& s) override {
+  void stress(const StressWindow& win) {
     ++n_.stress_messages_;
-    auto grid = boost::make_shared<StressGrid>(g);
-    auto surf = boost::make_shared<SurfaceStress>(s);
+    auto grid = boost::make_shared<StressGrid>(toStressGrid(win));
+    auto surf = boost::make_shared<SurfaceStress>(toSurfaceStress(win));
     DragNode& n = n_;
     const bool heat = n_.want_stress_markers_;
     const std::string comp = n_.p_.stress_marker_component;
@@ -211,8 +213,6 @@ class DragNode::Sink : public ObservationSink {
       if (heat) n.pub_stress_markers_.publish(stressHeatMap(*grid, comp));
     });
   }
-  bool wantStress() const override { return want_; }
-  bool want_ = false;  // latched by the sim thread once per chunk
   double lx_ = 1.0;
 
  private:
@@ -240,6 +240,7 @@ bool DragNode::readScene(SceneFile& sf) {
         where = "~scene/" + key;
         std::replace(where.begin(), where.end(), '.', '/');
         setKey(sf, key, text);
+        scene_overrides_.push_back(key + "=" + text);
       }
     }
     where = "~scene";
@@ -312,13 +313,10 @@ bool DragNode::init() {
   try {
     const double t0 = wallNow();
     if (!resume_from.empty()) {
-      // The checkpoint's scene replaces ~scene (its physics); run/output
-      // settings of ~scene stay.
-      Restored r = loadCheckpoint(resume_from);
-      SceneFile saved = parseSceneYaml(r.scene_yaml, resume_from);
-      saved.run = sf_.run;
-      validateSceneFile(saved);
-      sf_ = saved;
+      // the one resume policy (io/checkpoint.h): the ~scene keys are
+      // overrides over the checkpoint's scene
+      Resumed r = resumeRun(resume_from, scene_overrides_);
+      sf_ = std::move(r.scene);
       engine_ = std::move(r.engine);
       ROS_INFO("resumed from checkpoint %s at sim time %.6g (step %llu)", resume_from.c_str(), engine_->time(),
                static_cast<unsigned long long>(engine_->stepCount()));
@@ -335,16 +333,13 @@ bool DragNode::init() {
     return false;
   }
   engine_->enableLedger(sf_.run.ledger);
-  observer_ = std::make_unique<Observer>(*engine_, sf_.run);
+  const double dt = engine_->dt();
+  scheduler_ = std::make_unique<Scheduler>(
+      *engine_, outputRates(sf_.run), ExtraStops{everySteps(p_.clock_rate, dt), everySteps(p_.marker_rate, dt), 0});
   sink_ = std::make_unique<Sink>(*this);
   sink_->lx_ = engine_->state().Lx;
   scene_yaml_ = dumpSceneYaml(sf_);
 
-  const double dt = engine_->dt();
-  clock_every_ = everySteps(p_.clock_rate, dt);
-  marker_every_ = everySteps(p_.marker_rate, dt);
-  next_clock_step_ = nextMultiple(engine_->stepCount(), clock_every_);
-  next_marker_step_ = nextMultiple(engine_->stepCount(), marker_every_);
   last_cmd_time_ = engine_->time();
   paused_ = p_.start_paused;
 
@@ -462,22 +457,17 @@ void DragNode::applyPending() {
 void DragNode::runSteps(uint64_t n, bool paced) {
   Engine& e = *engine_;
   while (n > 0 && !stop_) {
-    sink_->want_ = want_stress_;
-    const uint64_t s = e.stepCount();
-    const uint64_t until_obs = static_cast<uint64_t>(observer_->stepsUntilNext(e));
-    uint64_t k = std::min<uint64_t>({n, until_obs, next_clock_step_ - s, next_marker_step_ - s});
-    k = std::max<uint64_t>(k, 1);
-    const bool marker_due = s + k >= next_marker_step_;
     // a display draws a few tens of frames a second: snapshots closer than
     // 1/marker_max_wall_rate of wall time are skipped (as fast as possible,
     // marker_rate alone would ask for thousands a second)
     const double chunk_wall = wallNow();
-    const bool marker_take = marker_due && want_markers_ && !marker_in_flight_ &&
-                             chunk_wall - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
-    const bool pressure = marker_take && p_.marker_color == "pressure";
-    const bool obs_contacts = k == until_obs && observer_->wantsContacts(e, *sink_);
+    Wants wants;
+    wants.stress = want_stress_;
+    wants.markers = want_markers_ && !marker_in_flight_ && chunk_wall - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
+    wants.marker_contacts = wants.markers && p_.marker_color == "pressure";
+    StopEvents ev;
     try {
-      e.step(static_cast<int>(k), obs_contacts || pressure);
+      ev = scheduler_->advance(e, wants, n);
     } catch (const HealthError& err) {
       // The engine stopped itself: pause, report ERROR on /diagnostics, keep
       // serving the interface (reset clears it).  Nothing of this step is
@@ -492,20 +482,16 @@ void DragNode::runSteps(uint64_t n, bool paced) {
       flushJobs(wallNow());
       return;
     }
-    if (pressure) ++pressure_records_;
-    n -= k;
-    observer_->observe(e, *sink_);
+    n -= ev.steps;
+    if (ev.intruder) sink_->intruder(scheduler_->intruderSample());
+    if (ev.stress) sink_->stress(scheduler_->stressWindow());
     const double now = wallNow();  // one reading for the tick, the stats and the pacing
-    if (e.stepCount() >= next_clock_step_) {
-      publishClockTick(now);
-      next_clock_step_ = nextMultiple(e.stepCount(), clock_every_);
-    }
-    if (marker_due) {
-      if (marker_take) {
-        last_marker_wall_ = chunk_wall;
-        snapshotMarkers(pressure);
-      }
-      next_marker_step_ = nextMultiple(e.stepCount(), marker_every_);
+    if (ev.clock) publishClockTick(now);
+    if (ev.marker) {
+      const bool pressure = wants.marker_contacts;
+      if (pressure) ++pressure_records_;
+      last_marker_wall_ = chunk_wall;
+      snapshotMarkers(pressure);
     }
     applyPending();  // watchdog
     updateStats(now);
@@ -685,7 +671,7 @@ void DragNode::updateStats(double now) {
   st.command = e.driveMode() == DriveMode::Velocity ? e.driveVelocity() : e.dragForce();
   st.paused = paused_;
   st.watchdog_tripped = watchdog_tripped_;
-  st.stress_snapshots = observer_->stressSnapshots();
+  st.stress_snapshots = scheduler_->stressSnapshots();
   st.stress_messages = stress_messages_;
   st.marker_snapshots = marker_snapshots_;
   st.pressure_records = pressure_records_;
@@ -869,7 +855,7 @@ bool DragNode::onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response&
       engine_->enableLedger(false);
       engine_->enableLedger(true);
     }
-    observer_->restart(*engine_);
+    scheduler_->restart(*engine_);
     {
       std::lock_guard<std::mutex> lk(stats_mu_);
       health_error_.clear();  // a reset clears a health stop

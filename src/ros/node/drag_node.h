@@ -1,11 +1,11 @@
 // DragNode: the ROS shell around the engine.  It holds no physics: the scene
 // comes from ~scene/... through the same key table as the headless tool
 // (granular_drag::setKey + validateSceneFile), the messages come from
-// io/ros_conversions.h through the shared Observer, and the engine is only
+// ros/ros_conversions.h from the shared core Scheduler, and the engine is only
 // ever touched by the simulation thread.
 //
 // Threads:
-//   sim thread     owns Engine + Observer; applies commands and service
+//   sim thread     owns Engine + Scheduler; applies commands and service
 //                  requests between steps; copies what is to be published
 //                  into jobs (no ROS call, no waiting on subscribers) and
 //                  hands them over in batches (every 2 ms of wall time at
@@ -37,7 +37,7 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include "granular_drag/core/engine.h"
-#include "granular_drag/ros/observer.h"
+#include "granular_drag/core/scheduler.h"
 #include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {
@@ -131,7 +131,8 @@ class DragNode {
   SceneFile sf_;
   std::string scene_yaml_;
   std::unique_ptr<Engine> engine_;
-  std::unique_ptr<Observer> observer_;
+  std::unique_ptr<Scheduler> scheduler_;
+  std::vector<std::string> scene_overrides_;  // the ~scene keys given, as key=value (resume)
   std::unique_ptr<Sink> sink_;
 
   ros::Publisher pub_vel_, pub_pose_, pub_wrench_, pub_grid_, pub_surface_, pub_scene_;
@@ -163,8 +164,6 @@ class DragNode {
   std::atomic<bool> stop_{false};
 
   // sim-thread-only bookkeeping
-  uint64_t next_clock_step_ = 0, clock_every_ = 1;
-  uint64_t next_marker_step_ = 0, marker_every_ = 1;
   double last_cmd_time_ = 0;     // sim time of the last valid command
   bool watchdog_tripped_ = false;
   double pace_wall0_ = 0, pace_sim0_ = 0;
