@@ -1,4 +1,4 @@
-// granular_drag_node: the simulated drag rig (see docs/NODE.md).
+// granular_drag_node: the simulated drag rig (README, "The node"; drag_node.h for its parts).
 #include <ros/ros.h>
 
 #include "drag_node.h"

@@ -1,0 +1,162 @@
+// RigController: the simulated drag rig without ROS.  It owns the engine and
+// the scheduler on a sim thread of its own and is what the ROS shell
+// (src/ros/node/drag_node.*) wraps, as costmap_2d's ROS wrapper wraps its
+// ROS-free costmap:
+//   commands   command(mode, value) from any thread, checked against the
+//              rig's limits; the latest is applied by Engine::command at the
+//              next step boundary.  The watchdog sets the drag force to 0
+//              when no command came for command_timeout of sim time.
+//   pacing     holds real_time_factor (sim t0 per wall second; 0 as fast as
+//              possible); a rig that cannot keep up does not burst to catch up.
+//   requests   pause / resume / step k / reset / call(fn) run on the sim
+//              thread between two steps; the caller waits for the reply.
+//   loop       stretches of at most 32 steps, each a Scheduler::advance()
+//              with what is wanted now; what falls due goes to a RigOutput.
+// Health: a HealthError from the engine pauses the rig and is reported in
+// stats(); reset() clears it.  Tested without ROS (tests/unit/test_rig.cpp).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "granular_drag/core/engine.h"
+#include "granular_drag/core/scheduler.h"
+
+namespace granular_drag {
+
+struct RigSettings {
+  double real_time_factor = 1.0;        // sim t0 per wall second; 0: as fast as possible
+  double command_timeout = 0.0;         // sim t0 without a valid command -> force 0; 0: off
+  double max_drag_force = 10.0;         // |force command| accepted [kn d]
+  double max_drag_velocity = 10.0;      // |velocity command| accepted [d/t0]
+  double clock_rate = 10.0;             // clock ticks per t0 of sim time
+  double clock_max_wall_rate = 1000.0;  // at most this many timed ticks per wall second [Hz]
+  double marker_rate = 5.0;             // marker snapshots per t0 of sim time
+  double marker_max_wall_rate = 30.0;   // at most this many marker snapshots per wall second [Hz]
+  bool marker_contacts = false;         // marker snapshots need the step's contacts (pressure colours)
+  bool start_paused = false;
+};
+
+enum class RigLog { Info, Warn, Error };
+
+// Where the rig's results go; every call is on the sim thread, in sim-time
+// order.  The ROS shell publishes them; a test records them.
+class RigOutput {
+ public:
+  virtual ~RigOutput() = default;
+  virtual void intruder(const IntruderSample& s) = 0;
+  virtual void stress(const StressWindow& w) = 0;
+  virtual void clock(double sim_time) = 0;
+  // A marker snapshot of the engine as it stands (contacts: the last step's
+  // contacts are recorded).  The rig takes no other until markerDelivered().
+  virtual void markers(const Engine& e, bool contacts) = 0;
+  // A hand-over point: `force` before the sim sleeps and at the end of every
+  // stretch or request; otherwise after every stop (batch as you like).
+  virtual void flush(double wall_now, bool force) = 0;
+  virtual void log(RigLog level, const std::string& text) = 0;
+};
+
+// Copied out of the sim thread (every 0.5 s of wall time, and after every request).
+struct RigStats {
+  double sim_time = 0, dt = 0;
+  uint64_t step = 0;
+  double rtf_measured = 0, particle_steps_per_s = 0;
+  double max_overlap = 0, max_overlap_seen = 0;
+  double energy_residual = 0, energy_relative_residual = 0;
+  bool ledger = false;
+  std::string mode = "force";
+  double command = 0;
+  bool paused = false;
+  bool watchdog_tripped = false;
+  uint64_t stress_snapshots = 0, stress_messages = 0, marker_snapshots = 0, pressure_records = 0;
+  uint64_t resets = 0;
+  uint64_t commands_accepted = 0, commands_rejected = 0;
+  std::string health_error;  // set when the health guard stopped the engine; cleared by reset
+};
+
+struct RigReply {
+  bool ok = true;
+  std::string message;
+};
+
+class RigController {
+ public:
+  RigController(std::unique_ptr<Engine> engine, const OutputRates& rates, const RigSettings& settings,
+                RigOutput& out);
+  ~RigController();  // stops the sim thread
+  RigController(const RigController&) = delete;
+  RigController& operator=(const RigController&) = delete;
+
+  void start();  // the sim thread
+  void stop();   // stops and joins it; pending requests answer "shutting down"
+
+  // ---- any thread
+  // false (and counted as rejected) unless finite and within the limits.
+  bool command(DriveMode mode, double value);
+  void setWants(bool stress, bool markers);  // subscriber interest
+  void markerDelivered() { marker_busy_ = false; }
+  RigReply pause();
+  RigReply resume();
+  RigReply step(int k);           // only while paused: exactly k steps
+  RigReply reset(uint64_t seed);  // a new packing; time keeps running
+  // Runs fn on the sim thread between two steps (e.g. saving a checkpoint).
+  RigReply call(std::function<RigReply(const Engine&)> fn);
+  RigStats stats() const;
+  const RigSettings& settings() const { return p_; }
+  // The engine: read it before start() only (afterwards it is the sim thread's).
+  const Engine& engine() const { return *engine_; }
+
+ private:
+  RigReply onSim(std::function<RigReply()> fn);
+  void simLoop();
+  void applyCommands();
+  void runSteps(uint64_t n, bool paced);
+  void clockTick(double wall_now);
+  void updateStats(double wall_now, bool force = false);
+  std::string info() const;
+
+  std::unique_ptr<Engine> engine_;
+  Scheduler scheduler_;
+  RigSettings p_;
+  RigOutput& out_;
+
+  // commands from any thread (cmd_mu_)
+  std::mutex cmd_mu_;
+  bool cmd_pending_ = false;
+  DriveMode cmd_mode_ = DriveMode::Force;
+  double cmd_value_ = 0;
+  std::atomic<uint64_t> accepted_{0}, rejected_{0};
+
+  std::atomic<bool> want_stress_{false}, want_markers_{false}, marker_busy_{false};
+
+  // requests run on the sim thread (req_mu_)
+  std::mutex req_mu_;
+  std::condition_variable req_cv_;
+  std::deque<std::function<void()>> requests_;
+  std::atomic<bool> stop_{false};
+
+  // sim thread only
+  bool paused_ = false;
+  double last_cmd_time_ = 0;  // sim time of the last valid command
+  bool watchdog_tripped_ = false;
+  double pace_wall0_ = 0, pace_sim0_ = 0;
+  double last_clock_wall_ = -1e300, last_marker_wall_ = -1e300;
+  double stats_wall_ = 0, stats_sim_ = 0;
+  uint64_t stats_steps_ = 0;
+  uint64_t marker_snapshots_ = 0, pressure_records_ = 0, resets_ = 0;
+  std::string health_error_;
+
+  mutable std::mutex stats_mu_;
+  RigStats stats_;
+
+  std::thread sim_thread_;
+};
+
+}  // namespace granular_drag

@@ -1,0 +1,67 @@
+// The node's own parameters (private, ~name), declared once as data: name,
+// type, units, default, range and help.  The node reads and checks them from
+// this table (src/ros/node/drag_node.cpp), its error messages come from it,
+// and the README's parameter rows are checked against markdownRows() by a
+// unit test.  No ROS include: the table is plain data (the scene's own keys
+// are io/scene_file.h's table).
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace granular_drag {
+
+struct NodeParams {
+  double real_time_factor = 1.0;        // sim t0 per wall second; 0: as fast as possible
+  double clock_rate = 10.0;             // /clock messages per t0 of sim time
+  double clock_max_wall_rate = 1000.0;  // timed /clock messages per wall second at most [Hz]
+  double marker_rate = 5.0;             // particles MarkerArray per t0 of sim time
+  double marker_max_wall_rate = 30.0;   // particles snapshots per wall second at most [Hz]
+  std::string marker_color = "speed";   // speed | pressure
+  std::string stress_marker_component = "pressure";  // contact_xx .. kinetic_yy | pressure
+  double command_timeout = 0.0;         // t0 of sim time without a valid command -> force 0; 0: off
+  double max_drag_force = 10.0;         // |drag_force| accepted [kn d]
+  double max_drag_velocity = 10.0;      // |drag_velocity| accepted [d/t0]
+  bool start_paused = false;
+  double diagnostic_period = 1.0;       // wall seconds between /diagnostics
+  int publish_queue = 2000;             // jobs buffered for the publish thread before the oldest is dropped
+  int step_count = 1;                   // K of the step service (read at each call)
+  int reset_seed = -1;                  // seed of the reset service (read at each call); < 0: the scene's
+  std::string checkpoint_path = "granular_drag.ckpt";  // save_checkpoint writes it (read at each call)
+  std::string resume_from;              // a checkpoint to start from; empty: a new packing
+};
+
+struct NodeParam {
+  enum class Type { Double, Int, Bool, String };
+  std::string name;   // without the ~
+  Type type = Type::Double;
+  std::string units;
+  std::string range;  // as the messages and the README show it; empty: any
+  std::string help;
+  // The check behind `range`: numbers lo..hi (open or closed ends; the
+  // value 0 may be allowed on its own), strings one of `choices`.
+  double lo = 0, hi = 0;
+  bool lo_open = false, hi_open = false, zero_ok = false, bounded = false;
+  std::vector<std::string> choices;
+  bool per_call = false;   // read at each service call, not at start-up
+  std::string shown_default;  // README's default column where the value alone says too little
+  double NodeParams::*d = nullptr;
+  int NodeParams::*i = nullptr;
+  bool NodeParams::*b = nullptr;
+  std::string NodeParams::*s = nullptr;
+};
+
+const std::vector<NodeParam>& nodeParams();
+const NodeParam* findNodeParam(const std::string& name);
+const char* typeName(NodeParam::Type t);  // double, int, bool, string
+
+// The value as text, from p (the defaults: NodeParams{}).
+std::string valueText(const NodeParam& k, const NodeParams& p);
+// "" when p's value of k is in range, else "invalid parameter ~name = value: valid range".
+std::string checkNodeParam(const NodeParam& k, const NodeParams& p);
+// The first parameter out of range (start-up ones only), or "".
+std::string validateNodeParams(const NodeParams& p);
+// The README's rows of the node's parameter table, one per parameter.
+std::string nodeParamMarkdown();
+
+}  // namespace granular_drag

@@ -1,0 +1,334 @@
+// The ROS-free rig (see rig.h): commands, watchdog, pacing, requests and the
+// sim loop over the scheduler.
+#include "granular_drag/core/rig.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <future>
+
+namespace granular_drag {
+
+namespace {
+
+double wallNow() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// A rate in sim time as a whole number of steps (>= 1); 0: never.
+uint64_t everySteps(double rate, double dt) {
+  if (rate <= 0) return 0;
+  return std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(1.0 / (rate * dt))));
+}
+
+constexpr uint64_t kStretch = 32;  // steps between two looks at commands and requests
+
+}  // namespace
+
+RigController::RigController(std::unique_ptr<Engine> engine, const OutputRates& rates, const RigSettings& settings,
+                             RigOutput& out)
+    : engine_(std::move(engine)),
+      scheduler_(*engine_, rates,
+                 ExtraStops{everySteps(settings.clock_rate, engine_->dt()),
+                            everySteps(settings.marker_rate, engine_->dt()), 0}),
+      p_(settings),
+      out_(out) {
+  last_cmd_time_ = engine_->time();
+  paused_ = p_.start_paused;
+  updateStats(wallNow(), true);
+}
+
+RigController::~RigController() { stop(); }
+
+void RigController::start() {
+  stop_ = false;
+  sim_thread_ = std::thread(&RigController::simLoop, this);
+}
+
+void RigController::stop() {
+  stop_ = true;
+  req_cv_.notify_all();
+  if (sim_thread_.joinable()) sim_thread_.join();
+}
+
+// ---------------------------------------------------------------- any thread
+bool RigController::command(DriveMode mode, double value) {
+  const double limit = mode == DriveMode::Velocity ? p_.max_drag_velocity : p_.max_drag_force;
+  if (!std::isfinite(value) || std::fabs(value) > limit || mode == DriveMode::Held) {
+    ++rejected_;
+    return false;
+  }
+  ++accepted_;
+  std::lock_guard<std::mutex> lk(cmd_mu_);
+  cmd_pending_ = true;  // the latest command wins
+  cmd_mode_ = mode;
+  cmd_value_ = value;
+  return true;
+}
+
+void RigController::setWants(bool stress, bool markers) {
+  want_stress_ = stress;
+  want_markers_ = markers;
+}
+
+RigReply RigController::onSim(std::function<RigReply()> fn) {
+  auto prom = std::make_shared<std::promise<RigReply>>();
+  auto fut = prom->get_future();
+  {
+    std::lock_guard<std::mutex> lk(req_mu_);
+    requests_.push_back([fn, prom] { prom->set_value(fn()); });
+  }
+  req_cv_.notify_all();
+  while (fut.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+    if (stop_) return {false, "rig shutting down"};
+  }
+  return fut.get();
+}
+
+RigReply RigController::pause() {
+  return onSim([this] {
+    paused_ = true;
+    out_.clock(engine_->time());
+    updateStats(wallNow(), true);
+    return RigReply{true, info()};
+  });
+}
+
+RigReply RigController::resume() {
+  return onSim([this] {
+    paused_ = false;
+    pace_wall0_ = wallNow();
+    pace_sim0_ = engine_->time();
+    updateStats(wallNow(), true);
+    return RigReply{true, info()};
+  });
+}
+
+RigReply RigController::step(int k) {
+  if (k < 1) return {false, "~step_count = " + std::to_string(k) + " is out of range: valid >= 1"};
+  return onSim([this, k] {
+    if (!paused_) return RigReply{false, "not paused: call pause first\n" + info()};
+    applyCommands();
+    runSteps(static_cast<uint64_t>(k), false);
+    out_.clock(engine_->time());
+    updateStats(wallNow(), true);
+    return RigReply{true, info()};
+  });
+}
+
+RigReply RigController::reset(uint64_t seed) {
+  return onSim([this, seed] {
+    const double t_before = engine_->time();
+    try {
+      engine_->reset(seed);
+    } catch (const SceneError& e) {
+      return RigReply{false, std::string("reset failed: ") + e.what()};
+    }
+    if (engine_->ledgerEnabled()) {  // restart the ledger from the new packing's energy
+      engine_->enableLedger(false);
+      engine_->enableLedger(true);
+    }
+    scheduler_.restart(*engine_);
+    health_error_.clear();  // a reset clears a health stop
+    ++resets_;
+    last_cmd_time_ = engine_->time();
+    pace_wall0_ = wallNow();
+    pace_sim0_ = engine_->time();
+    out_.clock(engine_->time());
+    updateStats(wallNow(), true);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "reset: new packing from seed %llu at sim time %.6g (time before %.6g)",
+                  static_cast<unsigned long long>(seed), engine_->time(), t_before);
+    out_.log(RigLog::Info, buf);
+    std::snprintf(buf, sizeof buf, "\nseed: %llu", static_cast<unsigned long long>(seed));
+    return RigReply{true, info() + buf};
+  });
+}
+
+RigReply RigController::call(std::function<RigReply(const Engine&)> fn) {
+  return onSim([this, fn] { return fn(*engine_); });
+}
+
+RigStats RigController::stats() const {
+  RigStats s;
+  {
+    std::lock_guard<std::mutex> lk(stats_mu_);
+    s = stats_;
+  }
+  s.commands_accepted = accepted_;
+  s.commands_rejected = rejected_;
+  return s;
+}
+
+std::string RigController::info() const {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "sim_time: %.17g\nstep: %llu\ndt: %.17g\npaused: %s", engine_->time(),
+                static_cast<unsigned long long>(engine_->stepCount()), engine_->dt(), paused_ ? "true" : "false");
+  return buf;
+}
+
+// ---------------------------------------------------------------- sim thread
+void RigController::simLoop() {
+  out_.clock(engine_->time());
+  out_.flush(wallNow(), true);
+  pace_wall0_ = wallNow();
+  pace_sim0_ = engine_->time();
+  while (!stop_) {
+    {
+      std::unique_lock<std::mutex> lk(req_mu_);
+      while (!requests_.empty()) {
+        auto fn = std::move(requests_.front());
+        requests_.pop_front();
+        lk.unlock();
+        fn();
+        out_.flush(wallNow(), true);  // what the request published (e.g. the clock after a reset)
+        lk.lock();
+      }
+      if (paused_) {
+        req_cv_.wait_for(lk, std::chrono::milliseconds(100), [this] { return stop_ || !requests_.empty(); });
+        lk.unlock();
+        applyCommands();
+        updateStats(wallNow());
+        continue;
+      }
+    }
+    applyCommands();
+    runSteps(kStretch, true);
+  }
+}
+
+// The pending command, then the watchdog.
+void RigController::applyCommands() {
+  Engine& e = *engine_;
+  {
+    std::lock_guard<std::mutex> lk(cmd_mu_);
+    if (cmd_pending_) {
+      cmd_pending_ = false;
+      e.command(cmd_mode_, cmd_value_);
+      last_cmd_time_ = e.time();
+      if (watchdog_tripped_) out_.log(RigLog::Info, "command received: watchdog re-armed");
+      watchdog_tripped_ = false;
+    }
+  }
+  if (p_.command_timeout > 0 && !watchdog_tripped_ && e.time() - last_cmd_time_ > p_.command_timeout) {
+    watchdog_tripped_ = true;
+    e.command(DriveMode::Force, 0.0);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "no drag command for %.3g t0 (~command_timeout): drag force set to 0",
+                  p_.command_timeout);
+    out_.log(RigLog::Warn, buf);
+  }
+}
+
+// n steps over the scheduler's stops; paced: hold the real-time factor.
+void RigController::runSteps(uint64_t n, bool paced) {
+  Engine& e = *engine_;
+  while (n > 0 && !stop_) {
+    // a display draws a few tens of frames a second: snapshots closer than
+    // 1/marker_max_wall_rate of wall time are skipped (as fast as possible,
+    // marker_rate alone would ask for thousands a second)
+    const double stop_wall = wallNow();
+    Wants wants;
+    wants.stress = want_stress_;
+    wants.markers = want_markers_ && !marker_busy_ && stop_wall - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
+    wants.marker_contacts = wants.markers && p_.marker_contacts;
+    StopEvents ev;
+    try {
+      ev = scheduler_.advance(e, wants, n);
+    } catch (const HealthError& err) {
+      // The engine stopped itself: pause, report, keep serving requests
+      // (reset clears it).  Nothing of this stop is handed out.
+      out_.log(RigLog::Error, std::string(err.what()) + "; the rig is paused (call reset to start afresh)");
+      paused_ = true;
+      health_error_ = err.what();
+      updateStats(wallNow(), true);
+      out_.flush(wallNow(), true);
+      return;
+    }
+    n -= ev.steps;
+    if (ev.intruder) out_.intruder(scheduler_.intruderSample());
+    if (ev.stress) out_.stress(scheduler_.stressWindow());
+    const double now = wallNow();  // one reading for the tick, the stats and the pacing
+    if (ev.clock) clockTick(now);
+    if (ev.marker) {
+      if (wants.marker_contacts) ++pressure_records_;
+      last_marker_wall_ = stop_wall;
+      ++marker_snapshots_;
+      marker_busy_ = true;
+      out_.markers(e, wants.marker_contacts);
+    }
+    applyCommands();  // the watchdog
+    updateStats(now);
+    if (paced && p_.real_time_factor > 0) {
+      const double target = pace_wall0_ + (e.time() - pace_sim0_) / p_.real_time_factor;
+      if (target > now) {
+        out_.flush(now, true);  // nothing waits while the sim sleeps
+        std::this_thread::sleep_for(std::chrono::duration<double>(target - now));
+        continue;
+      } else if (now - target > 0.5) {  // cannot keep up: do not burst to catch up
+        pace_wall0_ = now;
+        pace_sim0_ = e.time();
+      }
+    }
+    out_.flush(now, false);
+  }
+  out_.flush(wallNow(), true);
+}
+
+// The timed clock tick.  As fast as possible (real_time_factor 0) the
+// default scene advances ~1000 t0 a wall second, i.e. ~10^4 ticks a second
+// at clock_rate 10/t0: more than any sim-time consumer can use.  Like
+// Gazebo's pub_clock_frequency, ticks closer than 1/clock_max_wall_rate of
+// wall time are left out (time still advances: the next tick carries it).
+// At real_time_factor 1 and the defaults the cap never acts.  Pause, single
+// steps and resets always tick.
+void RigController::clockTick(double now) {
+  if (now - last_clock_wall_ < 1.0 / p_.clock_max_wall_rate) return;
+  last_clock_wall_ = now;
+  out_.clock(engine_->time());
+}
+
+// force: now, and measure the rates from here (after a request).
+void RigController::updateStats(double now, bool force) {
+  if (force) stats_wall_ = 0;
+  if (now - stats_wall_ < 0.5 && stats_wall_ > 0) return;
+  const Engine& e = *engine_;
+  RigStats st;
+  st.sim_time = e.time();
+  st.dt = e.dt();
+  st.step = e.stepCount();
+  const double dw = now - stats_wall_;
+  if (stats_wall_ > 0 && dw > 0) {
+    st.rtf_measured = (e.time() - stats_sim_) / dw;
+    st.particle_steps_per_s = static_cast<double>(e.stepCount() - stats_steps_) * e.state().n_grains / dw;
+  }
+  st.max_overlap = e.currentMaxOverlap();
+  st.max_overlap_seen = e.maxOverlapSeen();
+  st.ledger = e.ledgerEnabled();
+  if (st.ledger) {
+    const EnergyLedger L = e.energy();
+    st.energy_residual = L.residual();
+    st.energy_relative_residual = L.relativeResidual();
+  }
+  st.mode = toString(e.driveMode());
+  st.command = e.driveMode() == DriveMode::Velocity ? e.driveVelocity() : e.dragForce();
+  st.paused = paused_;
+  st.watchdog_tripped = watchdog_tripped_;
+  st.stress_snapshots = scheduler_.stressSnapshots();
+  st.stress_messages = scheduler_.stressWindows();
+  st.marker_snapshots = marker_snapshots_;
+  st.pressure_records = pressure_records_;
+  st.resets = resets_;
+  st.health_error = health_error_;
+  if (st.paused) {  // no interval to measure while paused
+    st.rtf_measured = 0;
+    st.particle_steps_per_s = 0;
+  }
+  stats_wall_ = now;
+  stats_sim_ = e.time();
+  stats_steps_ = e.stepCount();
+  std::lock_guard<std::mutex> lk(stats_mu_);
+  stats_ = st;
+}
+
+}  // namespace granular_drag

@@ -1,0 +1,197 @@
+// The node's parameter table (see node_params.h).
+#include "granular_drag/io/node_params.h"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+namespace granular_drag {
+
+namespace {
+
+using T = NodeParam::Type;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+NodeParam base(std::string name, T type, std::string units, std::string range, std::string help) {
+  NodeParam k;
+  k.name = std::move(name);
+  k.type = type;
+  k.units = std::move(units);
+  k.range = std::move(range);
+  k.help = std::move(help);
+  return k;
+}
+
+NodeParam num(std::string name, double NodeParams::*d, std::string units, std::string range, double lo, bool lo_open,
+              double hi, bool hi_open, bool zero_ok, std::string help) {
+  NodeParam k = base(std::move(name), T::Double, std::move(units), std::move(range), std::move(help));
+  k.d = d;
+  k.lo = lo;
+  k.lo_open = lo_open;
+  k.hi = hi;
+  k.hi_open = hi_open;
+  k.zero_ok = zero_ok;
+  k.bounded = true;
+  return k;
+}
+
+NodeParam integer(std::string name, int NodeParams::*i, std::string units, std::string range, double lo,
+                  std::string help, bool per_call = false) {
+  NodeParam k = base(std::move(name), T::Int, std::move(units), std::move(range), std::move(help));
+  k.i = i;
+  k.lo = lo;
+  k.hi = kInf;
+  k.hi_open = true;
+  k.bounded = true;
+  k.per_call = per_call;
+  return k;
+}
+
+NodeParam text(std::string name, std::string NodeParams::*s, std::string range, std::vector<std::string> choices,
+               std::string help, std::string shown_default = "", bool per_call = false) {
+  NodeParam k = base(std::move(name), T::String, "-", std::move(range), std::move(help));
+  k.s = s;
+  k.choices = std::move(choices);
+  k.shown_default = std::move(shown_default);
+  k.per_call = per_call;
+  return k;
+}
+
+std::vector<NodeParam> makeTable() {
+  std::vector<NodeParam> t;
+  t.push_back(num("real_time_factor", &NodeParams::real_time_factor, "t0 per wall s", "0 or (0, 1e6]", 0, false, 1e6,
+                  false, true,
+                  "1: tracks the wall clock; 0: as fast as possible. If the node cannot keep up, it does not burst to "
+                  "catch up"));
+  t.push_back(num("clock_rate", &NodeParams::clock_rate, "1/t0", "(0, 1e6]", 0, true, 1e6, false, false,
+                  "`/clock` rate in sim time"));
+  t.push_back(num("clock_max_wall_rate", &NodeParams::clock_max_wall_rate, "Hz (wall)", "(0, 1e6]", 0, true, 1e6,
+                  false, false,
+                  "cap on the timed `/clock` messages per wall second (as Gazebo's `pub_clock_frequency`): as fast as "
+                  "possible, ticks closer than its inverse are left out"));
+  t.push_back(num("marker_rate", &NodeParams::marker_rate, "1/t0", "(0, 1e3]", 0, true, 1e3, false, false,
+                  "`particles` rate (upper bound)"));
+  t.push_back(num("marker_max_wall_rate", &NodeParams::marker_max_wall_rate, "Hz (wall)", "(0, 1e3]", 0, true, 1e3,
+                  false, false,
+                  "cap on `particles` snapshots per wall second (what a display draws); matters when the sim runs "
+                  "faster than real time"));
+  t.push_back(text("marker_color", &NodeParams::marker_color, "`speed`, `pressure`", {"speed", "pressure"},
+                   "grain colour: speed \\|v\\|, or contact pressure (sum of \\|F\\| of a grain's contacts / its "
+                   "perimeter, kn). Both are normalised to the largest value in the snapshot"));
+  t.push_back(text("stress_marker_component", &NodeParams::stress_marker_component,
+                   "`contact_xx` ... `contact_yy`, `kinetic_xx` ... `kinetic_yy`, `pressure`",
+                   {"contact_xx", "contact_xy", "contact_yx", "contact_yy", "kinetic_xx", "kinetic_xy", "kinetic_yx",
+                    "kinetic_yy", "pressure"},
+                   "heat-map component; pressure = (sigma_xx + sigma_yy)/2 of contact + kinetic"));
+  t.push_back(num("command_timeout", &NodeParams::command_timeout, "t0 (sim time)", "0 or > 0", 0, false, kInf, true,
+                  true,
+                  "watchdog: with no valid command for this long, the force drops to 0 (force mode, F = 0), a WARN is "
+                  "logged and the diagnostics show it. The next valid command re-arms it"));
+  t.back().shown_default = "0 (off)";
+  t.push_back(num("max_drag_force", &NodeParams::max_drag_force, "kn d", "(0, 10]", 0, true, 10, false, false,
+                  "accepted \\|drag_force\\|"));
+  t.push_back(num("max_drag_velocity", &NodeParams::max_drag_velocity, "d/t0", "(0, 10]", 0, true, 10, false, false,
+                  "accepted \\|drag_velocity\\|"));
+  {
+    NodeParam k = base("start_paused", T::Bool, "-", "", "start paused (use `step` / `resume`)");
+    k.b = &NodeParams::start_paused;
+    t.push_back(k);
+  }
+  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", "> 0", 0, true, kInf, true, false,
+                  "`/diagnostics` period"));
+  t.push_back(integer("publish_queue", &NodeParams::publish_queue, "messages", ">= 10", 10,
+                      "publish jobs buffered before the oldest is dropped (counted)"));
+  t.push_back(integer("step_count", &NodeParams::step_count, "steps", ">= 1", 1,
+                      "K for the `step` service, read at each call", true));
+  t.push_back(integer("reset_seed", &NodeParams::reset_seed, "-", ">= 0", 0,
+                      "seed for the `reset` service, read at each call", true));
+  t.back().shown_default = "unset";
+  t.push_back(text("checkpoint_path", &NodeParams::checkpoint_path, "", {}, "file the `save_checkpoint` service writes",
+                   "granular_drag.ckpt (relative to the node's cwd, `$ROS_HOME` under roslaunch)", true));
+  t.push_back(text("resume_from", &NodeParams::resume_from, "a checkpoint file", {},
+                   "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
+                   "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it",
+                   "unset"));
+  return t;
+}
+
+std::string number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+const std::vector<NodeParam>& nodeParams() {
+  static const std::vector<NodeParam> t = makeTable();
+  return t;
+}
+
+const NodeParam* findNodeParam(const std::string& name) {
+  for (const auto& k : nodeParams())
+    if (k.name == name) return &k;
+  return nullptr;
+}
+
+const char* typeName(NodeParam::Type t) {
+  switch (t) {
+    case T::Double: return "double";
+    case T::Int: return "int";
+    case T::Bool: return "bool";
+    case T::String: return "string";
+  }
+  return "?";
+}
+
+std::string valueText(const NodeParam& k, const NodeParams& p) {
+  switch (k.type) {
+    case T::Double: return number(p.*k.d);
+    case T::Int: return std::to_string(p.*k.i);
+    case T::Bool: return p.*k.b ? "true" : "false";
+    case T::String: return p.*k.s;
+  }
+  return "";
+}
+
+std::string checkNodeParam(const NodeParam& k, const NodeParams& p) {
+  if (k.type == T::String) {
+    if (k.choices.empty()) return "";
+    for (const auto& c : k.choices)
+      if (p.*k.s == c) return "";
+    std::string valid;
+    for (const auto& c : k.choices) valid += (valid.empty() ? "" : ", ") + c;
+    return "invalid parameter ~" + k.name + " = '" + p.*k.s + "': valid " + valid;
+  }
+  if (!k.bounded) return "";
+  const double v = k.type == T::Double ? p.*k.d : static_cast<double>(p.*k.i);
+  bool ok = std::isfinite(v) && (k.lo_open ? v > k.lo : v >= k.lo) && (k.hi_open ? v < k.hi : v <= k.hi);
+  if (k.zero_ok && v == 0) ok = true;
+  if (ok) return "";
+  return "invalid parameter ~" + k.name + " = " + valueText(k, p) + ": valid " + k.range;
+}
+
+std::string validateNodeParams(const NodeParams& p) {
+  for (const auto& k : nodeParams()) {
+    if (k.per_call) continue;
+    const std::string err = checkNodeParam(k, p);
+    if (!err.empty()) return err;
+  }
+  return "";
+}
+
+std::string nodeParamMarkdown() {
+  const NodeParams defaults;
+  std::string out;
+  for (const auto& k : nodeParams()) {
+    std::string def = k.shown_default;
+    if (def.empty()) def = k.type == T::String ? "`" + valueText(k, defaults) + "`" : valueText(k, defaults);
+    std::string row = "|";
+    for (const std::string& cell : {"`~" + k.name + "`", std::string(typeName(k.type)), k.units, def, k.range, k.help})
+      row += cell.empty() ? " |" : " " + cell + " |";
+    out += row + "\n";
+  }
+  return out;
+}
+
+}  // namespace granular_drag

@@ -1,0 +1,269 @@
+// The ROS-free rig (core/rig.h): commands reach the engine at the next step
+// boundary and only when valid, the watchdog trips and re-arms, step K runs
+// exactly K steps and only while paused, reset keeps time running, markers
+// wait for delivery, pacing never runs ahead of the real-time factor.  Also
+// the node's parameter table (io/node_params.h) against its README rows.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "granular_drag/core/rig.h"
+#include "granular_drag/io/node_params.h"
+
+using namespace granular_drag;
+
+namespace {
+
+struct Recorder : RigOutput {
+  std::mutex mu;
+  std::vector<double> intruder_t, clock_t;
+  int stress_n = 0, marker_n = 0, flushes = 0;
+  std::vector<std::pair<RigLog, std::string>> logs;
+  void intruder(const IntruderSample& s) override {
+    std::lock_guard<std::mutex> lk(mu);
+    intruder_t.push_back(s.time);
+  }
+  void stress(const StressWindow&) override {
+    std::lock_guard<std::mutex> lk(mu);
+    ++stress_n;
+  }
+  void clock(double t) override {
+    std::lock_guard<std::mutex> lk(mu);
+    clock_t.push_back(t);
+  }
+  void markers(const Engine&, bool) override {
+    std::lock_guard<std::mutex> lk(mu);
+    ++marker_n;
+  }
+  void flush(double, bool) override {
+    std::lock_guard<std::mutex> lk(mu);
+    ++flushes;
+  }
+  void log(RigLog level, const std::string& text) override {
+    std::lock_guard<std::mutex> lk(mu);
+    logs.emplace_back(level, text);
+  }
+  bool logged(RigLog level, const std::string& part) {
+    std::lock_guard<std::mutex> lk(mu);
+    for (const auto& l : logs)
+      if (l.first == level && l.second.find(part) != std::string::npos) return true;
+    return false;
+  }
+};
+
+std::unique_ptr<Engine> smallBed() {
+  Scene sc;
+  sc.grains.n = 200;
+  sc.drag_force = 0.0;
+  return std::make_unique<Engine>(sc);
+}
+
+OutputRates everyStep(double dt) {
+  OutputRates r;
+  r.velocity_rate = 1.0 / dt;  // a stop (and a look at the watchdog) after every step
+  r.stress_rate = 0;
+  return r;
+}
+
+RigSettings paused() {
+  RigSettings s;
+  s.start_paused = true;
+  s.real_time_factor = 0;
+  return s;
+}
+
+}  // namespace
+
+TEST(Rig, CommandReachesTheEngineAtTheNextStepBoundary) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigController rig(std::move(e), everyStep(dt), paused(), out);
+  rig.start();
+  EXPECT_TRUE(rig.command(DriveMode::Velocity, 0.25));
+  EXPECT_TRUE(rig.command(DriveMode::Force, 0.125));  // the latest wins
+  ASSERT_TRUE(rig.step(1).ok);
+  RigStats st = rig.stats();
+  EXPECT_EQ(st.mode, "force");
+  EXPECT_DOUBLE_EQ(st.command, 0.125);
+  EXPECT_TRUE(rig.command(DriveMode::Velocity, 0.25));
+  ASSERT_TRUE(rig.step(1).ok);
+  st = rig.stats();
+  EXPECT_EQ(st.mode, "velocity");
+  EXPECT_DOUBLE_EQ(st.command, 0.25);
+  EXPECT_EQ(st.commands_accepted, 3u);
+  EXPECT_EQ(st.commands_rejected, 0u);
+}
+
+TEST(Rig, InvalidCommandsAreRejectedAndCounted) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigSettings s = paused();
+  s.max_drag_force = 0.5;
+  s.max_drag_velocity = 2.0;
+  RigController rig(std::move(e), everyStep(dt), s, out);
+  rig.start();
+  EXPECT_FALSE(rig.command(DriveMode::Force, 0.6));
+  EXPECT_FALSE(rig.command(DriveMode::Force, std::nan("")));
+  EXPECT_FALSE(rig.command(DriveMode::Velocity, -2.5));
+  EXPECT_FALSE(rig.command(DriveMode::Velocity, INFINITY));
+  EXPECT_TRUE(rig.command(DriveMode::Velocity, 1.5));  // force limit does not apply to speeds
+  ASSERT_TRUE(rig.step(1).ok);
+  const RigStats st = rig.stats();
+  EXPECT_EQ(st.commands_rejected, 4u);
+  EXPECT_EQ(st.commands_accepted, 1u);
+  EXPECT_EQ(st.mode, "velocity");
+  EXPECT_DOUBLE_EQ(st.command, 1.5);
+}
+
+TEST(Rig, WatchdogDropsTheForceAndReArmsOnTheNextCommand) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigSettings s = paused();
+  s.command_timeout = 10.5 * dt;
+  RigController rig(std::move(e), everyStep(dt), s, out);
+  rig.start();
+  ASSERT_TRUE(rig.command(DriveMode::Force, 0.5));
+  ASSERT_TRUE(rig.step(10).ok);
+  EXPECT_FALSE(rig.stats().watchdog_tripped);  // 10 dt < timeout
+  EXPECT_DOUBLE_EQ(rig.stats().command, 0.5);
+  ASSERT_TRUE(rig.step(1).ok);
+  RigStats st = rig.stats();
+  EXPECT_TRUE(st.watchdog_tripped);
+  EXPECT_EQ(st.mode, "force");
+  EXPECT_DOUBLE_EQ(st.command, 0.0);
+  EXPECT_TRUE(out.logged(RigLog::Warn, "~command_timeout"));
+  ASSERT_TRUE(rig.command(DriveMode::Force, 0.25));
+  ASSERT_TRUE(rig.step(1).ok);
+  st = rig.stats();
+  EXPECT_FALSE(st.watchdog_tripped);
+  EXPECT_DOUBLE_EQ(st.command, 0.25);
+  EXPECT_TRUE(out.logged(RigLog::Info, "re-armed"));
+}
+
+TEST(Rig, StepRunsExactlyKStepsAndOnlyWhilePaused) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigController rig(std::move(e), everyStep(dt), paused(), out);
+  rig.start();
+  const uint64_t s0 = rig.stats().step;
+  ASSERT_TRUE(rig.step(7).ok);
+  EXPECT_EQ(rig.stats().step, s0 + 7);
+  EXPECT_EQ(out.intruder_t.size(), 7u);  // every step is a sample here
+  EXPECT_FALSE(rig.step(0).ok);
+  ASSERT_TRUE(rig.resume().ok);
+  const RigReply r = rig.step(1);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("not paused"), std::string::npos);
+  const RigReply p = rig.pause();
+  EXPECT_TRUE(p.ok);
+  EXPECT_NE(p.message.find("paused: true"), std::string::npos);
+  const uint64_t s1 = rig.stats().step;
+  ASSERT_TRUE(rig.step(3).ok);
+  EXPECT_EQ(rig.stats().step, s1 + 3);
+}
+
+TEST(Rig, ResetKeepsTimeRunningAndCountsResets) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigController rig(std::move(e), everyStep(dt), paused(), out);
+  rig.start();
+  ASSERT_TRUE(rig.step(20).ok);
+  const double t = rig.stats().sim_time;
+  const RigReply r = rig.reset(5);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_NE(r.message.find("seed: 5"), std::string::npos);
+  const RigStats st = rig.stats();
+  EXPECT_DOUBLE_EQ(st.sim_time, t);
+  EXPECT_EQ(st.resets, 1u);
+  EXPECT_TRUE(out.logged(RigLog::Info, "new packing from seed 5"));
+  ASSERT_TRUE(rig.step(2).ok);
+  EXPECT_NEAR(rig.stats().sim_time, t + 2 * dt, 1e-12);
+}
+
+TEST(Rig, OneMarkerSnapshotInFlightAtATime) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigSettings s = paused();
+  s.marker_rate = 1.0 / (5 * dt);  // a marker stop every 5 steps
+  s.marker_max_wall_rate = 1e3;
+  RigController rig(std::move(e), everyStep(dt), s, out);
+  rig.start();
+  ASSERT_TRUE(rig.step(20).ok);
+  EXPECT_EQ(out.marker_n, 0);  // nobody wants markers
+  rig.setWants(false, true);
+  ASSERT_TRUE(rig.step(20).ok);
+  EXPECT_EQ(out.marker_n, 1);  // the first is not delivered yet
+  rig.markerDelivered();
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));  // past the wall-rate cap
+  ASSERT_TRUE(rig.step(5).ok);
+  EXPECT_EQ(out.marker_n, 2);
+  EXPECT_EQ(rig.stats().marker_snapshots, 2u);
+}
+
+TEST(Rig, PacingNeverRunsAheadOfTheRealTimeFactor) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigSettings s;
+  s.real_time_factor = 2.0;  // 2 t0 per wall second
+  RigController rig(std::move(e), everyStep(dt), s, out);
+  const auto w0 = std::chrono::steady_clock::now();
+  rig.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_TRUE(rig.pause().ok);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+  const double sim = rig.stats().sim_time;
+  EXPECT_GT(sim, 0.0);
+  // an upper bound only (a loaded machine runs slower, never faster), plus one stretch
+  EXPECT_LE(sim, 2.0 * wall + 32 * dt);
+}
+
+// ---------------------------------------------------------------- the node's parameter table
+TEST(NodeParams, DefaultsAreValidAndRangesAreChecked) {
+  NodeParams p;
+  EXPECT_EQ(validateNodeParams(p), "");
+  p.clock_max_wall_rate = -1;
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~clock_max_wall_rate = -1: valid (0, 1e6]");
+  p = NodeParams{};
+  p.marker_max_wall_rate = 0;
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]");
+  p = NodeParams{};
+  p.real_time_factor = 0;  // 0 is allowed on its own
+  EXPECT_EQ(validateNodeParams(p), "");
+  p.command_timeout = INFINITY;
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~command_timeout = inf: valid 0 or > 0");
+  p = NodeParams{};
+  p.marker_color = "rainbow";
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~marker_color = 'rainbow': valid speed, pressure");
+  p = NodeParams{};
+  p.publish_queue = 9;
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~publish_queue = 9: valid >= 10");
+  p = NodeParams{};
+  p.max_drag_force = 10.5;
+  EXPECT_NE(validateNodeParams(p).find("~max_drag_force = 10.5"), std::string::npos);
+}
+
+TEST(NodeParams, ReadmeRowsAreTheTable) {
+  std::ifstream f(std::string(GD_SOURCE_DIR) + "/README.md");
+  ASSERT_TRUE(f) << "README.md not found";
+  std::vector<std::string> readme;
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind("| `~", 0) == 0 && line.rfind("| `~scene/", 0) != 0) readme.push_back(line);
+  std::vector<std::string> table;
+  std::istringstream rows(nodeParamMarkdown());
+  for (std::string line; std::getline(rows, line);) table.push_back(line);
+  EXPECT_EQ(readme, table) << "README's node parameter rows differ from io/node_params.cpp; the table gives:\n"
+                           << nodeParamMarkdown();
+}
