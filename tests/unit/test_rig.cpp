@@ -230,6 +230,62 @@ TEST(Rig, PacingNeverRunsAheadOfTheRealTimeFactor) {
   EXPECT_LE(sim, 2.0 * wall + 32 * dt);
 }
 
+TEST(Rig, StressWindowsOnlyWhileWanted) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  OutputRates r;
+  r.velocity_rate = 0;
+  r.stress_rate = 1.0 / (10 * dt);
+  r.stress_sample_rate = 1.0 / (5 * dt);
+  RigController rig(std::move(e), r, paused(), out);
+  rig.start();
+  ASSERT_TRUE(rig.step(30).ok);
+  EXPECT_EQ(out.stress_n, 0);
+  EXPECT_EQ(rig.stats().stress_snapshots, 0u);
+  rig.setWants(true, false);
+  ASSERT_TRUE(rig.step(30).ok);
+  EXPECT_EQ(out.stress_n, 3);
+  EXPECT_EQ(rig.stats().stress_snapshots, 6u);
+  EXPECT_EQ(rig.stats().stress_messages, 3u);
+}
+
+TEST(Rig, HealthStopPausesTheRigUntilReset) {
+  Scene sc;
+  sc.grains.n = 200;
+  sc.health.max_overlap = 2e-4;  // just above the packing's largest overlap
+  auto e = std::make_unique<Engine>(sc);
+  State& s = e->mutableState();
+  for (int i = 1; i < s.mobileEnd(); ++i) s.vx[i] = i % 2 ? 2.0 : -2.0;  // grains rammed into each other
+  e->rebuildAfterEdit();
+  const double dt = e->dt();
+  Recorder out;
+  RigController rig(std::move(e), everyStep(dt), paused(), out);
+  rig.start();
+  ASSERT_TRUE(rig.step(50).ok);
+  RigStats st = rig.stats();
+  EXPECT_FALSE(st.health_error.empty());
+  EXPECT_LT(st.step, 50u);  // stopped on the failing step
+  EXPECT_TRUE(st.paused);
+  EXPECT_TRUE(out.logged(RigLog::Error, "the rig is paused"));
+  ASSERT_TRUE(rig.reset(2).ok);
+  EXPECT_TRUE(rig.stats().health_error.empty());
+}
+
+TEST(Rig, CallRunsOnTheSimThreadBetweenSteps) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigController rig(std::move(e), everyStep(dt), paused(), out);
+  rig.start();
+  ASSERT_TRUE(rig.step(4).ok);
+  const RigReply r = rig.call([](const Engine& en) { return RigReply{true, std::to_string(en.stepCount())}; });
+  EXPECT_TRUE(r.ok);
+  EXPECT_EQ(r.message, "4");
+  rig.stop();
+  EXPECT_FALSE(rig.pause().ok);  // stopped: requests are answered, not hung
+}
+
 // ---------------------------------------------------------------- the node's parameter table
 TEST(NodeParams, DefaultsAreValidAndRangesAreChecked) {
   NodeParams p;
