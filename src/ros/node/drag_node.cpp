@@ -15,6 +15,7 @@
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/output_rates.h"
 #include "granular_drag/ros/ros_conversions.h"
+#include "param_reader.h"
 
 namespace granular_drag {
 
@@ -22,78 +23,6 @@ namespace {
 
 double wallNow() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// What a parameter of the wrong type holds, for the error message.
-std::string xmlValue(XmlRpc::XmlRpcValue& v) {
-  char buf[64];
-  switch (v.getType()) {
-    case XmlRpc::XmlRpcValue::TypeBoolean: return static_cast<bool>(v) ? "true (a bool)" : "false (a bool)";
-    case XmlRpc::XmlRpcValue::TypeInt: return std::to_string(static_cast<int>(v)) + " (an int)";
-    case XmlRpc::XmlRpcValue::TypeDouble:
-      std::snprintf(buf, sizeof buf, "%g (a double)", static_cast<double>(v));
-      return buf;
-    case XmlRpc::XmlRpcValue::TypeString: return "'" + static_cast<std::string>(v) + "' (a string)";
-    default: return "a list or mapping";
-  }
-}
-
-// XmlRpc scalar -> the text setKey() parses.
-std::string scalarText(XmlRpc::XmlRpcValue& v, const std::string& key) {
-  switch (v.getType()) {
-    case XmlRpc::XmlRpcValue::TypeBoolean: return static_cast<bool>(v) ? "true" : "false";
-    case XmlRpc::XmlRpcValue::TypeInt: return std::to_string(static_cast<int>(v));
-    case XmlRpc::XmlRpcValue::TypeDouble: {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%.17g", static_cast<double>(v));
-      return buf;
-    }
-    case XmlRpc::XmlRpcValue::TypeString: return static_cast<std::string>(v);
-    default:
-      throw SceneError(key + " must be a scalar (number, boolean or string)");
-  }
-}
-
-// ~scene/a/b -> "a.b"
-void flatten(XmlRpc::XmlRpcValue& v, const std::string& prefix,
-             std::vector<std::pair<std::string, std::string>>& out) {
-  if (v.getType() == XmlRpc::XmlRpcValue::TypeStruct) {
-    for (auto it = v.begin(); it != v.end(); ++it) {
-      flatten(it->second, prefix.empty() ? it->first : prefix + "." + it->first, out);
-    }
-    return;
-  }
-  out.emplace_back(prefix, scalarText(v, prefix));
-}
-
-// One parameter of the table from the server into p; "" or what is wrong.
-std::string readParam(ros::NodeHandle& pnh, const NodeParam& k, NodeParams& p) {
-  XmlRpc::XmlRpcValue v;
-  if (!pnh.getParam(k.name, v)) return "";  // the default
-  const auto t = v.getType();
-  using X = XmlRpc::XmlRpcValue;
-  switch (k.type) {
-    case NodeParam::Type::Double:
-      if (t == X::TypeDouble) p.*k.d = static_cast<double>(v);
-      else if (t == X::TypeInt) p.*k.d = static_cast<int>(v);
-      else break;
-      return "";
-    case NodeParam::Type::Int:
-      if (t != X::TypeInt) break;
-      p.*k.i = static_cast<int>(v);
-      return "";
-    case NodeParam::Type::Bool:
-      if (t != X::TypeBoolean) break;
-      p.*k.b = static_cast<bool>(v);
-      return "";
-    case NodeParam::Type::String:
-      if (t != X::TypeString) break;
-      p.*k.s = static_cast<std::string>(v);
-      return "";
-  }
-  const std::string type = typeName(k.type);
-  return "invalid parameter ~" + k.name + " = " + xmlValue(v) + ": expected " + (type == "int" ? "an " : "a ") + type +
-         (k.range.empty() ? "" : ", valid " + k.range);
 }
 
 }  // namespace
@@ -104,15 +33,7 @@ DragNode::~DragNode() { shutdown(); }
 
 // ---------------------------------------------------------------- setup
 bool DragNode::readParams() {
-  for (const NodeParam& k : nodeParams()) {
-    if (k.per_call) continue;
-    const std::string err = readParam(pnh_, k, p_);
-    if (!err.empty()) {
-      ROS_FATAL("%s", err.c_str());
-      return false;
-    }
-  }
-  const std::string err = validateNodeParams(p_);
+  const std::string err = readNodeParams(pnh_, p_);
   if (!err.empty()) {
     ROS_FATAL("%s", err.c_str());
     return false;
@@ -126,21 +47,14 @@ bool DragNode::readParams() {
 bool DragNode::readScene(SceneFile& sf, std::vector<std::string>& given) {
   std::string where = "~scene";
   try {
-    XmlRpc::XmlRpcValue v;
-    if (!pnh_.getParam("scene", v)) {
-      ROS_WARN("no ~scene parameters: running the built-in default scene");
-    } else {
-      if (v.getType() != XmlRpc::XmlRpcValue::TypeStruct) {
-        throw SceneError("~scene must be a mapping of keys (load a scene file with <rosparam ns=\"scene\">)");
-      }
-      std::vector<std::pair<std::string, std::string>> kv;
-      flatten(v, "", kv);
-      for (auto& [key, text] : kv) {
-        where = "~scene/" + key;
-        std::replace(where.begin(), where.end(), '.', '/');
-        setKey(sf, key, text);
-        given.push_back(key + "=" + text);
-      }
+    bool present = false;
+    const auto kv = sceneParams(pnh_, present);
+    if (!present) ROS_WARN("no ~scene parameters: running the built-in default scene");
+    for (const auto& [key, text] : kv) {
+      where = "~scene/" + key;
+      std::replace(where.begin(), where.end(), '.', '/');
+      setKey(sf, key, text);
+      given.push_back(key + "=" + text);
     }
     where = "~scene";
     validateSceneFile(sf);
