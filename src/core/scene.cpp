@@ -1,11 +1,14 @@
-// Scene validation and derived quantities.  The ranges below are the single
-// source of truth; README.md's parameter table quotes them.
+// Scene validation and derived quantities.  sceneParams() below is the
+// single declaration of the scene's keys and ranges; validate() checks it,
+// the io layer parses and lists it, and a unit test checks README.md's
+// parameter table against it.
 #include "granular_drag/core/scene.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 namespace granular_drag {
 
@@ -20,18 +23,6 @@ std::string fmt(double v) {
   return o.str();
 }
 
-// Checks lo <(=) v <(=) hi; the message names key, value and range.
-void checkRange(const char* key, double v, double lo, double hi, bool lo_open = false,
-                bool hi_open = false) {
-  bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  if (!ok) {
-    std::ostringstream o;
-    o << key << " = " << fmt(v) << " is out of range: valid " << (lo_open ? "(" : "[") << fmt(lo)
-      << ", " << fmt(hi) << (hi_open ? ")" : "]");
-    throw SceneError(o.str());
-  }
-}
-
 }  // namespace
 
 const char* toString(DriveMode m) {
@@ -43,11 +34,69 @@ const char* toString(DriveMode m) {
   return "?";
 }
 
+namespace {
+constexpr DriveMode kDriveModes[] = {DriveMode::Force, DriveMode::Velocity, DriveMode::Held};
+}
+
 DriveMode driveModeFromString(const std::string& s) {
-  if (s == "force") return DriveMode::Force;
-  if (s == "velocity") return DriveMode::Velocity;
-  if (s == "held") return DriveMode::Held;
-  throw SceneError("drive.mode = '" + s + "' is not valid: one of force, velocity, held");
+  for (DriveMode m : kDriveModes)
+    if (s == toString(m)) return m;
+  throw SceneError("drive.mode = '" + s + "' is not valid: one of " + rangeText(findSceneParam("drive.mode")->spec));
+}
+
+// The scene's keys, in file order.  Ranges: where the four hand-written
+// copies of issue 10 disagreed, intruder.mass is (0, 1e9] (what validate
+// enforced; the key text said "> 0") and contact.kt is (0, 2 contact.kn]
+// (the key text and README; validate also capped it at 1e6, which the
+// stability argument, scale-free in kn, does not need).
+#define FIELD(member) [](Scene& s) -> void* { return &s.member; }
+const std::vector<SceneParam>& sceneParams() {
+  using P = ParamType;
+  static const std::vector<SceneParam> t = {
+      {{"phi", P::Double, "-", openClosed(0.05, 0.84), "area fraction of grains + intruder in the free area"}, FIELD(phi)},
+      {{"drag_force", P::Double, "kn d", closed(-10, 10), "F_drag on the intruder along +x (force mode)"}, FIELD(drag_force)},
+      {{"seed", P::UInt64, "-", anyValue(), "packing seed"}, FIELD(seed)},
+      // unstable from 0.14 (docs/STABILITY.md)
+      {{"dt_fraction", P::Double, "-", openClosed(0, 0.1), "dt as a fraction of the smallest pair time pi/omega"}, FIELD(dt_fraction)},
+      {{"grains.n", P::Int, "-", closed(1, 2e7), "number of mobile grains N"}, FIELD(grains.n)},
+      {{"grains.size_ratio", P::Double, "-", closed(1, 3), "large/small diameter"}, FIELD(grains.size_ratio)},
+      {{"grains.small_fraction", P::Double, "-", closed(0, 1), "number fraction of small grains"}, FIELD(grains.small_fraction)},
+      {{"intruder.diameter", P::Double, "d", closed(1, 100), "intruder diameter D"}, FIELD(intruder.diameter)},
+      {{"intruder.mass", P::AutoDouble, "m", openClosed(0, 1e9), "intruder mass M; auto: (D/d)^2 m"}, FIELD(intruder.mass)},
+      {{"contact.kn", P::Double, "kn", openClosed(0, 1e6), "normal spring"}, FIELD(contact.kn)},
+      // dt is set by kn; a stiffer tangential spring is unstable (docs/STABILITY.md)
+      {{"contact.kt", P::Double, "kn", between({0}, true, {2, "contact.kn"}, false), "tangential spring"}, FIELD(contact.kt)},
+      {{"contact.e_n", P::Double, "-", openClosed(0, 1), "small-small restitution (eta_n derived from it); checked while contact.eta_n is auto", "contact.eta_n"}, FIELD(contact.e_n)},
+      {{"contact.eta_n", P::AutoDouble, "sqrt(m kn)", closed(0, 1e6), "normal dashpot; auto: from contact.e_n"}, FIELD(contact.eta_n)},
+      {{"contact.eta_t", P::AutoDouble, "sqrt(m kn)", closed(0, 1e6), "tangential dashpot; auto: eta_n"}, FIELD(contact.eta_t)},
+      {{"contact.mu", P::Double, "-", closed(0, 10), "Coulomb coefficient between particles"}, FIELD(contact.mu)},
+      {{"bottom.mu_b", P::Double, "-", closed(0, 10), "Coulomb coefficient grain-bottom"}, FIELD(bottom.mu_b)},
+      {{"bottom.mass_weighted", P::Bool, "-", oneOf({"true", "false"}), "friction mu_b m_i g (true), or mu_b g for every grain as the paper's Eq. 1 is printed (false)"}, FIELD(bottom.mass_weighted)},
+      {{"bottom.g", P::Double, "kn d/m", closed(0, 1), "gravitational acceleration"}, FIELD(bottom.g)},
+      {{"box.aspect", P::Double, "-", closed(0.1, 20), "Lx/Ly"}, FIELD(box.aspect)},
+      {{"walls.diameter", P::Double, "d", closed(0.2, 5), "wall particle diameter"}, FIELD(walls.diameter)},
+      {{"walls.spacing", P::Double, "d", between({0.5, "walls.diameter"}, false, {1, "walls.diameter"}, false), "wall particle centre spacing (adjusted to tile Lx)"}, FIELD(walls.spacing)},
+      {{"neighbor.skin", P::Double, "d", openClosed(0, 2), "Verlet skin"}, FIELD(neighbor.skin)},
+      {{"compute.threads", P::Int, "-", closed(1, 1024), "OpenMP threads of the step; results are bitwise independent of it (docs/PERFORMANCE.md)"}, FIELD(compute.threads)},
+      {{"sleep.enabled", P::Bool, "-", oneOf({"true", "false"}), "put resting grains to sleep: skipped until their force exceeds mu_b m g (docs/PERFORMANCE.md)"}, FIELD(sleep.enabled)},
+      {{"sleep.velocity", P::Double, "d/t0", closed(0, 1), "speed (and a|w|) below which a grain may fall asleep"}, FIELD(sleep.velocity)},
+      {{"sleep.time", P::Double, "t0", closed(0, 1e6), "time a grain must stay calm (also |F|, |tau|/a < mu_b m g) before it sleeps"}, FIELD(sleep.time)},
+      {{"drive.mode", P::Enum, "-", oneOf({toString(DriveMode::Force), toString(DriveMode::Velocity), toString(DriveMode::Held)}), "how the intruder is driven"}, FIELD(drive.mode)},
+      {{"drive.velocity", P::Double, "d/t0", closed(-10, 10), "prescribed v_x in velocity mode"}, FIELD(drive.velocity)},
+      {{"health.max_overlap", P::Double, "d", openClosed(0, 2), "largest overlap before the run stops with an error"}, FIELD(health.max_overlap)},
+      {{"health.max_energy_residual", P::Double, "-", openClosed(0, 10), "energy residual / (work + initial energy) before the run stops (ledger on)"}, FIELD(health.max_energy_residual)},
+      {{"health.check_interval", P::Int, "steps", closed(1, 1e9), "steps between energy-balance checks"}, FIELD(health.check_interval)},
+      {{"packing.max_overlap", P::Double, "d", openClosed(0, 0.01), "largest overlap accepted after preparation"}, FIELD(packing.max_overlap)},
+      {{"packing.max_iterations", P::Int, "-", closed(100, 1e8), "relaxation budget"}, FIELD(packing.max_iterations)},
+  };
+  return t;
+}
+#undef FIELD
+
+const SceneParam* findSceneParam(const std::string& key) {
+  for (const auto& p : sceneParams())
+    if (key == p.spec.key) return &p;
+  return nullptr;
 }
 
 // Linear spring-dashpot, dashpot force eta v_n, effective mass m_eff
@@ -108,46 +157,17 @@ double etaFromRestitution(double kn, double e, double m_eff) {
 }
 
 void Scene::validate() const {
-  checkRange("phi", phi, 0.05, 0.84, true, false);
-  checkRange("drag_force", drag_force, -10.0, 10.0);
-  checkRange("dt_fraction", dt_fraction, 0.0, 0.1, true, false);  // unstable from 0.14 (docs/STABILITY.md)
-  checkRange("grains.n", grains.n, 1, 20000000);
-  checkRange("grains.size_ratio", grains.size_ratio, 1.0, 3.0);
-  checkRange("grains.small_fraction", grains.small_fraction, 0.0, 1.0);
-  checkRange("intruder.diameter", intruder.diameter, 1.0, 100.0);
-  if (intruder.mass >= 0 || !std::isfinite(intruder.mass))
-    checkRange("intruder.mass", intruder.mass, 0.0, 1e9, true, false);
-  checkRange("contact.kn", contact.kn, 0.0, 1e6, true, false);
-  checkRange("contact.kt", contact.kt, 0.0, 1e6, true, false);
-  // dt is set by kn; a stiffer tangential spring is unstable (docs/STABILITY.md)
-  checkRange("contact.kt", contact.kt, 0.0, 2.0 * contact.kn, true, false);
-  if (contact.eta_n >= 0 || !std::isfinite(contact.eta_n)) {
-    checkRange("contact.eta_n", contact.eta_n, 0.0, 1e6);
-  } else {
-    checkRange("contact.e_n", contact.e_n, 0.0, 1.0, true, false);
-  }
-  if (contact.eta_t >= 0 || !std::isfinite(contact.eta_t))
-    checkRange("contact.eta_t", contact.eta_t, 0.0, 1e6);
-  checkRange("contact.mu", contact.mu, 0.0, 10.0);
-  checkRange("bottom.mu_b", bottom.mu_b, 0.0, 10.0);
-  checkRange("bottom.g", bottom.g, 0.0, 1.0);
-  checkRange("box.aspect", box.aspect, 0.1, 20.0);
-  checkRange("walls.diameter", walls.diameter, 0.2, 5.0);
-  checkRange("walls.spacing", walls.spacing, 0.5 * walls.diameter, walls.diameter);
-  checkRange("neighbor.skin", neighbor.skin, 0.0, 2.0, true, false);
-  checkRange("drive.velocity", drive.velocity, -10.0, 10.0);
-  checkRange("compute.threads", compute.threads, 1, 1024);
+  Scene& self = const_cast<Scene&>(*this);  // the fields are only read
+  auto lookup = [&](const char* key) {
+    const SceneParam* p = findSceneParam(key);
+    if (!p) throw std::logic_error(std::string("sceneParams: a bound names the unknown key ") + key);
+    return paramValue(p->spec.type, p->field(self));
+  };
+  for (const auto& p : sceneParams()) checkParam(p.spec, paramValue(p.spec.type, p.field(self)), lookup);
   if (compute.mixed_precision && (compute.threads > 1 || sleep.enabled))
     throw SceneError("compute.mixed_precision = true needs compute.threads = 1 and sleep.enabled = false (got "
                      "compute.threads = " + std::to_string(compute.threads) + ", sleep.enabled = " +
                      (sleep.enabled ? "true" : "false") + "): the mixed-precision kernel is the serial one");
-  checkRange("sleep.velocity", sleep.velocity, 0.0, 1.0);
-  checkRange("sleep.time", sleep.time, 0.0, 1e6);
-  checkRange("health.max_overlap", health.max_overlap, 0.0, 2.0, true, false);
-  checkRange("health.max_energy_residual", health.max_energy_residual, 0.0, 10.0, true, false);
-  checkRange("health.check_interval", health.check_interval, 1, 1e9);
-  checkRange("packing.max_overlap", packing.max_overlap, 0.0, 1e-2, true, false);
-  checkRange("packing.max_iterations", packing.max_iterations, 100, 1e8);
 }
 
 void Scene::derive() {

@@ -8,77 +8,42 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 
 namespace granular_drag {
 
 namespace {
 
-enum class T { Double, Int, UInt64, Bool, Mode, AutoDouble };
+using T = ParamType;
 
+// One key of a scene file: its declaration (core's sceneParams() for the
+// scene, runParams() below for the run) and where its value lives.
 struct Entry {
-  const char* key;
-  T type;
-  const char* units;
-  const char* range;
-  const char* help;
+  const ParamSpec* spec;
   std::function<void*(SceneFile&)> ref;
+  const char* key() const { return spec->key; }
+  T type() const { return spec->type; }
 };
 
-#define REF(expr) [](SceneFile& f) -> void* { return &(f.expr); }
-
 const std::vector<Entry>& table() {
-  static const std::vector<Entry> t = {
-      {"phi", T::Double, "-", "(0.05, 0.84]", "area fraction of grains + intruder in the free area", REF(scene.phi)},
-      {"drag_force", T::Double, "kn d", "[-10, 10]", "F_drag on the intruder along +x (force mode)", REF(scene.drag_force)},
-      {"seed", T::UInt64, "-", "any unsigned 64-bit", "packing seed", REF(scene.seed)},
-      {"dt_fraction", T::Double, "-", "(0, 0.1]", "dt as a fraction of the smallest collision time", REF(scene.dt_fraction)},
-      {"grains.n", T::Int, "-", "[1, 2e7]", "number of mobile grains N", REF(scene.grains.n)},
-      {"grains.size_ratio", T::Double, "-", "[1, 3]", "large/small diameter", REF(scene.grains.size_ratio)},
-      {"grains.small_fraction", T::Double, "-", "[0, 1]", "number fraction of small grains", REF(scene.grains.small_fraction)},
-      {"intruder.diameter", T::Double, "d", "[1, 100]", "intruder diameter D", REF(scene.intruder.diameter)},
-      {"intruder.mass", T::AutoDouble, "m", "auto or > 0", "intruder mass M; auto: (D/d)^2 m", REF(scene.intruder.mass)},
-      {"contact.kn", T::Double, "kn", "(0, 1e6]", "normal spring", REF(scene.contact.kn)},
-      {"contact.kt", T::Double, "kn", "(0, 2 contact.kn]", "tangential spring", REF(scene.contact.kt)},
-      {"contact.e_n", T::Double, "-", "(0, 1]", "restitution of a small-small pair (eta_n derived)", REF(scene.contact.e_n)},
-      {"contact.eta_n", T::AutoDouble, "sqrt(m kn)", "auto or [0, 1e6]", "normal dashpot; auto: from e_n", REF(scene.contact.eta_n)},
-      {"contact.eta_t", T::AutoDouble, "sqrt(m kn)", "auto or [0, 1e6]", "tangential dashpot; auto: eta_n", REF(scene.contact.eta_t)},
-      {"contact.mu", T::Double, "-", "[0, 10]", "Coulomb coefficient between particles", REF(scene.contact.mu)},
-      {"bottom.mu_b", T::Double, "-", "[0, 10]", "Coulomb coefficient grain-bottom", REF(scene.bottom.mu_b)},
-      {"bottom.mass_weighted", T::Bool, "-", "true, false", "friction mu_b m_i g (true) or mu_b g per grain as Eq. 1 is printed (false)", REF(scene.bottom.mass_weighted)},
-      {"bottom.g", T::Double, "kn d/m", "[0, 1]", "gravitational acceleration", REF(scene.bottom.g)},
-      {"box.aspect", T::Double, "-", "[0.1, 20]", "Lx/Ly", REF(scene.box.aspect)},
-      {"walls.diameter", T::Double, "d", "[0.2, 5]", "wall particle diameter", REF(scene.walls.diameter)},
-      {"walls.spacing", T::Double, "d", "[walls.diameter/2, walls.diameter]", "wall particle centre spacing (adjusted to tile Lx)", REF(scene.walls.spacing)},
-      {"neighbor.skin", T::Double, "d", "(0, 2]", "Verlet skin", REF(scene.neighbor.skin)},
-      {"compute.threads", T::Int, "-", "[1, 1024]", "OpenMP threads of the step (results bitwise independent of it)", REF(scene.compute.threads)},
-      {"compute.mixed_precision", T::Bool, "-", "true, false", "float for the velocity part of the contact law (an approximation, docs/PERFORMANCE.md); needs threads 1, no sleep", REF(scene.compute.mixed_precision)},
-      {"sleep.enabled", T::Bool, "-", "true, false", "put resting grains to sleep (skipped until pushed)", REF(scene.sleep.enabled)},
-      {"sleep.velocity", T::Double, "d/t0", "[0, 1]", "speed (and a|w|) below which a grain may fall asleep", REF(scene.sleep.velocity)},
-      {"sleep.time", T::Double, "t0", "[0, 1e6]", "time a grain must stay calm before it sleeps", REF(scene.sleep.time)},
-      {"drive.mode", T::Mode, "-", "force, velocity, held", "how the intruder is driven", REF(scene.drive.mode)},
-      {"drive.velocity", T::Double, "d/t0", "[-10, 10]", "prescribed v_x in velocity mode", REF(scene.drive.velocity)},
-      {"health.max_overlap", T::Double, "d", "(0, 2]", "largest overlap before the run stops with an error", REF(scene.health.max_overlap)},
-      {"health.max_energy_residual", T::Double, "-", "(0, 10]", "energy residual / (work + initial energy) before the run stops (ledger on)", REF(scene.health.max_energy_residual)},
-      {"health.check_interval", T::Int, "steps", "[1, 1e9]", "steps between energy-balance checks", REF(scene.health.check_interval)},
-      {"packing.max_overlap", T::Double, "d", "(0, 0.01]", "largest overlap accepted after preparation", REF(scene.packing.max_overlap)},
-      {"packing.max_iterations", T::Int, "-", "[100, 1e8]", "relaxation budget", REF(scene.packing.max_iterations)},
-      {"run.time", T::Double, "t0", "(0, 1e9]", "simulated time of a run", REF(run.time)},
-      {"run.transient", T::AutoDouble, "t0", "auto or [0, run.time)", "start of the steady state; auto: detected", REF(run.transient)},
-      {"output.velocity_rate", T::Double, "1/t0", "(0, 1e3]", "rate of the intruder topics", REF(run.velocity_rate)},
-      {"output.stress_rate", T::Double, "1/t0", "[0, 10]", "rate of stress messages (each the average since the last); 0: off", REF(run.stress_rate)},
-      {"output.stress_sample_rate", T::Double, "1/t0", "(0, 100]", "snapshots per unit time in the stress average", REF(run.stress_sample_rate)},
-      {"output.stress_cell", T::Double, "d", "[0.1, 10]", "stress grid cell", REF(run.stress_cell)},
-      {"output.kernel_width", T::Double, "d", "[0.1, 20]", "coarse-graining width w", REF(run.kernel_width)},
-      {"output.surface_bins", T::Int, "-", "[4, 720]", "bins of sigma_rr(theta)", REF(run.surface_bins)},
-      {"output.ledger", T::Bool, "-", "true, false", "keep the energy ledger", REF(run.ledger)},
-  };
+  static const std::vector<Entry> t = [] {
+    std::vector<Entry> out;
+    for (const auto& p : sceneParams()) {
+      auto field = p.field;
+      out.push_back({&p.spec, [field](SceneFile& f) { return field(f.scene); }});
+    }
+    for (const auto& p : runParams()) {
+      auto field = p.field;
+      out.push_back({&p.spec, [field](SceneFile& f) { return field(f.run); }});
+    }
+    return out;
+  }();
   return t;
 }
-#undef REF
 
 const Entry* find(const std::string& key) {
   for (const auto& e : table())
-    if (key == e.key) return &e;
+    if (key == e.key()) return &e;
   return nullptr;
 }
 
@@ -86,13 +51,13 @@ std::string validKeys() {
   std::string s;
   for (const auto& e : table()) {
     if (!s.empty()) s += ", ";
-    s += e.key;
+    s += e.key();
   }
   return s;
 }
 
 [[noreturn]] void typeError(const Entry& e, const std::string& v, const char* what) {
-  throw SceneError(std::string(e.key) + " = '" + v + "' is not " + what + ": valid " + e.range);
+  throw SceneError(std::string(e.key()) + " = '" + v + "' is not " + what + ": valid " + rangeText(*e.spec));
 }
 
 void assign(SceneFile& sf, const Entry& e, const std::string& v) {
@@ -111,7 +76,7 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
     if (pos != s.size()) typeError(e, s, "a number");
     return d;
   };
-  switch (e.type) {
+  switch (e.type()) {
     case T::Double: *static_cast<double*>(p) = toDouble(v); break;
     case T::AutoDouble:
       if (v == "auto" || v == "~" || v == "null" || v.empty()) *static_cast<double*>(p) = -1.0;
@@ -142,7 +107,7 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
       else if (v == "false" || v == "False" || v == "0") *static_cast<bool*>(p) = false;
       else typeError(e, v, "a boolean");
       break;
-    case T::Mode: *static_cast<DriveMode*>(p) = driveModeFromString(v); break;
+    case T::Enum: *static_cast<DriveMode*>(p) = driveModeFromString(v); break;  // the one enum key
   }
 }
 
@@ -163,7 +128,7 @@ std::string shortest(double v) {
 std::string valueText(SceneFile& sf, const Entry& e) {
   void* p = e.ref(sf);
   std::ostringstream o;
-  switch (e.type) {
+  switch (e.type()) {
     case T::Double: o << shortest(*static_cast<double*>(p)); break;
     case T::AutoDouble: {
       double d = *static_cast<double*>(p);
@@ -174,7 +139,7 @@ std::string valueText(SceneFile& sf, const Entry& e) {
     case T::Int: o << *static_cast<int*>(p); break;
     case T::UInt64: o << *static_cast<uint64_t*>(p); break;
     case T::Bool: o << (*static_cast<bool*>(p) ? "true" : "false"); break;
-    case T::Mode: o << toString(*static_cast<DriveMode*>(p)); break;
+    case T::Enum: o << toString(*static_cast<DriveMode*>(p)); break;
   }
   return o.str();
 }
@@ -182,7 +147,7 @@ std::string valueText(SceneFile& sf, const Entry& e) {
 // True if some key of the table lies under the group `prefix` ("grains" for grains.n).
 bool isGroup(const std::string& prefix) {
   for (const auto& e : table()) {
-    const std::string k = e.key;
+    const std::string k = e.key();
     if (k.size() > prefix.size() && k.compare(0, prefix.size(), prefix) == 0 && k[prefix.size()] == '.') return true;
   }
   return false;
@@ -218,10 +183,11 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
     }
     const Entry* e = find(full);
     if (!e) throw SceneError(origin + ": unknown key '" + full + "': valid keys are " + validKeys());
-    if (v.IsSequence()) throw SceneError(origin + ": " + full + " must be a scalar, not a list: valid " + e->range);
+    if (v.IsSequence())
+      throw SceneError(origin + ": " + full + " must be a scalar, not a list: valid " + rangeText(*e->spec));
     std::string text = v.IsNull() ? std::string("auto") : v.Scalar();
-    if (v.IsNull() && e->type != T::AutoDouble)
-      throw SceneError(origin + ": " + full + " has no value: valid " + e->range);
+    if (v.IsNull() && e->type() != T::AutoDouble)
+      throw SceneError(origin + ": " + full + " has no value: valid " + rangeText(*e->spec));
     try {
       assign(sf, *e, text);
     } catch (const SceneError& err) {
@@ -232,50 +198,76 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
 
 }  // namespace
 
+const std::vector<RunParam>& runParams() {
+  using P = ParamType;
+#define FIELD(member) [](RunConfig& r) -> void* { return &r.member; }
+  static const std::vector<RunParam> t = {
+      {{"run.time", P::Double, "t0", openClosed(0, 1e9), "simulated time of a run"}, FIELD(time)},
+      {{"run.transient", P::AutoDouble, "t0", between({0}, false, {1, "run.time"}, true), "start of the steady state; auto: detected by MSER-5 (docs/VALIDATION_METHODS.md)"}, FIELD(transient)},
+      {{"output.velocity_rate", P::Double, "1/t0", openClosed(0, 1e3), "rate of the intruder topics"}, FIELD(velocity_rate)},
+      {{"output.stress_rate", P::Double, "1/t0", closed(0, 10), "rate of stress messages (each the average since the last); 0: off"}, FIELD(stress_rate)},
+      {{"output.stress_sample_rate", P::Double, "1/t0", openClosed(0, 100), "snapshots per t0 in a stress average"}, FIELD(stress_sample_rate)},
+      {{"output.stress_cell", P::Double, "d", closed(0.1, 10), "stress grid cell"}, FIELD(stress_cell)},
+      {{"output.kernel_width", P::Double, "d", closed(0.1, 20), "coarse-graining width w"}, FIELD(kernel_width)},
+      {{"output.surface_bins", P::Int, "-", closed(4, 720), "bins of sigma_rr(theta)"}, FIELD(surface_bins)},
+      {{"output.ledger", P::Bool, "-", oneOf({"true", "false"}), "keep the energy ledger"}, FIELD(ledger)},
+  };
+#undef FIELD
+  return t;
+}
+
+static const char* typeName(ParamType t) {
+  switch (t) {
+    case T::Double: return "double";
+    case T::AutoDouble: return "double or auto";
+    case T::Int: return "int";
+    case T::UInt64: return "uint64";
+    case T::Bool: return "bool";
+    case T::Enum: return "string";
+  }
+  return "?";
+}
+
 const std::vector<KeyInfo>& sceneKeys() {
   static const std::vector<KeyInfo> keys = [] {
     std::vector<KeyInfo> out;
     SceneFile def;
     for (const auto& e : table()) {
-      const char* tn = "";
-      switch (e.type) {
-        case T::Double: tn = "double"; break;
-        case T::AutoDouble: tn = "double|auto"; break;
-        case T::Int: tn = "int"; break;
-        case T::UInt64: tn = "uint64"; break;
-        case T::Bool: tn = "bool"; break;
-        case T::Mode: tn = "string"; break;
-      }
-      out.push_back({e.key, tn, e.units, e.range, std::string(e.help) + " (default " + valueText(def, e) + ")"});
+      const std::string dflt = valueText(def, e);
+      out.push_back({e.key(), typeName(e.type()), e.spec->units, rangeText(*e.spec),
+                     std::string(e.spec->help) + " (default " + dflt + ")", dflt, e.spec->help});
     }
     return out;
   }();
   return keys;
 }
 
+std::string sceneKeysMarkdown() {
+  auto cell = [](const std::string& s) {
+    std::string o;
+    for (char c : s) {
+      if (c == '|') o += '\\';
+      o += c;
+    }
+    return o;
+  };
+  std::string md = "| key | type | units | range | default | meaning |\n|---|---|---|---|---|---|\n";
+  for (const auto& k : sceneKeys()) {
+    md += "| " + cell(k.key) + " | " + cell(k.type) + " | " + cell(k.units) + " | " + cell(k.range) + " | " +
+          cell(k.default_value) + " | " + cell(k.meaning) + " |\n";
+  }
+  return md;
+}
+
 void validateSceneFile(const SceneFile& sf) {
   sf.scene.validate();
-  const RunConfig& r = sf.run;
-  auto check = [](const char* key, double v, double lo, double hi, bool lo_open) {
-    if (!std::isfinite(v) || (lo_open ? !(v > lo) : !(v >= lo)) || !(v <= hi)) {
-      std::ostringstream o;
-      o.precision(10);
-      o << key << " = " << v << " is out of range: valid " << (lo_open ? "(" : "[") << lo << ", " << hi << "]";
-      throw SceneError(o.str());
-    }
+  SceneFile& f = const_cast<SceneFile&>(sf);  // the fields are only read
+  auto lookup = [&](const char* key) {
+    const Entry* e = find(key);
+    if (!e) throw std::logic_error(std::string("runParams: a bound names the unknown key ") + key);
+    return paramValue(e->type(), e->ref(f));
   };
-  check("run.time", r.time, 0, 1e9, true);
-  if (r.transient >= 0 && !(r.transient < r.time)) {
-    std::ostringstream o;
-    o << "run.transient = " << r.transient << " is out of range: valid auto or [0, run.time = " << r.time << ")";
-    throw SceneError(o.str());
-  }
-  check("output.velocity_rate", r.velocity_rate, 0, 1e3, true);
-  check("output.stress_rate", r.stress_rate, 0, 10, false);
-  check("output.stress_sample_rate", r.stress_sample_rate, 0, 100, true);
-  check("output.stress_cell", r.stress_cell, 0.1, 10, false);
-  check("output.kernel_width", r.kernel_width, 0.1, 20, false);
-  check("output.surface_bins", r.surface_bins, 4, 720, false);
+  for (const auto& p : runParams()) checkParam(p.spec, paramValue(p.spec.type, p.field(f.run)), lookup);
 }
 
 SceneFile parseSceneYaml(const std::string& text, const std::string& origin) {
@@ -333,7 +325,7 @@ std::string dumpSceneYaml(const SceneFile& sf_in) {
   out << YAML::BeginMap;
   std::string open_group;
   for (const auto& e : table()) {
-    std::string k = e.key;
+    std::string k = e.key();
     auto dot = k.find('.');
     std::string group = dot == std::string::npos ? "" : k.substr(0, dot);
     std::string leaf = dot == std::string::npos ? k : k.substr(dot + 1);

@@ -210,18 +210,15 @@ TEST(FuzzScene, EveryKeyEveryValue) {
         return sf;
       });
       // the same value through setKey (the node's path): what validates has a finite box and dt
+      // (any exception other than SceneError fails the test, as on the --set path)
       {
         SceneFile sf;
-        bool accepted = false;
-        try {
-          setKey(sf, k, v);
-          validateSceneFile(sf);
-          sf.scene.derive();
-          accepted = true;
-        } catch (const SceneError&) {
-        } catch (...) {
-        }
-        if (accepted) checkDerived(sf, set);
+        if (expectValidOrSceneError(set, [&] {
+              setKey(sf, k, v);
+              validateSceneFile(sf);
+              sf.scene.derive();
+            }) == Outcome::Valid)
+          checkDerived(sf, set);
       }
     }
   }

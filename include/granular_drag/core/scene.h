@@ -1,8 +1,11 @@
 // Scene: every parameter of a run, its units, its valid range, and the
 // quantities derived from it (masses, damping, restitution per pair type,
-// collision times, time step, box size).  This is the one place that knows
-// the ranges: the YAML loader, the headless tool and the ROS node all call
-// validate() and report its message verbatim.
+// collision times, time step, box size).  The keys' types, units and ranges
+// are declared once, as data, in sceneParams() (scene.cpp; param.h); the
+// defaults are the initializers below.  validate() checks against that
+// table; the YAML loader, the headless tool and the ROS node all call it and
+// report its message verbatim, and --list-keys and README's table are
+// generated from the same table.
 //
 // Units are the paper's reduced units (../docs/physics.md): small-grain
 // diameter d = 1, small-grain mass m = 1, normal stiffness kn sets the force
@@ -13,6 +16,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "granular_drag/core/param.h"
 
 namespace granular_drag {
 
@@ -142,13 +147,25 @@ struct Scene {
     double e_n_linear; // restitution of the linear law with attraction, exp(-gamma t_c)
   };
 
-  // Throws SceneError naming the key, its value and the valid range.
+  // Throws SceneError naming the key, its value and the valid range: every
+  // key of sceneParams() against its declared range.
   void validate() const;
   // Fills `derived`; calls validate() first.
   void derive();
   std::vector<PairType> pairTypes() const;  // after derive()
   double stableDtLimit() const;              // after derive(): upper bound of dt accepted
 };
+
+// The scene's keys, declared once: the key's spec (type, units, range,
+// help) and where its value lives in a Scene.  In file order; the io layer
+// adds the run's keys (io/scene_file.h) and binds both to YAML.
+struct SceneParam {
+  ParamSpec spec;
+  void* (*field)(Scene&);
+};
+const std::vector<SceneParam>& sceneParams();
+// nullptr when `key` is not a scene key
+const SceneParam* findSceneParam(const std::string& key);
 
 // Linear spring-dashpot closed forms (physics.md, "Linear spring-dashpot facts").
 // (scene.cpp explains both laws.)

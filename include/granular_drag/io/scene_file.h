@@ -1,7 +1,10 @@
 // Scene files: YAML (yaml-cpp) <-> Scene + RunConfig, with command-line
 // overrides (--set key=value).  One key table drives parsing, overrides,
-// dumping (the resolved scene written into every bag) and the README's
-// parameter table, so a key cannot exist in one place and not another.
+// dumping (the resolved scene written into every bag), validation,
+// --list-keys and README's parameter table (checked by a test), so a key
+// cannot exist in one place and not another.  The declarations themselves
+// (type, units, range, help) are data: core/scene.h (sceneParams) and
+// runParams() below.
 // No ROS include.
 #pragma once
 
@@ -31,10 +34,25 @@ struct SceneFile {
   RunConfig run;
 };
 
+// The run's keys (run.*, output.*), declared once like the scene's
+// (core/scene.h, sceneParams()); validateSceneFile checks them.
+struct RunParam {
+  ParamSpec spec;
+  void* (*field)(RunConfig&);
+};
+const std::vector<RunParam>& runParams();
+
+// Every key of a scene file, in file order, generated from sceneParams() and
+// runParams(): type, units, range as text, help with the default appended
+// (what --list-keys prints), the default and the bare help (README).
 struct KeyInfo {
   std::string key, type, units, range, help;
+  std::string default_value, meaning;
 };
 const std::vector<KeyInfo>& sceneKeys();
+// README.md's "Scene parameters" table (markdown), generated from sceneKeys();
+// tests/unit/test_scene_keys.cpp fails when README.md differs from it.
+std::string sceneKeysMarkdown();
 
 // Load a YAML file (throws SceneError with the file and key named).
 SceneFile loadSceneFile(const std::string& path);
