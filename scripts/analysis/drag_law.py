@@ -2,7 +2,8 @@
 
 Method (docs/VALIDATION_METHODS.md):
 * steady speed V of one run: mean of v_x after the transient, with a
-  batch-means standard error (20 batches), as the tool's summary does;
+  batch-means standard error (20 batches), by the one definition the tool's
+  summary also uses (steady_speed below);
 * per drag force, the ensemble mean of V over seeds and its standard error;
 * points whose ensemble-mean V exceeds v_min are "moving"; on those a linear
   least-squares fit of F against V^2 gives the intercept F_Y (the yield
@@ -19,52 +20,88 @@ from typing import Dict, Optional, Sequence
 import numpy as np
 
 
+# ------------------------------------------------------------------ steady state
+# One definition of the steady-state mean and its error, the same as the
+# tool's summary (src/io/summary.cpp, steadyState; stated in
+# include/granular_drag/io/summary.h and docs/VALIDATION_METHODS.md):
+#
+#  1. truncation i0: with a transient T >= 0, the first sample with t >= T
+#     (none: the last sample alone); with none, MSER-5 (mser5_truncation);
+#  2. transient = t[i0];
+#  3. mean over all samples from i0;
+#  4. standard error from B = min(20, m) batches of floor(m/B) samples from
+#     i0: the sample standard deviation of the batch means about their own
+#     mean (the mean over whole batches), over sqrt(B); NaN when m < 2.
+#
+# Every sum runs left to right (np.cumsum), as the C++ loops do, so that both
+# round alike: tests/python/test_steady_state.py and
+# tests/unit/test_steady_state.cpp check the same cases to 1e-12.
+
+def _seqsum(a: np.ndarray) -> float:
+    """Left-to-right sum (np.sum sums pairwise and rounds differently)."""
+    return float(np.cumsum(a)[-1]) if a.size else 0.0
+
+
+def _seqmean(a: np.ndarray) -> float:
+    return _seqsum(a) / a.size if a.size else 0.0
+
+
+def _batch_means(v: np.ndarray, nb: int, length: int) -> np.ndarray:
+    """Means of nb consecutive batches of `length` samples, each summed left to right."""
+    return np.cumsum(v[:nb * length].reshape(nb, length), axis=1)[:, -1] / length
+
+
 def mser5_truncation(v: np.ndarray) -> int:
-    """Index where the steady state starts, by MSER-5 (White 1997): batch means
-    of 5 samples, the truncation (searched over the first half) minimising the
-    standard error of the remaining batch means."""
+    """Index where the steady state starts, by MSER-5 (White 1997): batch
+    means of 5 samples (the tail of n mod 5 takes no part); with fewer than 4
+    batches 0; else the d in 0..nb//2 that minimises the sum of squared
+    deviations of the remaining batch means over (nb - d)^2 (the smallest d
+    on a tie), times 5."""
     v = np.asarray(v, float)
     nb = v.size // 5
     if nb < 4:
         return 0
-    bm = v[:nb * 5].reshape(nb, 5).mean(axis=1)
+    bm = _batch_means(v, nb, 5)
     best, best_d = math.inf, 0
     for d in range(nb // 2 + 1):
         rest = bm[d:]
         m = rest.size
-        crit = np.sum((rest - rest.mean()) ** 2) / (m * m)
+        crit = _seqsum((rest - _seqmean(rest)) ** 2) / (float(m) * m)
         if crit < best:
             best, best_d = crit, d
     return best_d * 5
 
 
 def batch_stderr(v: np.ndarray, batches: int = 20) -> float:
-    """Standard error of the mean of a correlated series from batch means."""
+    """Standard error of the mean of a correlated series from batch means:
+    B = min(batches, n) batches of n // B samples, the sample standard
+    deviation of their means about the mean over whole batches, over
+    sqrt(B).  NaN for fewer than 2 samples."""
     v = np.asarray(v, float)
     b = min(batches, v.size)
     if b < 2:
         return float("nan")
-    n = v.size // b
-    bm = v[:n * b].reshape(b, n).mean(axis=1)
-    return float(bm.std(ddof=1) / math.sqrt(b))
+    c = _batch_means(v, b, v.size // b)
+    ss = _seqsum((c - _seqmean(c)) ** 2)
+    return float(math.sqrt(ss / (b - 1) / b))
 
 
 def steady_speed(t: np.ndarray, v: np.ndarray, transient: Optional[float] = None):
-    """(mean, stderr, transient) of v after the transient.
+    """(mean, stderr, transient) of v after the transient, by the definition
+    above (the tool's summary computes the same numbers).
 
     transient: sim time to discard; None or < 0 means detect it by MSER-5."""
     t = np.asarray(t, float)
     v = np.asarray(v, float)
     if t.size == 0:
         return float("nan"), float("nan"), float("nan")
-    if transient is None or transient < 0:
+    if transient is None or not transient >= 0:
         i0 = mser5_truncation(v)
-        transient = float(t[i0]) if i0 < t.size else float(t[-1])
-    keep = t >= transient
-    if not np.any(keep):
-        keep = np.ones_like(t, bool)
-    vs = v[keep]
-    return float(vs.mean()), batch_stderr(vs), float(transient)
+    else:
+        i0 = int(np.searchsorted(t, transient, side="left"))  # first t >= transient
+        i0 = min(i0, t.size - 1)
+    vs = v[i0:]
+    return _seqmean(vs), batch_stderr(vs), float(t[i0])
 
 
 def reduced_mass(M: float, m: float = 1.0) -> float:

@@ -80,20 +80,28 @@ class Run:
     def __init__(self, path, phi, F, D, seed, summary, data):
         self.path, self.phi, self.F, self.D, self.seed = path, phi, F, D, seed
         self.summary, self.data = summary, data
-        tr = summary.get("transient")
-        self.transient = float(tr) if isinstance(tr, (int, float)) else None
+        # V and its error by the one steady-state estimator (drag_law.steady_speed,
+        # the same definition as the tool's summary): from the bag's velocity
+        # series with the run's own run.transient setting (auto: MSER-5), or,
+        # when the bag holds no velocity samples, the summary's numbers, which
+        # the tool computed from the same series by the same definition.
+        scene = data.scene()
         if data.vel_t.size:
-            self.V, self.V_err, self.transient = drag_law.steady_speed(data.vel_t, data.vel_x, self.transient)
+            tr = bagio.scene_value(scene, "run.transient")
+            setting = float(tr) if isinstance(tr, (int, float)) and not isinstance(tr, bool) else None
+            self.V, self.V_err, self.transient = drag_law.steady_speed(data.vel_t, data.vel_x, setting)
         else:
-            self.V = float(summary.get("mean_speed", math.nan))
-            self.V_err = float(summary.get("speed_stderr", math.nan))
+            def num(key):
+                x = summary.get(key)
+                return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else math.nan
+            self.V, self.V_err, tr = num("mean_speed"), num("speed_stderr"), num("transient")
+            self.transient = tr if math.isfinite(tr) else None
         self.e_n = bagio.grain_intruder_en(summary)
         et = summary.get("e_t")
         if isinstance(et, dict):
             vals = [v for k, v in et.items() if "intruder" in k and isinstance(v, (int, float))]
             et = float(np.mean(vals)) if vals else None
         self.e_t = float(et) if isinstance(et, (int, float)) else None
-        scene = data.scene()
         m = bagio.scene_value(scene, "intruder.mass")
         self.M = float(m) if isinstance(m, (int, float)) else D ** 2
 

@@ -1,7 +1,9 @@
 #include "granular_drag/io/summary.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -17,13 +19,18 @@ double mean(const std::vector<double>& v, size_t b, size_t e) {
 }
 }  // namespace
 
+// The definition is stated in summary.h; scripts/analysis/drag_law.py
+// (steady_speed) is the same, step for step.
 SteadyStats steadyState(const std::vector<double>& t, const std::vector<double>& v, double transient) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   SteadyStats r;
+  r.mean = r.stderr_ = r.transient = nan;
   const size_t n = v.size();
   if (n == 0) return r;
   size_t first = 0;
   if (transient >= 0) {
     while (first < n && t[first] < transient) ++first;
+    if (first >= n) first = n - 1;
   } else {
     // MSER-5 on batch means of 5 samples.
     const size_t nb = n / 5;
@@ -45,19 +52,18 @@ SteadyStats steadyState(const std::vector<double>& t, const std::vector<double>&
       first = 5 * best_d;
     }
   }
-  if (first >= n) first = n - 1;
   r.transient = t[first];
   r.samples = n - first;
   r.mean = mean(v, first, n);
   const size_t batches = std::min<size_t>(20, r.samples);
   if (batches >= 2) {
     const size_t len = r.samples / batches;
+    std::vector<double> c(batches);
+    for (size_t k = 0; k < batches; ++k) c[k] = mean(v, first + k * len, first + (k + 1) * len);
+    const double cbar = mean(c, 0, batches);  // over whole batches
     double ss = 0;
-    for (size_t k = 0; k < batches; ++k) {
-      double bm = mean(v, first + k * len, first + (k + 1) * len);
-      ss += (bm - r.mean) * (bm - r.mean);
-    }
-    r.stderr_ = std::sqrt(ss / (batches - 1) / batches);
+    for (size_t k = 0; k < batches; ++k) ss += (c[k] - cbar) * (c[k] - cbar);
+    r.stderr_ = std::sqrt(ss / static_cast<double>(batches - 1) / static_cast<double>(batches));
   }
   return r;
 }
@@ -88,10 +94,14 @@ void JsonObject::num(const std::string& k, double v) {
     items_.emplace_back(k, "null");  // JSON has no NaN/inf
     return;
   }
-  std::ostringstream o;
-  o.precision(12);
-  o << v;
-  items_.emplace_back(k, o.str());
+  // the shortest text that reads back to the same double (so a reader gets
+  // exactly the tool's number: tests/tools compares it with the analysis')
+  char buf[32];
+  for (int prec = 12; prec <= 17; ++prec) {
+    std::snprintf(buf, sizeof buf, "%.*g", prec, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  items_.emplace_back(k, buf);
 }
 void JsonObject::boolean(const std::string& k, bool v) { items_.emplace_back(k, v ? "true" : "false"); }
 void JsonObject::str(const std::string& k, const std::string& v) { items_.emplace_back(k, jsonEscape(v)); }

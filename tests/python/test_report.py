@@ -96,7 +96,7 @@ class TestReportEndToEnd(unittest.TestCase):
                             grids = stress_grid_msgs(F, xi, 0.0, 100.0)
                     synthbag.write_bag(os.path.join(d, "run.bag"), velocity=list(zip(t, v)), pose=pose,
                                        grids=grids, surfaces=surfaces,
-                                       scene_yaml="phi: %g\nintruder:\n  diameter: %g\n  mass: auto\n" % (phi, D))
+                                       scene_yaml="phi: %g\nintruder:\n  diameter: %g\n  mass: auto\nrun:\n  transient: 0\n" % (phi, D))
                     with open(os.path.join(d, "summary.json"), "w") as f:
                         json.dump(dict(complete=True, transient=0.0, drag_force=F, seed=seed, phi=phi,
                                        e_t=E_T, pair_types={"small-intruder": {"e_n": E_N}}), f)

@@ -9,6 +9,7 @@ import math
 import os
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 import unittest
@@ -19,6 +20,8 @@ SIM = os.environ.get("GD_SIM", "build/devel/lib/granular_drag/granular_drag_sim"
 SRC = os.environ.get("GD_SOURCE", ".")
 SCENE = os.path.join(SRC, "config", "paper_phi080.yaml")
 SMALL = ["--set", "grains.n=300", "--set", "intruder.diameter=4"]
+sys.path.insert(0, os.path.join(SRC, "scripts"))
+from analysis import bagio, drag_law  # noqa: E402  (the offline analysis, for the statistics check)
 
 
 def load(path):
@@ -57,6 +60,30 @@ class BadInput(unittest.TestCase):
         os.unlink(f.name)
         self.assertEqual(r.returncode, 2)
         self.assertIn("phi = 'lots' is not a number", r.stderr)
+
+
+class ListKeys(unittest.TestCase):
+    def test_list_keys_is_the_readme_table(self):
+        """--list-keys (key, type, units, range, help with the default) and
+        README.md's "Scene parameters" table give the same rows."""
+        r = run(["--list-keys"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        listed = []
+        for line in r.stdout.splitlines():
+            key, typ, units, rng, help_ = line.split("\t")
+            meaning, sep, default = help_.rpartition(" (default ")
+            self.assertTrue(sep and default.endswith(")"), line)
+            listed.append([key, typ, units, rng, default[:-1], meaning])
+        with open(os.path.join(SRC, "README.md")) as f:
+            lines = f.read().splitlines()
+        i = lines.index("| key | type | units | range | default | meaning |")
+        rows = []
+        for line in lines[i + 2:]:
+            if not line.startswith("|"):
+                break
+            cells = [c.strip().replace("\\|", "|") for c in line.strip("|").replace("\\|", "\0").split("|")]
+            rows.append([c.replace("\0", "|") for c in cells])
+        self.assertEqual(rows, listed)
 
 
 class Runs(unittest.TestCase):
@@ -104,6 +131,27 @@ class Runs(unittest.TestCase):
             scene = next(b.read_messages(topics=["scene"]))[1].data
             self.assertIn("phi: 0.8", scene)
             self.assertIn("n: 300", scene)
+
+    def test_summary_statistics_are_the_analysis_statistics(self):
+        """The summary's V, its error, transient and sample count, and the
+        analysis' steady_speed on the bag's velocity series (the series the
+        tool summarised): one estimator, so equal to 1e-12, with the
+        transient detected (MSER-5) and given."""
+        for extra in ([], ["--set", "run.transient=30"]):
+            r = run(["--scene", SCENE] + SMALL + extra + ["--time", "150", "--drag-force", "0.05", "--bag", self.bag,
+                     "--summary", self.summary, "--quiet"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            s = load(self.summary)
+            data = bagio.read_bag(self.bag, stress_grids=False)
+            setting = None if not extra else 30.0
+            V, V_err, tr = drag_law.steady_speed(data.vel_t, data.vel_x, setting)
+            self.assertGreater(data.vel_t.size, 200)
+            for name, got, want in (("mean_speed", V, s["mean_speed"]), ("speed_stderr", V_err, s["speed_stderr"]),
+                                    ("transient", tr, s["transient"])):
+                self.assertLessEqual(abs(got - want), 1e-12 * max(1.0, abs(want)), "%s %s" % (extra, name))
+            self.assertEqual(int(s["speed_samples"]), int((data.vel_t >= tr).sum()))
+            if extra:
+                self.assertTrue(30.0 <= s["transient"] < 31.0, s["transient"])  # the first sample at t >= 30
 
     def test_health_guard_stops_with_clear_error(self):
         # a violent drag against a tight overlap bound: the guard stops the

@@ -9,13 +9,30 @@
 
 namespace granular_drag {
 
-// Steady-state mean of a series sampled at times t, after a transient.
-// transient < 0: detected by MSER-5 (White 1997: the truncation point that
-// minimises the standard error of the remaining batch means, searched over
-// the first half).  The standard error uses 20 batch means, so correlated
-// samples are not counted as independent.
+// Steady-state mean of a series v sampled at increasing times t, and its
+// standard error.  One definition, implemented here and in
+// scripts/analysis/drag_law.py (steady_speed), which agree to rounding on
+// the same series (tests/unit/test_steady_state.cpp and
+// tests/python/test_steady_state.py read the same cases); stated in
+// docs/VALIDATION_METHODS.md, "Steady speed V of one run":
+//
+//  1. Truncation i0.  transient >= 0: the first sample with t >= transient
+//     (none: the last sample alone).  transient < 0: MSER-5 (White 1997):
+//     batch means b_k of samples 5k..5k+4 (k < nb = floor(n/5); the tail of
+//     n mod 5 samples takes no part); with nb < 4, i0 = 0; otherwise the d
+//     in 0..floor(nb/2) that minimises
+//       sum_{k>=d} (b_k - mean_{k>=d} b)^2 / (nb - d)^2
+//     (the smallest such d on a tie), and i0 = 5 d.
+//  2. transient = t[i0], samples m = n - i0.
+//  3. mean = the mean of all m samples v[i0..n).
+//  4. stderr: B = min(20, m) batches of L = floor(m/B) consecutive samples
+//     from i0 (the last m - B L samples take no part); with batch means c_j
+//     and their mean cbar (the mean over whole batches),
+//       stderr = sqrt( sum_j (c_j - cbar)^2 / (B - 1) / B );
+//     NaN when m < 2.  An empty series gives NaN everywhere.
+// Every sum runs left to right, so that both languages round alike.
 struct SteadyStats {
-  double mean = 0, stderr_ = 0, transient = 0;
+  double mean = 0, stderr_ = 0, transient = 0;  // NaN where undefined (see above)
   size_t samples = 0;
 };
 SteadyStats steadyState(const std::vector<double>& t, const std::vector<double>& v, double transient);
