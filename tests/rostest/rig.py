@@ -1,12 +1,27 @@
-"""Helpers shared by the rig's rostests: they talk to the node only through ROS."""
+"""Helpers shared by the rig's rostests: they talk to the node only through ROS.
+
+No test asserts a wall-clock speed: every wait is on a sim-time or count
+condition, and its wall-clock timeout is only a hang guard (HANG_S), generous
+enough for a loaded CI machine.  Each test method sets up what it needs, so
+the methods pass in any order: GD_TEST_ORDER=reverse runs them backwards
+(set it in the environment of `ctest -R rostest` or `rostest`)."""
 import math
+import os
 import threading
 import time
+import unittest
 
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
+
+
+HANG_S = 180.0  # wall seconds before a wait is declared hung (not a speed requirement)
+
+if os.environ.get("GD_TEST_ORDER") == "reverse":
+    # rostest.rosrun loads with a fresh unittest.TestLoader: reverse its method order
+    unittest.TestLoader.sortTestMethodsUsing = staticmethod(lambda a, b: (a < b) - (a > b))
 
 
 class Collector:
@@ -63,13 +78,13 @@ class Rig:
         m = self.clock.last()
         return m.clock.to_sec() if m else 0.0
 
-    def wait_sim(self, t, timeout=60.0):
+    def wait_sim(self, t, timeout=HANG_S):
         wait_until(lambda: self.sim_time() >= t, timeout, "sim time %g" % t)
 
-    def wait_sim_advance(self, dt, timeout=60.0):
+    def wait_sim_advance(self, dt, timeout=HANG_S):
         self.wait_sim(self.sim_time() + dt, timeout)
 
-    def diagnostics(self, newer_than=None, timeout=15.0):
+    def diagnostics(self, newer_than=None, timeout=60.0):
         """The rig's diagnostic values (key -> string) from the next /diagnostics message."""
         n0 = len(self.diag.snapshot()) if newer_than is None else newer_than
 
@@ -86,7 +101,7 @@ class Rig:
 
         return wait_until(get, timeout, "a /diagnostics message from the rig")
 
-    def call(self, name, timeout=60.0):
+    def call(self, name, timeout=HANG_S):
         rospy.wait_for_service(name, timeout=timeout)
         res = rospy.ServiceProxy(name, Trigger)()
         info = {}
@@ -95,6 +110,21 @@ class Rig:
                 k, v = line.split(":", 1)
                 info[k.strip()] = v.strip()
         return res.success, info, res.message
+
+
+    def wait_counters_settle(self, keys, sim_gap=5.0):
+        """Diagnostics once the counters `keys` stay unchanged over `sim_gap` t0
+        of sim time (e.g. until the node has seen a subscriber leave)."""
+        prev = self.diagnostics()
+
+        def settled():
+            nonlocal prev
+            self.wait_sim(float(prev["sim time [t0]"]) + sim_gap)
+            d = self.diagnostics()
+            same = all(d[k] == prev[k] for k in keys)
+            prev = d
+            return same and d
+        return wait_until(settled, HANG_S, "counters %s to settle" % (keys,))
 
 
 def median(xs):

@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Below the yield force the intruder stays put, above it moves; velocity
 control holds the speed and the load cell reads a positive drag; bad
-commands are rejected and the rig keeps publishing."""
+commands are rejected and the rig keeps publishing.  Each method sends the
+command it needs (the methods pass in any order); all waits are in sim time,
+with wall-clock timeouts as hang guards only."""
 import math
 import os
 import sys
@@ -14,7 +16,7 @@ from geometry_msgs.msg import TwistStamped, WrenchStamped
 from std_msgs.msg import Float64
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from rig import Collector, Rig, stamp, wait_until  # noqa: E402
+from rig import HANG_S, Collector, Rig, stamp, wait_until  # noqa: E402
 
 
 def window(msgs, t0, t1):
@@ -38,10 +40,14 @@ class ControlTest(unittest.TestCase):
         def ok():
             d = self.rig.diagnostics()
             return d["mode"] == mode and abs(float(d["command"]) - command) < 1e-12 and d
-        return wait_until(ok, 30, "mode %s, command %g" % (mode, command))
+        return wait_until(ok, HANG_S, "mode %s, command %g" % (mode, command))
 
     def test_1_below_yield_stays(self):
-        # the scene's drag_force is 0.001 (small_scene.yaml): below the yield force
+        # 0.001, the scene's drag_force (small_scene.yaml): below the yield force, on a fresh
+        # packing (another method may have sheared the bed, which then creeps for a long time)
+        ok, _, msg = self.rig.call("reset")
+        self.assertTrue(ok, msg)
+        self.force.publish(Float64(0.001))
         d = self.wait_mode("force", 0.001)
         t0 = float(d["sim time [t0]"])
         self.rig.wait_sim(t0 + 200.0)
@@ -79,6 +85,9 @@ class ControlTest(unittest.TestCase):
         self.assertGreater(drag, 0.0)
 
     def test_4_bad_commands_rejected(self):
+        # a known valid command first (velocity mode, so the kept command shows in v_x)
+        self.speed.publish(Float64(0.03))
+        self.wait_mode("velocity", 0.03)
         d0 = self.rig.diagnostics()
         rejected0 = int(d0["commands rejected"])
         mode0, cmd0 = d0["mode"], float(d0["command"])
@@ -88,7 +97,7 @@ class ControlTest(unittest.TestCase):
             (self.force if kind == "force" else self.speed).publish(Float64(value))
             time.sleep(0.15)
         d1 = wait_until(lambda: (lambda d: int(d["commands rejected"]) >= rejected0 + len(bad) and d)(
-            self.rig.diagnostics()), 20, "the rejections counted")
+            self.rig.diagnostics()), HANG_S, "the rejections counted")
         self.assertEqual(int(d1["commands rejected"]), rejected0 + len(bad))
         self.assertEqual(d1["mode"], mode0)
         self.assertEqual(float(d1["command"]), cmd0)

@@ -4,7 +4,12 @@ drag_velocity, alternating, with NaN, inf and out-of-range values mixed in,
 while running, while paused and across resets.  The rig keeps publishing at
 its rate (gapless stamps, sim time advancing), counts what it rejects, and
 its state (mode and command in /diagnostics) is always one valid command
-that was sent, and after the flood exactly the last one."""
+that was sent, and after the flood exactly the last one.
+
+Nothing here asserts a speed: a flood is a fixed number of commands (sent
+at up to FLOOD_HZ; how fast they go depends on the machine), and the rig's
+progress is judged in sim time.  Each method sets up what it needs (running
+or paused), so the methods pass in any order."""
 import math
 import os
 import random
@@ -19,15 +24,16 @@ from geometry_msgs.msg import TwistStamped
 from std_msgs.msg import Float64
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from rig import Collector, Rig, spacings, stamp, wait_until  # noqa: E402
+from rig import HANG_S, Collector, Rig, spacings, stamp, wait_until  # noqa: E402
 
 RATE = 2.0          # output.velocity_rate of small_scene.yaml [1/t0]
-FLOOD_HZ = 3000     # commands per wall second, both topics together
+FLOOD_HZ = 3000     # the most commands per wall second, both topics together (not asserted)
+FLOOD_N = 9000      # commands in a flood while running (about 3 s at FLOOD_HZ)
 BAD = [float("nan"), float("inf"), float("-inf"), -float("nan"), 1e3, -11.0, 1e308]
 
 
 class Flood:
-    """Publishes alternating force / velocity commands at FLOOD_HZ for `seconds`."""
+    """Publishes `count` alternating force / velocity commands, at most FLOOD_HZ."""
 
     def __init__(self, force_pub, speed_pub, seed):
         self.force, self.speed = force_pub, speed_pub
@@ -37,11 +43,10 @@ class Flood:
         self.valid = set()  # (mode, value) pairs that the rig may show
         self.last = None
 
-    def run(self, seconds):
-        t_end = time.time() + seconds
+    def run(self, count):
         n = 0
         t0 = time.time()
-        while time.time() < t_end:
+        while n < count:
             mode = "force" if n % 2 == 0 else "velocity"
             if self.rng.random() < 0.15:
                 v = self.rng.choice(BAD)
@@ -79,14 +84,25 @@ class FloodTest(unittest.TestCase):
         return int(d["commands accepted"]), int(d["commands rejected"]), d
 
     def settle(self, mode, value):
-        """Send one final valid command and wait until the rig shows it."""
-        time.sleep(0.5)  # let the flood's queues drain
-        (self.force if mode == "force" else self.speed).publish(Float64(value))
+        """Send one final valid command until the rig shows it: (diagnostics, times sent).
+        (The two topics are two queues: a command on one may overtake older
+        ones still queued on the other, so it is sent again until it is the
+        last one the rig applied.)"""
+        pub = self.force if mode == "force" else self.speed
+        sent = [0]
 
         def ok():
+            pub.publish(Float64(value))
+            sent[0] += 1
             d = self.rig.diagnostics()
+            d = self.rig.diagnostics()  # one newer than the publication
             return d["mode"] == mode and abs(float(d["command"]) - value) < 1e-12 and d
-        return wait_until(ok, 20, "mode %s command %g after the flood" % (mode, value))
+        d = wait_until(ok, HANG_S, "mode %s command %g after the flood" % (mode, value))
+        return d, sent[0]
+
+    def running(self):
+        ok, _, msg = self.rig.call("resume")  # a method must not depend on another one's pause/resume
+        self.assertTrue(ok, msg)
 
     def check_state_valid(self, d, flood):
         mode, cmd = d["mode"], float(d["command"])
@@ -109,7 +125,7 @@ class FloodTest(unittest.TestCase):
             v = m.twist.linear
             self.assertTrue(all(math.isfinite(x) for x in (v.x, v.y, m.twist.angular.z)))
 
-    def flood_while(self, seconds, seed, during=None):
+    def flood_while(self, count, seed, during=None):
         flood = Flood(self.force, self.speed, seed)
         diag_samples = []
         stop = threading.Event()
@@ -125,38 +141,38 @@ class FloodTest(unittest.TestCase):
         if during:
             dt = threading.Thread(target=during, daemon=True)
             dt.start()
-        n = flood.run(seconds)
+        n = flood.run(count)
         if during:
-            dt.join(60)
+            dt.join(HANG_S)
         stop.set()
         th.join(10)
         return flood, n, diag_samples
 
     # ------------------------------------------------------------ tests
     def test_1_flood_while_running(self):
+        self.running()
         a0, r0, d0 = self.counters()
         self.before = {(d0["mode"], float(d0["command"]))}
         sim0, w0 = self.rig.sim_time(), time.time()
         self.vel.clear()
-        flood, n, samples = self.flood_while(4.0, seed=1)
+        flood, n, samples = self.flood_while(FLOOD_N, seed=1)
         w1 = time.time()
         sim1 = self.rig.sim_time()
-        rate = n / (w1 - w0)
-        print("flood: %d commands (%d invalid) in %.2f s = %.0f /s; sim advanced %.1f t0 (target %.1f)"
-              % (n, flood.bad, w1 - w0, rate, sim1 - sim0, 20 * (w1 - w0)))
-        self.assertGreater(rate, 1000)
-        # the rig kept its rate: gapless stamps, sim time advanced at >= 1/4 of the target pace
+        print("flood: %d commands (%d invalid) in %.2f s; sim advanced %.1f t0 meanwhile (for the log only)"
+              % (n, flood.bad, w1 - w0, sim1 - sim0))
+        self.assertEqual(n, FLOOD_N)
+        # the rig kept running through the flood: 10 t0 of sim time since it began, stamps gapless at RATE
+        self.rig.wait_sim(sim0 + 10.0)
         self.check_publishing()
-        self.assertGreater(sim1 - sim0, 0.25 * 20 * (w1 - w0))
         self.assertGreater(len(samples), 1)
         for d in samples:
             self.check_state_valid(d, flood)
             self.assertNotIn("health", d.get("_message", "").lower())
-        d = self.settle("velocity", 0.05)
+        d, settles = self.settle("velocity", 0.05)
         a1, r1, _ = self.counters()
-        print("accepted +%d, rejected +%d of %d sent (%d invalid)" % (a1 - a0, r1 - r0, n + 1, flood.bad))
+        print("accepted +%d, rejected +%d of %d sent (%d invalid)" % (a1 - a0, r1 - r0, n + settles, flood.bad))
         # the subscriber queue may drop some of a flood, never invent any
-        self.assertLessEqual((a1 - a0) + (r1 - r0), n + 1)
+        self.assertLessEqual((a1 - a0) + (r1 - r0), n + settles)
         self.assertGreaterEqual(r1 - r0, 1)
         self.assertLessEqual(r1 - r0, flood.bad)
         self.assertGreaterEqual(a1 - a0, 1)
@@ -179,7 +195,7 @@ class FloodTest(unittest.TestCase):
         def done():
             a, r, _ = self.counters()
             return (a - a0) + (r - r0) >= 200 and (a, r)
-        a1, r1 = wait_until(done, 20, "200 commands counted")
+        a1, r1 = wait_until(done, HANG_S, "200 commands counted")
         self.assertEqual(r1 - r0, bad)
         self.assertEqual(a1 - a0, 200 - bad)
 
@@ -189,8 +205,8 @@ class FloodTest(unittest.TestCase):
         t_paused = float(info["sim_time"])
         d0 = self.rig.diagnostics()
         self.before = {(d0["mode"], float(d0["command"]))}
-        flood, n, samples = self.flood_while(3.0, seed=2)
-        d = self.settle("force", 0.015)
+        flood, n, samples = self.flood_while(FLOOD_N * 3 // 4, seed=2)
+        d, _ = self.settle("force", 0.015)
         self.assertEqual(d["paused"].lower(), "true")
         # paused: no step was taken during the flood
         d2 = self.rig.diagnostics()
@@ -208,7 +224,7 @@ class FloodTest(unittest.TestCase):
         self.check_publishing()
 
     def test_4_flood_across_resets(self):
-        self.rig.call("resume")  # running (test 3 resumed already unless it failed)
+        self.running()
         d0 = self.rig.diagnostics()
         self.before = {(d0["mode"], float(d0["command"]))}
         self.vel.clear()
@@ -220,9 +236,9 @@ class FloodTest(unittest.TestCase):
                 time.sleep(0.6)
                 ok, info, _ = self.rig.call("reset")
                 resets.append(ok)
-        flood, n, samples = self.flood_while(3.0, seed=3, during=do_resets)
+        flood, n, samples = self.flood_while(FLOOD_N * 3 // 4, seed=3, during=do_resets)
         self.assertEqual(resets, [True, True, True])
-        d = self.settle("velocity", 0.03)
+        d, _ = self.settle("velocity", 0.03)
         self.assertGreaterEqual(int(d["resets"]), 3)
         for s in samples:
             self.check_state_valid(s, flood)

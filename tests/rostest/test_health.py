@@ -2,7 +2,9 @@
 """The engine's health guard seen through ROS: when the engine stops itself
 (here: an overlap above a tight health.max_overlap under a hard push), the
 node pauses, reports ERROR on /diagnostics naming what happened, publishes
-nothing non-finite, keeps serving its services, and a reset clears it."""
+nothing non-finite, keeps serving its services, and a reset clears it.  Each
+method brings the rig into the state it starts from (the methods pass in any
+order); wall-clock timeouts are hang guards only."""
 import math
 import time
 import unittest
@@ -12,7 +14,7 @@ import rostest
 from geometry_msgs.msg import TwistStamped
 from std_msgs.msg import Float64
 
-from rig import Collector, Rig, wait_until  # noqa
+from rig import HANG_S, Collector, Rig, wait_until  # noqa
 
 
 class HealthTest(unittest.TestCase):
@@ -29,8 +31,19 @@ class HealthTest(unittest.TestCase):
             return d if d["_level"] == level else None
         return check
 
+    def stopped_by_the_guard(self):
+        """The rig stopped by its guard: already, or after a hard push (the scene's 0.5 kn d
+        against health.max_overlap 0.005) on a running rig."""
+        d = self.rig.diagnostics()
+        if d["_level"] == 2:
+            return d
+        self.force.publish(Float64(0.5))
+        if d["paused"].lower() == "true":
+            self.assertTrue(self.rig.call("resume")[0])
+        return wait_until(self.level_is(2), HANG_S, "ERROR on /diagnostics")
+
     def test_1_guard_pauses_reports_and_keeps_serving(self):
-        d = wait_until(self.level_is(2), 60, "ERROR on /diagnostics")
+        d = self.stopped_by_the_guard()
         self.assertIn("health: overlap", d["_message"])
         self.assertIn("health.max_overlap", d["_message"])
         # stopped: sim time does not move while the services still answer
@@ -47,12 +60,13 @@ class HealthTest(unittest.TestCase):
             self.assertTrue(math.isfinite(m.twist.linear.x) and math.isfinite(m.twist.linear.y))
 
     def test_2_reset_clears_the_stop(self):
+        self.stopped_by_the_guard()
         self.force.publish(Float64(0.001))  # a gentle command, applied between steps
         ok, info, _ = self.rig.call("reset")
         self.assertTrue(ok)
         ok, _, _ = self.rig.call("resume")
         self.assertTrue(ok)
-        d = wait_until(self.level_is(0), 60, "OK on /diagnostics after reset")
+        d = wait_until(self.level_is(0), HANG_S, "OK on /diagnostics after reset")
         self.assertNotIn("health", d["_message"])
         t = self.rig.sim_time()
         self.rig.wait_sim(t + 5.0)

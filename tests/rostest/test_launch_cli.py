@@ -2,11 +2,13 @@
 """drag.launch from the command line, as a user runs it: a bad scene
 parameter stops the node with a ROS_FATAL naming it; record:=true writes a
 bag that rosbag info and the Python rosbag API read after SIGINT, with the
-rig's topics, types and message counts."""
+rig's topics, types and message counts.  Waits are on the rig's sim time
+(read from /clock); wall-clock timeouts are hang guards only."""
 import os
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 import unittest
@@ -14,6 +16,9 @@ import unittest
 import rosbag
 import rospkg
 import rostest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import rig  # noqa: E402,F401  (GD_TEST_ORDER=reverse runs the methods backwards)
 
 PKG = rospkg.RosPack().get_path("granular_drag")
 SMALL = os.path.join(PKG, "tests", "rostest", "small_scene.yaml")
@@ -55,6 +60,23 @@ def wait_service(port, name, timeout=60):
         r = ros_cmd(port, "rosservice", "list")
         if name in r.stdout.split():
             return True
+        time.sleep(0.5)
+    return False
+
+
+HANG_S = 180.0
+
+
+def wait_sim_time(port, t, timeout=HANG_S):
+    """Wait until the rig's /clock reads at least t (sim time, t0); False on a hang."""
+    t_end = time.time() + timeout
+    while time.time() < t_end:
+        r = ros_cmd(port, "rostopic", "echo", "-n", "1", "/clock/clock/secs")
+        try:
+            if r.returncode == 0 and int(r.stdout.split()[0]) >= t:
+                return True
+        except (ValueError, IndexError):
+            pass
         time.sleep(0.5)
     return False
 
@@ -105,7 +127,7 @@ class LaunchCliTest(unittest.TestCase):
         p = roslaunch("scene_overrides:=" + SMALL, "real_time_factor:=20", "checkpoint_path:=" + ckpt, port=port)
         try:
             self.assertTrue(wait_service(port, "/save_checkpoint"), "no save_checkpoint service")
-            time.sleep(3.0)
+            self.assertTrue(wait_sim_time(port, 11), "sim time did not reach 11 t0")
             r = ros_cmd(port, "rosservice", "call", "/save_checkpoint")
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("success: True", r.stdout)
@@ -136,13 +158,17 @@ class LaunchCliTest(unittest.TestCase):
 
     def test_record_bag_after_sigint(self):
         bag = os.path.join(self.tmp, "run.bag")
-        p = roslaunch("scene_overrides:=" + SMALL, "record:=true", "bag:=" + bag, "real_time_factor:=20")
+        port = free_port()
+        p = roslaunch("scene_overrides:=" + SMALL, "record:=true", "bag:=" + bag, "real_time_factor:=20", port=port)
         try:
             t0 = time.time()
-            while time.time() - t0 < 60 and not os.path.exists(bag + ".active"):
+            while time.time() - t0 < HANG_S and not os.path.exists(bag + ".active"):
                 time.sleep(0.2)
             self.assertTrue(os.path.exists(bag + ".active"), "rosbag record did not start")
-            time.sleep(8.0)  # about 160 t0 of sim time
+            # record 160 t0 of sim time past the start of the recording
+            r = ros_cmd(port, "rostopic", "echo", "-n", "1", "/clock/clock/secs")
+            start = int(r.stdout.split()[0]) if r.returncode == 0 and r.stdout.split() else 0
+            self.assertTrue(wait_sim_time(port, start + 160), "sim time did not advance 160 t0")
             p.send_signal(signal.SIGINT)
             out, _ = p.communicate(timeout=60)
         finally:

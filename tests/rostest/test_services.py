@@ -1,6 +1,8 @@
 #!/usr/bin/python3
 """pause, step K and resume do what they say (sim time advances by exactly
-K dt on a step), reset keeps time monotonic, the watchdog drops the force."""
+K dt on a step), reset keeps time monotonic, the watchdog drops the force
+after command_timeout of sim time.  Each method sets up what it needs (the
+methods pass in any order); wall-clock timeouts are hang guards only."""
 import os
 import sys
 import time
@@ -12,7 +14,7 @@ from geometry_msgs.msg import TwistStamped
 from std_msgs.msg import Float64
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from rig import Collector, Rig, spacings, stamp, wait_until  # noqa: E402
+from rig import HANG_S, Collector, Rig, spacings, stamp, wait_until  # noqa: E402
 
 
 class ServicesTest(unittest.TestCase):
@@ -57,13 +59,14 @@ class ServicesTest(unittest.TestCase):
         self.assertTrue(ok)
         self.assertEqual(r["paused"], "false")
         self.assertEqual(float(r["sim_time"]), t1)
-        self.rig.wait_sim(t1 + 5.0, timeout=10)
+        self.rig.wait_sim(t1 + 5.0)
         # step is refused while running
         ok, s, msg = self.rig.call("step")
         self.assertFalse(ok)
         self.assertIn("not paused", msg)
 
     def test_2_reset_keeps_time_monotonic(self):
+        self.assertTrue(self.rig.call("resume")[0])
         self.rig.wait_sim_advance(2.0)
         d0 = self.rig.diagnostics()
         t_before = self.rig.sim_time()
@@ -81,20 +84,36 @@ class ServicesTest(unittest.TestCase):
             self.assertGreaterEqual(min(spacings(ts)), 0.0, "%s went back in time" % name)
 
     def test_3_watchdog(self):
-        # command_timeout is 100 t0 (5 s wall at 20x): it tripped long ago on the scene's command
-        d = wait_until(lambda: (lambda d: d["watchdog tripped"] == "True" and d)(self.rig.diagnostics()),
-                       20, "the watchdog to trip")
+        # command_timeout is 100 t0 of sim time (services.test).  The watchdog
+        # reads sim time only, so every check here is in sim time; the wall
+        # timeouts are hang guards.
+        self.assertTrue(self.rig.call("resume")[0])
+
+        def tripped(d):
+            return d["watchdog tripped"] == "True"
+        # with no command for 100 t0 (the scene's, or whatever came last) it trips
+        d = wait_until(lambda: (lambda d: tripped(d) and d)(self.rig.diagnostics()), HANG_S, "the watchdog to trip")
         self.assertEqual(float(d["command"]), 0.0)
         self.assertEqual(d["_level"], 1)  # WARN
+        # a command re-arms it; it is applied at a sim time >= the /clock read before sending it
+        t_sent = self.rig.sim_time()
         self.force.publish(Float64(0.002))
-        d = wait_until(lambda: (lambda d: d["watchdog tripped"] == "False" and d)(self.rig.diagnostics()),
-                       10, "a command to re-arm the watchdog")
+        d = wait_until(lambda: (lambda d: not tripped(d) and d)(self.rig.diagnostics()), HANG_S,
+                       "a command to re-arm the watchdog")
         self.assertEqual(float(d["command"]), 0.002)
-        t = float(d["sim time [t0]"])
-        d = wait_until(lambda: (lambda d: d["watchdog tripped"] == "True" and d)(self.rig.diagnostics()),
-                       20, "the watchdog to trip again")
-        self.assertGreaterEqual(float(d["sim time [t0]"]), t + 100.0 - 25.0)
+        # it trips again 100 t0 of sim time after the command, not before
+        seen = []
+
+        def trips_again():
+            d = self.rig.diagnostics()
+            seen.append(d)
+            return tripped(d) and d
+        d = wait_until(trips_again, HANG_S, "the watchdog to trip again")
+        self.assertGreaterEqual(float(d["sim time [t0]"]), t_sent + 100.0 - 0.1)  # diagnostics print 6 digits
         self.assertEqual(float(d["command"]), 0.0)
+        early = [float(x["sim time [t0]"]) for x in seen if tripped(x) and float(x["sim time [t0]"]) < t_sent + 99.9]
+        self.assertEqual(early, [], "tripped before command_timeout of sim time")
+        self.assertGreater(len(seen), 1)
 
 
 if __name__ == "__main__":
