@@ -13,17 +13,15 @@ add_test(NAME python_analysis
          COMMAND /usr/bin/python3 -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/tests/python -v)
 set_tests_properties(python_analysis PROPERTIES TIMEOUT 300 ENVIRONMENT "MPLBACKEND=Agg")
 
-if(TARGET granular_drag_sim)
-  set(GD_SMOKE_DIR ${CMAKE_CURRENT_BINARY_DIR}/python_smoke)
-  add_test(NAME python_smoke_sweep
-           COMMAND /bin/sh -c "rm -rf '${GD_SMOKE_DIR}' && \
+set(GD_SMOKE_DIR ${CMAKE_CURRENT_BINARY_DIR}/python_smoke)
+add_test(NAME python_smoke_sweep
+         COMMAND /bin/sh -c "rm -rf '${GD_SMOKE_DIR}' && \
 /usr/bin/python3 '${CMAKE_CURRENT_SOURCE_DIR}/scripts/sweep.py' --name smoke --results '${GD_SMOKE_DIR}' \
-  --sim '$<TARGET_FILE:granular_drag_sim>' --scene '${CMAKE_CURRENT_SOURCE_DIR}/config/paper_phi080.yaml' \
-  --phi 0.80 --force 0.005 0.05 --D 10 --seeds 1 --time 20 --set grains.n=400 --set output.stress_rate=0.2 --jobs 2 && \
+--sim '$<TARGET_FILE:granular_drag_sim>' --scene '${CMAKE_CURRENT_SOURCE_DIR}/config/paper_phi080.yaml' \
+--phi 0.80 --force 0.005 0.05 --D 10 --seeds 1 --time 20 --set grains.n=400 --set output.stress_rate=0.2 --jobs 2 && \
 /usr/bin/python3 '${CMAKE_CURRENT_SOURCE_DIR}/scripts/analysis/report.py' '${GD_SMOKE_DIR}/smoke' \
-  --out '${GD_SMOKE_DIR}/report' --n-boot 20 && \
+--out '${GD_SMOKE_DIR}/report' --n-boot 20 && \
 /usr/bin/python3 -c \"import json,sys; r=json.load(open('${GD_SMOKE_DIR}/report/results.json')); \
 k=['yield_force','theta0','C_over_eq7','sigma_xy_sim_over_airy','sigma_xx_sim_over_airy','dyn_coeff_over_eq3','drop_peak_large']; \
 miss=[x for x in k if x not in r]; assert r['meta']['n_runs']==2, r['meta']; sys.exit('missing %s' % miss if miss else 0)\"")
-  set_tests_properties(python_smoke_sweep PROPERTIES TIMEOUT 600 ENVIRONMENT "MPLBACKEND=Agg")
-endif()
+set_tests_properties(python_smoke_sweep PROPERTIES TIMEOUT 600 ENVIRONMENT "MPLBACKEND=Agg")

@@ -16,7 +16,7 @@
       ROS_IP=127.0.0.1 ROS_HOSTNAME=localhost ROS_MASTER_URI=http://localhost:11311 roslaunch granular_drag drag.launch
   To open the rig to a trusted network, export ROS_IP=<this host's address on
   that network> (and unset ROS_HOSTNAME, or set it to a name that resolves
-  there) before roslaunch; see docs/SECURITY_SECTION.md.
+  there) before roslaunch; see README, "Who may talk to the rig".
   Stop with Ctrl-C (SIGINT) so that rosbag closes the bag.
 -->
 <launch>

@@ -1,4 +1,4 @@
-# Coarse-grained stress field of Eq. 4 of the paper (granular_drag docs/physics).
+# Coarse-grained stress field of Eq. 4 of the paper (granular_drag docs/physics.md, "Stress and coarse-graining").
 # Sign convention: compression positive (r_ij = r_i - r_j, F_ij = force on i from j).
 # Units: reduced (d = 1, m = 1, kn = 1); a 2D stress is a force per length, in kn.
 # Each contact contributes r_ij,a F_ij,b once (the 1/2 of Eq. 4 with each pair

@@ -100,7 +100,7 @@ const SceneParam* findSceneParam(const std::string& key) {
 }
 
 // Linear spring-dashpot, dashpot force eta v_n, effective mass m_eff
-// (physics.md, "Linear spring-dashpot facts"):
+// (docs/physics.md, "Linear spring-dashpot facts"):
 //   omega = sqrt(kn/m_eff - gamma^2), gamma = eta/(2 m_eff), t_c = pi/omega,
 //   e_n(linear) = exp(-gamma t_c).
 // With no attraction (F_n clamped at 0) the force vanishes before the overlap

@@ -7,7 +7,7 @@
 // report its message verbatim, and --list-keys and README's table are
 // generated from the same table.
 //
-// Units are the paper's reduced units (../docs/physics.md): small-grain
+// Units are the paper's reduced units (docs/physics.md, "Units"): small-grain
 // diameter d = 1, small-grain mass m = 1, normal stiffness kn sets the force
 // scale (kn = 1 in the paper's scenes).  Time unit t0 = sqrt(m/kn).
 #pragma once
@@ -63,7 +63,7 @@ struct Scene {
 
   struct Bottom {
     double mu_b = 0.3;   // grain-bottom Coulomb coefficient
-    // true: the friction force is mu_b m_i g (physics.md: the units need
+    // true: the friction force is mu_b m_i g (docs/physics.md, "Equation of motion": the units need
     // the m_i the printed Eq. 1 omits); false: mu_b g for every grain
     // whatever its mass (Eq. 1 as printed, with g a force per grain).
     bool mass_weighted = true;
@@ -167,7 +167,7 @@ const std::vector<SceneParam>& sceneParams();
 // nullptr when `key` is not a scene key
 const SceneParam* findSceneParam(const std::string& key);
 
-// Linear spring-dashpot closed forms (physics.md, "Linear spring-dashpot facts").
+// Linear spring-dashpot closed forms (docs/physics.md, "Linear spring-dashpot facts").
 // (scene.cpp explains both laws.)
 double collisionTime(double kn, double eta, double m_eff);      // pi/omega; inf if overdamped
 double restitutionLinear(double kn, double eta, double m_eff);  // exp(-gamma t_c), with attraction
