@@ -3,7 +3,7 @@
 // never asserted in a test).
 //
 //   granular_drag_bench [--n 2000,20000,200000] [--particle-steps 2e8] [--ledger]
-//                       [--threads T] [--mixed] [--sleep] [--sleep-velocity v] [--sleep-time t]
+//                       [--threads T] [--sleep] [--sleep-velocity v] [--sleep-time t]
 //                       [--phi p] [--drag-force F] [--dt-fraction f] [--skin s] [--seed k]
 //                       [--time T0 [--transient T1]] [--record-every K [--stress] [--surface]]
 // Each N: prepare the packing (timed apart), run 200 warm-up steps, then
@@ -50,7 +50,6 @@ int main(int argc, char** argv) {
     else if (a == "--ledger") ledger = true;
     else if (a == "--threads") base.compute.threads = std::atoi(next());
     else if (a == "--sleep") base.sleep.enabled = true;
-    else if (a == "--mixed") base.compute.mixed_precision = true;
     else if (a == "--sleep-velocity") base.sleep.velocity = std::atof(next());
     else if (a == "--sleep-time") base.sleep.time = std::atof(next());
     else if (a == "--phi") base.phi = std::atof(next());
@@ -75,14 +74,13 @@ int main(int argc, char** argv) {
     else if (a == "--surface") surface = true;  // with --record-every: sigma_rr(theta), 36 bins
     else {
       std::fprintf(stderr, "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
-                   "[--mixed] [--sleep] [--sleep-velocity v] [--sleep-time t] [--phi p] [--dt-fraction f] [--skin s] [--seed k] "
+                   "[--sleep] [--sleep-velocity v] [--sleep-time t] [--phi p] [--dt-fraction f] [--skin s] [--seed k] "
                    "[--time T0] [--transient T1] [--record-every K]\n", argv[0]);
       return 2;
     }
   }
-  std::printf("# phi=%g, F_drag=%g, dt=t_c*%g, skin=%g, threads %d%s, sleep %s, ledger %s, seed %llu\n", base.phi,
+  std::printf("# phi=%g, F_drag=%g, dt=t_c*%g, skin=%g, threads %d, sleep %s, ledger %s, seed %llu\n", base.phi,
               base.drag_force, base.dt_fraction, base.neighbor.skin, base.compute.threads,
-              base.compute.mixed_precision ? " (mixed precision)" : "",
               base.sleep.enabled ? "on" : "off", ledger ? "on" : "off", static_cast<unsigned long long>(base.seed));
   std::printf("%10s %10s %10s %10s %12s %8s %8s %8s %8s %8s %12s %12s %8s\n", "N", "pack_s", "steps", "run_s",
               "pstep_per_s", "kick_%", "nbr_%", "force_%", "kick2_%", "rebuilds", "V", "res/work", "asleep");

@@ -78,7 +78,6 @@ void Engine::configureFromScene() {
 #endif
   sleep_on_ = scene_.sleep.enabled;
   buffered_ = nt_ > 1 || sleep_on_;
-  mixed_ = scene_.compute.mixed_precision;  // validated: serial kernel only
   nl_.setThreads(nt_);
 }
 
@@ -105,7 +104,6 @@ void Engine::rebuildAfterEdit() {
     s_.wp[i] = s_.w[i];
   }
   applyDriveConstraint();
-  if (mixed_) refreshPacked();
   dispatchForces(false);
   ledger_.initial = kineticEnergy() + elasticEnergy();
 }
@@ -280,29 +278,9 @@ void Engine::finishForces(double max_ov) {
   }
 }
 
-// ---------------------------------------------------------------- mixed precision
-//
-// compute.mixed_precision (default off; docs/PERFORMANCE.md measures it):
-// the contact loop reads, for every pair, particle j's position, predicted
-// velocity, spin and radius.  Positions stay double (a float position 50 d
-// from the origin is good to 3e-6 d, a tenth of a typical overlap), and so
-// does the geometry of the pair (r, the normal, the overlap); the velocity,
-// spin and radius of j come from one packed float record (16 B in one cache
-// line instead of 32 B from four arrays), and the dashpots, the tangential
-// spring and the Coulomb cap are evaluated in float.  Integration, forces on
-// the particles, the history and the ledger stay double.  The radius is used
-// rounded to float in the pair (a fixed relative change of < 6e-8).  Serial
-// kernel only (scene validation refuses it with threads > 1 or sleeping).
-void Engine::refreshPacked() {
-  const State& s = s_;
-  const int n = s.size();
-  jf_.resize(n);
-  for (int i = 0; i < n; ++i) refreshPacked(i);
-}
-
-template <bool Friction, bool Ledger, bool Record, bool Mixed>
+template <bool Friction, bool Ledger, bool Record>
 void Engine::computeForces() {
-  using R = std::conditional_t<Mixed, float, double>;
+  using R = double;
   State& s = s_;
   const int n = s.size();
   const double Lx = s.Lx;
@@ -318,25 +296,12 @@ void Engine::computeForces() {
   const double* __restrict vy = s.vpy.data();
   const double* __restrict w = s.wp.data();
   const double* __restrict rad = s.radius.data();
-  if constexpr (Mixed) {
-    if (static_cast<int>(jf_.size()) != n) refreshPacked();
-    refreshPacked(0);  // the drive may have changed the intruder's velocity after the drift
-  }
-  const PackedJ* __restrict jf = jf_.data();
-  // j's (and i's) velocity, spin and radius in the kernel's arithmetic
+  // i's and j's velocity, spin and radius
   auto get = [&](int j, R& vxj, R& vyj, R& wj, R& aj) {
-    if constexpr (Mixed) {
-      const PackedJ p = jf[j];
-      vxj = p.vx;
-      vyj = p.vy;
-      wj = p.w;
-      aj = p.a;
-    } else {
-      vxj = vx[j];
-      vyj = vy[j];
-      wj = w[j];
-      aj = rad[j];
-    }
+    vxj = vx[j];
+    vyj = vy[j];
+    wj = w[j];
+    aj = rad[j];
   };
   const int32_t* __restrict start = nl_.start.data();
   const int32_t* __restrict nbr = nl_.nbr.data();
@@ -728,23 +693,21 @@ void Engine::dispatchForces(bool record) {
     }
     return;
   }
-  if (mixed_) dispatchSerial<true>(record);
-  else dispatchSerial<false>(record);
+  dispatchSerial(record);
 }
 
-template <bool Mixed>
 void Engine::dispatchSerial(bool record) {
   const bool f = friction_on_, l = ledger_on_;
   if (record) {
-    if (f && l) computeForces<true, true, true, Mixed>();
-    else if (f) computeForces<true, false, true, Mixed>();
-    else if (l) computeForces<false, true, true, Mixed>();
-    else computeForces<false, false, true, Mixed>();
+    if (f && l) computeForces<true, true, true>();
+    else if (f) computeForces<true, false, true>();
+    else if (l) computeForces<false, true, true>();
+    else computeForces<false, false, true>();
   } else {
-    if (f && l) computeForces<true, true, false, Mixed>();
-    else if (f) computeForces<true, false, false, Mixed>();
-    else if (l) computeForces<false, true, false, Mixed>();
-    else computeForces<false, false, false, Mixed>();
+    if (f && l) computeForces<true, true, false>();
+    else if (f) computeForces<true, false, false>();
+    else if (l) computeForces<false, true, false>();
+    else computeForces<false, false, false>();
   }
 }
 
@@ -869,7 +832,6 @@ void Engine::step(int n, bool record_last) {
       s.vpx[i] = 2.0 * s.vx[i] - s.vpx[i];
       s.vpy[i] = 2.0 * s.vy[i] - s.vpy[i];
       s.wp[i] = 2.0 * s.w[i] - s.wp[i];
-      if (mixed_) refreshPacked(i);
       double xn = s.x[i] + dt * s.vx[i];
       if (xn >= halfLx) xn -= s.Lx;
       else if (xn < -halfLx) xn += s.Lx;

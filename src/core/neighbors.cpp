@@ -22,8 +22,6 @@ void NeighborList::configure(double skin, double max_small_diameter, const State
   built_ = false;
 }
 
-void NeighborList::clearHistory() { std::fill(history.begin(), history.end(), 0.0); }
-
 bool NeighborList::update(const State& s, bool force) {
   if (!force && built_) {
     // Rebuild when 2 * max displacement > skin (only mobile particles move).

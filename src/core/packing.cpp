@@ -2,7 +2,6 @@
 #include "granular_drag/core/packing.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdint>
 #include <cmath>
 #include <numeric>
@@ -86,8 +85,7 @@ double overlapForces(State& s, const NeighborList& nl, const std::vector<double>
 }
 
 // FIRE on the mobile grains (1..N) until max overlap < tol or budget spent.
-double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget,
-                 int& iterations) {
+double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget) {
   // The neighbour list works on s.radius: temporarily install the scaled radii.
   std::vector<double> saved = s.radius;
   s.radius = rad;
@@ -140,7 +138,6 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
     nl.update(s);
     max_ov = overlapForces(s, nl, rad);
   }
-  iterations += it;
   s.radius = saved;
   std::fill(s.vx.begin(), s.vx.end(), 0.0);
   std::fill(s.vy.begin(), s.vy.end(), 0.0);
@@ -194,8 +191,7 @@ void sortGrainsByCell(State& s, double cell) {
 
 }  // namespace
 
-PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
-  auto t0 = std::chrono::steady_clock::now();
+void preparePacking(const Scene& sc, uint64_t seed, State& s) {
   layoutParticles(sc, s);
   const auto& g = sc.derived;
   SplitMix64 rng(seed ^ 0x6772616e756c6172ull);  // "granular"
@@ -222,7 +218,6 @@ PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
   NeighborList nl;
   nl.configure(0.3, cell, s);
   std::vector<double> rad = s.radius;
-  PackingReport rep;
   const int stages = 6;
   double max_ov = 0;
   for (int k = 0; k <= stages; ++k) {
@@ -231,10 +226,8 @@ PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
     bool last = k == stages;
     double tol = last ? sc.packing.max_overlap : 0.02;
     int budget = last ? sc.packing.max_iterations : std::max(2000, sc.packing.max_iterations / 10);
-    max_ov = relaxFire(s, nl, rad, tol, budget, rep.iterations);
+    max_ov = relaxFire(s, nl, rad, tol, budget);
   }
-  rep.max_overlap = max_ov;
-  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (max_ov >= sc.packing.max_overlap) {
     std::ostringstream o;
     o << "packing: relaxation did not reach packing.max_overlap = " << sc.packing.max_overlap
@@ -243,7 +236,6 @@ PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
       << "): lower phi (jamming is near 0.84) or raise packing.max_iterations";
     throw SceneError(o.str());
   }
-  return rep;
 }
 
 }  // namespace granular_drag

@@ -137,10 +137,6 @@ void Scene::validate() const {
   checkRange("neighbor.skin", neighbor.skin, 0.0, 2.0, true, false);
   checkRange("drive.velocity", drive.velocity, -10.0, 10.0);
   checkRange("compute.threads", compute.threads, 1, 1024);
-  if (compute.mixed_precision && (compute.threads > 1 || sleep.enabled))
-    throw SceneError("compute.mixed_precision = true needs compute.threads = 1 and sleep.enabled = false (got "
-                     "compute.threads = " + std::to_string(compute.threads) + ", sleep.enabled = " +
-                     (sleep.enabled ? "true" : "false") + "): the mixed-precision kernel is the serial one");
   checkRange("sleep.velocity", sleep.velocity, 0.0, 1.0);
   checkRange("sleep.time", sleep.time, 0.0, 1e6);
   checkRange("health.max_overlap", health.max_overlap, 0.0, 2.0, true, false);
@@ -225,7 +221,7 @@ std::vector<Scene::PairType> Scene::pairTypes() const {
   std::vector<PairType> out;
   auto add = [&](const char* name, double meff) {
     out.push_back({name, meff, collisionTime(contact.kn, g.eta_n, meff), restitution(contact.kn, g.eta_n, meff),
-                   contactDuration(contact.kn, g.eta_n, meff), restitutionLinear(contact.kn, g.eta_n, meff)});
+                   contactDuration(contact.kn, g.eta_n, meff)});
   };
   if (g.n_small > 0) add("small-small", red(ms, ms));
   if (g.n_small > 0 && g.n_large > 0) add("small-large", red(ms, ml));
@@ -236,7 +232,5 @@ std::vector<Scene::PairType> Scene::pairTypes() const {
   if (g.n_large > 0) add("large-wall", ml);
   return out;
 }
-
-double Scene::stableDtLimit() const { return 0.1 * derived.t_c_min; }
 
 }  // namespace granular_drag

@@ -51,7 +51,6 @@ const std::vector<Entry>& table() {
       {"walls.spacing", T::Double, "d", "[walls.diameter/2, walls.diameter]", "wall particle centre spacing (adjusted to tile Lx)", REF(scene.walls.spacing)},
       {"neighbor.skin", T::Double, "d", "(0, 2]", "Verlet skin", REF(scene.neighbor.skin)},
       {"compute.threads", T::Int, "-", "[1, 1024]", "OpenMP threads of the step (results bitwise independent of it)", REF(scene.compute.threads)},
-      {"compute.mixed_precision", T::Bool, "-", "true, false", "float for the velocity part of the contact law (an approximation, docs/PERFORMANCE.md); needs threads 1, no sleep", REF(scene.compute.mixed_precision)},
       {"sleep.enabled", T::Bool, "-", "true, false", "put resting grains to sleep (skipped until pushed)", REF(scene.sleep.enabled)},
       {"sleep.velocity", T::Double, "d/t0", "[0, 1]", "speed (and a|w|) below which a grain may fall asleep", REF(scene.sleep.velocity)},
       {"sleep.time", T::Double, "t0", "[0, 1e6]", "time a grain must stay calm before it sleeps", REF(scene.sleep.time)},

@@ -109,7 +109,6 @@ class Engine {
   // A constant external force on one particle (a grain pushed by a probe, a
   // test); applied in the force phase, counted as work_in by the ledger.
   void setExternalForce(int i, double fx, double fy);
-  void clearExternalForces() { external_.clear(); }
 
   // The energy ledger costs a few flops per contact; off by default.
   void enableLedger(bool on);
@@ -140,7 +139,6 @@ class Engine {
   // count as asleep); empty unless sleep.enabled.
   const std::vector<uint8_t>& asleep() const { return asleep_; }
   int sleepingCount() const;
-  int threads() const { return nt_; }
 
   // The energy check of the health guard now (it also runs every
   // health.check_interval steps): a caller ending a short run calls it so
@@ -155,15 +153,9 @@ class Engine {
   struct FromState {};
   Engine(Scene scene, State state, FromState);  // no packing: for CheckpointIO
   void configureFromScene();
-  template <bool Friction, bool Ledger, bool Record, bool Mixed>
+  template <bool Friction, bool Ledger, bool Record>
   void computeForces();
-  template <bool Mixed>
   void dispatchSerial(bool record);
-  void refreshPacked();  // all particles' packed float records (compute.mixed_precision)
-  void refreshPacked(int i) {
-    jf_[i] = {static_cast<float>(s_.vpx[i]), static_cast<float>(s_.vpy[i]), static_cast<float>(s_.wp[i]),
-              static_cast<float>(s_.radius[i])};
-  }
   template <bool Friction, bool Ledger, bool Sleep>
   void computeForcesBuffered(bool record);
   bool ensurePairBuffers();  // true when the list was rebuilt since the last call
@@ -216,14 +208,6 @@ class Engine {
   std::vector<uint8_t> asleep_;              // 1: asleep (walls always)
   std::vector<int32_t> awake_nbrs_;          // awake list neighbours of each particle
   std::vector<double> calm_time_;            // time each grain has stayed calm [t0]
-
-  // Mixed precision (engine.cpp, "Mixed precision"): j's predicted
-  // velocity, spin and radius as one 16-byte float record.
-  struct PackedJ {
-    float vx, vy, w, a;
-  };
-  bool mixed_ = false;  // scene.compute.mixed_precision
-  std::vector<PackedJ> jf_;
 };
 
 }  // namespace granular_drag

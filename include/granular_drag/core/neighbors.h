@@ -41,7 +41,6 @@ class NeighborList {
   // Threads for the per-step displacement check (the build itself is serial).
   void setThreads(int n) { threads_ = n; }
   double skin() const { return skin_; }
-  void clearHistory();
 
  private:
   void build(const State& s);

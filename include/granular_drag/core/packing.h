@@ -18,15 +18,9 @@
 
 namespace granular_drag {
 
-struct PackingReport {
-  double max_overlap = 0;  // [d]
-  int iterations = 0;
-  double seconds = 0;
-};
-
 // Fills `s` (particles, walls, radii, masses; velocities zero).  Throws
 // SceneError if relaxation does not reach the overlap bound in the budget.
-PackingReport preparePacking(const Scene& scene, uint64_t seed, State& s);
+void preparePacking(const Scene& scene, uint64_t seed, State& s);
 
 // Places the particles of the scene (radii, masses, species, walls, intruder
 // at the origin) without positions for the grains; used by tests that build

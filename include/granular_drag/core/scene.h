@@ -83,11 +83,6 @@ struct Scene {
   // (bitwise); sleep is an approximation whose cost in accuracy is measured.
   struct Compute {
     int threads = 1;  // OpenMP threads for the step (1: the serial loops)
-    // float for j's velocity, spin and radius and for the velocity-dependent
-    // part of the contact law; positions, geometry, forces, history double.
-    // An approximation (its error is measured in docs/PERFORMANCE.md);
-    // serial kernel only: needs threads = 1 and sleep.enabled = false.
-    bool mixed_precision = false;
   } compute;
 
   // Sleeping grains (engine.h, "Sleeping"): a grain whose speed (and a|w|)
@@ -139,7 +134,6 @@ struct Scene {
     double t_c;    // half period pi/omega of the damped spring (sets dt; inf if overdamped)
     double e_n;    // normal restitution of the model (no attraction)
     double t_contact;  // overlap duration of the model (no attraction)
-    double e_n_linear; // restitution of the linear law with attraction, exp(-gamma t_c)
   };
 
   // Throws SceneError naming the key, its value and the valid range.
@@ -147,7 +141,6 @@ struct Scene {
   // Fills `derived`; calls validate() first.
   void derive();
   std::vector<PairType> pairTypes() const;  // after derive()
-  double stableDtLimit() const;              // after derive(): upper bound of dt accepted
 };
 
 // Linear spring-dashpot closed forms (physics.md, "Linear spring-dashpot facts").
