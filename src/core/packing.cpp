@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "granular_drag/core/neighbors.h"
+#include "granular_drag/core/pairs.h"
 
 namespace granular_drag {
 
@@ -61,26 +62,19 @@ namespace {
 // Harmonic repulsion over the list; returns the largest overlap.  Intruder
 // and walls are fixed (their forces are computed and ignored).
 double overlapForces(State& s, const NeighborList& nl, const std::vector<double>& rad) {
-  const int n = s.size();
   std::fill(s.fx.begin(), s.fx.end(), 0.0);
   std::fill(s.fy.begin(), s.fy.end(), 0.0);
   double max_ov = 0;
-  for (int i = 0; i < n; ++i) {
-    for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-      int j = nl.nbr[k];
-      double dx = wrapDx(s.x[i] - s.x[j], s.Lx), dy = s.y[i] - s.y[j];
-      double r2 = dx * dx + dy * dy, cut = rad[i] + rad[j];
-      if (r2 >= cut * cut) continue;
-      double r = std::sqrt(r2);
-      double delta = cut - r;
-      max_ov = std::max(max_ov, delta);
-      double f = delta / std::max(r, 1e-12);  // kn = 1
-      s.fx[i] += f * dx;
-      s.fy[i] += f * dy;
-      s.fx[j] -= f * dx;
-      s.fy[j] -= f * dy;
-    }
-  }
+  forEachContact(PairView(s, nl, rad.data()), [&](const ListPair& p) {
+    const double r = std::sqrt(p.r2);
+    const double delta = p.cut - r;
+    max_ov = std::max(max_ov, delta);
+    const double f = delta / std::max(r, 1e-12);  // kn = 1
+    s.fx[p.i] += f * p.dx;
+    s.fy[p.i] += f * p.dy;
+    s.fx[p.j] -= f * p.dx;
+    s.fy[p.j] -= f * p.dy;
+  });
   return max_ov;
 }
 

@@ -2,14 +2,22 @@
 // advances them.  The public surface a shell (headless tool, ROS node,
 // benchmarks, tests) needs, and nothing ROS.
 //
-// One step is a fixed sequence of named phases (Box2D v3 style), each timed
-// into `profile()`:
-//   kick_drift  half kick (with bottom friction), drift, wrap, predict v
-//   neighbors   Verlet-list rebuild when some particle moved > skin/2
-//   forces      contact law over the list (+ drag on the intruder)
-//   kick        second half kick (with bottom friction), drive constraints
-// Observables are computed outside the step, from what the step recorded
-// when asked (contact records), so that nothing is done when nobody asks.
+// One step (Engine::step, src/core/engine.cpp) is a fixed list of named
+// phases, Box2D v3 style, each in a file of its own concern and timed into
+// `profile()`:
+//   kickDrift      integrate.cpp  half kick (with bottom friction), drift,
+//                                 wrap, predict v, drive work
+//   nl_.update     neighbors.cpp  Verlet-list rebuild when some particle
+//                                 moved > skin/2
+//   computeForces  forces.cpp     the contact law (contact.h) over the list
+//                                 (pairs.h), the overlap guard, drag, load cell
+//   wakePass       sleep.cpp      (sleep.enabled) wake pushed sleepers
+//   secondKick     integrate.cpp  second half kick, drive constraint
+//   sleepPass      sleep.cpp      (sleep.enabled) put calm grains to sleep
+//   checkEnergy    health.cpp     every health.check_interval steps (ledger on)
+// Observables are computed outside the step (diagnostics.cpp,
+// observables.cpp), from what the step recorded when asked (contact
+// records), so that nothing is done when nobody asks.
 #pragma once
 
 #include <array>
@@ -17,7 +25,6 @@
 #include <string>
 #include <cstdint>
 #include <memory>
-#include <type_traits>
 #include <vector>
 
 #include "granular_drag/core/contact.h"
@@ -153,27 +160,43 @@ class Engine {
   struct FromState {};
   Engine(Scene scene, State state, FromState);  // no packing: for CheckpointIO
   void configureFromScene();
-  template <bool Friction, bool Ledger, bool Record>
-  void computeForces();
-  void dispatchSerial(bool record);
-  template <bool Friction, bool Ledger, bool Sleep>
-  void computeForcesBuffered(bool record);
+
+  // integrate.cpp: velocity Verlet with predicted velocities and the bottom
+  // friction as an impulse cap inside each half kick
+  void kickDrift();   // phase 1: remember v(t), half kick, drift, predict v(t+dt), drive work
+  void secondKick();  // phase 4: the controller's work, second half kick
+  void kick();        // one half kick of every mobile particle
+  void applyDriveConstraint();
+  double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
+
+  // forces.cpp: the force phase
+  void computeForces(bool record);  // dispatches Friction x Ledger to one kernel
+  template <bool Friction, bool Ledger>
+  void forcesSerial(bool record);  // threads = 1, no sleep: the reaction goes straight to fx[j]
+  template <bool Friction, bool Ledger>
+  void forcesBuffered(bool record);  // threads > 1 or sleep: per-pair buffer + gather
   bool ensurePairBuffers();  // true when the list was rebuilt since the last call
+  void finishForces(double max_ov);  // overlap guard, load cell, drive, external forces
+
+  // sleep.cpp
   void initSleep();
   void wakePass();
   void sleepPass();
   void setAsleep(int i, bool on);
+
+  // health.cpp
   [[noreturn]] void fail(const std::string& what, std::vector<int> particles);
   void checkOverlap(double max_ov);
-  void checkFinite(double checksum);
+  void checkFinite();
   void checkEnergy();
-  void finishForces(double max_ov);  // overlap guard, load cell, drive, external forces
-  double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
-  void dispatchForces(bool record);
-  void kick();
-  void applyDriveConstraint();
+
+  // diagnostics.cpp
   double kineticEnergy() const;
   double elasticEnergy() const;
+
+  // Fixed blocks of rows / particles: the unit of parallel work and of the
+  // ledger's partial sums, so that neither depends on the thread count.
+  static constexpr int kBlock = 256;
 
   Scene scene_;
   State s_;
@@ -197,7 +220,7 @@ class Engine {
   std::vector<External> external_;
   std::shared_ptr<HealthError> failure_;
 
-  // Multi-core and sleeping (engine.cpp, "The buffered kernel").
+  // Multi-core and sleeping (forces.cpp, "The buffered kernel"; sleep.cpp).
   int nt_ = 1;            // scene.compute.threads
   bool sleep_on_ = false; // scene.sleep.enabled
   bool buffered_ = false; // nt_ > 1 || sleep_on_: per-pair force buffer + gather

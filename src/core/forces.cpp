@@ -1,0 +1,318 @@
+// The force phase: the contact law (contact.h) over every pair of the list
+// (pairs.h), then the overlap guard, the load cell, the drag and the
+// external forces (finishForces).
+//
+// Two kernels, chosen once per scene:
+//   forcesSerial    threads = 1, no sleeping (the default): the half list
+//                   writes the reaction -F straight into fx[j].
+//   forcesBuffered  compute.threads > 1 or sleep.enabled: per-pair buffer
+//                   and gather ("The buffered kernel" below).
+// Both are templates over Friction (mu > 0) and Ledger (energy ledger on),
+// the two switches measured to pay in the pair loop (a frictionless pair
+// skips the tangential spring; the ledger costs a few flops per contact);
+// recording the contacts and sleeping are run-time switches, checked once
+// per contact or per row (bench numbers: docs/PERFORMANCE.md and the commit
+// that cut the template ladder).
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <type_traits>
+
+#include "granular_drag/core/engine.h"
+#include "granular_drag/core/pairs.h"
+
+namespace granular_drag {
+
+namespace {
+
+// The contact record of a touching pair (for the stress observables): the
+// force on i, the separation, and the contact point on i's surface, wrapped.
+inline ContactRecord contactRecord(const ListPair& p, double fx, double fy, double xi, double yi, double ai,
+                                   double Lx) {
+  const double inv_r = 1.0 / std::sqrt(p.r2);
+  const double nx = p.dx * inv_r, ny = p.dy * inv_r;
+  double cx = xi - ai * nx;
+  if (cx >= 0.5 * Lx) cx -= Lx;
+  if (cx < -0.5 * Lx) cx += Lx;
+  return {p.i, p.j, fx, fy, p.dx, p.dy, cx, yi - ai * ny};
+}
+
+// Calls f(std::integral_constant<bool, a>, std::integral_constant<bool, b>):
+// two run-time switches to one of four template instantiations.
+template <typename F>
+inline void withSwitches(bool a, bool b, F&& f) {
+  using T = std::true_type;
+  using N = std::false_type;
+  if (a && b) f(T{}, T{});
+  else if (a) f(T{}, N{});
+  else if (b) f(N{}, T{});
+  else f(N{}, N{});
+}
+
+}  // namespace
+
+void Engine::computeForces(bool record) {
+  withSwitches(friction_on_, ledger_on_, [&](auto friction, auto ledger) {
+    constexpr bool F = decltype(friction)::value, L = decltype(ledger)::value;
+    if (buffered_) forcesBuffered<F, L>(record);
+    else forcesSerial<F, L>(record);
+  });
+}
+
+// After either kernel: overlap bookkeeping and guard, the load cell, drive
+// and external forces.
+void Engine::finishForces(double max_ov) {
+  State& s = s_;
+  max_overlap_seen_ = std::max(max_overlap_seen_, max_ov);
+  if (max_ov > scene_.health.max_overlap) checkOverlap(max_ov);  // health.cpp
+  intruder_cfx_ = s.fx[0];
+  intruder_cfy_ = s.fy[0];
+  intruder_ctq_ = s.tq[0];
+  if (mode_ == DriveMode::Force) s.fx[0] += drag_force_;
+  for (const External& ex : external_) {
+    s.fx[ex.i] += ex.fx;
+    s.fy[ex.i] += ex.fy;
+  }
+}
+
+// ---------------------------------------------------------------- the serial kernel
+
+template <bool Friction, bool Ledger>
+void Engine::forcesSerial(bool record) {
+  State& s = s_;
+  const int n = s.size();
+  const double Lx = s.Lx;
+  const ContactParams c = cp_;
+  const double dt = dt_;
+  double* __restrict fx = s.fx.data();
+  double* __restrict fy = s.fy.data();
+  double* __restrict tq = s.tq.data();
+  const double* __restrict vx = s.vpx.data();
+  const double* __restrict vy = s.vpy.data();
+  const double* __restrict w = s.wp.data();
+  const double* __restrict rad = s.radius.data();
+  double* __restrict hist = nl_.history.data();
+  std::memset(fx, 0, sizeof(double) * n);
+  std::memset(fy, 0, sizeof(double) * n);
+  std::memset(tq, 0, sizeof(double) * n);
+  if (record) contacts_.clear();
+  double max_ov = 0, d_n = 0, d_t = 0, d_s = 0;
+  double t_n = 0, t_t = 0, t_s = 0;
+  const PairView pairs(s, nl_);
+
+  for (int i = 0; i < n; ++i) {
+    const double vxi = vx[i], vyi = vy[i], wi = w[i], ai = rad[i];
+    double fxi = 0, fyi = 0, tqi = 0;
+    forEachPairInRow(pairs, i, [&](const ListPair& p) {
+      const int j = p.j, k = p.k;
+      if (!p.touching()) {
+        separatePair<Friction, Ledger>(c, hist[k], d_s);
+        return;
+      }
+      const double aj = rad[j];
+      const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j], ai, aj, wi,
+                                                w[j], Friction ? hist[k] : 0.0);
+      max_ov = std::max(max_ov, e.delta);
+      fxi += e.Fx;
+      fyi += e.Fy;
+      fx[j] -= e.Fx;
+      fy[j] -= e.Fy;
+      if constexpr (Friction) {
+        hist[k] = e.pf.xi;
+        tqi -= ai * e.pf.ft;
+        tq[j] -= aj * e.pf.ft;
+      }
+      if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
+      if (record) contacts_.push_back(contactRecord(p, e.Fx, e.Fy, s.x[i], s.y[i], ai, Lx));
+    });
+    fx[i] += fxi;
+    fy[i] += fyi;
+    tq[i] += tqi;
+    if constexpr (Ledger) {
+      // per-block partial sums, as the buffered kernel does (same ledger bits)
+      if ((i + 1) % kBlock == 0 || i == n - 1) {
+        t_n += d_n;
+        t_t += d_t;
+        t_s += d_s;
+        d_n = d_t = d_s = 0;
+      }
+    }
+  }
+
+  finishForces(max_ov);
+  if constexpr (Ledger) {
+    ledger_.dissipated_normal += t_n;
+    ledger_.dissipated_tangential += t_t;
+    ledger_.dissipated_sliding += t_s;
+  }
+}
+
+// ---------------------------------------------------------------- the buffered kernel
+//
+// Used when compute.threads > 1 or sleep.enabled.  The half list writes the
+// reaction -F to fx[j] of another row, so rows cannot simply be shared out.
+// Instead:
+//   1. rows (in fixed blocks of kBlock) in parallel: each pair k = (i, j)
+//      stores its force on i (pfx, pfy) and F_t (pft) in a per-pair buffer;
+//      the row's own sum goes to fx[i] (only row i writes fx[i] here);
+//   2. gather, particles in parallel: fx[j] = (0 - sum of -F over the pairs
+//      with nbr[k] == j, in row order) + fx[j], through a reverse index
+//      built once per list rebuild.
+// These are the serial loop's own operations in its own order (the serial
+// loop adds -F to fx[j] row by row, then its own row sum), so the result is
+// bitwise the serial one for every thread count; the ledger partials are
+// summed per block, the blocks in order, in both kernels.
+//
+// Sleeping (sleep.enabled, sleep.cpp) reuses the buffer: a pair of two
+// sleeping particles (walls count as asleep) is not evaluated, its stored
+// force is reused (it cannot change while both are frozen), and a sleeping
+// particle all of whose list neighbours sleep ("quiet") is skipped
+// altogether, its fx, fy, tq kept from the last evaluation.  On the step
+// after a list rebuild every pair is evaluated afresh.
+bool Engine::ensurePairBuffers() {
+  if (pairs_for_rebuild_ == nl_.rebuilds() && pfx_.size() == nl_.nbr.size()) return false;
+  pairs_for_rebuild_ = nl_.rebuilds();
+  const int n = s_.size();
+  const size_t np = nl_.nbr.size();
+  pfx_.resize(np);
+  pfy_.resize(np);
+  pft_.resize(np);
+  rstart_.assign(n + 1, 0);
+  const int32_t* nbr = nl_.nbr.data();
+  for (size_t k = 0; k < np; ++k) ++rstart_[nbr[k] + 1];
+  for (int j = 0; j < n; ++j) rstart_[j + 1] += rstart_[j];
+  rpair_.resize(np);
+  for (size_t k = 0; k < np; ++k) rpair_[rstart_[nbr[k]]++] = static_cast<int32_t>(k);
+  for (int j = n; j > 0; --j) rstart_[j] = rstart_[j - 1];
+  rstart_[0] = 0;
+  if (sleep_on_) {
+    awake_nbrs_.assign(n, 0);
+    forEachPair(PairView(s_, nl_), [&](const ListPair& p) {
+      if (!asleep_[p.j]) ++awake_nbrs_[p.i];
+      if (!asleep_[p.i]) ++awake_nbrs_[p.j];
+    });
+  }
+  return true;
+}
+
+template <bool Friction, bool Ledger>
+void Engine::forcesBuffered(bool record) {
+  const bool fresh = ensurePairBuffers();
+  const bool sleep = sleep_on_;
+  const bool skip = sleep && !fresh;
+  State& s = s_;
+  const int n = s.size();
+  const ContactParams c = cp_;
+  const double dt = dt_;
+  double* __restrict fx = s.fx.data();
+  double* __restrict fy = s.fy.data();
+  double* __restrict tq = s.tq.data();
+  const double* __restrict vx = s.vpx.data();
+  const double* __restrict vy = s.vpy.data();
+  const double* __restrict w = s.wp.data();
+  const double* __restrict rad = s.radius.data();
+  double* __restrict hist = nl_.history.data();
+  double* __restrict pfx = pfx_.data();
+  double* __restrict pfy = pfy_.data();
+  double* __restrict pft = pft_.data();
+  const int32_t* __restrict rstart = rstart_.data();
+  const int32_t* __restrict rpair = rpair_.data();
+  const uint8_t* __restrict sl = sleep ? asleep_.data() : nullptr;
+  const int32_t* __restrict anb = sleep ? awake_nbrs_.data() : nullptr;
+  const int nb = (n + kBlock - 1) / kBlock;
+  if (static_cast<int>(blk_.size()) < 3 * nb) blk_.resize(3 * nb);
+  double* __restrict blk = blk_.data();
+  double max_ov = 0;
+  const PairView pairs(s, nl_);
+
+#pragma omp parallel num_threads(nt_) if (nt_ > 1)
+  {
+#pragma omp for schedule(dynamic, 1) reduction(max : max_ov)
+    for (int b = 0; b < nb; ++b) {
+      double d_n = 0, d_t = 0, d_s = 0;
+      const int i0 = b * kBlock, i1 = std::min(n, i0 + kBlock);
+      for (int i = i0; i < i1; ++i) {
+        const bool si = sleep && sl[i] != 0;
+        if (skip && si && anb[i] == 0) continue;  // quiet: fx[i] etc. stand
+        const double ai = rad[i];
+        const double vxi = vx[i], vyi = vy[i], wi = w[i];
+        double fxi = 0, fyi = 0, tqi = 0;
+        // both frozen: the stored force stands, no geometry needed
+        auto frozen = [&](int j, int k) {
+          if (!(skip && si && sl[j])) return false;
+          fxi += pfx[k];
+          fyi += pfy[k];
+          if constexpr (Friction) tqi -= ai * pft[k];
+          return true;
+        };
+        forEachPairInRow(pairs, i, frozen, [&](const ListPair& p) {
+          const int j = p.j, k = p.k;
+          if (!p.touching()) {
+            separatePair<Friction, Ledger>(c, hist[k], d_s);
+            pfx[k] = 0.0;
+            pfy[k] = 0.0;
+            pft[k] = 0.0;
+            return;
+          }
+          const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j], ai,
+                                                    rad[j], wi, w[j], Friction ? hist[k] : 0.0);
+          max_ov = std::max(max_ov, e.delta);
+          fxi += e.Fx;
+          fyi += e.Fy;
+          pfx[k] = e.Fx;
+          pfy[k] = e.Fy;
+          pft[k] = e.pf.ft;
+          if constexpr (Friction) {
+            hist[k] = e.pf.xi;
+            tqi -= ai * e.pf.ft;
+          }
+          if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
+        });
+        fx[i] = fxi;
+        fy[i] = fyi;
+        tq[i] = tqi;
+      }
+      blk[3 * b] = d_n;
+      blk[3 * b + 1] = d_t;
+      blk[3 * b + 2] = d_s;
+    }
+    // (implicit barrier) gather the reactions
+#pragma omp for schedule(static)
+    for (int j = 0; j < n; ++j) {
+      if (skip && sl[j] && anb[j] == 0) continue;
+      const double aj = rad[j];
+      double ax = 0, ay = 0, at = 0;
+      for (int r = rstart[j], re = rstart[j + 1]; r < re; ++r) {
+        const int k = rpair[r];
+        ax -= pfx[k];
+        ay -= pfy[k];
+        if constexpr (Friction) at -= aj * pft[k];
+      }
+      fx[j] = ax + fx[j];
+      fy[j] = ay + fy[j];
+      if constexpr (Friction) tq[j] = at + tq[j];
+    }
+  }
+
+  finishForces(max_ov);
+  if constexpr (Ledger) {
+    double t_n = 0, t_t = 0, t_s = 0;
+    for (int b = 0; b < nb; ++b) {
+      t_n += blk[3 * b];
+      t_t += blk[3 * b + 1];
+      t_s += blk[3 * b + 2];
+    }
+    ledger_.dissipated_normal += t_n;
+    ledger_.dissipated_tangential += t_t;
+    ledger_.dissipated_sliding += t_s;
+  }
+  if (record) {
+    // the same records, in the same order, as the serial kernel
+    contacts_.clear();
+    forEachContact(pairs, [&](const ListPair& p) {
+      contacts_.push_back(contactRecord(p, pfx[p.k], pfy[p.k], s.x[p.i], s.y[p.i], rad[p.i], s.Lx));
+    });
+  }
+}
+
+}  // namespace granular_drag
