@@ -27,54 +27,88 @@ void StressField::reset(const StressGridSpec& sp) {
 
 namespace {
 
+// The deposit window of one axis: the two nodes that bracket the point and
+// rc = ceil(3w/h) more on each side (2 rc + 2 nodes, reaching >= 3w either
+// way), rc at most kMaxHalf = 600.  That holds every accepted
+// output.kernel_width / output.stress_cell (w <= 20 d, h >= 0.1 d, so
+// 3w/h <= 600; key table in src/io/scene_file.cpp), so an accepted deposit
+// is never cut; a wider kernel (only possible by building a StressGridSpec
+// by hand) is cut to the window, which stays centred on the point, so the
+// centroid stays right and only the tails are lost.  Fixed-size stack
+// buffers (3 x 1202 entries, 24 KB): nothing is allocated per deposit.
+constexpr int kMaxHalf = 600;
+constexpr int kMaxSpan = 2 * kMaxHalf + 2;
+
+// The Gaussian exp(-u^2/w^2) of one axis at the window's nodes (node q at
+// origin + (q + 1/2) h), divided by its value at the node q0 nearest p (the
+// deposit is normalised afterwards, so a common factor is free).  By
+// recurrence outward from q0 (2 exp per axis and one shared, instead of one
+// per node; exp was most of the deposit's cost): with u_q = u_0 + (q - q0) h,
+//   G_{q+1}/G_q = exp(-(2 u_q h + h^2)/w^2),  each ratio times exp(-2h^2/w^2)
+// for the next, and the mirror image to the left.  Outward from the nearest
+// node (|u_0| <= h/2) every ratio is <= 1, so nothing overflows, and that
+// node keeps weight 1 however narrow the kernel against the cell (w << h:
+// the deposit falls on the nearest node instead of vanishing or turning
+// NaN).  Relative rounding ~ rc * 1e-16.  Fills g[0 .. 2rc+1], returns the
+// index of the window's first node.
+int axisWeights(double p, double origin, double h, double inv_w2, double step2, int rc, double* g) {
+  const double f = (p - origin) / h - 0.5;
+  const int qa = static_cast<int>(std::floor(f));  // the bracket's left node
+  const int lo = qa - rc, span = 2 * rc + 2;
+  const int m = f - qa <= 0.5 ? rc : rc + 1;  // the nearest node, in the window
+  const double u0 = origin + (lo + m + 0.5) * h - p;  // in [-h/2, h/2]
+  g[m] = 1.0;
+  double gq = 1.0, r = std::exp(-(2.0 * u0 * h + h * h) * inv_w2);
+  for (int q = m + 1; q < span; ++q) {
+    gq *= r;
+    r *= step2;
+    g[q] = gq;
+  }
+  gq = 1.0;
+  r = std::exp(-(h * h - 2.0 * u0 * h) * inv_w2);
+  for (int q = m - 1; q >= 0; --q) {
+    gq *= r;
+    r *= step2;
+    g[q] = gq;
+  }
+  return lo;
+}
+
 // Deposits the tensor (a, b, c, d) = (xx, xy, yx, yy) at point (px, py) with a
-// normalised Gaussian truncated to the square |dx|, |dy| <= 3w.  The kernel is
-// separable, exp(-dx^2/w^2) exp(-dy^2/w^2), so a deposit costs 2(2k+1)
-// exponentials for (2k+1)^2 nodes; weights are normalised over the nodes they
-// reach, so the grid sum of every deposit is exact.  Periodic in x when the
-// grid spans the box.
+// normalised Gaussian truncated to the window (>= 3w each way, see above).
+// The kernel is separable, exp(-dx^2/w^2) exp(-dy^2/w^2), so a deposit
+// costs 5 exponentials for (2 rc + 2)^2 nodes;
+// weights are normalised over the nodes they reach, so the grid sum of every
+// deposit is exact.  Periodic in x when the grid spans the box.
 struct Depositor {
   const StressGridSpec& g;
   bool periodic;
   double ox, oy;  // grid origin in the frame used
   void operator()(double px, double py, double a, double b, double c, double d, std::vector<double>& xx,
                   std::vector<double>& xy, std::vector<double>& yx, std::vector<double>& yy) const {
-    const double w = g.kernel_width;
-    const int rc = static_cast<int>(std::ceil(3.0 * w / g.cell));
-    constexpr int kMax = 128;
-    const int span = std::min(2 * rc + 2, kMax);
-    const double fx = (px - ox) / g.cell - 0.5, fy = (py - oy) / g.cell - 0.5;
-    const int ix0 = static_cast<int>(std::floor(fx)) - rc, iy0 = static_cast<int>(std::floor(fy)) - rc;
-    double wx[kMax], wy[kMax];
-    int ixs[kMax];
+    const double w = g.kernel_width, h = g.cell;
     const double inv_w2 = 1.0 / (w * w);
-    // The Gaussian at equally spaced cell centres by recurrence (3 exp per
-    // axis instead of one per cell; exp was most of the deposit's cost):
-    // with u_q = u_0 + q h,  G_{q+1} = G_q r_q,  r_q = exp(-(2 u_q h + h^2)/w^2),
-    // r_{q+1} = r_q exp(-2 h^2/w^2).  Relative rounding ~span * 1e-16.
-    const double h = g.cell;
+    const int rc = std::min(kMaxHalf, static_cast<int>(std::ceil(3.0 * w / h)));
+    const int span = 2 * rc + 2;
     const double step2 = std::exp(-2.0 * h * h * inv_w2);
-    const double ux0 = ox + (ix0 + 0.5) * h - px, uy0 = oy + (iy0 + 0.5) * h - py;
-    double gx = std::exp(-ux0 * ux0 * inv_w2), rx = std::exp(-(2.0 * ux0 * h + h * h) * inv_w2);
-    double gy = std::exp(-uy0 * uy0 * inv_w2), ry = std::exp(-(2.0 * uy0 * h + h * h) * inv_w2);
+    double wx[kMaxSpan], wy[kMaxSpan];
+    int ixs[kMaxSpan];
+    const int ix0 = axisWeights(px, ox, h, inv_w2, step2, rc, wx);
+    const int iy0 = axisWeights(py, oy, h, inv_w2, step2, rc, wy);
     double sx = 0, sy = 0;
     for (int q = 0; q < span; ++q) {
       int ix = ix0 + q;
       if (periodic) ix = ((ix % g.nx) + g.nx) % g.nx;
       const bool in = periodic || (ix >= 0 && ix < g.nx);
-      wx[q] = in ? gx : 0.0;
+      if (!in) wx[q] = 0.0;
       ixs[q] = in ? ix : 0;
       sx += wx[q];
-      gx *= rx;
-      rx *= step2;
       const int iy = iy0 + q;
-      wy[q] = (iy >= 0 && iy < g.ny) ? gy : 0.0;
+      if (iy < 0 || iy >= g.ny) wy[q] = 0.0;
       sy += wy[q];
-      gy *= ry;
-      ry *= step2;
     }
     if (sx <= 0 || sy <= 0) return;  // point outside the grid
-    const double norm = 1.0 / (sx * sy * g.cell * g.cell);
+    const double norm = 1.0 / (sx * sy * h * h);
     // Fast path: the x window lies inside the grid without wrapping, so a
     // row of the window is contiguous in memory and the four updates are
     // unit-stride loops the compiler vectorises (same sums, same order).

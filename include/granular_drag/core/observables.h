@@ -16,7 +16,8 @@ namespace granular_drag {
 // Coarse-grained stress of Eq. 4 on a regular grid.
 //   sigma_ab(x) = sum_i m_i v_ia v_ib phi(x - r_i)                (kinetic)
 //              + sum_contacts r_ij,a F_ij,b phi(x - c_ij)         (contact)
-// phi is a Gaussian of width w (exp(-|x|^2/w^2)/(pi w^2)), cut at 3w; each
+// phi is a Gaussian of width w (exp(-|x|^2/w^2)/(pi w^2)), cut beyond 3w
+// (observables.cpp, the deposit window; centred on the point); each
 // deposit's weights are normalised over the grid nodes they reach, so the
 // grid sum times the cell area equals the total virial exactly (tested).
 // The contact term is deposited at the contact point.  Each pair appears
