@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <tuple>
 
 #include "granular_drag/core/engine.h"
 #include "granular_drag/core/packing.h"
@@ -135,30 +136,76 @@ TEST(Packing, MeetsPhiAndOverlapBounds) {
   }
 }
 
-TEST(Engine, HistoryCarriedAcrossRebuilds) {
-  // A sheared, sticking pair keeps its tangential stretch when the list is
-  // rebuilt mid-contact.
-  Scene sc = test::tinyScene(2);
+TEST(NeighborList, HistoryCarriedToTheSamePairAcrossRebuilds) {
+  // Every listed pair gets its own history value; the grains move so that
+  // the rebuilt list gains and loses pairs (its rows shift); each pair kept
+  // must carry exactly its own value, each new pair must start at 0.  A
+  // merge that drops, swaps or shifts histories fails here.
+  Scene sc;
+  sc.grains.n = 600;
   Engine e(sc);
-  State& s = e.mutableState();
-  test::parkGrains(s, 3, -0.2 * s.Ly);
-  s.x[1] = -0.49;
-  s.x[2] = 0.49;
-  s.y[1] = s.y[2] = 0.25 * s.Ly;
-  s.vy[1] = 1e-4;
-  e.rebuildAfterEdit();
-  e.step(20);
-  double h = 0;
-  for (size_t k = 0; k < e.neighbors().history.size(); ++k) h += std::fabs(e.neighbors().history[k]);
-  ASSERT_GT(h, 0);
-  const uint64_t before = e.stateHash();
-  // force a rebuild: a copy of the list must carry the same history
+  State s = e.state();
   NeighborList nl = e.neighbors();
-  nl.update(e.state(), true);
-  double h2 = 0;
-  for (double x : nl.history) h2 += std::fabs(x);
-  EXPECT_DOUBLE_EQ(h, h2);
-  EXPECT_EQ(before, e.stateHash());
+  auto value = [](int i, int j) { return 1.0 + i + 1e-4 * j; };
+  for (int i = 0; i + 1 < static_cast<int>(nl.start.size()); ++i)
+    for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) nl.history[k] = value(i, nl.nbr[k]);
+  auto listed = [](const NeighborList& l, int i, int j) {
+    for (int k = l.start[i]; k < l.start[i + 1]; ++k)
+      if (l.nbr[k] == j) return true;
+    return false;
+  };
+  const NeighborList before = nl;
+  // move every grain by up to 0.4 d (beyond the skin): pairs come and go
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  for (int i = 1; i < s.mobileEnd(); ++i) {
+    s.x[i] += u(rng);
+    s.y[i] = std::max(-0.45 * s.Ly, std::min(0.45 * s.Ly, s.y[i] + u(rng)));
+    if (s.x[i] >= 0.5 * s.Lx) s.x[i] -= s.Lx;
+    if (s.x[i] < -0.5 * s.Lx) s.x[i] += s.Lx;
+  }
+  ASSERT_TRUE(nl.update(s, true));
+  int kept = 0, fresh = 0, lost = 0;
+  for (int i = 0; i + 1 < static_cast<int>(nl.start.size()); ++i)
+    for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const int j = nl.nbr[k];
+      if (listed(before, i, j)) {
+        ++kept;
+        ASSERT_EQ(nl.history[k], value(i, j)) << "pair (" << i << ", " << j << ")";
+      } else {
+        ++fresh;
+        ASSERT_EQ(nl.history[k], 0.0) << "new pair (" << i << ", " << j << ")";
+      }
+    }
+  for (int i = 0; i + 1 < static_cast<int>(before.start.size()); ++i)
+    for (int k = before.start[i]; k < before.start[i + 1]; ++k) lost += !listed(nl, i, before.nbr[k]);
+  EXPECT_GT(kept, 500);  // the test exercised every case
+  EXPECT_GT(fresh, 50);
+  EXPECT_GT(lost, 50);
+}
+
+TEST(Engine, ListRebuildsDoNotChangeTheRun) {
+  // A sheared, driven bed run with a skin that rebuilds the list every few
+  // steps gives bitwise the run with the default skin: forces depend only
+  // on the pairs in contact, and their tangential springs must survive
+  // every rebuild mid-contact.
+  auto run = [](double skin) {
+    Scene sc;
+    sc.grains.n = 800;
+    sc.drag_force = 0.05;
+    sc.neighbor.skin = skin;
+    Engine e(sc);
+    e.step(3000);
+    double h = 0;
+    for (double x : e.neighbors().history) h += std::fabs(x);
+    return std::make_tuple(e.stateHash(), e.profile().rebuilds, h);
+  };
+  const auto [ha, ra, sa] = run(0.3);
+  const auto [hb, rb, sb] = run(0.02);
+  ASSERT_GT(sa, 0.0);      // sticking contacts carried history
+  ASSERT_GT(rb, 5 * ra);   // the small skin rebuilt far more often
+  EXPECT_EQ(ha, hb);
+  EXPECT_EQ(sa, sb);
 }
 
 TEST(DragLaw, StuckBelowYieldMovesAbove) {

@@ -3,10 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include "granular_drag/core/engine.h"
 #include "granular_drag/io/summary.h"
 #include "granular_drag/core/observables.h"
+#include "granular_drag/core/pairs.h"
 
 using namespace granular_drag;
 
@@ -62,15 +65,37 @@ TEST(Observables, SurfaceStressBalancesTheLoadCell) {
 }
 
 TEST(Observables, ContactsRecordedOnlyWhenAsked) {
-  Scene sc;
-  Engine e(sc);
-  e.step(10, true);
-  EXPECT_FALSE(e.contacts().empty() && e.maxOverlapSeen() > 0);
-  e.step(1, false);
-  // the buffer keeps the last recorded step; a plain step does not refill it
-  const size_t n = e.contacts().size();
-  e.step(5, false);
-  EXPECT_EQ(e.contacts().size(), n);
+  // Both kernels (serial; buffered, here through sleeping): nothing is
+  // recorded until asked; when asked, the last step records exactly its
+  // touching pairs; plain steps afterwards leave those records as they are.
+  for (bool buffered : {false, true}) {
+    Scene sc;
+    sc.grains.n = 1000;
+    sc.drag_force = 0.05;
+    sc.sleep.enabled = buffered;
+    Engine e(sc);
+    e.step(200, false);
+    EXPECT_TRUE(e.contacts().empty()) << "recorded unasked (buffered " << buffered << ")";
+    e.step(10, true);
+    const std::vector<ContactRecord> rec = e.contacts();
+    // the touching pairs of the current state, in list order
+    std::vector<std::pair<int, int>> touching;
+    forEachContact(PairView(e.state(), e.neighbors()), [&](const ListPair& p) { touching.emplace_back(p.i, p.j); });
+    ASSERT_GT(touching.size(), 500u);
+    ASSERT_EQ(rec.size(), touching.size()) << "buffered " << buffered;
+    for (size_t c = 0; c < rec.size(); ++c) {
+      ASSERT_EQ(rec[c].i, touching[c].first);
+      ASSERT_EQ(rec[c].j, touching[c].second);
+      ASSERT_GE(rec[c].fx * rec[c].rx + rec[c].fy * rec[c].ry, 0.0);  // no attraction: F.(r_i - r_j) >= 0
+    }
+    // plain steps: the records of the recorded step stand, unchanged
+    e.step(50, false);
+    ASSERT_EQ(e.contacts().size(), rec.size());
+    for (size_t c = 0; c < rec.size(); ++c) {
+      ASSERT_EQ(e.contacts()[c].fx, rec[c].fx);
+      ASSERT_EQ(e.contacts()[c].cx, rec[c].cx);
+    }
+  }
 }
 
 TEST(Summary, SteadyStateDetectsTransient) {
