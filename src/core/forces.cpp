@@ -7,12 +7,15 @@
 //                   writes the reaction -F straight into fx[j].
 //   forcesBuffered  compute.threads > 1 or sleep.enabled: per-pair buffer
 //                   and gather ("The buffered kernel" below).
-// Both are templates over Friction (mu > 0) and Ledger (energy ledger on),
-// the two switches measured to pay in the pair loop (a frictionless pair
-// skips the tangential spring; the ledger costs a few flops per contact);
-// recording the contacts and sleeping are run-time switches, checked once
-// per contact or per row (bench numbers: docs/PERFORMANCE.md and the commit
-// that cut the template ladder).
+// Both are templates over Friction (mu > 0) and Ledger (energy ledger on):
+// a frictionless pair skips the tangential spring, and the ledger's few
+// flops per contact cost nothing when off.  The serial kernel is also a
+// template over Record: a run-time record check in its pair loop (a
+// push_back the compiler must assume may touch anything) cost 12 % more
+// instructions in the kernel (callgrind, N = 2000: 2.68e9 against 2.38e9
+// with the check compiled out).  The buffered kernel records after its
+// loop, and sleeping is a run-time switch checked once per row and pair
+// there.  12 instantiations (was 24 with mixed precision and sleep axes).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -55,7 +58,8 @@ void Engine::computeForces(bool record) {
   withSwitches(friction_on_, ledger_on_, [&](auto friction, auto ledger) {
     constexpr bool F = decltype(friction)::value, L = decltype(ledger)::value;
     if (buffered_) forcesBuffered<F, L>(record);
-    else forcesSerial<F, L>(record);
+    else if (record) forcesSerial<F, L, true>();
+    else forcesSerial<F, L, false>();
   });
 }
 
@@ -77,8 +81,8 @@ void Engine::finishForces(double max_ov) {
 
 // ---------------------------------------------------------------- the serial kernel
 
-template <bool Friction, bool Ledger>
-void Engine::forcesSerial(bool record) {
+template <bool Friction, bool Ledger, bool Record>
+void Engine::forcesSerial() {
   State& s = s_;
   const int n = s.size();
   const double Lx = s.Lx;
@@ -95,7 +99,7 @@ void Engine::forcesSerial(bool record) {
   std::memset(fx, 0, sizeof(double) * n);
   std::memset(fy, 0, sizeof(double) * n);
   std::memset(tq, 0, sizeof(double) * n);
-  if (record) contacts_.clear();
+  if constexpr (Record) contacts_.clear();
   double max_ov = 0, d_n = 0, d_t = 0, d_s = 0;
   double t_n = 0, t_t = 0, t_s = 0;
   const PairView pairs(s, nl_);
@@ -123,7 +127,7 @@ void Engine::forcesSerial(bool record) {
         tq[j] -= aj * e.pf.ft;
       }
       if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
-      if (record) contacts_.push_back(contactRecord(p, e.Fx, e.Fy, s.x[i], s.y[i], ai, Lx));
+      if constexpr (Record) contacts_.push_back(contactRecord(p, e.Fx, e.Fy, s.x[i], s.y[i], ai, Lx));
     });
     fx[i] += fxi;
     fy[i] += fyi;

@@ -1,5 +1,5 @@
 // compute.threads: the step on several cores gives bitwise the serial result
-// (engine.cpp, "The buffered kernel"), with and without the ledger, with
+// (forces.cpp, "The buffered kernel"), with and without the ledger, with
 // sleeping, and in velocity mode.
 #include <gtest/gtest.h>
 

@@ -170,9 +170,9 @@ class Engine {
   double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
 
   // forces.cpp: the force phase
-  void computeForces(bool record);  // dispatches Friction x Ledger to one kernel
-  template <bool Friction, bool Ledger>
-  void forcesSerial(bool record);  // threads = 1, no sleep: the reaction goes straight to fx[j]
+  void computeForces(bool record);  // dispatches Friction x Ledger (x Record) to one kernel
+  template <bool Friction, bool Ledger, bool Record>
+  void forcesSerial();  // threads = 1, no sleep: the reaction goes straight to fx[j]
   template <bool Friction, bool Ledger>
   void forcesBuffered(bool record);  // threads > 1 or sleep: per-pair buffer + gather
   bool ensurePairBuffers();  // true when the list was rebuilt since the last call

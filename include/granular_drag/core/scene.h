@@ -85,7 +85,7 @@ struct Scene {
     int threads = 1;  // OpenMP threads for the step (1: the serial loops)
   } compute;
 
-  // Sleeping grains (engine.h, "Sleeping"): a grain whose speed (and a|w|)
+  // Sleeping grains (src/core/sleep.cpp): a grain whose speed (and a|w|)
   // stayed below `velocity` and whose contact force and torque/a stayed
   // below its static bottom friction mu_b m g for `time` is frozen and
   // skipped until its force exceeds mu_b m g again.
