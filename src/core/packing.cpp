@@ -2,13 +2,13 @@
 #include "granular_drag/core/packing.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdint>
 #include <cmath>
 #include <numeric>
 #include <sstream>
 
 #include "granular_drag/core/neighbors.h"
+#include "granular_drag/core/pairs.h"
 
 namespace granular_drag {
 
@@ -62,32 +62,24 @@ namespace {
 // Harmonic repulsion over the list; returns the largest overlap.  Intruder
 // and walls are fixed (their forces are computed and ignored).
 double overlapForces(State& s, const NeighborList& nl, const std::vector<double>& rad) {
-  const int n = s.size();
   std::fill(s.fx.begin(), s.fx.end(), 0.0);
   std::fill(s.fy.begin(), s.fy.end(), 0.0);
   double max_ov = 0;
-  for (int i = 0; i < n; ++i) {
-    for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-      int j = nl.nbr[k];
-      double dx = wrapDx(s.x[i] - s.x[j], s.Lx), dy = s.y[i] - s.y[j];
-      double r2 = dx * dx + dy * dy, cut = rad[i] + rad[j];
-      if (r2 >= cut * cut) continue;
-      double r = std::sqrt(r2);
-      double delta = cut - r;
-      max_ov = std::max(max_ov, delta);
-      double f = delta / std::max(r, 1e-12);  // kn = 1
-      s.fx[i] += f * dx;
-      s.fy[i] += f * dy;
-      s.fx[j] -= f * dx;
-      s.fy[j] -= f * dy;
-    }
-  }
+  forEachContact(PairView(s, nl, rad.data()), [&](const ListPair& p) {
+    const double r = std::sqrt(p.r2);
+    const double delta = p.cut - r;
+    max_ov = std::max(max_ov, delta);
+    const double f = delta / std::max(r, 1e-12);  // kn = 1
+    s.fx[p.i] += f * p.dx;
+    s.fy[p.i] += f * p.dy;
+    s.fx[p.j] -= f * p.dx;
+    s.fy[p.j] -= f * p.dy;
+  });
   return max_ov;
 }
 
 // FIRE on the mobile grains (1..N) until max overlap < tol or budget spent.
-double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget,
-                 int& iterations) {
+double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget) {
   // The neighbour list works on s.radius: temporarily install the scaled radii.
   std::vector<double> saved = s.radius;
   s.radius = rad;
@@ -140,7 +132,6 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
     nl.update(s);
     max_ov = overlapForces(s, nl, rad);
   }
-  iterations += it;
   s.radius = saved;
   std::fill(s.vx.begin(), s.vx.end(), 0.0);
   std::fill(s.vy.begin(), s.vy.end(), 0.0);
@@ -194,8 +185,7 @@ void sortGrainsByCell(State& s, double cell) {
 
 }  // namespace
 
-PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
-  auto t0 = std::chrono::steady_clock::now();
+void preparePacking(const Scene& sc, uint64_t seed, State& s) {
   layoutParticles(sc, s);
   const auto& g = sc.derived;
   SplitMix64 rng(seed ^ 0x6772616e756c6172ull);  // "granular"
@@ -222,7 +212,6 @@ PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
   NeighborList nl;
   nl.configure(0.3, cell, s);
   std::vector<double> rad = s.radius;
-  PackingReport rep;
   const int stages = 6;
   double max_ov = 0;
   for (int k = 0; k <= stages; ++k) {
@@ -231,10 +220,8 @@ PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
     bool last = k == stages;
     double tol = last ? sc.packing.max_overlap : 0.02;
     int budget = last ? sc.packing.max_iterations : std::max(2000, sc.packing.max_iterations / 10);
-    max_ov = relaxFire(s, nl, rad, tol, budget, rep.iterations);
+    max_ov = relaxFire(s, nl, rad, tol, budget);
   }
-  rep.max_overlap = max_ov;
-  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (max_ov >= sc.packing.max_overlap) {
     std::ostringstream o;
     o << "packing: relaxation did not reach packing.max_overlap = " << sc.packing.max_overlap
@@ -243,7 +230,6 @@ PackingReport preparePacking(const Scene& sc, uint64_t seed, State& s) {
       << "): lower phi (jamming is near 0.84) or raise packing.max_iterations";
     throw SceneError(o.str());
   }
-  return rep;
 }
 
 }  // namespace granular_drag

@@ -164,10 +164,6 @@ void Scene::validate() const {
     return paramValue(p->spec.type, p->field(self));
   };
   for (const auto& p : sceneParams()) checkParam(p.spec, paramValue(p.spec.type, p.field(self)), lookup);
-  if (compute.mixed_precision && (compute.threads > 1 || sleep.enabled))
-    throw SceneError("compute.mixed_precision = true needs compute.threads = 1 and sleep.enabled = false (got "
-                     "compute.threads = " + std::to_string(compute.threads) + ", sleep.enabled = " +
-                     (sleep.enabled ? "true" : "false") + "): the mixed-precision kernel is the serial one");
 }
 
 void Scene::derive() {
@@ -245,7 +241,7 @@ std::vector<Scene::PairType> Scene::pairTypes() const {
   std::vector<PairType> out;
   auto add = [&](const char* name, double meff) {
     out.push_back({name, meff, collisionTime(contact.kn, g.eta_n, meff), restitution(contact.kn, g.eta_n, meff),
-                   contactDuration(contact.kn, g.eta_n, meff), restitutionLinear(contact.kn, g.eta_n, meff)});
+                   contactDuration(contact.kn, g.eta_n, meff)});
   };
   if (g.n_small > 0) add("small-small", red(ms, ms));
   if (g.n_small > 0 && g.n_large > 0) add("small-large", red(ms, ml));
@@ -256,7 +252,5 @@ std::vector<Scene::PairType> Scene::pairTypes() const {
   if (g.n_large > 0) add("large-wall", ml);
   return out;
 }
-
-double Scene::stableDtLimit() const { return 0.1 * derived.t_c_min; }
 
 }  // namespace granular_drag

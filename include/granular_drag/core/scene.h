@@ -88,14 +88,9 @@ struct Scene {
   // (bitwise); sleep is an approximation whose cost in accuracy is measured.
   struct Compute {
     int threads = 1;  // OpenMP threads for the step (1: the serial loops)
-    // float for j's velocity, spin and radius and for the velocity-dependent
-    // part of the contact law; positions, geometry, forces, history double.
-    // An approximation (its error is measured in docs/PERFORMANCE.md);
-    // serial kernel only: needs threads = 1 and sleep.enabled = false.
-    bool mixed_precision = false;
   } compute;
 
-  // Sleeping grains (engine.h, "Sleeping"): a grain whose speed (and a|w|)
+  // Sleeping grains (src/core/sleep.cpp): a grain whose speed (and a|w|)
   // stayed below `velocity` and whose contact force and torque/a stayed
   // below its static bottom friction mu_b m g for `time` is frozen and
   // skipped until its force exceeds mu_b m g again.
@@ -144,7 +139,6 @@ struct Scene {
     double t_c;    // half period pi/omega of the damped spring (sets dt; inf if overdamped)
     double e_n;    // normal restitution of the model (no attraction)
     double t_contact;  // overlap duration of the model (no attraction)
-    double e_n_linear; // restitution of the linear law with attraction, exp(-gamma t_c)
   };
 
   // Throws SceneError naming the key, its value and the valid range: every
@@ -153,7 +147,6 @@ struct Scene {
   // Fills `derived`; calls validate() first.
   void derive();
   std::vector<PairType> pairTypes() const;  // after derive()
-  double stableDtLimit() const;              // after derive(): upper bound of dt accepted
 };
 
 // The scene's keys, declared once: the key's spec (type, units, range,
