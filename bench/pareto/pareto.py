@@ -6,8 +6,8 @@
 
 Two phases, because accuracy and cost need different conditions:
 
-1. accuracy: every setting (dt_fraction, neighbour skin, sleeping, mixed
-   precision, threads) is run with the ledger on over SEEDS seeds x T t0 on
+1. accuracy: every setting (dt_fraction, neighbour skin, sleeping,
+   threads; mixed precision was measured here and removed, docs/PERFORMANCE.md) is run with the ledger on over SEEDS seeds x T t0 on
    the phi = 0.80 scene (J runs at a time: the results do not depend on the
    load).  It records the steady intruder speed V (after the transient), the
    energy residual per unit work and the fraction asleep; and, per dt, the
@@ -55,7 +55,6 @@ SETTINGS = [
     dict(name="dt=t_c/10", dt=0.1),
     dict(name="t_c/50, skin 0.1", dt=0.02, skin=0.1),
     dict(name="t_c/50, skin 1.0", dt=0.02, skin=1.0),
-    dict(name="t_c/50, mixed precision", dt=0.02, mixed=True),
     dict(name="t_c/50, sleep", dt=0.02, sleep=True),
     dict(name="t_c/25, sleep", dt=0.04, sleep=True),
     dict(name="t_c/50, 2 threads", dt=0.02, threads=2),
@@ -66,8 +65,6 @@ def option_args(s):
     a = ["--dt-fraction", str(s["dt"]), "--skin", str(s.get("skin", 0.3)), "--threads", str(s.get("threads", 1))]
     if s.get("sleep"):
         a.append("--sleep")
-    if s.get("mixed"):
-        a.append("--mixed")
     return a
 
 
