@@ -35,7 +35,7 @@ catkin_package(
 #   core/  the DEM engine: plain C++17, no ROS, no files      -> granular_drag_core
 #   io/    scene files, checkpoints, summaries: no ROS         -> granular_drag_io
 #   ros/   messages, bags, the node                            -> granular_drag_ros
-# tests/layering.cmake fails the build's tests if a core file includes io/ or
+# cmake/layering.cmake (ctest layering) fails if a core file includes io/ or
 # ros/ headers, or an io file includes ros/ headers.
 function(gd_flags tgt)
   target_compile_options(${tgt} PRIVATE ${GD_WARNINGS})
@@ -52,7 +52,9 @@ endfunction()
 file(GLOB GD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/*.cpp)
 add_library(granular_drag_core STATIC ${GD_CORE_SOURCES})
 target_include_directories(granular_drag_core PUBLIC include)
-# compute.threads: the step on several cores
+# compute.threads: the step on several cores; the rig controller's sim thread
+find_package(Threads REQUIRED)
+target_link_libraries(granular_drag_core PUBLIC Threads::Threads)
 find_package(OpenMP)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(granular_drag_core PUBLIC OpenMP::OpenMP_CXX)

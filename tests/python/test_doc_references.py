@@ -10,8 +10,6 @@ CITE = re.compile(r"\bdocs/[A-Za-z0-9_./-]*[A-Za-z0-9_]")
 # Cited by files this branch does not own, and written (or the citation fixed)
 # by the branch that owns them; empty once issue 10 is merged.
 PENDING = {
-    "docs/ARCHITECTURE.md": "issue 10 'Done when'; cited by CMakeLists.txt, cmake/layering.cmake, tests/layering.sh",
-    "docs/NODE.md": "cited by src/ros/node/main.cpp (node branch)",
 }
 
 
