@@ -131,7 +131,7 @@ void DragNode::advertise() {
   pub_scene_ = nh_.advertise<std_msgs::String>(topics::kScene, 1, /*latch=*/true);
   pub_particles_ = nh_.advertise<visualization_msgs::MarkerArray>("particles", 1);
   pub_stress_markers_ = nh_.advertise<visualization_msgs::Marker>("stress_markers", 1);
-  if (use_sim_time_) pub_clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  if (use_sim_time_) pub_clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 1000);  // 5 s at 200 Hz: a slow subscriber on a loaded machine loses no tick
   tf_ = std::make_unique<tf2_ros::TransformBroadcaster>();
   pub_scene_.publish(toSceneMsg(scene_yaml_));
 
