@@ -59,10 +59,17 @@ bool RigController::command(DriveMode mode, double value) {
     return false;
   }
   ++accepted_;
-  std::lock_guard<std::mutex> lk(cmd_mu_);
-  cmd_pending_ = true;  // the latest command wins
-  cmd_mode_ = mode;
-  cmd_value_ = value;
+  {
+    std::lock_guard<std::mutex> lk(cmd_mu_);
+    cmd_pending_ = true;  // the latest command wins
+    cmd_mode_ = mode;
+    cmd_value_ = value;
+    ++cmd_seq_;
+  }
+  if (p_.sync_mode) {
+    std::lock_guard<std::mutex> lk(req_mu_);  // a sync wait sees it (no lost wake-up)
+    req_cv_.notify_all();
+  }
   return true;
 }
 
@@ -87,6 +94,7 @@ RigReply RigController::onSim(std::function<RigReply()> fn) {
 
 RigReply RigController::pause() {
   return onSim([this] {
+    cancelAdvance("pause");
     paused_ = true;
     out_.clock(engine_->time());
     updateStats(wallNow(), true);
@@ -96,7 +104,9 @@ RigReply RigController::pause() {
 
 RigReply RigController::resume() {
   return onSim([this] {
+    cancelAdvance("resume");
     paused_ = false;
+    sync_deadline_ = wallNow() + p_.sync_timeout;
     pace_wall0_ = wallNow();
     pace_sim0_ = engine_->time();
     updateStats(wallNow(), true);
@@ -105,19 +115,101 @@ RigReply RigController::resume() {
 }
 
 RigReply RigController::step(int k) {
-  if (k < 1) return {false, "~step_count = " + std::to_string(k) + " is out of range: valid >= 1"};
-  return onSim([this, k] {
-    if (!paused_) return RigReply{false, "not paused: call pause first\n" + info()};
-    applyCommands();
-    runSteps(static_cast<uint64_t>(k), false);
-    out_.clock(engine_->time());
-    updateStats(wallNow(), true);
-    return RigReply{true, info()};
+  if (k < 1) return {false, "step count " + std::to_string(k) + " is out of range: valid >= 1"};
+  const RigAdvanceResult r = advance(static_cast<uint64_t>(k), RigCommand{});
+  if (!r.ok) return {false, r.message};
+  return onSim([this, r] {
+    updateStats(wallNow(), true);  // stats() shows the steps at once
+    return RigReply{true, r.message};
   });
+}
+
+std::string RigController::checkAdvance(uint64_t k, const RigCommand& cmd) const {
+  char buf[200];
+  if (k < 1) return "steps = 0 is out of range: valid 1 .. max_step_count";
+  if (p_.max_advance_steps > 0 && k > p_.max_advance_steps) {
+    std::snprintf(buf, sizeof buf, "steps = %llu is above the bound of one call: valid 1 .. %llu (~max_step_count)",
+                  static_cast<unsigned long long>(k), static_cast<unsigned long long>(p_.max_advance_steps));
+    return buf;
+  }
+  if (cmd.set && cmd.mode != DriveMode::Held) {
+    const bool vel = cmd.mode == DriveMode::Velocity;
+    const double limit = vel ? p_.max_drag_velocity : p_.max_drag_force;
+    if (!std::isfinite(cmd.value) || std::fabs(cmd.value) > limit) {
+      std::snprintf(buf, sizeof buf, "%s command %g rejected: valid finite values in [-%g, %g] %s",
+                    vel ? "velocity" : "force", cmd.value, limit, limit, vel ? "d/t0" : "kn d");
+      return buf;
+    }
+  }
+  return "";
+}
+
+std::future<RigAdvanceResult> RigController::advanceAsync(uint64_t k, const RigCommand& cmd,
+                                                          std::shared_ptr<RigAdvanceHandle> handle) {
+  auto prom = std::make_shared<std::promise<RigAdvanceResult>>();
+  auto fut = prom->get_future();
+  const std::string bad = checkAdvance(k, cmd);
+  if (!bad.empty()) {
+    if (cmd.set) ++rejected_;
+    RigAdvanceResult r;
+    r.message = bad;
+    prom->set_value(r);
+    return fut;
+  }
+  if (!handle) handle = std::make_shared<RigAdvanceHandle>();
+  {
+    std::lock_guard<std::mutex> lk(req_mu_);
+    requests_.push_back([this, k, cmd, handle, prom] {
+      auto refuse = [&](const std::string& why) {
+        RigAdvanceResult r = snapshot();
+        r.message = why + "\n" + info();
+        prom->set_value(r);
+      };
+      if (adv_) return refuse("another advance is running (cancel it, or pause)");
+      if (!health_error_.empty())
+        return refuse("the health guard stopped the rig (" + health_error_ + "): call reset to start afresh");
+      if (!paused_) return refuse("not paused: call pause first");
+      Engine& e = *engine_;
+      applyCommands();  // what came by topic first: the advance's own command wins
+      if (cmd.set) {
+        e.command(cmd.mode, cmd.mode == DriveMode::Held ? 0.0 : cmd.value);
+        ++advance_commands_;
+        last_cmd_time_ = e.time();
+        if (watchdog_tripped_) out_.log(RigLog::Info, "command received: watchdog re-armed");
+        watchdog_tripped_ = false;
+      }
+      adv_ = std::make_unique<Active>();
+      adv_->total = k;
+      adv_->step0 = e.stepCount();
+      adv_->handle = handle;
+      adv_->reply = prom;
+      advancing_ = true;
+      hold_pending_ = true;
+    });
+  }
+  req_cv_.notify_all();
+  return fut;
+}
+
+RigAdvanceResult RigController::wait(std::future<RigAdvanceResult>& fut) {
+  while (fut.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
+    if (stop_) {
+      RigAdvanceResult r;
+      r.message = "rig shutting down";
+      return r;
+    }
+  }
+  return fut.get();
+}
+
+RigAdvanceResult RigController::advance(uint64_t k, const RigCommand& cmd, std::shared_ptr<RigAdvanceHandle> handle) {
+  auto fut = advanceAsync(k, cmd, std::move(handle));
+  return wait(fut);
 }
 
 RigReply RigController::reset(uint64_t seed) {
   return onSim([this, seed] {
+    cancelAdvance("reset");
     const double t_before = engine_->time();
     try {
       engine_->reset(seed);
@@ -134,6 +226,8 @@ RigReply RigController::reset(uint64_t seed) {
     last_cmd_time_ = engine_->time();
     pace_wall0_ = wallNow();
     pace_sim0_ = engine_->time();
+    sync_in_period_ = false;
+    sync_deadline_ = wallNow() + p_.sync_timeout;
     out_.clock(engine_->time());
     updateStats(wallNow(), true);
     char buf[160];
@@ -157,6 +251,11 @@ RigStats RigController::stats() const {
   }
   s.commands_accepted = accepted_;
   s.commands_rejected = rejected_;
+  s.advance_commands = advance_commands_;
+  s.advances = advances_;
+  s.advancing = advancing_;
+  s.sync_periods = sync_periods_;
+  s.sync_timeouts = sync_timeouts_;
   return s;
 }
 
@@ -173,6 +272,7 @@ void RigController::simLoop() {
   out_.flush(wallNow(), true);
   pace_wall0_ = wallNow();
   pace_sim0_ = engine_->time();
+  sync_deadline_ = wallNow() + p_.sync_timeout;
   while (!stop_) {
     {
       std::unique_lock<std::mutex> lk(req_mu_);
@@ -184,6 +284,11 @@ void RigController::simLoop() {
         out_.flush(wallNow(), true);  // what the request published (e.g. the clock after a reset)
         lk.lock();
       }
+      if (adv_) {  // a chunk of the advance, then the requests again
+        lk.unlock();
+        advanceChunk();
+        continue;
+      }
       if (paused_) {
         req_cv_.wait_for(lk, std::chrono::milliseconds(100), [this] { return stop_ || !requests_.empty(); });
         lk.unlock();
@@ -192,15 +297,116 @@ void RigController::simLoop() {
         continue;
       }
     }
-    applyCommands();
-    runSteps(kStretch, true);
+    if (p_.sync_mode && !sync_in_period_) {
+      if (!syncWait()) continue;  // requests first, or still waiting
+      applyCommands();            // this period's command, at its first step boundary
+      hold_pending_ = true;       // later ones are for the next period
+      sync_in_period_ = true;
+    } else if (!p_.sync_mode) {
+      applyCommands();
+    }
+    if (runSteps(kStretch, true, p_.sync_mode) && p_.sync_mode) {
+      sync_in_period_ = false;  // the period's sample is out: wait for the reply
+      hold_pending_ = false;
+      ++sync_periods_;
+      sync_deadline_ = wallNow() + p_.sync_timeout;
+    }
   }
+  if (adv_) finishAdvance(false, true, "rig shutting down");
+}
+
+// Sync mode, between two periods: waits (serving requests) until a command
+// came after the last period's end, or the timeout.
+bool RigController::syncWait() {
+  {
+    std::unique_lock<std::mutex> lk(req_mu_);
+    const auto ready = [this] { return stop_ || !requests_.empty() || cmd_seq_ != sync_seen_seq_; };
+    const double left = sync_deadline_ - wallNow();
+    if (!ready() && left > 0)
+      req_cv_.wait_for(lk, std::chrono::duration<double>(std::min(left, 0.1)), ready);
+    if (stop_ || !requests_.empty()) return false;
+  }
+  if (cmd_seq_ != sync_seen_seq_) {
+    sync_seen_seq_ = cmd_seq_;
+    return true;
+  }
+  const double now = wallNow();
+  if (now < sync_deadline_) {
+    updateStats(now);
+    return false;
+  }
+  ++sync_timeouts_;
+  if (now - sync_last_log_ > 5.0) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "sync mode: no command within ~sync_timeout = %g s at sim time %.6g: advancing one period with the "
+                  "last command (%llu timeouts so far)",
+                  p_.sync_timeout, engine_->time(), static_cast<unsigned long long>(sync_timeouts_));
+    out_.log(RigLog::Warn, buf);
+    sync_last_log_ = now;
+  }
+  return true;
+}
+
+// The engine's state for an advance's reply or progress.
+RigAdvanceResult RigController::snapshot() const {
+  const Engine& e = *engine_;
+  RigAdvanceResult r;
+  r.sim_time = e.time();
+  r.step = e.stepCount();
+  r.intruder = e.intruder();
+  r.mode = toString(e.driveMode());
+  r.command = e.driveMode() == DriveMode::Velocity ? e.driveVelocity() : e.dragForce();
+  if (adv_) r.steps_done = e.stepCount() - adv_->step0;
+  return r;
+}
+
+// At most kStretch steps of the running advance; its end, a cancel or a health stop answers it.
+void RigController::advanceChunk() {
+  Active& a = *adv_;
+  if (a.handle->cancelRequested()) return cancelAdvance("its caller");
+  const uint64_t done = engine_->stepCount() - a.step0;
+  runSteps(std::min<uint64_t>(kStretch, a.total - done), false);
+  if (!health_error_.empty()) return finishAdvance(false, false, "the health guard stopped the rig (" + health_error_ + ")");
+  if (stop_) return finishAdvance(false, true, "rig shutting down");
+  if (engine_->stepCount() - a.step0 >= a.total) {
+    out_.clock(engine_->time());
+    return finishAdvance(true, false, "");
+  }
+  const RigAdvanceResult p = snapshot();
+  std::lock_guard<std::mutex> lk(a.handle->mu_);
+  a.handle->progress_ = p;
+}
+
+void RigController::finishAdvance(bool ok, bool cancelled, const std::string& why) {
+  RigAdvanceResult r = snapshot();
+  r.ok = ok;
+  r.cancelled = cancelled;
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "%llu of %llu steps", static_cast<unsigned long long>(r.steps_done),
+                static_cast<unsigned long long>(adv_->total));
+  r.message = (why.empty() ? std::string("done: ") : why + " after ") + buf + "\n" + info();
+  {
+    std::lock_guard<std::mutex> lk(adv_->handle->mu_);
+    adv_->handle->progress_ = r;
+  }
+  auto reply = adv_->reply;
+  adv_.reset();
+  hold_pending_ = false;
+  ++advances_;
+  advancing_ = false;
+  updateStats(wallNow(), !ok);  // a cancel or a stop: at once; else on the usual half-second
+  reply->set_value(r);
+}
+
+void RigController::cancelAdvance(const char* by) {
+  if (adv_) finishAdvance(false, true, std::string("cancelled by ") + by);
 }
 
 // The pending command, then the watchdog.
 void RigController::applyCommands() {
   Engine& e = *engine_;
-  {
+  if (!hold_pending_) {
     std::lock_guard<std::mutex> lk(cmd_mu_);
     if (cmd_pending_) {
       cmd_pending_ = false;
@@ -220,9 +426,12 @@ void RigController::applyCommands() {
   }
 }
 
-// n steps over the scheduler's stops; paced: hold the real-time factor.
-void RigController::runSteps(uint64_t n, bool paced) {
+// n steps over the scheduler's stops; paced: hold the real-time factor;
+// until_intruder: stop after the stop that hands out an intruder sample
+// (returns true then).
+bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
   Engine& e = *engine_;
+  bool sample = false;
   while (n > 0 && !stop_) {
     // a display draws a few tens of frames a second: snapshots closer than
     // 1/marker_max_wall_rate of wall time are skipped (as fast as possible,
@@ -243,10 +452,13 @@ void RigController::runSteps(uint64_t n, bool paced) {
       health_error_ = err.what();
       updateStats(wallNow(), true);
       out_.flush(wallNow(), true);
-      return;
+      return false;
     }
     n -= ev.steps;
-    if (ev.intruder) out_.intruder(scheduler_.intruderSample());
+    if (ev.intruder) {
+      out_.intruder(scheduler_.intruderSample());
+      sample = true;
+    }
     if (ev.stress) out_.stress(scheduler_.stressWindow());
     const double now = wallNow();  // one reading for the tick, the stats and the pacing
     if (ev.clock) clockTick(now);
@@ -259,6 +471,7 @@ void RigController::runSteps(uint64_t n, bool paced) {
     }
     applyCommands();  // the watchdog
     updateStats(now);
+    if (until_intruder && sample) n = 0;  // the sync period ends on its sample
     if (paced && p_.real_time_factor > 0) {
       const double target = pace_wall0_ + (e.time() - pace_sim0_) / p_.real_time_factor;
       if (target > now) {
@@ -273,6 +486,7 @@ void RigController::runSteps(uint64_t n, bool paced) {
     out_.flush(now, false);
   }
   out_.flush(wallNow(), true);
+  return sample;
 }
 
 // The timed clock tick.  As fast as possible (real_time_factor 0) the

@@ -262,12 +262,18 @@ TEST(Rig, HealthStopPausesTheRigUntilReset) {
   Recorder out;
   RigController rig(std::move(e), everyStep(dt), paused(), out);
   rig.start();
-  ASSERT_TRUE(rig.step(50).ok);
+  const RigReply r = rig.step(50);  // stopped on the way: not a success
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("health guard"), std::string::npos) << r.message;
   RigStats st = rig.stats();
   EXPECT_FALSE(st.health_error.empty());
   EXPECT_LT(st.step, 50u);  // stopped on the failing step
   EXPECT_TRUE(st.paused);
   EXPECT_TRUE(out.logged(RigLog::Error, "the rig is paused"));
+  const RigReply again = rig.step(1);  // refused, saying why
+  EXPECT_FALSE(again.ok);
+  EXPECT_NE(again.message.find("health guard stopped the rig"), std::string::npos) << again.message;
+  EXPECT_EQ(rig.stats().step, st.step);
   ASSERT_TRUE(rig.reset(2).ok);
   EXPECT_TRUE(rig.stats().health_error.empty());
 }

@@ -10,6 +10,17 @@
 //              possible); a rig that cannot keep up does not burst to catch up.
 //   requests   pause / resume / step k / reset / call(fn) run on the sim
 //              thread between two steps; the caller waits for the reply.
+//   advances   advance(k, command) (lockstep, rig_advance below): the command
+//              is applied on the sim thread at the step boundary before the
+//              first of the k steps; the k steps run in chunks of at most 32
+//              steps with requests served between chunks, so pause / resume /
+//              reset (which cancel it), call() and stats() never wait for a
+//              long advance.  Topic commands that arrive meanwhile wait for
+//              the next boundary.
+//   sync mode  (settings.sync_mode) running, the rig advances one control
+//              period (up to the next intruder sample) only after a command
+//              arrived since the last period ended, or sync_timeout wall
+//              seconds later (logged, counted).
 //   loop       stretches of at most 32 steps, each a Scheduler::advance()
 //              with what is wanted now; what falls due goes to a RigOutput.
 // Health: a HealthError from the engine pauses the rig and is reported in
@@ -21,6 +32,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -42,6 +54,47 @@ struct RigSettings {
   double marker_max_wall_rate = 30.0;   // at most this many marker snapshots per wall second [Hz]
   bool marker_contacts = false;         // marker snapshots need the step's contacts (pressure colours)
   bool start_paused = false;
+  uint64_t max_advance_steps = 0;       // bound on one advance()'s steps; 0: none
+  bool sync_mode = false;               // running: one period per command (see above)
+  double sync_timeout = 1.0;            // wall s a sync period waits for its command
+};
+
+// A drive command carried by an advance (lockstep): applied at the step
+// boundary before its first step.  set false: keep the current drive.
+struct RigCommand {
+  bool set = false;
+  DriveMode mode = DriveMode::Force;
+  double value = 0;  // force [kn d] or velocity [d/t0]; ignored for Held
+};
+
+// What an advance reports at its end (and, as far as it got, on the way).
+struct RigAdvanceResult {
+  bool ok = false;
+  bool cancelled = false;   // by its caller, pause, resume or reset
+  std::string message;
+  uint64_t steps_done = 0;
+  double sim_time = 0;      // [t0]
+  uint64_t step = 0;        // the engine's step count
+  IntruderState intruder{};
+  std::string mode = "force";  // the drive at the end
+  double command = 0;          // its value (force [kn d] or velocity [d/t0])
+};
+
+// The caller's side of a running advance: cancel it; read its progress.
+class RigAdvanceHandle {
+ public:
+  void cancel() { cancel_ = true; }
+  bool cancelRequested() const { return cancel_; }
+  RigAdvanceResult progress() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    return progress_;
+  }
+
+ private:
+  friend class RigController;
+  std::atomic<bool> cancel_{false};
+  mutable std::mutex mu_;
+  RigAdvanceResult progress_;  // steps_done, sim_time, step, intruder so far
 };
 
 enum class RigLog { Info, Warn, Error };
@@ -78,6 +131,10 @@ struct RigStats {
   uint64_t stress_snapshots = 0, stress_messages = 0, marker_snapshots = 0, pressure_records = 0;
   uint64_t resets = 0;
   uint64_t commands_accepted = 0, commands_rejected = 0;
+  uint64_t advance_commands = 0;  // commands applied by advances (one per advance that carries one)
+  uint64_t advances = 0;          // advances finished (done, cancelled or stopped)
+  bool advancing = false;         // an advance is running
+  uint64_t sync_periods = 0, sync_timeouts = 0;
   std::string health_error;  // set when the health guard stopped the engine; cleared by reset
 };
 
@@ -104,7 +161,20 @@ class RigController {
   void markerDelivered() { marker_busy_ = false; }
   RigReply pause();
   RigReply resume();
-  RigReply step(int k);           // only while paused: exactly k steps
+  RigReply step(int k);           // only while paused: exactly k steps (advance(k) without a command)
+  // Only while paused and not stopped by the health guard: applies cmd at the
+  // next step boundary, then runs exactly k steps (1 <= k <= max_advance_steps)
+  // and returns the state at the end.  One at a time (another one running:
+  // refused).  Cancelled by handle->cancel(), pause, resume or reset (then
+  // ok false, cancelled true, and the state where it stopped).
+  RigAdvanceResult advance(uint64_t k, const RigCommand& cmd, std::shared_ptr<RigAdvanceHandle> handle = nullptr);
+  // The same without waiting: the reply comes through the future.
+  std::future<RigAdvanceResult> advanceAsync(uint64_t k, const RigCommand& cmd,
+                                             std::shared_ptr<RigAdvanceHandle> handle = nullptr);
+  // Waits for an advanceAsync() reply; "rig shutting down" if the rig stops first.
+  RigAdvanceResult wait(std::future<RigAdvanceResult>& f);
+  // Checks k and cmd as advance() does: "" or what is wrong.
+  std::string checkAdvance(uint64_t k, const RigCommand& cmd) const;
   RigReply reset(uint64_t seed);  // a new packing; time keeps running
   // Runs fn on the sim thread between two steps (e.g. saving a checkpoint).
   RigReply call(std::function<RigReply(const Engine&)> fn);
@@ -117,7 +187,12 @@ class RigController {
   RigReply onSim(std::function<RigReply()> fn);
   void simLoop();
   void applyCommands();
-  void runSteps(uint64_t n, bool paced);
+  bool runSteps(uint64_t n, bool paced, bool until_intruder = false);  // true: ended on an intruder sample
+  void advanceChunk();
+  void finishAdvance(bool ok, bool cancelled, const std::string& why);
+  void cancelAdvance(const char* by);
+  RigAdvanceResult snapshot() const;
+  bool syncWait();  // sync mode: true when the next period may start
   void clockTick(double wall_now);
   void updateStats(double wall_now, bool force = false);
   std::string info() const;
@@ -133,6 +208,7 @@ class RigController {
   DriveMode cmd_mode_ = DriveMode::Force;
   double cmd_value_ = 0;
   std::atomic<uint64_t> accepted_{0}, rejected_{0};
+  std::atomic<uint64_t> cmd_seq_{0};  // accepted topic commands (sync mode waits for a new one)
 
   std::atomic<bool> want_stress_{false}, want_markers_{false}, marker_busy_{false};
 
@@ -152,6 +228,23 @@ class RigController {
   uint64_t stats_steps_ = 0;
   uint64_t marker_snapshots_ = 0, pressure_records_ = 0, resets_ = 0;
   std::string health_error_;
+  // the running advance (sim thread only)
+  struct Active {
+    uint64_t total = 0;
+    uint64_t step0 = 0;  // the engine's step count at its start
+    std::shared_ptr<RigAdvanceHandle> handle;
+    std::shared_ptr<std::promise<RigAdvanceResult>> reply;
+  };
+  std::unique_ptr<Active> adv_;
+  bool hold_pending_ = false;  // topic commands wait for the next boundary (advance, sync period)
+  // counters stats() reads as they are (no wait for the next stats copy)
+  std::atomic<uint64_t> advance_commands_{0}, advances_{0};
+  std::atomic<bool> advancing_{false};
+  // sync mode (sim thread only)
+  bool sync_in_period_ = false;
+  uint64_t sync_seen_seq_ = 0;
+  double sync_deadline_ = 0, sync_last_log_ = -1e300;
+  std::atomic<uint64_t> sync_periods_{0}, sync_timeouts_{0};
 
   mutable std::mutex stats_mu_;
   RigStats stats_;
