@@ -19,17 +19,21 @@ endif()
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs diagnostic_msgs
-  diagnostic_updater rosgraph_msgs tf2_ros message_generation)
+  diagnostic_updater rosgraph_msgs tf2_ros message_generation actionlib actionlib_msgs)
 find_package(yaml-cpp REQUIRED)
 
-add_message_files(DIRECTORY msg FILES StressGrid.msg SurfaceStress.msg)
-generate_messages(DEPENDENCIES std_msgs)
+# the Python package python/granular_drag (RigClient, controllers: issue 11)
+catkin_python_setup()
+add_message_files(DIRECTORY msg FILES StressGrid.msg SurfaceStress.msg DriveCommand.msg RigState.msg)
+add_service_files(DIRECTORY srv FILES Step.srv Reset.srv SaveCheckpoint.srv)
+add_action_files(DIRECTORY action FILES Advance.action)
+generate_messages(DEPENDENCIES std_msgs actionlib_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES granular_drag_core granular_drag_io
   CATKIN_DEPENDS message_runtime roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs
-                 diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros)
+                 diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros actionlib actionlib_msgs)
 
 # Three layers, one-way (docs/ARCHITECTURE.md):
 #   core/  the DEM engine: plain C++17, no ROS, no files      -> granular_drag_core

@@ -44,6 +44,11 @@
   <arg name="stress_marker_component" default="pressure"/>
   <arg name="command_timeout" default="0.0"/>
   <arg name="start_paused" default="false"/>
+  <!-- lockstep and sync mode (README, "Lockstep control") -->
+  <arg name="max_step_count" default="10000000"/>
+  <arg name="sync_mode" default="false"/>
+  <arg name="sync_period" default="0.0"/>
+  <arg name="sync_timeout" default="1.0"/>
   <!-- checkpoints: file the save_checkpoint service writes; a checkpoint to start from (empty: a new packing) -->
   <arg name="checkpoint_path" default="granular_drag.ckpt"/>
   <arg name="resume_from" default=""/>
@@ -70,6 +75,10 @@
     <param name="stress_marker_component" type="str" value="$(arg stress_marker_component)"/>
     <param name="command_timeout" type="double" value="$(arg command_timeout)"/>
     <param name="start_paused" type="bool" value="$(arg start_paused)"/>
+    <param name="max_step_count" type="int" value="$(arg max_step_count)"/>
+    <param name="sync_mode" type="bool" value="$(arg sync_mode)"/>
+    <param name="sync_period" type="double" value="$(arg sync_period)"/>
+    <param name="sync_timeout" type="double" value="$(arg sync_timeout)"/>
     <param name="checkpoint_path" type="str" value="$(arg checkpoint_path)"/>
     <param if="$(eval arg('resume_from') != '')" name="resume_from" type="str" value="$(arg resume_from)"/>
   </node>

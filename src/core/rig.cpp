@@ -396,6 +396,7 @@ void RigController::finishAdvance(bool ok, bool cancelled, const std::string& wh
   ++advances_;
   advancing_ = false;
   updateStats(wallNow(), !ok);  // a cancel or a stop: at once; else on the usual half-second
+  out_.flush(wallNow(), true);  // the end's clock goes out before the reply
   reply->set_value(r);
 }
 

@@ -101,13 +101,24 @@ std::vector<NodeParam> makeTable() {
                   "`/diagnostics` period"));
   t.push_back(integer("publish_queue", &NodeParams::publish_queue, "messages", ">= 10", 10,
                       "publish jobs buffered before the oldest is dropped (counted)"));
-  t.push_back(integer("step_count", &NodeParams::step_count, "steps", ">= 1", 1,
-                      "K for the `step` service, read at each call", true));
-  t.push_back(integer("reset_seed", &NodeParams::reset_seed, "-", ">= 0", 0,
-                      "seed for the `reset` service, read at each call", true));
-  t.back().shown_default = "unset";
-  t.push_back(text("checkpoint_path", &NodeParams::checkpoint_path, "", {}, "file the `save_checkpoint` service writes",
-                   "granular_drag.ckpt (relative to the node's cwd, `$ROS_HOME` under roslaunch)", true));
+  t.push_back(integer("max_step_count", &NodeParams::max_step_count, "steps", ">= 1", 1,
+                      "bound on K of one `step` call or `advance` goal; a larger one is refused naming the bound"));
+  {
+    NodeParam k = base("sync_mode", T::Bool, "-", "",
+                       "synchronous mode for topic controllers: while running, the rig advances one control period "
+                       "(up to its next intruder sample) only after a command arrived since the last period ended, "
+                       "or after `~sync_timeout` (logged, counted)");
+    k.b = &NodeParams::sync_mode;
+    t.push_back(k);
+  }
+  t.push_back(num("sync_period", &NodeParams::sync_period, "t0", "0 or (0, 1e6]", 0, false, 1e6, false, true,
+                  "sync mode's control period: the intruder topics go out once per period; 0: 1/`output.velocity_rate`"));
+  t.back().shown_default = "0 (1/`output.velocity_rate`)";
+  t.push_back(num("sync_timeout", &NodeParams::sync_timeout, "wall s", "(0, 1e6]", 0, true, 1e6, false, false,
+                  "sync mode: a period starts without a command after this long (a WARN at most every 5 s)"));
+  t.push_back(text("checkpoint_path", &NodeParams::checkpoint_path, "", {},
+                   "file `save_checkpoint` writes when its request's `path` is empty",
+                   "granular_drag.ckpt (relative to the node's cwd, `$ROS_HOME` under roslaunch)"));
   t.push_back(text("resume_from", &NodeParams::resume_from, "a checkpoint file", {},
                    "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
                    "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it",

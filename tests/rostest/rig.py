@@ -16,6 +16,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from granular_drag.srv import Reset, SaveCheckpoint, Step
+
 
 HANG_S = 180.0  # wall seconds before a wait is declared hung (not a speed requirement)
 
@@ -101,9 +103,16 @@ class Rig:
 
         return wait_until(get, timeout, "a /diagnostics message from the rig")
 
-    def call(self, name, timeout=HANG_S):
+    def call(self, name, timeout=HANG_S, **request):
+        """(success, {key: value} from the message's `key: value` lines, message) of
+        a Trigger service (pause, resume), or of the typed reset / step /
+        save_checkpoint with `request` as their fields (Reset's seed 0: the
+        current seed; step's steps 1 without a command unless given)."""
+        cls = {"reset": Reset, "step": Step, "save_checkpoint": SaveCheckpoint}.get(name.split("/")[-1], Trigger)
+        if cls is Step:
+            request.setdefault("steps", 1)
         rospy.wait_for_service(name, timeout=timeout)
-        res = rospy.ServiceProxy(name, Trigger)()
+        res = rospy.ServiceProxy(name, cls)(**request)
         info = {}
         for line in res.message.splitlines():
             if ":" in line:

@@ -54,7 +54,10 @@ class HealthTest(unittest.TestCase):
         self.assertAlmostEqual(t1, float(info["sim_time"]), places=6)
         time.sleep(2.0)
         self.assertEqual(self.rig.sim_time(), t1)
-        ok, _, _ = self.rig.call("step")  # refused quietly or done: the node must answer
+        ok, _, msg = self.rig.call("step", steps=10)  # refused, saying why
+        self.assertFalse(ok)
+        self.assertIn("health guard stopped the rig", msg)
+        self.assertEqual(self.rig.sim_time(), t1)
         self.assertEqual(self.rig.diagnostics()["_level"], 2)
         for m in self.vel.snapshot():
             self.assertTrue(math.isfinite(m.twist.linear.x) and math.isfinite(m.twist.linear.y))

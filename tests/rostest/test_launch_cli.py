@@ -128,7 +128,7 @@ class LaunchCliTest(unittest.TestCase):
         try:
             self.assertTrue(wait_service(port, "/save_checkpoint"), "no save_checkpoint service")
             self.assertTrue(wait_sim_time(port, 11), "sim time did not reach 11 t0")
-            r = ros_cmd(port, "rosservice", "call", "/save_checkpoint")
+            r = ros_cmd(port, "rosservice", "call", "/save_checkpoint", "{}")
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("success: True", r.stdout)
             saved = float(r.stdout.split("at sim time ")[1].split()[0])

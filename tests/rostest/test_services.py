@@ -41,8 +41,7 @@ class ServicesTest(unittest.TestCase):
         n_vel = len(self.vel.snapshot())
 
         for k in (1, 25, 300):
-            rospy.set_param("/granular_drag/step_count", k)
-            ok, s, msg = self.rig.call("step")
+            ok, s, msg = self.rig.call("step", steps=k)
             self.assertTrue(ok, msg)
             t2, n2 = float(s["sim_time"]), int(s["step"])
             self.assertEqual(n2 - n1, k)
@@ -70,8 +69,7 @@ class ServicesTest(unittest.TestCase):
         self.rig.wait_sim_advance(2.0)
         d0 = self.rig.diagnostics()
         t_before = self.rig.sim_time()
-        rospy.set_param("/granular_drag/reset_seed", 7)
-        ok, r, msg = self.rig.call("reset")
+        ok, r, msg = self.rig.call("reset", seed=7)
         self.assertTrue(ok, msg)
         self.assertEqual(int(r["seed"]), 7)
         self.assertGreaterEqual(float(r["sim_time"]), t_before)

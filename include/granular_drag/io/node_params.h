@@ -25,9 +25,11 @@ struct NodeParams {
   bool start_paused = false;
   double diagnostic_period = 1.0;       // wall seconds between /diagnostics
   int publish_queue = 2000;             // jobs buffered for the publish thread before the oldest is dropped
-  int step_count = 1;                   // K of the step service (read at each call)
-  int reset_seed = -1;                  // seed of the reset service (read at each call); < 0: the scene's
-  std::string checkpoint_path = "granular_drag.ckpt";  // save_checkpoint writes it (read at each call)
+  int max_step_count = 10000000;        // bound on the steps of one step / advance call
+  bool sync_mode = false;               // running: one control period per command
+  double sync_period = 0.0;             // sync mode's control period [t0]; 0: 1/output.velocity_rate
+  double sync_timeout = 1.0;            // wall s a period waits for its command
+  std::string checkpoint_path = "granular_drag.ckpt";  // save_checkpoint's file when its request names none
   std::string resume_from;              // a checkpoint to start from; empty: a new packing
 };
 

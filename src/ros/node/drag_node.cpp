@@ -116,8 +116,22 @@ bool DragNode::init() {
   rs.marker_max_wall_rate = p_.marker_max_wall_rate;
   rs.marker_contacts = p_.marker_color == "pressure";
   rs.start_paused = p_.start_paused;
+  rs.max_advance_steps = static_cast<uint64_t>(p_.max_step_count);
+  rs.sync_mode = p_.sync_mode;
+  rs.sync_timeout = p_.sync_timeout;
+  OutputRates rates = outputRates(sf_.run);
+  if (p_.sync_mode) {  // a control period ends on each intruder sample
+    if (p_.sync_period > 0) rates.velocity_rate = 1.0 / p_.sync_period;
+    if (rates.velocity_rate <= 0) {
+      ROS_FATAL("invalid parameter ~sync_mode = true: it needs intruder samples (output.velocity_rate > 0 or "
+                "~sync_period > 0)");
+      return false;
+    }
+    ROS_INFO("sync mode: one control period of %.6g t0 per command (timeout %g wall s)", 1.0 / rates.velocity_rate,
+             p_.sync_timeout);
+  }
   queue_ = std::make_unique<PublishQueue>(p_.publish_queue);
-  rig_ = std::make_unique<RigController>(std::move(engine), outputRates(sf_.run), rs, static_cast<RigOutput&>(*this));
+  rig_ = std::make_unique<RigController>(std::move(engine), rates, rs, static_cast<RigOutput&>(*this));
   advertise();
   return true;
 }
@@ -139,9 +153,8 @@ void DragNode::advertise() {
   sub_velocity_ = nh_.subscribe("drag_velocity", 10, &DragNode::onVelocity, this);
   srv_pause_ = nh_.advertiseService("pause", &DragNode::onPause, this);
   srv_resume_ = nh_.advertiseService("resume", &DragNode::onResume, this);
-  srv_reset_ = nh_.advertiseService("reset", &DragNode::onReset, this);
-  srv_step_ = nh_.advertiseService("step", &DragNode::onStep, this);
-  srv_save_ = nh_.advertiseService("save_checkpoint", &DragNode::onSaveCheckpoint, this);
+  services_ = std::make_unique<RigServices>(nh_, *rig_,
+                                            RigServices::Config{sf_.scene.seed, p_.checkpoint_path, scene_yaml_});
 
   updater_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
   updater_->setHardwareID("granular_drag");
@@ -159,6 +172,7 @@ void DragNode::start() {
 
 void DragNode::shutdown() {
   if (rig_) rig_->stop();
+  services_.reset();
   if (queue_) queue_->stop();
 }
 
@@ -240,39 +254,6 @@ bool DragNode::onResume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response
   return reply(rig_->resume(), res);
 }
 
-bool DragNode::onStep(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
-  int k = 1;
-  pnh_.getParam("step_count", k);
-  return reply(rig_->step(k), res);
-}
-
-bool DragNode::onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
-  int seed_param = -1;
-  uint64_t seed = sf_.scene.seed;
-  if (pnh_.getParam("reset_seed", seed_param) && seed_param >= 0) seed = static_cast<uint64_t>(seed_param);
-  return reply(rig_->reset(seed), res);
-}
-
-// Saves the full state between two steps to ~checkpoint_path (read at each
-// call); resume with ~resume_from.
-bool DragNode::onSaveCheckpoint(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
-  std::string path = p_.checkpoint_path;
-  pnh_.getParam("checkpoint_path", path);
-  const std::string yaml = scene_yaml_;
-  return reply(rig_->call([path, yaml](const Engine& e) {
-    try {
-      saveCheckpoint(e, yaml, path);
-    } catch (const std::exception& ex) {
-      return RigReply{false, std::string("checkpoint failed: ") + ex.what()};
-    }
-    char buf[64];
-    std::snprintf(buf, sizeof buf, " at sim time %.9g (step %llu)", e.time(),
-                  static_cast<unsigned long long>(e.stepCount()));
-    return RigReply{true, "saved " + path + buf};
-  }),
-               res);
-}
-
 void DragNode::pollSubscribers(const ros::WallTimerEvent&) {
   const bool heat = pub_stress_markers_.getNumSubscribers() > 0;
   want_stress_markers_ = heat;
@@ -313,6 +294,12 @@ void DragNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& st) {
   st.add("stress messages", s.stress_messages);
   st.add("marker snapshots", s.marker_snapshots);
   st.add("resets", s.resets);
+  st.add("advances", s.advances);
+  st.add("advance running", s.advancing);
+  st.add("advance commands applied", s.advance_commands);
+  st.add("sync mode", p_.sync_mode);
+  st.add("sync periods", s.sync_periods);
+  st.add("sync timeouts", s.sync_timeouts);
   st.add("publish jobs dropped", queue_->dropped());
 }
 

@@ -6,7 +6,9 @@
 //   Visualiser     (visualiser.h)        markers, heat map, colour maps, tf
 //   PublishQueue   (publish_queue.h)     the publish thread
 //   NodeParams     (io/node_params.h)    the parameter table, as data
-//   DragNode       (this file)           parameters, topics, services,
+//   RigServices    (rig_services.h)      step, advance (action), reset,
+//                                         save_checkpoint: typed, lockstep
+//   DragNode       (this file)           parameters, topics, pause/resume,
 //                                         diagnostics; the rig's RigOutput
 // It holds no physics: the scene comes from ~scene/... through the scene key
 // table (setKey + validateSceneFile), the messages from ros_conversions.h.
@@ -31,6 +33,7 @@
 #include "granular_drag/io/node_params.h"
 #include "granular_drag/io/scene_file.h"
 #include "publish_queue.h"
+#include "rig_services.h"
 #include "visualiser.h"
 
 namespace granular_drag {
@@ -64,9 +67,6 @@ class DragNode : private RigOutput {
   void onVelocity(const std_msgs::Float64ConstPtr& m);
   bool onPause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool onResume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
-  bool onReset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
-  bool onStep(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
-  bool onSaveCheckpoint(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   void pollSubscribers(const ros::WallTimerEvent&);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& st);
 
@@ -85,7 +85,8 @@ class DragNode : private RigOutput {
   ros::Publisher pub_vel_, pub_pose_, pub_wrench_, pub_grid_, pub_surface_, pub_scene_;
   ros::Publisher pub_particles_, pub_stress_markers_, pub_clock_;
   ros::Subscriber sub_force_, sub_velocity_;
-  ros::ServiceServer srv_pause_, srv_resume_, srv_reset_, srv_step_, srv_save_;
+  ros::ServiceServer srv_pause_, srv_resume_;
+  std::unique_ptr<RigServices> services_;
   ros::WallTimer poll_timer_, diag_timer_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;

@@ -1,0 +1,146 @@
+"""RigClient: a controls engineer's handle on the rig, through ROS only.
+
+    rospy.init_node("my_controller")
+    rig = RigClient()                       # the rig in this node's namespace
+    rig.pause()
+    s = rig.step(force(0.03), k=6)          # one control period: command, 6 steps, state
+    s.sim_time, s.vx, s.drag                # [t0], [d/t0], [kn d] (drag = -fx)
+    rig.reset(seed=7); rig.save("/tmp/run.ckpt")
+
+Every `step` is one atomic control period on the rig's sim thread (the
+granular_drag/Step service): the command is applied at the step boundary
+before the first of the k steps, and the reply is the state after the last.
+Commands: force(F) [kn d], velocity(v) [d/t0], held(), or None (keep the drive)."""
+import collections
+import math
+
+import actionlib
+import rospy
+from std_srvs.srv import Trigger
+
+from granular_drag.msg import AdvanceAction, AdvanceGoal, DriveCommand
+from granular_drag.srv import Reset, SaveCheckpoint, Step
+
+
+class RigError(RuntimeError):
+    """The rig refused a call (its message says why)."""
+
+
+RigState = collections.namedtuple(
+    "RigState", "sim_time step steps_done x y theta vx vy w fx fy torque mode command drag")
+
+
+def force(f):
+    """Force mode with F_drag = f along +x [kn d]."""
+    return DriveCommand(mode=DriveCommand.FORCE, value=float(f))
+
+
+def velocity(v):
+    """Velocity mode: v_x held at v [d/t0]."""
+    return DriveCommand(mode=DriveCommand.VELOCITY, value=float(v))
+
+
+def held():
+    """The intruder held in place."""
+    return DriveCommand(mode=DriveCommand.HELD, value=0.0)
+
+
+def _state(r):
+    i = r.intruder
+    return RigState(r.sim_time, r.step, r.steps_done, i.x, i.y, i.theta, i.vx, i.vy, i.w,
+                    i.fx, i.fy, i.torque, i.mode, i.command, -i.fx)
+
+
+class RigClient:
+    """The rig's services in namespace `ns` ("" = this node's namespace).
+
+    node: the rig node's name (for its ~dt parameter)."""
+
+    def __init__(self, ns="", node="granular_drag", timeout=60.0):
+        self.ns = (ns.rstrip("/") + "/") if ns else ""
+        for name in ("step", "reset", "save_checkpoint", "pause", "resume"):
+            rospy.wait_for_service(self.ns + name, timeout=timeout)
+        self._step = rospy.ServiceProxy(self.ns + "step", Step, persistent=True)
+        self._reset = rospy.ServiceProxy(self.ns + "reset", Reset)
+        self._save = rospy.ServiceProxy(self.ns + "save_checkpoint", SaveCheckpoint)
+        self._pause = rospy.ServiceProxy(self.ns + "pause", Trigger)
+        self._resume = rospy.ServiceProxy(self.ns + "resume", Trigger)
+        self.dt = rospy.get_param(self.ns + node + "/dt")
+        self.commands_sent = 0   # step calls that carried a command (and succeeded)
+        self.steps_called = 0
+        self._last = None
+        self._action = None
+
+    # ---- lockstep
+    def step(self, command=None, k=1):
+        """One control period: `command` (None: keep the drive) then k steps; the state at the end."""
+        cmd = command if command is not None else DriveCommand(mode=DriveCommand.KEEP)
+        try:
+            r = self._step(steps=int(k), command=cmd)
+        except rospy.ServiceException:  # a persistent connection lost (e.g. the node restarted): once more
+            self._step = rospy.ServiceProxy(self.ns + "step", Step, persistent=True)
+            r = self._step(steps=int(k), command=cmd)
+        if not r.success:
+            raise RigError(r.message)
+        self.steps_called += 1
+        if command is not None and command.mode != DriveCommand.KEEP:
+            self.commands_sent += 1
+        self._last = _state(r)
+        return self._last
+
+    def steps_for(self, t):
+        """Whole steps closest to t of sim time [t0] (>= 1)."""
+        return max(1, int(round(t / self.dt)))
+
+    def advance(self, k, command=None, feedback=None, timeout=None):
+        """A long advance through the `advance` action; feedback(fb) about 10 times a wall second."""
+        if self._action is None:
+            self._action = actionlib.SimpleActionClient(self.ns + "advance", AdvanceAction)
+            if not self._action.wait_for_server(rospy.Duration(60.0)):
+                raise RigError("no advance action server")
+        cmd = command if command is not None else DriveCommand(mode=DriveCommand.KEEP)
+        self._action.send_goal(AdvanceGoal(steps=int(k), command=cmd), feedback_cb=feedback)
+        self._action.wait_for_result(rospy.Duration(timeout) if timeout else rospy.Duration())
+        r = self._action.get_result()
+        if r is None or not r.success:
+            raise RigError(r.message if r else "advance: no result")
+        self._last = _state(r)
+        return self._last
+
+    def state(self):
+        """The state after the last step (one 1-step call without a command if none yet)."""
+        return self._last if self._last is not None else self.step(None, 1)
+
+    # ---- the rest
+    def reset(self, seed=0):
+        """A new packing from `seed` (0: the current seed); returns (seed, sim_time)."""
+        r = self._reset(seed=int(seed))
+        if not r.success:
+            raise RigError(r.message)
+        self._last = None
+        return r.seed, r.sim_time
+
+    def save(self, path=""):
+        """A checkpoint to `path` (empty: the node's ~checkpoint_path); returns the file written."""
+        r = self._save(path=path)
+        if not r.success:
+            raise RigError(r.message)
+        return r.path
+
+    def pause(self):
+        r = self._pause()
+        if not r.success:
+            raise RigError(r.message)
+
+    def resume(self):
+        r = self._resume()
+        if not r.success:
+            raise RigError(r.message)
+
+    def close(self):
+        self._step.close()
+
+
+def mean(xs):
+    xs = list(xs)
+    return sum(xs) / len(xs) if xs else math.nan

@@ -1,0 +1,170 @@
+// The rig's lockstep and typed services (see rig_services.h).
+#include "rig_services.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "granular_drag/io/checkpoint.h"
+
+namespace granular_drag {
+
+namespace {
+
+void fill(const RigAdvanceResult& r, RigState& m) {
+  m.x = r.intruder.x;
+  m.y = r.intruder.y;
+  m.theta = 0.0;  // the engine does not track the angle yet
+  m.vx = r.intruder.vx;
+  m.vy = r.intruder.vy;
+  m.w = r.intruder.w;
+  m.fx = r.intruder.fx;
+  m.fy = r.intruder.fy;
+  m.torque = r.intruder.torque;
+  m.mode = r.mode;
+  m.command = r.command;
+}
+
+}  // namespace
+
+std::string RigServices::toRigCommand(const DriveCommand& m, RigCommand& out) {
+  out = RigCommand{};
+  switch (m.mode) {
+    case DriveCommand::KEEP: return "";
+    case DriveCommand::FORCE: out.mode = DriveMode::Force; break;
+    case DriveCommand::VELOCITY: out.mode = DriveMode::Velocity; break;
+    case DriveCommand::HELD: out.mode = DriveMode::Held; break;
+    default:
+      return "command.mode = " + std::to_string(m.mode) + " is invalid: valid 0 (KEEP), 1 (FORCE), 2 (VELOCITY), 3 (HELD)";
+  }
+  out.set = true;
+  out.value = m.value;
+  return "";
+}
+
+RigServices::RigServices(ros::NodeHandle nh, RigController& rig, Config cfg)
+    : rig_(rig), cfg_(std::move(cfg)), seed_(cfg_.seed), nh_(nh), step_nh_(nh), action_nh_(nh) {
+  step_nh_.setCallbackQueue(&step_queue_);
+  action_nh_.setCallbackQueue(&action_queue_);
+  srv_step_ = step_nh_.advertiseService("step", &RigServices::onStep, this);
+  srv_reset_ = nh_.advertiseService("reset", &RigServices::onReset, this);
+  srv_save_ = nh_.advertiseService("save_checkpoint", &RigServices::onSave, this);
+  action_ = std::make_unique<actionlib::SimpleActionServer<AdvanceAction>>(
+      action_nh_, "advance", [this](const AdvanceGoalConstPtr& g) { onAdvance(g); }, false);
+  action_->start();
+  step_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &step_queue_);
+  action_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &action_queue_);
+  step_spinner_->start();
+  action_spinner_->start();
+}
+
+RigServices::~RigServices() {
+  if (action_) action_->shutdown();
+  if (step_spinner_) step_spinner_->stop();
+  if (action_spinner_) action_spinner_->stop();
+}
+
+bool RigServices::onStep(Step::Request& req, Step::Response& res) {
+  RigCommand cmd;
+  const std::string bad = toRigCommand(req.command, cmd);
+  if (!bad.empty()) {
+    res.success = false;
+    res.message = bad;
+    return true;
+  }
+  const RigAdvanceResult r = rig_.advance(req.steps, cmd);
+  res.success = r.ok;
+  res.message = r.message;
+  res.sim_time = r.sim_time;
+  res.step = r.step;
+  res.steps_done = r.steps_done;
+  fill(r, res.intruder);
+  return true;
+}
+
+void RigServices::onAdvance(const AdvanceGoalConstPtr& goal) {
+  AdvanceResult result;
+  RigCommand cmd;
+  const std::string bad = toRigCommand(goal->command, cmd);
+  if (!bad.empty()) {
+    result.message = bad;
+    action_->setAborted(result, bad);
+    return;
+  }
+  auto handle = std::make_shared<RigAdvanceHandle>();
+  auto fut = rig_.advanceAsync(goal->steps, cmd, handle);
+  // feedback about 10 times a wall second; a cancel reaches the sim thread
+  // within 0.1 s and takes effect at the next chunk (<= 32 steps)
+  uint64_t last_done = ~0ull;
+  while (fut.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+    if (action_->isPreemptRequested() || !ros::ok()) handle->cancel();
+    const RigAdvanceResult p = handle->progress();
+    if (p.steps_done != last_done && p.steps_done > 0) {
+      AdvanceFeedback fb;
+      fb.sim_time = p.sim_time;
+      fb.steps_done = p.steps_done;
+      fb.speed = std::hypot(p.intruder.vx, p.intruder.vy);
+      action_->publishFeedback(fb);
+      last_done = p.steps_done;
+    }
+  }
+  const RigAdvanceResult r = rig_.wait(fut);
+  result.success = r.ok;
+  result.message = r.message;
+  result.cancelled = r.cancelled;
+  result.sim_time = r.sim_time;
+  result.step = r.step;
+  result.steps_done = r.steps_done;
+  fill(r, result.intruder);
+  if (r.ok) {
+    action_->setSucceeded(result, "done");
+  } else if (r.cancelled && action_->isPreemptRequested()) {
+    action_->setPreempted(result, r.message);
+  } else {
+    action_->setAborted(result, r.message);
+  }
+}
+
+bool RigServices::onReset(Reset::Request& req, Reset::Response& res) {
+  uint64_t seed;
+  {
+    std::lock_guard<std::mutex> lk(seed_mu_);
+    seed = req.seed != 0 ? req.seed : seed_;
+  }
+  const RigReply r = rig_.reset(seed);
+  if (r.ok) {
+    std::lock_guard<std::mutex> lk(seed_mu_);
+    seed_ = seed;
+  }
+  res.success = r.ok;
+  res.message = r.message;
+  res.seed = seed;
+  res.sim_time = rig_.stats().sim_time;  // the reset forced a fresh copy
+  return true;
+}
+
+// Saves the full state between two steps; resume with ~resume_from.
+bool RigServices::onSave(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
+  const std::string path = req.path.empty() ? cfg_.checkpoint_path : req.path;
+  const std::string yaml = cfg_.scene_yaml;
+  double t = 0;
+  const RigReply r = rig_.call([path, yaml, &t](const Engine& e) {
+    t = e.time();
+    try {
+      saveCheckpoint(e, yaml, path);
+    } catch (const std::exception& ex) {
+      return RigReply{false, std::string("checkpoint failed: ") + ex.what()};
+    }
+    char buf[64];
+    std::snprintf(buf, sizeof buf, " at sim time %.9g (step %llu)", e.time(),
+                  static_cast<unsigned long long>(e.stepCount()));
+    return RigReply{true, "saved " + path + buf};
+  });
+  res.success = r.ok;
+  res.message = r.message;
+  res.path = path;
+  res.sim_time = t;
+  return true;
+}
+
+}  // namespace granular_drag

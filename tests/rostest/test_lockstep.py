@@ -1,0 +1,207 @@
+#!/usr/bin/python3
+"""Lockstep through ROS: one `step` call is one control period (the command is
+applied once, before the first of exactly K steps, and the reply is the state
+at the end); the bound on K and bad commands are refused by name; a huge step
+or advance is cancelled by pause, reset or a cancel within 0.5 s of wall time
+while /diagnostics keeps publishing; typed reset and save_checkpoint.  Each
+method pauses the rig itself (any order); other wall-clock limits are hang
+guards only."""
+import os
+import sys
+import threading
+import time
+import unittest
+
+import actionlib
+import rospy
+import rostest
+from std_srvs.srv import Trigger
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from rig import HANG_S, Rig, wait_until  # noqa: E402
+
+from granular_drag.msg import AdvanceAction, AdvanceGoal, DriveCommand  # noqa: E402
+from granular_drag.rig_client import RigClient, RigError, force, velocity  # noqa: E402
+from granular_drag.srv import Step  # noqa: E402
+
+HUGE = 1000000000  # ~max_step_count in lockstep.test: days of stepping
+CANCEL_S = 0.5     # the issue's bound on a cancel (wall s)
+TRIES = 3          # a cancel must come back within CANCEL_S in at least one of TRIES tries:
+#                    a design that blocks never does, and one load spike on a shared CI
+#                    machine does not fail the test (every try is checked otherwise)
+
+
+class LockstepTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_lockstep")
+        cls.rig = Rig()
+        cls.client = RigClient()
+        cls.dt = cls.client.dt
+
+    def setUp(self):
+        self.assertTrue(self.rig.call("pause")[0])
+
+    def test_1_one_call_one_control_period(self):
+        d0 = int(self.rig.diagnostics()["advance commands applied"])
+        s = self.client.step(None, 1)
+        n = 200
+        for i in range(n):
+            cmd = velocity(0.01 + 0.0001 * i) if i % 2 else force(0.0005 * (i % 7))
+            k = 1 + i % 5
+            r = self.client.step(cmd, k)
+            self.assertEqual(r.steps_done, k)
+            self.assertEqual(r.step, s.step + k)
+            self.assertAlmostEqual(r.sim_time - s.sim_time, k * self.dt, delta=1e-9 * max(1.0, r.sim_time))
+            # the call's command is the drive it ran with
+            self.assertEqual(r.mode, "velocity" if i % 2 else "force")
+            self.assertAlmostEqual(r.command, cmd.value, places=12)
+            if i % 2:
+                self.assertAlmostEqual(r.vx, cmd.value, places=12)  # held from its first step
+            s = r
+        # no command: the drive stays
+        r = self.client.step(None, 3)
+        self.assertEqual(r.mode, s.mode)
+        self.assertEqual(r.command, s.command)
+        # every command applied exactly once: the rig counted n (wait for a diagnostics message after the calls)
+        d = wait_until(lambda: (lambda d: int(d["advance commands applied"]) >= d0 + n and d)(self.rig.diagnostics()),
+                       60, "the diagnostics to count the commands")
+        self.assertEqual(int(d["advance commands applied"]), d0 + n)
+
+    def test_2_refusals_name_the_reason(self):
+        t = self.client.step(None, 1).sim_time
+        step = rospy.ServiceProxy("step", Step)
+        r = step(steps=HUGE + 1, command=DriveCommand(mode=DriveCommand.KEEP))
+        self.assertFalse(r.success)
+        self.assertIn("valid 1 .. %d (~max_step_count)" % HUGE, r.message)
+        r = step(steps=0, command=DriveCommand(mode=DriveCommand.KEEP))
+        self.assertFalse(r.success)
+        r = step(steps=1, command=DriveCommand(mode=9, value=0.0))
+        self.assertFalse(r.success)
+        self.assertIn("command.mode = 9 is invalid", r.message)
+        r = step(steps=1, command=DriveCommand(mode=DriveCommand.FORCE, value=float("nan")))
+        self.assertFalse(r.success)
+        self.assertIn("rejected", r.message)
+        r = step(steps=1, command=DriveCommand(mode=DriveCommand.VELOCITY, value=11.0))
+        self.assertFalse(r.success)
+        self.assertEqual(self.client.step(None, 1).sim_time, t + self.dt)  # nothing ran
+        # refused while running
+        self.assertTrue(self.rig.call("resume")[0])
+        r = step(steps=1, command=DriveCommand(mode=DriveCommand.KEEP))
+        self.assertFalse(r.success)
+        self.assertIn("not paused", r.message)
+
+    def huge_step_then(self, interrupt, expect):
+        """A huge step, interrupted: TRIES tries, one within CANCEL_S."""
+        lat = [self.huge_step_once(interrupt, expect) for _ in range(TRIES)]
+        print("%s: the step came back %s s after the interrupt" % (expect, ", ".join("%.3f" % x for x in lat)))
+        self.assertLess(min(lat), CANCEL_S, "never within %.1f s: %s" % (CANCEL_S, lat))
+
+    def huge_step_once(self, interrupt, expect):
+        """A huge step in a thread; once it runs, interrupt(); the wall s until its reply."""
+        out = {}
+
+        def call():
+            out["r"] = rospy.ServiceProxy("step", Step)(steps=HUGE, command=DriveCommand(mode=DriveCommand.KEEP))
+            out["t"] = time.time()
+        th = threading.Thread(target=call)
+        n_diag = len(self.rig.diag.snapshot())
+        t_start = self.client.step(None, 1).sim_time
+        th.start()
+        wait_until(lambda: self.rig.diagnostics()["advance running"] == "True", HANG_S, "the step to run")
+        self.rig.wait_sim(t_start + 20.0)  # /clock moves during a step (sim time)
+        # /diagnostics keeps publishing while it runs (two more messages, the last one still "running")
+        wait_until(lambda: len(self.rig.diag.snapshot()) - n_diag >= 2, HANG_S, "/diagnostics during the step")
+        self.assertEqual(self.rig.diagnostics()["advance running"], "True")
+        self.assertTrue(th.is_alive())
+        t0 = time.time()
+        interrupt()
+        th.join(HANG_S)
+        self.assertFalse(th.is_alive())
+        r = out["r"]
+        self.assertFalse(r.success)
+        self.assertIn(expect, r.message)
+        self.assertGreater(r.steps_done, 0)
+        self.assertLess(r.steps_done, HUGE)
+        d = self.rig.diagnostics()
+        self.assertEqual(d["advance running"], "False")
+        return out["t"] - t0
+
+    def test_3_huge_step_cancelled_by_pause(self):
+        self.huge_step_then(lambda: self.assertTrue(self.rig.call("pause")[0]), "cancelled by pause")
+
+    def test_4_huge_step_cancelled_by_reset(self):
+        self.huge_step_then(lambda: self.assertTrue(self.rig.call("reset")[0]), "cancelled by reset")
+
+    def test_5_advance_action_feedback_and_cancel(self):
+        ac = actionlib.SimpleActionClient("advance", AdvanceAction)
+        self.assertTrue(ac.wait_for_server(rospy.Duration(60)))
+        fb = []
+        ac.send_goal(AdvanceGoal(steps=HUGE, command=DriveCommand(mode=DriveCommand.FORCE, value=0.0)),
+                     feedback_cb=lambda f: fb.append((f.steps_done, f.sim_time, f.speed)))
+        wait_until(lambda: len(fb) >= 3, HANG_S, "three feedback messages")
+        done = [f[0] for f in fb]
+        self.assertEqual(done, sorted(done))
+        self.assertGreater(done[-1], done[0])
+        # a second advance while it runs is refused
+        with self.assertRaises(RigError):
+            self.client.step(None, 1)
+        lat = []
+        for i in range(TRIES):  # cancel
+            if i:
+                fb.clear()
+                ac.send_goal(AdvanceGoal(steps=HUGE, command=DriveCommand(mode=DriveCommand.KEEP)),
+                             feedback_cb=lambda f: fb.append((f.steps_done, f.sim_time, f.speed)))
+                wait_until(lambda: len(fb) >= 1, HANG_S, "feedback")
+            t0 = time.time()
+            ac.cancel_goal()
+            self.assertTrue(ac.wait_for_result(rospy.Duration(HANG_S)))
+            lat.append(time.time() - t0)
+            self.assertEqual(ac.get_state(), actionlib.GoalStatus.PREEMPTED)
+            r = ac.get_result()
+            self.assertTrue(r.cancelled)
+            self.assertIn("cancelled by its caller", r.message)
+        print("advance cancelled: result %s s after the cancel" % ", ".join("%.3f" % x for x in lat))
+        self.assertLess(min(lat), CANCEL_S, lat)
+        lat = []
+        pause = rospy.ServiceProxy("pause", Trigger)
+        for i in range(TRIES):  # by pause too
+            fb.clear()
+            ac.send_goal(AdvanceGoal(steps=HUGE, command=DriveCommand(mode=DriveCommand.KEEP)),
+                         feedback_cb=lambda f: fb.append(f.steps_done))
+            wait_until(lambda: len(fb) >= 1, HANG_S, "feedback")
+            t0 = time.time()
+            self.assertTrue(pause().success)
+            self.assertTrue(ac.wait_for_result(rospy.Duration(HANG_S)))
+            lat.append(time.time() - t0)
+            self.assertEqual(ac.get_state(), actionlib.GoalStatus.ABORTED)
+            self.assertIn("cancelled by pause", ac.get_result().message)
+        print("advance paused: result %s s after the pause call" % ", ".join("%.3f" % x for x in lat))
+        self.assertLess(min(lat), CANCEL_S, lat)
+        # a short one succeeds with the state at its end
+        s = self.client.step(None, 1)
+        r = self.client.advance(50, velocity(0.02))
+        self.assertEqual(r.steps_done, 50)
+        self.assertEqual(r.step, s.step + 50)
+        self.assertAlmostEqual(r.vx, 0.02, places=12)
+
+    def test_6_typed_reset_and_checkpoint(self):
+        seed, t = self.client.reset(7)
+        self.assertEqual(seed, 7)
+        seed, t2 = self.client.reset(0)  # 0: the current seed
+        self.assertEqual(seed, 7)
+        self.assertGreaterEqual(t2, t)
+        path = os.path.join(os.environ.get("ROS_HOME", "/tmp"), "lockstep_named.ckpt")
+        if os.path.exists(path):
+            os.remove(path)
+        self.assertEqual(self.client.save(path), path)
+        self.assertTrue(os.path.getsize(path) > 0)
+        default = self.client.save("")
+        self.assertTrue(default.endswith("lockstep_default.ckpt"), default)
+        self.assertTrue(os.path.exists(default))
+        with self.assertRaises(RigError):
+            self.client.save("/nonexistent-dir/x.ckpt")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("granular_drag", "rig_lockstep", LockstepTest)
