@@ -88,6 +88,9 @@ gd_flags(granular_drag_sim)
 # ---------------------------------------------------------------- the ROS node (cmake/node.cmake)
 include(cmake/node.cmake)
 
+# ---------------------------------------------------------------- example controllers (Python)
+include(cmake/examples.cmake)
+
 # ---------------------------------------------------------------- benchmarks
 add_executable(granular_drag_bench bench/bench_engine.cpp)
 target_link_libraries(granular_drag_bench granular_drag_core)

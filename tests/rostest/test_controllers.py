@@ -1,0 +1,74 @@
+#!/usr/bin/python3
+"""The example controllers on the small bed, each run as its own process:
+force_ramp.py finds a yield force (every force below it creeps slower than
+the threshold, the yield force flows faster), velocity_drag.py holds v_x
+exactly and logs a positive drag from the load cell to CSV, and
+live_plot.py --save writes a PNG of speed and force while the rig is driven.
+Each method pauses the rig itself (any order); no wall-clock assertion."""
+import csv
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+import rospy
+import rostest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from examples_run import EXAMPLES, run_example  # noqa: E402
+from rig import HANG_S  # noqa: E402
+
+
+class ControllersTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_controllers")
+        cls.tmp = tempfile.mkdtemp(prefix="gd_controllers_")
+
+    def test_force_ramp_finds_the_yield_force(self):
+        s = run_example("force_ramp.py", "--seed", "3", "--f-step", "0.002", "--hold", "20", "--v-yield", "0.002")
+        fy, table = s["yield_force"], s["table"]
+        self.assertIsNotNone(fy)
+        self.assertGreater(fy, 0.0)
+        self.assertEqual(table[-1][0], fy)
+        self.assertGreater(table[-1][1], 0.002)
+        for F, v in table[:-1]:
+            self.assertLessEqual(v, 0.002, "F = %g flowed below the reported yield force" % F)
+
+    def test_velocity_drag_logs_the_load_cell(self):
+        path = os.path.join(self.tmp, "drag.csv")
+        s = run_example("velocity_drag.py", "--v", "0.1", "--duration", "50", "--csv", path)
+        with open(path) as f:
+            rows = list(csv.DictReader(f))
+        self.assertEqual(len(rows), s["rows"])
+        self.assertGreaterEqual(len(rows), 90)  # 50 t0 at one row per ~0.5 t0
+        for r in rows:
+            self.assertAlmostEqual(float(r["vx"]), 0.1, places=12)
+        self.assertGreater(s["mean_drag"], 0.0)  # the grains resist: -F_x > 0
+
+    def test_live_plot_saves_a_png(self):
+        png = os.path.join(self.tmp, "live.png")
+        plot = subprocess.Popen([sys.executable, os.path.join(EXAMPLES, "live_plot.py"), "--save", png,
+                                 "--duration", "20", "--timeout", str(HANG_S)],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                env=dict(os.environ, MPLBACKEND="Agg"))
+        try:
+            # drive the rig meanwhile (the plot subscribes first: its samples start when it is connected)
+            time.sleep(3.0)
+            run_example("velocity_drag.py", "--v", "0.05", "--duration", "60", "--csv",
+                        os.path.join(self.tmp, "plot_drag.csv"))
+            out, _ = plot.communicate(timeout=HANG_S)
+        finally:
+            if plot.poll() is None:
+                plot.kill()
+        self.assertEqual(plot.returncode, 0, out)
+        from PIL import Image
+        im = Image.open(png)
+        self.assertEqual(im.size, (800, 500))
+        self.assertGreater(len(set(im.convert("RGB").getdata())), 10)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("granular_drag", "rig_controllers", ControllersTest)
