@@ -11,7 +11,7 @@ forces kn d, speeds d/t0, times t0 of sim time."""
 import csv
 import math
 
-from granular_drag.rig_client import force, velocity
+from granular_drag.rig_client import force, held, velocity
 
 
 class PI:
@@ -57,9 +57,11 @@ def pi_speed(rig, target=0.03, duration=1000.0, period=0.5, kp=0.5, ki=0.05, f0=
 def force_ramp(rig, f_start=0.0, f_step=0.001, f_max=0.2, hold=20.0, v_yield=0.002, log=None):
     """Raises F in steps of f_step, holding each for `hold` t0; the intruder's
     mean speed over the second half of each hold is compared with v_yield
-    [d/t0].  Returns (yield force or None, [(F, mean speed), ...]): the first
+    [d/t0], starting from rest (one step held).  Returns (yield force or
+    None, [(F, mean speed), ...]): the first
     F whose mean speed exceeds v_yield."""
     half = rig.steps_for(hold / 2)
+    rig.step(held(), 1)  # from rest, whatever drove the intruder before
     table = []
     F = f_start
     while F <= f_max + 1e-12:
