@@ -83,6 +83,7 @@ gd_flags(granular_drag_sim)
 
 # ---------------------------------------------------------------- the ROS node (cmake/node.cmake)
 include(cmake/node.cmake)
+include(cmake/rosrun.cmake)  # rosrun finds the executables (a devel link outside build/)
 
 # ---------------------------------------------------------------- benchmarks
 add_executable(granular_drag_bench bench/bench_engine.cpp)

@@ -26,14 +26,23 @@
   <arg name="scene_overrides" default=""/>
   <!-- initial drag force [kn d]; empty: the scene's drag_force -->
   <arg name="drag_force" default=""/>
+  <!-- stress windows per t0 of sim time [1/t0] (the scene's output.stress_rate, 0.02: the first grid
+       after 50 t0); e.g. 1 for a first stress grid after 1 t0.  Empty: the scene's -->
+  <arg name="stress_rate" default=""/>
   <arg name="rviz" default="false"/>
   <!-- true: rviz runs on a virtual X display (Xvfb), for servers and screenshots -->
   <arg name="headless" default="false"/>
   <arg name="record" default="false"/>
   <!-- bag file written when record is true (a relative path is relative to ROS_HOME) -->
   <arg name="bag" default="granular_drag.bag"/>
-  <!-- true: the node publishes /clock and every node runs on sim time -->
+  <!-- true: every node runs on sim time (the ROS time of /clock) -->
   <arg name="use_sim_time" default="true"/>
+  <!-- true: this rig publishes /clock.  With several rigs on one master exactly one sets it
+       (launch/multi_rig.launch); a publishing rig that finds another /clock publisher warns -->
+  <arg name="publish_clock" default="true"/>
+  <!-- tf frames <frame_prefix>/bed and <frame_prefix>/intruder; "auto": the tf_prefix parameter,
+       else the namespace without the leading / (plain bed / intruder in the root namespace) -->
+  <arg name="frame_prefix" default="auto"/>
   <!-- node parameters (README, "The ROS rig") -->
   <arg name="real_time_factor" default="1.0"/>
   <arg name="clock_rate" default="10.0"/>
@@ -44,8 +53,9 @@
   <arg name="stress_marker_component" default="pressure"/>
   <arg name="command_timeout" default="0.0"/>
   <arg name="start_paused" default="false"/>
-  <!-- checkpoints: file the save_checkpoint service writes; a checkpoint to start from (empty: a new packing) -->
-  <arg name="checkpoint_path" default="granular_drag.ckpt"/>
+  <!-- checkpoints: file the save_checkpoint service writes (empty: one per node, from its name, e.g.
+       granular_drag.ckpt, rig1.granular_drag.ckpt in namespace rig1); a checkpoint to start from (empty: a new packing) -->
+  <arg name="checkpoint_path" default=""/>
   <arg name="resume_from" default=""/>
   <arg name="node_name" default="granular_drag"/>
   <!-- headless rviz only: write a screenshot of its display to this PNG after screenshot_delay wall seconds -->
@@ -57,10 +67,14 @@
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
 
+  <!-- Master loss (README): when the master is restarted under it, the node logs a FATAL and exits with
+       status 2, and required="true" ends this launch.  respawn="true" would not help on its own: the new
+       master has none of the parameters this file set, so start the launch again instead. -->
   <node pkg="granular_drag" type="granular_drag_node" name="$(arg node_name)" output="screen" required="true">
     <rosparam command="load" file="$(arg scene)" ns="scene"/>
     <rosparam if="$(eval arg('scene_overrides') != '')" command="load" file="$(arg scene_overrides)" ns="scene"/>
     <param if="$(eval arg('drag_force') != '')" name="scene/drag_force" type="double" value="$(arg drag_force)"/>
+    <param if="$(eval arg('stress_rate') != '')" name="scene/output/stress_rate" type="double" value="$(arg stress_rate)"/>
     <param name="real_time_factor" type="double" value="$(arg real_time_factor)"/>
     <param name="clock_rate" type="double" value="$(arg clock_rate)"/>
     <param name="clock_max_wall_rate" type="double" value="$(arg clock_max_wall_rate)"/>
@@ -70,22 +84,28 @@
     <param name="stress_marker_component" type="str" value="$(arg stress_marker_component)"/>
     <param name="command_timeout" type="double" value="$(arg command_timeout)"/>
     <param name="start_paused" type="bool" value="$(arg start_paused)"/>
-    <param name="checkpoint_path" type="str" value="$(arg checkpoint_path)"/>
+    <param if="$(eval arg('checkpoint_path') != '')" name="checkpoint_path" type="str" value="$(arg checkpoint_path)"/>
+    <param name="publish_clock" type="bool" value="$(arg publish_clock)"/>
+    <param if="$(eval arg('frame_prefix') != 'auto')" name="frame_prefix" type="str" value="$(arg frame_prefix)"/>
     <param if="$(eval arg('resume_from') != '')" name="resume_from" type="str" value="$(arg resume_from)"/>
   </node>
 
+  <!-- rviz's fixed frame follows an explicit frame_prefix -->
+  <arg name="rviz_fixed_frame" value="$(eval '' if arg('frame_prefix') == 'auto' or arg('frame_prefix') == '' else '-f ' + arg('frame_prefix').strip('/') + '/bed')"/>
   <group if="$(arg rviz)">
     <node unless="$(arg headless)" pkg="rviz" type="rviz" name="rviz"
-          args="-d $(find granular_drag)/rviz/drag.rviz"/>
+          args="-d $(find granular_drag)/rviz/drag.rviz $(arg rviz_fixed_frame)"/>
     <node if="$(arg headless)" pkg="rviz" type="rviz" name="rviz"
           launch-prefix="$(find granular_drag)/scripts/rviz_screenshot.sh --headless-exec"
-          args="-d $(find granular_drag)/rviz/drag.rviz">
+          args="-d $(find granular_drag)/rviz/drag.rviz $(arg rviz_fixed_frame)">
       <env name="GD_RVIZ_SHOT" value="$(arg screenshot)"/>
       <env name="GD_RVIZ_SHOT_DELAY" value="$(arg screenshot_delay)"/>
     </node>
   </group>
 
-  <!-- every topic of the rig (names relative to the launch namespace) -->
+  <!-- every topic of the rig (names relative to the launch namespace).  Not /clock: rosbag stores each
+       message at its receipt time in ROS time, which is sim time here, and "rosbag play" with its clock option makes a
+       monotonic /clock from those times; a recorded /clock would be replayed besides it and jump back. -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="record"
-        args="-O $(arg bag) intruder/velocity intruder/pose intruder/wrench stress_grid surface_stress scene /clock /tf /diagnostics"/>
+        args="-O $(arg bag) intruder/velocity intruder/pose intruder/wrench stress_grid surface_stress scene /tf /diagnostics"/>
 </launch>

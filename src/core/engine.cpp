@@ -88,6 +88,7 @@ void Engine::reset(uint64_t seed) {
   preparePacking(scene_, seed, s_);
   s_.time = t;  // ROS time stays monotonic across a reset
   s_.step = st;
+  s_.intruder_angle = 0;  // a new packing: the intruder starts unturned
   ledger_ = EnergyLedger{};
   max_overlap_seen_ = 0;
   failure_.reset();
@@ -905,6 +906,7 @@ void Engine::step(int n, bool record_last) {
     if (sleep_on_) sleepPass();
     profile_.kick += since(t3);
     s.time += dt;
+    s.intruder_angle += dt * s.w[0];
     ++s.step;
     ++profile_.steps;
     if (ledger_on_ && s.step % static_cast<uint64_t>(scene_.health.check_interval) == 0) checkEnergy();
@@ -915,7 +917,7 @@ void Engine::step(int n, bool record_last) {
 
 IntruderState Engine::intruder() const {
   return {s_.intruderXUnwrapped(), s_.y[0], s_.vx[0], s_.vy[0], s_.w[0],
-          intruder_cfx_, intruder_cfy_, intruder_ctq_};
+          intruder_cfx_, intruder_cfy_, intruder_ctq_, s_.intruder_angle};
 }
 
 double Engine::kineticEnergy() const {

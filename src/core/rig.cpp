@@ -185,10 +185,17 @@ void RigController::simLoop() {
         lk.lock();
       }
       if (paused_) {
-        req_cv_.wait_for(lk, std::chrono::milliseconds(100), [this] { return stop_ || !requests_.empty(); });
+        req_cv_.wait_for(lk, std::chrono::milliseconds(50), [this] { return stop_ || !requests_.empty(); });
         lk.unlock();
         applyCommands();
-        updateStats(wallNow());
+        const double now = wallNow();
+        updateStats(now);
+        // late subscribers (a node started while paused) see the current time
+        if (p_.paused_clock_period > 0 && now - last_paused_clock_wall_ >= p_.paused_clock_period) {
+          last_paused_clock_wall_ = now;
+          out_.clock(engine_->time());
+          out_.flush(now, true);
+        }
         continue;
       }
     }

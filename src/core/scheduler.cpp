@@ -54,6 +54,8 @@ void Scheduler::restart(const Engine& e) {
   sample_.restart(s);
   msg_.restart(s);
   window_start_ = s;
+  last_snapshot_step_ = s;
+  covered_steps_ = 0;
   field_.reset(field_.spec);
   surface_.reset(rates_.surface_bins);
   next_clock_ = nextMultiple(s, stops_.clock_every);
@@ -98,13 +100,17 @@ StopEvents Scheduler::advance(Engine& e, const Wants& wants, uint64_t max_steps)
         field_.accumulate(e);
         surface_.accumulate(e);
         ++stress_snapshots_;
+        covered_steps_ += s - last_snapshot_step_;  // a snapshot stands for the time since the last one
       }
+      last_snapshot_step_ = s;
       if (s >= sample_.next) sample_.advance(s);
     }
     if (s >= msg_.next) {
       if (field_.samples > 0) {
         window_.time = e.time();
-        window_.length = static_cast<double>(s - window_start_) * dt_;
+        // the sim time the averaged snapshots cover: the whole window unless
+        // some were skipped (nobody subscribed for part of it)
+        window_.length = static_cast<double>(covered_steps_) * dt_;
         window_.samples = field_.samples;
         window_.grid = field_.averaged();
         window_.surface = surface_;
@@ -114,6 +120,7 @@ StopEvents Scheduler::advance(Engine& e, const Wants& wants, uint64_t max_steps)
       field_.reset(field_.spec);
       surface_.reset(rates_.surface_bins);
       window_start_ = s;
+      covered_steps_ = 0;
       msg_.advance(s);
     }
   }

@@ -106,8 +106,26 @@ std::vector<NodeParam> makeTable() {
   t.push_back(integer("reset_seed", &NodeParams::reset_seed, "-", ">= 0", 0,
                       "seed for the `reset` service, read at each call", true));
   t.back().shown_default = "unset";
-  t.push_back(text("checkpoint_path", &NodeParams::checkpoint_path, "", {}, "file the `save_checkpoint` service writes",
-                   "granular_drag.ckpt (relative to the node's cwd, `$ROS_HOME` under roslaunch)", true));
+  t.push_back(text("checkpoint_path", &NodeParams::checkpoint_path, "", {},
+                   "file the `save_checkpoint` service writes; the default is one file per node, so rigs in other "
+                   "namespaces never overwrite each other's",
+                   "the node's name without the leading `/`, `/` as `.`, plus `.ckpt`: `granular_drag.ckpt`, "
+                   "`rig1.granular_drag.ckpt` in namespace `rig1` (relative to the node's cwd, `$ROS_HOME` under "
+                   "roslaunch)",
+                   true));
+  {
+    NodeParam k = base("publish_clock", T::Bool, "-", "",
+                       "publish `/clock` (only when `/use_sim_time` is true). Exactly one rig on a master should: a "
+                       "rig with `true` that finds another `/clock` publisher logs a WARN naming it (checked every 2 "
+                       "wall s); a rig with `false` runs on its own sim time and stamps its messages with it");
+    k.b = &NodeParams::publish_clock;
+    t.push_back(k);
+  }
+  t.push_back(text("frame_prefix", &NodeParams::frame_prefix, "", {},
+                   "tf frames and `frame_id`s are `<prefix>/bed` and `<prefix>/intruder` (plain `bed`, `intruder` "
+                   "when empty). Unset: the `tf_prefix` parameter if one is found up the namespace, else the node's "
+                   "namespace without the leading `/`",
+                   "unset (`rig1` in namespace `/rig1`, empty in `/`)"));
   t.push_back(text("resume_from", &NodeParams::resume_from, "a checkpoint file", {},
                    "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
                    "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it",

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <map>
@@ -268,6 +269,21 @@ void validateSceneFile(const SceneFile& sf) {
     return paramValue(e->type(), e->ref(f));
   };
   for (const auto& p : runParams()) checkParam(p.spec, paramValue(p.spec.type, p.field(f.run)), lookup);
+  // A rate in sim time above one per step cannot be delivered (the
+  // scheduler stops at most once per step): refused, naming the limit.
+  Scene sc = sf.scene;
+  sc.derive();
+  const double dt = sc.derived.dt;
+  for (const auto& [key, rate] : {std::pair<const char*, double>{"output.velocity_rate", sf.run.velocity_rate},
+                                  {"output.stress_sample_rate", sf.run.stress_sample_rate}}) {
+    if (rate * dt > 1.0 + 1e-12) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "%s = %g is above one per step: at most 1/dt = %.6g /t0 with this scene (dt = %.6g t0)", key,
+                    rate, 1.0 / dt, dt);
+      throw SceneError(buf);
+    }
+  }
 }
 
 SceneFile parseSceneYaml(const std::string& text, const std::string& origin) {

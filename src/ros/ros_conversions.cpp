@@ -38,7 +38,9 @@ geometry_msgs::PoseStamped toPose(const IntruderSample& s) {
   // x is unwrapped (distance travelled); wrap with the bed's Lx for display.
   m.pose.position.x = in.x;
   m.pose.position.y = in.y;
-  m.pose.orientation.w = 1.0;
+  // rotation about z by the intruder's angle (integrated from its spin)
+  m.pose.orientation.z = std::sin(0.5 * in.angle);
+  m.pose.orientation.w = std::cos(0.5 * in.angle);
   return m;
 }
 

@@ -186,18 +186,21 @@ class LaunchCliTest(unittest.TestCase):
             "/intruder/velocity": "geometry_msgs/TwistStamped", "/intruder/pose": "geometry_msgs/PoseStamped",
             "/intruder/wrench": "geometry_msgs/WrenchStamped", "/stress_grid": "granular_drag/StressGrid",
             "/surface_stress": "granular_drag/SurfaceStress", "/scene": "std_msgs/String",
-            "/clock": "rosgraph_msgs/Clock", "/tf": "tf2_msgs/TFMessage",
+            "/tf": "tf2_msgs/TFMessage",
             "/diagnostics": "diagnostic_msgs/DiagnosticArray",
         }
         with rosbag.Bag(bag) as b:
             topics = b.get_type_and_topic_info().topics
-            expected = {t if t in ("/clock", "/tf", "/diagnostics") else t[1:]: ty for t, ty in expected.items()}
+            expected = {t if t in ("/tf", "/diagnostics") else t[1:]: ty for t, ty in expected.items()}
+            # not /clock: `rosbag play --clock` makes it from the record times (test_clock.py)
+            self.assertNotIn("/clock", topics)
             for t, ty in expected.items():
                 self.assertIn(t, topics)
                 self.assertEqual(topics[t].msg_type, ty, t)
             stamps = {t: [m.header.stamp.to_sec() for _, m, _ in b.read_messages(topics=[t])]
                       for t in ("intruder/velocity", "intruder/pose", "intruder/wrench", "stress_grid")}
-            clock = [m.clock.to_sec() for _, m, _ in b.read_messages(topics=["/clock"])]
+            # record times are ROS time, i.e. sim time
+            clock = [t.to_sec() for _, _, t in b.read_messages(topics=["intruder/velocity"])]
         # message counts match the run: the three intruder topics come together, at 2 per t0 of sim time
         n = len(stamps["intruder/velocity"])
         self.assertGreater(n, 100)
@@ -210,7 +213,7 @@ class LaunchCliTest(unittest.TestCase):
         g = stamps["stress_grid"]
         self.assertGreater(len(g), 20)
         self.assertAlmostEqual((len(g) - 1) / (g[-1] - g[0]), 0.5, delta=0.05)
-        # the bag's clock covers the run
+        # the bag's record times (sim time) cover the run
         self.assertGreater(clock[-1] - clock[0], 100.0)
         self.assertEqual(topics["scene"].message_count, 1)
 

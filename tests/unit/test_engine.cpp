@@ -178,3 +178,20 @@ TEST(DragLaw, StuckBelowYieldMovesAbove) {
   auto high = run(0.05);
   EXPECT_GT(high.second, 5e-3);              // clearly positive mean speed
 }
+
+// The intruder's rotation angle (intruder/pose orientation) is its spin
+// summed over the steps; a reset starts it again at 0.
+TEST(Engine, IntruderAngleIsTheSpinIntegrated) {
+  Scene sc;
+  sc.grains.n = 200;
+  sc.drag_force = 0.05;
+  Engine e(sc);
+  double angle = 0;
+  for (int k = 0; k < 400; ++k) {
+    e.step(1);
+    angle += e.dt() * e.intruder().w;
+  }
+  EXPECT_NEAR(e.intruder().angle, angle, 1e-12 * (1 + std::fabs(angle)));
+  e.reset(3);
+  EXPECT_EQ(e.intruder().angle, 0.0);
+}

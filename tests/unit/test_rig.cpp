@@ -191,6 +191,36 @@ TEST(Rig, ResetKeepsTimeRunningAndCountsResets) {
   EXPECT_NEAR(rig.stats().sim_time, t + 2 * dt, 1e-12);
 }
 
+// While paused the clock repeats (wall-timed), always at the paused time:
+// a subscriber that arrives late sees the current time.  Waits are hang
+// guards only (no rate is asserted).
+TEST(Rig, PausedRigRepeatsTheClockAtThePausedTime) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigSettings s = paused();
+  s.paused_clock_period = 0.01;
+  RigController rig(std::move(e), everyStep(dt), s, out);
+  rig.start();
+  ASSERT_TRUE(rig.step(5).ok);
+  const double t = rig.stats().sim_time;
+  size_t n0 = 0;
+  {
+    std::lock_guard<std::mutex> lk(out.mu);
+    n0 = out.clock_t.size();
+  }
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  size_t n = n0;
+  while (n < n0 + 3 && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::lock_guard<std::mutex> lk(out.mu);
+    n = out.clock_t.size();
+  }
+  ASSERT_GE(n, n0 + 3) << "no repeated clock while paused";
+  std::lock_guard<std::mutex> lk(out.mu);
+  for (size_t k = n0; k < out.clock_t.size(); ++k) EXPECT_EQ(out.clock_t[k], t);
+}
+
 TEST(Rig, OneMarkerSnapshotInFlightAtATime) {
   auto e = smallBed();
   const double dt = e->dt();

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 
@@ -94,6 +95,27 @@ TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
   EXPECT_NE(errorOf([] { loadSceneFile("/nonexistent/x.yaml"); }).find("cannot be read"), std::string::npos);
   sf.run.time = -1;
   EXPECT_NE(errorOf([&] { validateSceneFile(sf); }).find("run.time"), std::string::npos);
+}
+
+// A rate above one per step cannot be delivered (one stop per step at most):
+// refused by validation, naming the key, its value and the limit 1/dt.
+TEST(SceneFile, RatesAboveOnePerStepAreRefused) {
+  SceneFile sf;
+  Scene sc = sf.scene;
+  sc.derive();
+  const double per_step = 1.0 / sc.derived.dt;
+  sf.run.velocity_rate = 0.99 * per_step;
+  validateSceneFile(sf);  // below one per step: fine
+  sf.run.velocity_rate = 2.0 * per_step;
+  const std::string err = errorOf([&] { validateSceneFile(sf); });
+  EXPECT_NE(err.find("output.velocity_rate"), std::string::npos) << err;
+  EXPECT_NE(err.find("above one per step"), std::string::npos) << err;
+  char limit[64];
+  std::snprintf(limit, sizeof limit, "at most 1/dt = %.6g /t0", per_step);
+  EXPECT_NE(err.find(limit), std::string::npos) << err;
+  sf.run.velocity_rate = 2.0;
+  sf.run.stress_sample_rate = 2.0 * per_step;
+  EXPECT_NE(errorOf([&] { validateSceneFile(sf); }).find("output.stress_sample_rate"), std::string::npos);
 }
 
 TEST(SceneFile, DumpRoundTrips) {

@@ -119,7 +119,9 @@ TEST(SceneKeys, ValidationFollowsTheDeclaredRanges) {
       const std::string v = text(pr.v), msg = errorOf(def, k.key, v);
       ++probed;
       if (pr.ok) {
-        // accepted (a key whose range depends on this one may refuse it: walls.spacing on walls.diameter)
+        // accepted (a key whose range depends on this one may refuse it: walls.spacing on walls.diameter;
+        // a rate above one per step, 1/dt, is refused on its own: RatesAboveOnePerStepAreRefused)
+        if (msg.find(" is above one per step: at most 1/dt = ") != std::string::npos) continue;
         EXPECT_NE(msg.rfind(k.key + " = ", 0), 0u) << k.key << " = " << v << " should be accepted: " << msg;
       } else {
         EXPECT_NE(msg.find(k.key), std::string::npos) << k.key << " = " << v << ": " << msg;

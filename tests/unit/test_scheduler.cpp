@@ -180,7 +180,7 @@ TEST(Scheduler, WindowsAverageEverySnapshotAndCloseOnTime) {
   EXPECT_EQ(sch.stressWindows(), 3u);
 }
 
-TEST(Scheduler, PartialWindowsKeepTheirLengthAndCountTheirSamples) {
+TEST(Scheduler, PartialWindowsCoverOnlyTheirSnapshotsAndCountThem) {
   Engine e(smallBed());
   OutputRates r;
   r.velocity_rate = 0;
@@ -202,7 +202,9 @@ TEST(Scheduler, PartialWindowsKeepTheirLengthAndCountTheirSamples) {
     if (ev.stress) {
       closed = true;
       EXPECT_EQ(sch.stressWindow().samples, 2);
-      EXPECT_NEAR(sch.stressWindow().length, 40 * e.dt(), 1e-9);  // the whole window, not the wanted part
+      EXPECT_EQ(sch.stressWindow().surface.samples, 2);  // StressGrid.samples == SurfaceStress.samples
+      // the snapshots at steps 70 and 80 stand for 60..80: 20 steps, not the window's 40
+      EXPECT_NEAR(sch.stressWindow().length, 20 * e.dt(), 1e-9);
     }
   }
   EXPECT_TRUE(closed);

@@ -78,6 +78,7 @@ struct IntruderState {
   double w;       // [1/t0]
   double fx, fy;  // contact force of the grains on the intruder (the load cell) [kn d]
   double torque;  // [kn d^2]
+  double angle;   // rotation angle [rad], counter-clockwise, integrated from w (State::intruder_angle)
 };
 
 class Engine {

@@ -42,6 +42,7 @@ struct RigSettings {
   double marker_max_wall_rate = 30.0;   // at most this many marker snapshots per wall second [Hz]
   bool marker_contacts = false;         // marker snapshots need the step's contacts (pressure colours)
   bool start_paused = false;
+  double paused_clock_period = 0.2;     // while paused, the clock repeats every this many wall s; 0: never
 };
 
 enum class RigLog { Info, Warn, Error };
@@ -147,7 +148,7 @@ class RigController {
   double last_cmd_time_ = 0;  // sim time of the last valid command
   bool watchdog_tripped_ = false;
   double pace_wall0_ = 0, pace_sim0_ = 0;
-  double last_clock_wall_ = -1e300, last_marker_wall_ = -1e300;
+  double last_clock_wall_ = -1e300, last_marker_wall_ = -1e300, last_paused_clock_wall_ = -1e300;
   double stats_wall_ = 0, stats_sim_ = 0;
   uint64_t stats_steps_ = 0;
   uint64_t marker_snapshots_ = 0, pressure_records_ = 0, resets_ = 0;

@@ -21,7 +21,8 @@
 // closes on time) but no snapshot is taken and no contact is recorded, so
 // nothing is computed that nobody reads.  A window whose snapshots were all
 // skipped is not handed out; one partly skipped is handed out with its
-// sample count and its full length.
+// sample count and the length its snapshots cover (each stands for the time
+// since the snapshot stop before it), not the window's full length.
 //
 // Contacts are recorded (Engine::step's record_last) only on a step that ends
 // on a wanted stress snapshot or a wanted marker snapshot with contacts.
@@ -69,7 +70,7 @@ struct IntruderSample {
 
 struct StressWindow {
   double time = 0;    // end of the window (the stamp) [t0]
-  double length = 0;  // sim time the window spans [t0]
+  double length = 0;  // sim time the averaged snapshots cover [t0] (the window's span when none was skipped)
   int samples = 0;    // snapshots averaged
   StressField grid;   // averaged grid (divided by `samples`)
   SurfaceStressAccumulator surface;  // summed; sigmaRR() averages
@@ -130,6 +131,8 @@ class Scheduler {
   Stream vel_, sample_, msg_;
   uint64_t next_clock_, next_marker_, next_ckpt_;
   uint64_t window_start_;
+  uint64_t last_snapshot_step_ = 0;  // the last snapshot stop (taken or skipped), or the window's start
+  uint64_t covered_steps_ = 0;       // steps the window's taken snapshots stand for
   StressField field_;
   SurfaceStressAccumulator surface_;
   IntruderSample intruder_;

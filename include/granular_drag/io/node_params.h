@@ -27,7 +27,9 @@ struct NodeParams {
   int publish_queue = 2000;             // jobs buffered for the publish thread before the oldest is dropped
   int step_count = 1;                   // K of the step service (read at each call)
   int reset_seed = -1;                  // seed of the reset service (read at each call); < 0: the scene's
-  std::string checkpoint_path = "granular_drag.ckpt";  // save_checkpoint writes it (read at each call)
+  std::string checkpoint_path;          // save_checkpoint writes it (read at each call); empty: from the node's name
+  bool publish_clock = true;            // publish /clock (with /use_sim_time); one rig per master
+  std::string frame_prefix;             // tf frames <prefix>/bed, <prefix>/intruder; unset: from the namespace
   std::string resume_from;              // a checkpoint to start from; empty: a new packing
 };
 

@@ -39,6 +39,13 @@ bool DragNode::readParams() {
     return false;
   }
   ros::param::param("/use_sim_time", use_sim_time_, false);
+  pub_clock_on_ = use_sim_time_ && p_.publish_clock;
+  // one rig among several on a master: its own frames and checkpoint file
+  frames_ = rigFrames(framePrefix(pnh_));
+  vis_.setFrame(frames_.bed);
+  if (p_.checkpoint_path.empty()) p_.checkpoint_path = defaultCheckpointPath(ros::this_node::getName());
+  ROS_INFO("frames %s, %s; /clock %s; default checkpoint file %s", frames_.bed.c_str(), frames_.intruder.c_str(),
+           pub_clock_on_ ? "published" : "not published", p_.checkpoint_path.c_str());
   return true;
 }
 
@@ -131,7 +138,8 @@ void DragNode::advertise() {
   pub_scene_ = nh_.advertise<std_msgs::String>(topics::kScene, 1, /*latch=*/true);
   pub_particles_ = nh_.advertise<visualization_msgs::MarkerArray>("particles", 1);
   pub_stress_markers_ = nh_.advertise<visualization_msgs::Marker>("stress_markers", 1);
-  if (use_sim_time_) pub_clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  pub_stress_legend_ = nh_.advertise<visualization_msgs::MarkerArray>("stress_legend", 1);
+  if (pub_clock_on_) pub_clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
   tf_ = std::make_unique<tf2_ros::TransformBroadcaster>();
   pub_scene_.publish(toSceneMsg(scene_yaml_));
 
@@ -150,6 +158,7 @@ void DragNode::advertise() {
   poll_timer_ = nh_.createWallTimer(ros::WallDuration(0.1), &DragNode::pollSubscribers, this);
   diag_timer_ = nh_.createWallTimer(ros::WallDuration(p_.diagnostic_period),
                                     [this](const ros::WallTimerEvent&) { updater_->force_update(); });
+  graph_.start(nh_, use_sim_time_, pub_clock_on_);
 }
 
 void DragNode::start() {
@@ -164,10 +173,12 @@ void DragNode::shutdown() {
 
 // ---------------------------------------------------------------- RigOutput (sim thread)
 void DragNode::intruder(const IntruderSample& s) {
-  const geometry_msgs::TwistStamped v = toTwist(s);
-  const geometry_msgs::PoseStamped p = toPose(s);
-  const geometry_msgs::WrenchStamped w = toWrench(s);
-  const geometry_msgs::TransformStamped t = intruderTransform(p, lx_);
+  geometry_msgs::TwistStamped v = toTwist(s);
+  geometry_msgs::PoseStamped p = toPose(s);
+  geometry_msgs::WrenchStamped w = toWrench(s);
+  v.header.frame_id = p.header.frame_id = w.header.frame_id = frames_.bed;
+  geometry_msgs::TransformStamped t = intruderTransform(p, lx_);
+  t.child_frame_id = frames_.intruder;
   queue_->push([this, v, p, w, t] {
     pub_vel_.publish(v);
     pub_pose_.publish(p);
@@ -179,16 +190,19 @@ void DragNode::intruder(const IntruderSample& s) {
 void DragNode::stress(const StressWindow& win) {
   auto grid = boost::make_shared<StressGrid>(toStressGrid(win));
   auto surf = boost::make_shared<SurfaceStress>(toSurfaceStress(win));
-  const bool heat = want_stress_markers_;
-  queue_->push([this, grid, surf, heat] {
+  grid->header.frame_id = grid->intruder_frame ? frames_.intruder : frames_.bed;
+  surf->header.frame_id = frames_.bed;
+  const bool heat = want_stress_markers_, legend = want_stress_legend_;
+  queue_->push([this, grid, surf, heat, legend] {
     pub_grid_.publish(grid);
     pub_surface_.publish(surf);
     if (heat) pub_stress_markers_.publish(stressHeatMap(*grid, p_.stress_marker_component));
+    if (legend) pub_stress_legend_.publish(stressLegend(*grid, p_.stress_marker_component));
   });
 }
 
 void DragNode::clock(double t) {
-  if (!use_sim_time_) return;
+  if (!pub_clock_on_) return;
   rosgraph_msgs::Clock c;
   c.clock = simTime(t);
   queue_->push([this, c] { pub_clock_.publish(c); });
@@ -274,8 +288,9 @@ bool DragNode::onSaveCheckpoint(std_srvs::Trigger::Request&, std_srvs::Trigger::
 }
 
 void DragNode::pollSubscribers(const ros::WallTimerEvent&) {
-  const bool heat = pub_stress_markers_.getNumSubscribers() > 0;
-  want_stress_markers_ = heat;
+  want_stress_markers_ = pub_stress_markers_.getNumSubscribers() > 0;
+  want_stress_legend_ = pub_stress_legend_.getNumSubscribers() > 0;
+  const bool heat = want_stress_markers_ || want_stress_legend_;
   rig_->setWants(pub_grid_.getNumSubscribers() + pub_surface_.getNumSubscribers() > 0 || heat,
                  pub_particles_.getNumSubscribers() > 0);
 }

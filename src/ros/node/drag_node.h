@@ -30,7 +30,9 @@
 #include "granular_drag/core/rig.h"
 #include "granular_drag/io/node_params.h"
 #include "granular_drag/io/scene_file.h"
+#include "graph_watch.h"
 #include "publish_queue.h"
+#include "rig_names.h"
 #include "visualiser.h"
 
 namespace granular_drag {
@@ -76,14 +78,17 @@ class DragNode : private RigOutput {
   std::string scene_yaml_;
   bool use_sim_time_ = false;
   double lx_ = 1.0;  // the bed's length, for the intruder's wrapped tf frame
+  RigFrames frames_;     // <frame_prefix>/bed, <frame_prefix>/intruder
+  bool pub_clock_on_ = false;  // use_sim_time and ~publish_clock
+  GraphWatch graph_;
 
   std::unique_ptr<RigController> rig_;
   std::unique_ptr<PublishQueue> queue_;
   Visualiser vis_;
-  std::atomic<bool> want_stress_markers_{false};
+  std::atomic<bool> want_stress_markers_{false}, want_stress_legend_{false};
 
   ros::Publisher pub_vel_, pub_pose_, pub_wrench_, pub_grid_, pub_surface_, pub_scene_;
-  ros::Publisher pub_particles_, pub_stress_markers_, pub_clock_;
+  ros::Publisher pub_particles_, pub_stress_markers_, pub_stress_legend_, pub_clock_;
   ros::Subscriber sub_force_, sub_velocity_;
   ros::ServiceServer srv_pause_, srv_resume_, srv_reset_, srv_step_, srv_save_;
   ros::WallTimer poll_timer_, diag_timer_;

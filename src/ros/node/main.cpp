@@ -14,5 +14,5 @@ int main(int argc, char** argv) {
   ros::waitForShutdown();
   spinner.stop();
   node.shutdown();
-  return 0;
+  return granular_drag::GraphWatch::masterLost() ? 2 : 0;  // 2: the master was restarted (graph_watch.h)
 }

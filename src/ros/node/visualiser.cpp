@@ -1,7 +1,9 @@
 // Visualiser: what the rig looks like in rviz, built from plain data.
 //   particles        MarkerArray: grains (coloured by speed or contact
 //                    pressure), walls, the intruder and its velocity arrow
-//   stress_markers   a heat map (CUBE_LIST) of one stress component
+//   stress_markers   a heat map (CUBE_LIST) of one stress component, drawn
+//                    see-through above the grains, and stress_legend: its
+//                    colour bar with -max / +max [kn] and a title
 //   tf               bed -> intruder, wrapped into the periodic bed
 // The particle markers are built in two halves: snapshot() copies what is
 // drawn out of the engine (sim thread), buildMarkers() fills the reused
@@ -12,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "granular_drag/ros/ros_conversions.h"
 
@@ -50,6 +53,11 @@ std_msgs::ColorRGBA diverging(double s) {
   return rgba(1.0 + s, 1.0 + s, 1.0, 0.85);
 }
 
+// z order seen from the top: grains and walls (z 0, 0.3 d thick), the
+// see-through heat map and its legend (kHeatZ), the intruder and its arrow.
+constexpr double kHeatZ = 1.0;
+constexpr double kHeatAlpha = 0.5;  // see-through: the grains show under it
+
 geometry_msgs::Point point(double x, double y, double z = 0) {
   geometry_msgs::Point p;
   p.x = x;
@@ -85,6 +93,15 @@ std::vector<double> stressComponent(const StressGrid& g, const std::string& c) {
   return p;
 }
 
+namespace {
+// The heat map's colour scale: +-vmax, the largest |value| of the message.
+double heatScale(const std::vector<double>& v) {
+  double vmax = 0;
+  for (double x : v) vmax = std::max(vmax, std::fabs(x));
+  return vmax > 0 ? vmax : 1;
+}
+}  // namespace
+
 visualization_msgs::Marker stressHeatMap(const StressGrid& g, const std::string& component) {
   visualization_msgs::Marker m;
   m.header = g.header;
@@ -97,9 +114,7 @@ visualization_msgs::Marker stressHeatMap(const StressGrid& g, const std::string&
   m.scale.y = g.cell_size;
   m.scale.z = 0.05;
   const std::vector<double> v = stressComponent(g, component);
-  double vmax = 0;
-  for (double x : v) vmax = std::max(vmax, std::fabs(x));
-  if (vmax <= 0) vmax = 1;
+  const double vmax = heatScale(v);
   m.points.reserve(v.size());
   m.colors.reserve(v.size());
   for (uint32_t iy = 0; iy < g.ny; ++iy) {
@@ -107,13 +122,63 @@ visualization_msgs::Marker stressHeatMap(const StressGrid& g, const std::string&
       const size_t k = static_cast<size_t>(iy) * g.nx + ix;
       if (k >= v.size()) break;
       m.points.push_back(point(g.origin_x + (ix + 0.5) * g.cell_size,
-                               g.origin_y + (iy + 0.5) * g.cell_size, -0.6));
-      m.colors.push_back(diverging(v[k] / vmax));
+                               g.origin_y + (iy + 0.5) * g.cell_size, kHeatZ));
+      std_msgs::ColorRGBA c = diverging(v[k] / vmax);
+      c.a = static_cast<float>(kHeatAlpha);
+      m.colors.push_back(c);
     }
   }
   return m;
 }
 
+visualization_msgs::MarkerArray stressLegend(const StressGrid& g, const std::string& component) {
+  const double vmax = heatScale(stressComponent(g, component));
+  const double width = g.nx * g.cell_size, top = g.origin_y + g.ny * g.cell_size;
+  const double x0 = g.origin_x, bar_y = top + 2.0;
+  visualization_msgs::MarkerArray arr;
+  // a colour bar, -vmax (left, blue) .. +vmax (right, red), along the top of the bed
+  visualization_msgs::Marker bar;
+  bar.header = g.header;
+  bar.ns = "stress_legend";
+  bar.id = 1;
+  bar.type = visualization_msgs::Marker::CUBE_LIST;
+  bar.action = visualization_msgs::Marker::ADD;
+  bar.pose.orientation.w = 1.0;
+  const int n = 21;
+  const double cell = 0.5 * width / n;
+  bar.scale.x = cell;
+  bar.scale.y = 1.5;
+  bar.scale.z = 0.05;
+  for (int k = 0; k < n; ++k) {
+    const double s = -1.0 + 2.0 * k / (n - 1);
+    bar.points.push_back(point(x0 + 0.25 * width + (k + 0.5) * cell, bar_y, kHeatZ));
+    bar.colors.push_back(diverging(s));
+  }
+  arr.markers.push_back(bar);
+  auto label = [&](int id, double x, double y, const std::string& text) {
+    visualization_msgs::Marker t;
+    t.header = g.header;
+    t.ns = "stress_legend";
+    t.id = id;
+    t.type = visualization_msgs::Marker::TEXT_VIEW_FACING;
+    t.action = visualization_msgs::Marker::ADD;
+    t.pose.position = point(x, y, kHeatZ + 0.5);
+    t.pose.orientation.w = 1.0;
+    t.scale.z = 1.6;  // text height [d]
+    t.color = rgba(1, 1, 1);
+    t.text = text;
+    arr.markers.push_back(t);
+  };
+  char lo[64], hi[64], title[160];
+  std::snprintf(lo, sizeof lo, "%.3g", -vmax);
+  std::snprintf(hi, sizeof hi, "%+.3g", vmax);
+  std::snprintf(title, sizeof title, "stress %s [kn], window %.3g t0, %u samples", component.c_str(),
+                g.averaging_window, g.samples);
+  label(2, x0 + 0.25 * width - 3.0, bar_y, lo);
+  label(3, x0 + 0.75 * width + 3.0, bar_y, hi);
+  label(4, x0 + 0.5 * width, bar_y + 2.0, title);
+  return arr;
+}
 
 geometry_msgs::TransformStamped intruderTransform(const geometry_msgs::PoseStamped& p, double Lx) {
   geometry_msgs::TransformStamped t;
@@ -123,7 +188,7 @@ geometry_msgs::TransformStamped intruderTransform(const geometry_msgs::PoseStamp
   // intruder as drawn in the periodic bed.
   t.transform.translation.x = p.pose.position.x - Lx * std::floor(p.pose.position.x / Lx + 0.5);
   t.transform.translation.y = p.pose.position.y;
-  t.transform.rotation.w = 1.0;
+  t.transform.rotation = p.pose.orientation;  // the intruder frame turns with the intruder
   return t;
 }
 
@@ -171,7 +236,7 @@ const visualization_msgs::MarkerArray& Visualiser::buildMarkers() {
   auto base = [&](size_t slot, const char* ns, int type) -> visualization_msgs::Marker& {
     visualization_msgs::Marker& m = arr.markers[slot];
     m.header.stamp = stamp;
-    m.header.frame_id = topics::kBedFrame;
+    m.header.frame_id = frame_;
     m.ns = ns;
     m.id = static_cast<int>(slot);
     m.type = type;
@@ -217,13 +282,13 @@ const visualization_msgs::MarkerArray& Visualiser::buildMarkers() {
   }
   if (n > 0) {
     visualization_msgs::Marker& in = base(3, "intruder", visualization_msgs::Marker::CYLINDER);
-    in.pose.position = point(snap.x[0], snap.y[0]);
+    in.pose.position = point(snap.x[0], snap.y[0], kHeatZ + 0.5);  // above the see-through heat map
     in.scale.x = in.scale.y = 2.0 * snap.radius[0];
     in.scale.z = 0.4;
     in.color = rgba(0.95, 0.55, 0.1);
     visualization_msgs::Marker& v = base(4, "intruder_velocity", visualization_msgs::Marker::ARROW);
-    v.points.push_back(point(snap.x[0], snap.y[0], 0.5));
-    v.points.push_back(point(snap.x[0] + arrow_scale * snap.vx[0], snap.y[0] + arrow_scale * snap.vy[0], 0.5));
+    v.points.push_back(point(snap.x[0], snap.y[0], kHeatZ + 1.0));
+    v.points.push_back(point(snap.x[0] + arrow_scale * snap.vx[0], snap.y[0] + arrow_scale * snap.vy[0], kHeatZ + 1.0));
     v.scale.x = 0.3;  // shaft diameter
     v.scale.y = 0.6;  // head diameter
     v.scale.z = 0.8;  // head length

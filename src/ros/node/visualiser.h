@@ -21,6 +21,9 @@ const std::vector<std::string>& stressComponents();
 // pressure = (sxx + syy)/2 of the total (contact + kinetic) stress, compression positive.
 std::vector<double> stressComponent(const StressGrid& g, const std::string& component);
 visualization_msgs::Marker stressHeatMap(const StressGrid& g, const std::string& component);
+// The heat map's colour scale (markers in ns stress_legend): a bar from -max
+// (blue) to +max (red) above the bed, its end values [kn] and a title.
+visualization_msgs::MarkerArray stressLegend(const StressGrid& g, const std::string& component);
 
 // bed -> intruder at the pose, x wrapped into the bed of length Lx.
 geometry_msgs::TransformStamped intruderTransform(const geometry_msgs::PoseStamped& p, double Lx);
@@ -40,8 +43,10 @@ class Visualiser {
   void snapshot(const Engine& e, bool have_contacts);
   // Publish thread: the MarkerArray of the last snapshot (reused storage).
   const visualization_msgs::MarkerArray& buildMarkers();
+  void setFrame(const std::string& bed_frame) { frame_ = bed_frame; }  // before the first snapshot
 
  private:
+  std::string frame_ = "bed";
   MarkerSnapshot snap_;
   visualization_msgs::MarkerArray arr_;
   std::vector<float> val_;
