@@ -19,17 +19,19 @@ endif()
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs diagnostic_msgs
-  diagnostic_updater rosgraph_msgs tf2_ros message_generation)
+  diagnostic_updater rosgraph_msgs tf2_ros message_generation dynamic_reconfigure)
 find_package(yaml-cpp REQUIRED)
 
 add_message_files(DIRECTORY msg FILES StressGrid.msg SurfaceStress.msg)
 generate_messages(DEPENDENCIES std_msgs)
+# the node's run-time parameters (cfg/Rig.cfg); before catkin_package() (and after any catkin_python_setup())
+generate_dynamic_reconfigure_options(cfg/Rig.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES granular_drag_core granular_drag_io
   CATKIN_DEPENDS message_runtime roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs
-                 diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros)
+                 diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros dynamic_reconfigure)
 
 # Three layers, one-way (docs/ARCHITECTURE.md):
 #   core/  the DEM engine: plain C++17, no ROS, no files      -> granular_drag_core

@@ -24,6 +24,7 @@
   <depend>diagnostic_updater</depend>
   <depend>rosgraph_msgs</depend>
   <depend>tf2_ros</depend>
+  <depend>dynamic_reconfigure</depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rviz</exec_depend>
   <test_depend>rostest</test_depend>

@@ -35,6 +35,8 @@ RigController::RigController(std::unique_ptr<Engine> engine, const OutputRates& 
       out_(out) {
   last_cmd_time_ = engine_->time();
   paused_ = p_.start_paused;
+  max_force_ = p_.max_drag_force;
+  max_velocity_ = p_.max_drag_velocity;
   updateStats(wallNow(), true);
 }
 
@@ -53,7 +55,7 @@ void RigController::stop() {
 
 // ---------------------------------------------------------------- any thread
 bool RigController::command(DriveMode mode, double value) {
-  const double limit = mode == DriveMode::Velocity ? p_.max_drag_velocity : p_.max_drag_force;
+  const double limit = mode == DriveMode::Velocity ? max_velocity_.load() : max_force_.load();
   if (!std::isfinite(value) || std::fabs(value) > limit || mode == DriveMode::Held) {
     ++rejected_;
     return false;
@@ -147,6 +149,26 @@ RigReply RigController::reset(uint64_t seed) {
 
 RigReply RigController::call(std::function<RigReply(const Engine&)> fn) {
   return onSim([this, fn] { return fn(*engine_); });
+}
+
+RigReply RigController::tune(const RigTuning& t) {
+  return onSim([this, t] {
+    const Engine& e = *engine_;
+    p_.real_time_factor = t.real_time_factor;
+    pace_wall0_ = wallNow();
+    pace_sim0_ = e.time();
+    p_.max_drag_force = t.max_drag_force;
+    p_.max_drag_velocity = t.max_drag_velocity;
+    max_force_ = t.max_drag_force;
+    max_velocity_ = t.max_drag_velocity;
+    if (t.marker_rate != p_.marker_rate) scheduler_.setMarkerEvery(e, everySteps(t.marker_rate, e.dt()));
+    p_.marker_rate = t.marker_rate;
+    p_.marker_max_wall_rate = t.marker_max_wall_rate;
+    p_.marker_contacts = t.marker_contacts;
+    if (t.velocity_rate != scheduler_.rates().velocity_rate) scheduler_.setVelocityRate(e, t.velocity_rate);
+    updateStats(wallNow(), true);
+    return RigReply{true, info()};
+  });
 }
 
 RigStats RigController::stats() const {
@@ -319,6 +341,8 @@ void RigController::updateStats(double now, bool force) {
   }
   st.mode = toString(e.driveMode());
   st.command = e.driveMode() == DriveMode::Velocity ? e.driveVelocity() : e.dragForce();
+  st.real_time_factor = p_.real_time_factor;
+  st.velocity_rate = scheduler_.rates().velocity_rate;
   st.paused = paused_;
   st.watchdog_tripped = watchdog_tripped_;
   st.stress_snapshots = scheduler_.stressSnapshots();

@@ -63,6 +63,17 @@ void Scheduler::restart(const Engine& e) {
   if (stops_.checkpoint_every) next_ckpt_ = origin_ + nextMultiple(s - origin_, stops_.checkpoint_every);
 }
 
+void Scheduler::setVelocityRate(const Engine& e, double rate) {
+  rates_.velocity_rate = rate;
+  vel_ = Stream(rate, dt_);
+  vel_.restart(e.stepCount());
+}
+
+void Scheduler::setMarkerEvery(const Engine& e, uint64_t every) {
+  stops_.marker_every = every;
+  next_marker_ = nextMultiple(e.stepCount(), every);
+}
+
 uint64_t Scheduler::stepsToNextStop(const Engine& e) const {
   const uint64_t s = e.stepCount();
   const uint64_t next = std::min({vel_.next, sample_.next, msg_.next, next_clock_, next_marker_, next_ckpt_});

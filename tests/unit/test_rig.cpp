@@ -221,6 +221,37 @@ TEST(Rig, PausedRigRepeatsTheClockAtThePausedTime) {
   for (size_t k = n0; k < out.clock_t.size(); ++k) EXPECT_EQ(out.clock_t[k], t);
 }
 
+// tune(): new command limits apply to the next command, a new intruder rate
+// from the current step on, the real-time factor shows in the stats.
+TEST(Rig, TuneChangesLimitsRatesAndTheRealTimeFactor) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  OutputRates r = everyStep(dt);
+  r.velocity_rate = 1.0 / (10 * dt);  // a sample every 10 steps
+  RigController rig(std::move(e), r, paused(), out);
+  rig.start();
+  EXPECT_TRUE(rig.command(DriveMode::Force, 5.0));
+  RigTuning t;
+  t.real_time_factor = 7;
+  t.max_drag_force = 1.0;
+  t.velocity_rate = 1.0 / (5 * dt);  // every 5 steps
+  ASSERT_TRUE(rig.tune(t).ok);
+  EXPECT_FALSE(rig.command(DriveMode::Force, 5.0));
+  EXPECT_TRUE(rig.command(DriveMode::Force, 0.5));
+  EXPECT_DOUBLE_EQ(rig.maxDragForce(), 1.0);
+  EXPECT_DOUBLE_EQ(rig.stats().real_time_factor, 7.0);
+  EXPECT_NEAR(rig.stats().velocity_rate, 1.0 / (5 * dt), 1e-9);
+  size_t n0 = 0;
+  {
+    std::lock_guard<std::mutex> lk(out.mu);
+    n0 = out.intruder_t.size();
+  }
+  ASSERT_TRUE(rig.step(50).ok);
+  std::lock_guard<std::mutex> lk(out.mu);
+  EXPECT_EQ(out.intruder_t.size() - n0, 10u);  // 50 steps at one sample per 5
+}
+
 TEST(Rig, OneMarkerSnapshotInFlightAtATime) {
   auto e = smallBed();
   const double dt = e->dt();

@@ -45,6 +45,16 @@ struct RigSettings {
   double paused_clock_period = 0.2;     // while paused, the clock repeats every this many wall s; 0: never
 };
 
+// What may change while the rig runs (RigController::tune; the node's
+// dynamic_reconfigure).  The caller validates the values.
+struct RigTuning {
+  double real_time_factor = 1.0;
+  double max_drag_force = 10.0, max_drag_velocity = 10.0;
+  double marker_rate = 5.0, marker_max_wall_rate = 30.0;
+  bool marker_contacts = false;
+  double velocity_rate = 2.0;  // intruder samples per t0 (the scheduler's stream)
+};
+
 enum class RigLog { Info, Warn, Error };
 
 // Where the rig's results go; every call is on the sim thread, in sim-time
@@ -74,6 +84,8 @@ struct RigStats {
   bool ledger = false;
   std::string mode = "force";
   double command = 0;
+  double real_time_factor = 0;  // the target now (tune() changes it)
+  double velocity_rate = 0;     // intruder samples per t0 now
   bool paused = false;
   bool watchdog_tripped = false;
   uint64_t stress_snapshots = 0, stress_messages = 0, marker_snapshots = 0, pressure_records = 0;
@@ -109,7 +121,12 @@ class RigController {
   RigReply reset(uint64_t seed);  // a new packing; time keeps running
   // Runs fn on the sim thread between two steps (e.g. saving a checkpoint).
   RigReply call(std::function<RigReply(const Engine&)> fn);
+  // Applies t between two steps (pacing restarts from now; the intruder and
+  // marker streams from the current step).
+  RigReply tune(const RigTuning& t);
   RigStats stats() const;
+  double maxDragForce() const { return max_force_; }
+  double maxDragVelocity() const { return max_velocity_; }
   const RigSettings& settings() const { return p_; }
   // The engine: read it before start() only (afterwards it is the sim thread's).
   const Engine& engine() const { return *engine_; }
@@ -134,6 +151,7 @@ class RigController {
   DriveMode cmd_mode_ = DriveMode::Force;
   double cmd_value_ = 0;
   std::atomic<uint64_t> accepted_{0}, rejected_{0};
+  std::atomic<double> max_force_{10.0}, max_velocity_{10.0};  // the command limits (tune() changes them)
 
   std::atomic<bool> want_stress_{false}, want_markers_{false}, marker_busy_{false};
 

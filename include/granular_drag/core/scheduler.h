@@ -107,6 +107,12 @@ class Scheduler {
   // multiples; the checkpoint count keeps its origin.
   void restart(const Engine& e);
 
+  // Run-time changes (the node's dynamic_reconfigure), from the current step
+  // on: the intruder stream at a new rate (its next sample at the next tick
+  // of the new rate), the marker stops on multiples of a new step count.
+  void setVelocityRate(const Engine& e, double rate);
+  void setMarkerEvery(const Engine& e, uint64_t every);
+
   const IntruderSample& intruderSample() const { return intruder_; }
   const StressWindow& stressWindow() const { return window_; }
   uint64_t stressSnapshots() const { return stress_snapshots_; }

@@ -164,6 +164,7 @@ void DragNode::advertise() {
 void DragNode::start() {
   queue_->start();
   rig_->start();
+  reconf_.start(pnh_, *rig_, p_, sf_);  // its first callback runs on the rig's thread: after start()
 }
 
 void DragNode::shutdown() {
@@ -193,11 +194,12 @@ void DragNode::stress(const StressWindow& win) {
   grid->header.frame_id = grid->intruder_frame ? frames_.intruder : frames_.bed;
   surf->header.frame_id = frames_.bed;
   const bool heat = want_stress_markers_, legend = want_stress_legend_;
-  queue_->push([this, grid, surf, heat, legend] {
+  const std::string component = reconf_.stressComponent();
+  queue_->push([this, grid, surf, heat, legend, component] {
     pub_grid_.publish(grid);
     pub_surface_.publish(surf);
-    if (heat) pub_stress_markers_.publish(stressHeatMap(*grid, p_.stress_marker_component));
-    if (legend) pub_stress_legend_.publish(stressLegend(*grid, p_.stress_marker_component));
+    if (heat) pub_stress_markers_.publish(stressHeatMap(*grid, component));
+    if (legend) pub_stress_legend_.publish(stressLegend(*grid, component));
   });
 }
 
@@ -229,13 +231,13 @@ void DragNode::log(RigLog level, const std::string& text) {
 void DragNode::onForce(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Force, m->data))
     ROS_WARN_THROTTLE(1.0, "drag_force %g rejected: valid finite values in [-%g, %g] kn d; keeping the last valid command",
-                      m->data, p_.max_drag_force, p_.max_drag_force);
+                      m->data, rig_->maxDragForce(), rig_->maxDragForce());
 }
 
 void DragNode::onVelocity(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Velocity, m->data))
     ROS_WARN_THROTTLE(1.0, "drag_velocity %g rejected: valid finite values in [-%g, %g] d/t0; keeping the last valid command",
-                      m->data, p_.max_drag_velocity, p_.max_drag_velocity);
+                      m->data, rig_->maxDragVelocity(), rig_->maxDragVelocity());
 }
 
 namespace {
@@ -307,7 +309,7 @@ void DragNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& st) {
   st.add("sim time [t0]", s.sim_time);
   st.add("step", s.step);
   st.add("dt [t0]", s.dt);
-  st.add("real-time factor target", p_.real_time_factor);
+  st.add("real-time factor target", s.real_time_factor);
   st.add("real-time factor", s.rtf_measured);
   st.add("particle-steps per second", s.particle_steps_per_s);
   st.add("largest overlap now [d]", s.max_overlap);
@@ -318,6 +320,7 @@ void DragNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& st) {
   } else {
     st.add("energy residual [kn d^2]", "ledger off (output.ledger)");
   }
+  st.add("velocity rate [1/t0]", s.velocity_rate);
   st.add("mode", s.mode);
   st.add("command", s.command);
   st.add("paused", s.paused);

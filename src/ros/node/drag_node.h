@@ -32,6 +32,7 @@
 #include "granular_drag/io/scene_file.h"
 #include "graph_watch.h"
 #include "publish_queue.h"
+#include "reconfigure.h"
 #include "rig_names.h"
 #include "visualiser.h"
 
@@ -81,6 +82,7 @@ class DragNode : private RigOutput {
   RigFrames frames_;     // <frame_prefix>/bed, <frame_prefix>/intruder
   bool pub_clock_on_ = false;  // use_sim_time and ~publish_clock
   GraphWatch graph_;
+  RigReconfigure reconf_;  // dynamic_reconfigure (started with the rig)
 
   std::unique_ptr<RigController> rig_;
   std::unique_ptr<PublishQueue> queue_;
