@@ -19,21 +19,24 @@ endif()
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs diagnostic_msgs
-  diagnostic_updater rosgraph_msgs tf2_ros message_generation actionlib actionlib_msgs)
+  diagnostic_updater rosgraph_msgs tf2_ros message_generation actionlib actionlib_msgs dynamic_reconfigure)
 find_package(yaml-cpp REQUIRED)
 
-# the Python package python/granular_drag (RigClient, controllers: issue 11)
+# the Python package python/granular_drag (RigClient, controllers: issue 11);
+# before generate_dynamic_reconfigure_options, which adds granular_drag.cfg to it
 catkin_python_setup()
 add_message_files(DIRECTORY msg FILES StressGrid.msg SurfaceStress.msg DriveCommand.msg RigState.msg)
 add_service_files(DIRECTORY srv FILES Step.srv Reset.srv SaveCheckpoint.srv)
 add_action_files(DIRECTORY action FILES Advance.action)
 generate_messages(DEPENDENCIES std_msgs actionlib_msgs)
+# the node's run-time parameters (cfg/Rig.cfg); before catkin_package()
+generate_dynamic_reconfigure_options(cfg/Rig.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES granular_drag_core granular_drag_io
   CATKIN_DEPENDS message_runtime roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs
-                 diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros actionlib actionlib_msgs)
+                 diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros actionlib actionlib_msgs dynamic_reconfigure)
 
 # Three layers, one-way (docs/ARCHITECTURE.md):
 #   core/  the DEM engine: plain C++17, no ROS, no files      -> granular_drag_core
@@ -89,6 +92,7 @@ gd_flags(granular_drag_sim)
 
 # ---------------------------------------------------------------- the ROS node (cmake/node.cmake)
 include(cmake/node.cmake)
+include(cmake/rosrun.cmake)  # rosrun finds the executables (a devel link outside build/)
 
 # ---------------------------------------------------------------- example controllers (Python)
 include(cmake/examples.cmake)

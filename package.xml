@@ -26,6 +26,7 @@
   <depend>tf2_ros</depend>
   <depend>actionlib</depend>
   <depend>actionlib_msgs</depend>
+  <depend>dynamic_reconfigure</depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rviz</exec_depend>
   <test_depend>rostest</test_depend>

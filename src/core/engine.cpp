@@ -59,6 +59,7 @@ void Engine::reset(uint64_t seed) {
   preparePacking(scene_, seed, s_);
   s_.time = t;  // ROS time stays monotonic across a reset
   s_.step = st;
+  s_.intruder_angle = 0;  // a new packing: the intruder starts unturned
   ledger_ = EnergyLedger{};
   max_overlap_seen_ = 0;
   failure_.reset();
@@ -133,6 +134,7 @@ void Engine::step(int n, bool record_last) {
     profile_.forces += seconds(t2, t3);
     profile_.kick += seconds(t3, Clock::now());
     s_.time += dt_;
+    s_.intruder_angle += dt_ * s_.w[0];  // intruder/pose orientation only
     ++s_.step;
     ++profile_.steps;
     if (ledger_on_ && s_.step % static_cast<uint64_t>(scene_.health.check_interval) == 0) checkEnergy();  // health.cpp
@@ -140,7 +142,8 @@ void Engine::step(int n, bool record_last) {
 }
 
 IntruderState Engine::intruder() const {
-  return {s_.intruderXUnwrapped(), s_.y[0], s_.vx[0], s_.vy[0], s_.w[0], intruder_cfx_, intruder_cfy_, intruder_ctq_};
+  return {s_.intruderXUnwrapped(), s_.y[0], s_.vx[0], s_.vy[0], s_.w[0],
+          intruder_cfx_, intruder_cfy_, intruder_ctq_, s_.intruder_angle};
 }
 
 }  // namespace granular_drag

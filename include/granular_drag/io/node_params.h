@@ -29,7 +29,9 @@ struct NodeParams {
   bool sync_mode = false;               // running: one control period per command
   double sync_period = 0.0;             // sync mode's control period [t0]; 0: 1/output.velocity_rate
   double sync_timeout = 1.0;            // wall s a period waits for its command
-  std::string checkpoint_path = "granular_drag.ckpt";  // save_checkpoint's file when its request names none
+  std::string checkpoint_path;          // save_checkpoint's file when its request names none; empty: from the node's name
+  bool publish_clock = true;            // publish /clock (with /use_sim_time); one rig per master
+  std::string frame_prefix;             // tf frames <prefix>/bed, <prefix>/intruder; unset: from the namespace
   std::string resume_from;              // a checkpoint to start from; empty: a new packing
 };
 

@@ -39,6 +39,13 @@ bool DragNode::readParams() {
     return false;
   }
   ros::param::param("/use_sim_time", use_sim_time_, false);
+  pub_clock_on_ = use_sim_time_ && p_.publish_clock;
+  // one rig among several on a master: its own frames and checkpoint file
+  frames_ = rigFrames(framePrefix(pnh_));
+  vis_.setFrame(frames_.bed);
+  if (p_.checkpoint_path.empty()) p_.checkpoint_path = defaultCheckpointPath(ros::this_node::getName());
+  ROS_INFO("frames %s, %s; /clock %s; default checkpoint file %s", frames_.bed.c_str(), frames_.intruder.c_str(),
+           pub_clock_on_ ? "published" : "not published", p_.checkpoint_path.c_str());
   return true;
 }
 
@@ -145,7 +152,9 @@ void DragNode::advertise() {
   pub_scene_ = nh_.advertise<std_msgs::String>(topics::kScene, 1, /*latch=*/true);
   pub_particles_ = nh_.advertise<visualization_msgs::MarkerArray>("particles", 1);
   pub_stress_markers_ = nh_.advertise<visualization_msgs::Marker>("stress_markers", 1);
-  if (use_sim_time_) pub_clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 1000);  // 5 s at 200 Hz: a slow subscriber on a loaded machine loses no tick
+  pub_stress_legend_ = nh_.advertise<visualization_msgs::MarkerArray>("stress_legend", 1);
+  // 1000 ticks are 5 s at 200 Hz: a slow subscriber on a loaded machine loses none
+  if (pub_clock_on_) pub_clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 1000);
   tf_ = std::make_unique<tf2_ros::TransformBroadcaster>();
   pub_scene_.publish(toSceneMsg(scene_yaml_));
 
@@ -163,11 +172,13 @@ void DragNode::advertise() {
   poll_timer_ = nh_.createWallTimer(ros::WallDuration(0.1), &DragNode::pollSubscribers, this);
   diag_timer_ = nh_.createWallTimer(ros::WallDuration(p_.diagnostic_period),
                                     [this](const ros::WallTimerEvent&) { updater_->force_update(); });
+  graph_.start(nh_, use_sim_time_, pub_clock_on_);
 }
 
 void DragNode::start() {
   queue_->start();
   rig_->start();
+  reconf_.start(pnh_, *rig_, p_, sf_);  // its first callback runs on the rig's thread: after start()
 }
 
 void DragNode::shutdown() {
@@ -178,10 +189,12 @@ void DragNode::shutdown() {
 
 // ---------------------------------------------------------------- RigOutput (sim thread)
 void DragNode::intruder(const IntruderSample& s) {
-  const geometry_msgs::TwistStamped v = toTwist(s);
-  const geometry_msgs::PoseStamped p = toPose(s);
-  const geometry_msgs::WrenchStamped w = toWrench(s);
-  const geometry_msgs::TransformStamped t = intruderTransform(p, lx_);
+  geometry_msgs::TwistStamped v = toTwist(s);
+  geometry_msgs::PoseStamped p = toPose(s);
+  geometry_msgs::WrenchStamped w = toWrench(s);
+  v.header.frame_id = p.header.frame_id = w.header.frame_id = frames_.bed;
+  geometry_msgs::TransformStamped t = intruderTransform(p, lx_);
+  t.child_frame_id = frames_.intruder;
   queue_->push([this, v, p, w, t] {
     pub_vel_.publish(v);
     pub_pose_.publish(p);
@@ -193,16 +206,20 @@ void DragNode::intruder(const IntruderSample& s) {
 void DragNode::stress(const StressWindow& win) {
   auto grid = boost::make_shared<StressGrid>(toStressGrid(win));
   auto surf = boost::make_shared<SurfaceStress>(toSurfaceStress(win));
-  const bool heat = want_stress_markers_;
-  queue_->push([this, grid, surf, heat] {
+  grid->header.frame_id = grid->intruder_frame ? frames_.intruder : frames_.bed;
+  surf->header.frame_id = frames_.bed;
+  const bool heat = want_stress_markers_, legend = want_stress_legend_;
+  const std::string component = reconf_.stressComponent();
+  queue_->push([this, grid, surf, heat, legend, component] {
     pub_grid_.publish(grid);
     pub_surface_.publish(surf);
-    if (heat) pub_stress_markers_.publish(stressHeatMap(*grid, p_.stress_marker_component));
+    if (heat) pub_stress_markers_.publish(stressHeatMap(*grid, component));
+    if (legend) pub_stress_legend_.publish(stressLegend(*grid, component));
   });
 }
 
 void DragNode::clock(double t) {
-  if (!use_sim_time_) return;
+  if (!pub_clock_on_) return;
   rosgraph_msgs::Clock c;
   c.clock = simTime(t);
   queue_->push([this, c] { pub_clock_.publish(c); });
@@ -229,13 +246,13 @@ void DragNode::log(RigLog level, const std::string& text) {
 void DragNode::onForce(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Force, m->data))
     ROS_WARN_THROTTLE(1.0, "drag_force %g rejected: valid finite values in [-%g, %g] kn d; keeping the last valid command",
-                      m->data, p_.max_drag_force, p_.max_drag_force);
+                      m->data, rig_->maxDragForce(), rig_->maxDragForce());
 }
 
 void DragNode::onVelocity(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Velocity, m->data))
     ROS_WARN_THROTTLE(1.0, "drag_velocity %g rejected: valid finite values in [-%g, %g] d/t0; keeping the last valid command",
-                      m->data, p_.max_drag_velocity, p_.max_drag_velocity);
+                      m->data, rig_->maxDragVelocity(), rig_->maxDragVelocity());
 }
 
 namespace {
@@ -255,8 +272,9 @@ bool DragNode::onResume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response
 }
 
 void DragNode::pollSubscribers(const ros::WallTimerEvent&) {
-  const bool heat = pub_stress_markers_.getNumSubscribers() > 0;
-  want_stress_markers_ = heat;
+  want_stress_markers_ = pub_stress_markers_.getNumSubscribers() > 0;
+  want_stress_legend_ = pub_stress_legend_.getNumSubscribers() > 0;
+  const bool heat = want_stress_markers_ || want_stress_legend_;
   rig_->setWants(pub_grid_.getNumSubscribers() + pub_surface_.getNumSubscribers() > 0 || heat,
                  pub_particles_.getNumSubscribers() > 0);
 }
@@ -273,7 +291,7 @@ void DragNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& st) {
   st.add("sim time [t0]", s.sim_time);
   st.add("step", s.step);
   st.add("dt [t0]", s.dt);
-  st.add("real-time factor target", p_.real_time_factor);
+  st.add("real-time factor target", s.real_time_factor);
   st.add("real-time factor", s.rtf_measured);
   st.add("particle-steps per second", s.particle_steps_per_s);
   st.add("largest overlap now [d]", s.max_overlap);
@@ -284,6 +302,7 @@ void DragNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& st) {
   } else {
     st.add("energy residual [kn d^2]", "ledger off (output.ledger)");
   }
+  st.add("velocity rate [1/t0]", s.velocity_rate);
   st.add("mode", s.mode);
   st.add("command", s.command);
   st.add("paused", s.paused);
