@@ -121,11 +121,12 @@ void Engine::kick() {
     double diss = 0;
     for (int i = i0; i < i1; ++i) {
       if (sl && sl[i]) continue;
-      double vx = vxa[i] + h * fxa[i] * im[i];
-      double vy = vya[i] + h * fya[i] * im[i];
+      const double v0x = vxa[i], v0y = vya[i];
+      double vx = v0x + h * fxa[i] * im[i];
+      double vy = v0y + h * fya[i] * im[i];
       // mass-weighted friction removes the same speed from every grain;
       // the per-grain force (bottom.mass_weighted = false) removes J m_s/m_i
-      diss += bottomFrictionKick(vx, vy, mass_weighted ? J : J * im[i], ma[i]);
+      diss += bottomFrictionKick(vx, vy, mass_weighted ? J : J * im[i], ma[i], v0x, v0y);
       vxa[i] = vx;
       vya[i] = vy;
       wa[i] += h * tqa[i] * ii[i];

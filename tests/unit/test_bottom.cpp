@@ -25,16 +25,38 @@ Engine oneGrain(double g, double mu_b) {
 }  // namespace
 
 TEST(Bottom, KickNeverReverses) {
+  // no other force (v0 = v*): the dissipation is the kinetic energy removed
   double vx = 1e-6, vy = -2e-6;
-  const double lost = bottomFrictionKick(vx, vy, 1.0, 2.0);
+  const double lost = bottomFrictionKick(vx, vy, 1.0, 2.0, 1e-6, -2e-6);
   EXPECT_EQ(vx, 0.0);
   EXPECT_EQ(vy, 0.0);
   EXPECT_DOUBLE_EQ(lost, 0.5 * 2.0 * (1e-12 + 4e-12));
   vx = 3.0;
   vy = 4.0;
-  bottomFrictionKick(vx, vy, 1.0, 1.0);
+  const double slid = bottomFrictionKick(vx, vy, 1.0, 1.0, 3.0, 4.0);
   EXPECT_NEAR(std::hypot(vx, vy), 4.0, 1e-15);
   EXPECT_NEAR(vy / vx, 4.0 / 3.0, 1e-15);
+  EXPECT_NEAR(slid, 0.5 * (25.0 - 16.0), 1e-14);
+}
+
+TEST(Bottom, HeldGrainDissipatesNothing) {
+  // A grain at rest kicked by a force below the threshold (v0 = 0, v* = h F/m)
+  // is stopped again: nothing moved, so nothing is dissipated (issue 13: the
+  // kinetic energy removed from v*, 1/2 m v*^2, was booked every half kick).
+  double vx = 0.3, vy = -0.4;
+  EXPECT_EQ(bottomFrictionKick(vx, vy, 1.0, 2.0, 0.0, 0.0), 0.0);
+  EXPECT_EQ(vx, 0.0);
+  EXPECT_EQ(vy, 0.0);
+  // The split is exact: 1/2 m (v'^2 - v0^2) = m dv_F.(v0 + v')/2 - dissipation,
+  // dv_F = v* - v0 the other forces' share, for a stop and for a slide.
+  for (double J : {0.1, 10.0}) {
+    const double m = 1.7, v0x = 0.8, v0y = 0.35, sx = 0.9, sy = -0.2;
+    double x = sx, y = sy;
+    const double d = bottomFrictionKick(x, y, J, m, v0x, v0y);
+    const double dk = 0.5 * m * (x * x + y * y - v0x * v0x - v0y * v0y);
+    const double wf = 0.5 * m * ((sx - v0x) * (v0x + x) + (sy - v0y) * (v0y + y));
+    EXPECT_NEAR(dk, wf - d, 1e-15) << J;
+  }
 }
 
 TEST(Bottom, SlidingGrainStopsAtV0OverMuG) {
