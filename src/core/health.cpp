@@ -60,9 +60,10 @@ void Engine::checkEnergy() {
   // The residual against the energy put in (work by the drive and the
   // initial energy), not against what was dissipated: energy an unstable
   // integration creates is dissipated too, so a dissipation-relative
-  // residual stays below one however bad it gets.  Below yield the work is
-  // tiny and an honest residual is about a tenth of it, so the default
-  // bound (1.0) catches only energy from nowhere.  An absolute floor of
+  // residual stays below one however bad it gets.  An honest residual is
+  // 1e-5 .. 1e-3 of the work (docs/physics.md, "Energy ledger"; it was up to
+  // 0.14 in long jammed runs before the bottom booking was fixed, issue 13),
+  // so the default bound (1.0) catches only energy from nowhere.  An absolute floor of
   // 1e-6 kn d^2 per particle keeps round-off in a bed with nothing put in
   // (drag_force = 0) from reading as a blow-up.
   const EnergyLedger L = energy();

@@ -66,7 +66,7 @@ struct EnergyLedger {
   double dissipated_normal = 0;   // normal dashpot (and no-attraction clamp)
   double dissipated_tangential = 0;  // tangential dashpot while sticking
   double dissipated_sliding = 0;  // Coulomb sliding between particles
-  double dissipated_bottom = 0;   // bottom-plate friction
+  double dissipated_bottom = 0;   // bottom-plate friction, -m dv_b.(v0 + v')/2 per half kick (bottom.h)
   double dissipated_sleep = 0;    // kinetic energy a grain had when it fell asleep (sleep.enabled)
   double residual() const;        // signed, kn d^2
   double relativeResidual() const;  // residual / max(work_in, total dissipated, initial)
