@@ -18,12 +18,6 @@ StressGridSpec StressGridSpec::wholeBox(const State& s, double cell, double kern
   return g;
 }
 
-void StressField::reset(const StressGridSpec& sp) {
-  spec = sp;
-  const size_t n = static_cast<size_t>(sp.nx) * sp.ny;
-  for (auto* v : {&c_xx, &c_xy, &c_yx, &c_yy, &k_xx, &k_xy, &k_yx, &k_yy}) v->assign(n, 0.0);
-  samples = 0;
-}
 
 namespace {
 
@@ -143,7 +137,204 @@ struct Depositor {
   }
 };
 
+// ---- kFast: the fine grid (see observables.h) ----
+
+// Fine nodes per cell for a kernel of width w on cells h: the cubic
+// interpolation error of one kernel is <= 0.28 (delta/w)^4 of its peak per
+// axis, delta = h/M; delta <= w/8 gives <= 7e-5.  0: a kernel narrower than
+// half a cell (M would pass 16; the exact deposit is cheap there: <= 6 x 6
+// nodes): use kExact.
+int fineFactor(const StressGridSpec& g) {
+  if (!(g.kernel_width >= 0.5 * g.cell)) return 0;
+  return std::max(1, static_cast<int>(std::ceil(8.0 * g.cell / g.kernel_width - 1e-9)));
+}
+
+bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
+  return a.origin_x == b.origin_x && a.origin_y == b.origin_y && a.cell == b.cell && a.nx == b.nx && a.ny == b.ny &&
+         a.kernel_width == b.kernel_width && a.intruder_frame == b.intruder_frame;
+}
+
+constexpr size_t kMaxFineNodes = size_t{1} << 22;
+
+// Builds the weights of one axis: fine node j (at (j - pad) delta from the
+// grid's first edge, grid-local coordinates) reaches coarse nodes lo[j] ..
+// lo[j] + span - 1 with the exact deposit's weights (axisWeights, the same
+// window), cut to the grid unless periodic, normalised over what they reach.
+void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double h, double inv_w2, double step2,
+               int rc, std::vector<int>& lo, std::vector<double>& w) {
+  const int span = 2 * rc + 2;
+  lo.assign(nf, 0);
+  w.assign(static_cast<size_t>(nf) * span, 0.0);
+  for (int j = 0; j < nf; ++j) {
+    double* g = w.data() + static_cast<size_t>(j) * span;
+    const double p = (j - pad) * delta;
+    const int l = axisWeights(p, 0.0, h, inv_w2, step2, rc, g);
+    double sum = 0;
+    for (int q = 0; q < span; ++q) {
+      const int n = l + q;
+      if (!periodic && (n < 0 || n >= ncoarse)) g[q] = 0.0;
+      sum += g[q];
+    }
+    const double inv = sum > 0 ? 1.0 / sum : 0.0;  // reaches nothing: the exact deposit drops it too
+    for (int q = 0; q < span; ++q) g[q] *= inv;
+    lo[j] = l;
+  }
+}
+
+// (Re)builds the fine grid for spec g when it or the box changed; else zeroes
+// the accumulators.  Allocates only when the spec or the box changes.
+void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, double lx) {
+  if (f.M > 0 && sameSpec(f.built, g) && f.periodic == periodic && f.built_lx == lx) return;
+  const int M = fineFactor(g);
+  const double h = g.cell, w = g.kernel_width;
+  const int rc = std::min(kMaxHalf, static_cast<int>(std::ceil(3.0 * w / h)));
+  f.M = M;
+  f.delta = h / M;
+  f.periodic = periodic;
+  f.span = 2 * rc + 2;
+  f.built = g;
+  f.built_lx = lx;
+  // margins: a point reaches the grid from up to (rc + 1) h outside it, and
+  // its cubic stencil takes one fine node below and two above
+  const int margin = (rc + 1) * M + 3;
+  f.pad_x = periodic ? 2 : margin;
+  f.nfx = periodic ? g.nx * M + 4 : g.nx * M + 2 * margin + 1;
+  f.pad_y = margin;
+  f.nfy = g.ny * M + 2 * margin + 1;
+  const double inv_w2 = 1.0 / (w * w), step2 = std::exp(-2.0 * h * h * inv_w2);
+  buildAxis(f.nfx, f.pad_x, f.delta, g.nx, periodic, h, inv_w2, step2, rc, f.lo_x, f.w_x);
+  buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
+  const size_t n = static_cast<size_t>(f.nfx) * f.nfy * 4;
+  f.contact.assign(n, 0.0);
+  f.kinetic.assign(n, 0.0);
+  f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
+}
+
+// Cubic Lagrange weights of the nodes -1, 0, 1, 2 at e in [0, 1): they sum to
+// one and reproduce cubics exactly.
+inline void cubicWeights(double e, double* L) {
+  const double em1 = e - 1.0, em2 = e - 2.0, ep1 = e + 1.0;
+  L[0] = -e * em1 * em2 * (1.0 / 6.0);
+  L[1] = ep1 * em1 * em2 * 0.5;
+  L[2] = -ep1 * e * em2 * 0.5;
+  L[3] = ep1 * e * em1 * (1.0 / 6.0);
+}
+
+// Deposits the tensor (a, b, c, d) at grid-local (px, py) on the fine grid:
+// 4 x 4 nodes, 4 components each (unit stride along a row).
+inline void fineDeposit(FineStressGrid& f, double lx, double px, double py, double a, double b, double c, double d,
+                        double* acc) {
+  if (f.periodic) {
+    px -= lx * std::floor(px / lx);  // into [0, Lx)
+    if (px >= lx) px = 0.0;
+  }
+  const double inv = 1.0 / f.delta;
+  const double fx = px * inv + f.pad_x, fy = py * inv + f.pad_y;
+  if (!(fx >= 1.0 && fy >= 1.0 && fx < f.nfx - 2.0 && fy < f.nfy - 2.0)) return;  // reaches no node
+  const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
+  double Lx[4], Ly[4];
+  cubicWeights(fx - jx, Lx);
+  cubicWeights(fy - jy, Ly);
+  const double t[4] = {a, b, c, d};
+  for (int qy = 0; qy < 4; ++qy) {
+    double* __restrict row = acc + (static_cast<size_t>(jy - 1 + qy) * f.nfx + (jx - 1)) * 4;
+    for (int qx = 0; qx < 4; ++qx) {
+      const double wgt = Lx[qx] * Ly[qy];
+      for (int k = 0; k < 4; ++k) row[qx * 4 + k] += wgt * t[k];
+    }
+  }
+}
+
+// Smooths one fine accumulator into four coarse arrays, times `scale`:
+// rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
+void smoothFine(const FineStressGrid& f, const StressGridSpec& g, const std::vector<double>& acc, double scale,
+                std::vector<double>* out[4]) {
+  const int nfx = f.nfx, span = f.span;
+  const size_t rowlen = static_cast<size_t>(nfx) * 4;
+  std::fill(f.rows.begin(), f.rows.end(), 0.0);
+  for (int jy = 0; jy < f.nfy; ++jy) {
+    const double* __restrict src = acc.data() + jy * rowlen;
+    if (std::all_of(src, src + rowlen, [](double v) { return v == 0.0; })) continue;  // margins, empty rows
+    const double* wy = f.w_y.data() + static_cast<size_t>(jy) * span;
+    for (int q = 0; q < span; ++q) {
+      const int iy = f.lo_y[jy] + q;
+      if (iy < 0 || iy >= g.ny || wy[q] == 0.0) continue;
+      const double wq = wy[q] * scale;
+      double* __restrict dst = f.rows.data() + iy * rowlen;
+      for (size_t k = 0; k < rowlen; ++k) dst[k] += wq * src[k];
+    }
+  }
+  if (f.periodic) {
+    // fold the ghost columns onto their periodic partners
+    const int period = g.nx * f.M;
+    for (int iy = 0; iy < g.ny; ++iy) {
+      double* r = f.rows.data() + iy * rowlen;
+      for (int jx = 0; jx < nfx; ++jx) {
+        const int p = jx - f.pad_x;
+        if (p >= 0 && p < period) continue;
+        const int to = ((p % period) + period) % period + f.pad_x;
+        for (int k = 0; k < 4; ++k) {
+          r[to * 4 + k] += r[jx * 4 + k];
+          r[jx * 4 + k] = 0.0;
+        }
+      }
+    }
+  }
+  const double inv_area = 1.0 / (g.cell * g.cell);
+  for (auto* v : {out[0], out[1], out[2], out[3]}) std::fill(v->begin(), v->end(), 0.0);
+  for (int iy = 0; iy < g.ny; ++iy) {
+    const double* r = f.rows.data() + iy * rowlen;
+    const size_t base = static_cast<size_t>(iy) * g.nx;
+    double* o[4] = {out[0]->data() + base, out[1]->data() + base, out[2]->data() + base, out[3]->data() + base};
+    for (int jx = 0; jx < nfx; ++jx) {
+      const double* t = r + jx * 4;
+      if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
+      const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
+      for (int q = 0; q < span; ++q) {
+        int ix = f.lo_x[jx] + q;
+        if (f.periodic) {
+          ix = ((ix % g.nx) + g.nx) % g.nx;
+        } else if (ix < 0 || ix >= g.nx) {
+          continue;
+        }
+        const double wq = wx[q] * inv_area;
+        for (int k = 0; k < 4; ++k) o[k][ix] += wq * t[k];
+      }
+    }
+  }
+}
+
 }  // namespace
+
+void StressField::reset(const StressGridSpec& sp) {
+  spec = sp;
+  const size_t n = static_cast<size_t>(sp.nx) * sp.ny;
+  for (auto* v : {&c_xx, &c_xy, &c_yx, &c_yy, &k_xx, &k_xy, &k_yx, &k_yy}) v->assign(n, 0.0);
+  samples = 0;
+  if (fine.M > 0) {
+    if (fastActive() && sameSpec(fine.built, sp)) {
+      std::fill(fine.contact.begin(), fine.contact.end(), 0.0);
+      std::fill(fine.kinetic.begin(), fine.kinetic.end(), 0.0);
+    } else {
+      fine = FineStressGrid{};  // rebuilt at the next accumulate()
+    }
+  }
+}
+
+void StressField::reset(const StressGridSpec& sp, StressMethod m) {
+  method = m;
+  reset(sp);
+}
+
+bool StressField::fastActive() const {
+  if (method != StressMethod::kFast) return false;
+  const int M = fineFactor(spec);
+  if (M == 0) return false;
+  const int rc = std::min(kMaxHalf, static_cast<int>(std::ceil(3.0 * spec.kernel_width / spec.cell)));
+  const size_t margin = static_cast<size_t>((rc + 1) * M + 3);
+  const size_t n = (static_cast<size_t>(spec.nx) * M + 2 * margin + 1) * (static_cast<size_t>(spec.ny) * M + 2 * margin + 1);
+  return n <= kMaxFineNodes;
+}
 
 void StressField::accumulate(const Engine& e) {
   const State& s = e.state();
@@ -154,12 +345,29 @@ void StressField::accumulate(const Engine& e) {
     oy += s.y[0];
   }
   const bool periodic = !g.intruder_frame && std::fabs(g.nx * g.cell - s.Lx) < 1e-9 * s.Lx;
-  Depositor dep{g, periodic, ox, oy};
   auto local = [&](double px) {
     // bring px to the grid's periodic image nearest its centre
     if (!g.intruder_frame) return px;
     return ox + 0.5 * g.nx * g.cell + wrapDx(px - (ox + 0.5 * g.nx * g.cell), s.Lx);
   };
+  if (fastActive()) {
+    // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
+    prepareFine(fine, g, periodic, s.Lx);
+    const double lx = g.nx * g.cell;
+    double* cacc = fine.contact.data();
+    double* kacc = fine.kinetic.data();
+    for (const ContactRecord& c : e.contacts())
+      fineDeposit(fine, lx, local(c.cx) - ox, c.cy - oy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy, cacc);
+    for (int i = 0; i < s.mobileEnd(); ++i) {
+      const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
+      if (vx == 0.0 && vy == 0.0) continue;
+      const double mxy = m * vx * vy;
+      fineDeposit(fine, lx, local(s.x[i]) - ox, s.y[i] - oy, m * vx * vx, mxy, mxy, m * vy * vy, kacc);
+    }
+    ++samples;
+    return;
+  }
+  Depositor dep{g, periodic, ox, oy};
   for (const ContactRecord& c : e.contacts())
     dep(local(c.cx), c.cy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy, c_xx, c_xy, c_yx, c_yy);
   for (int i = 0; i < s.mobileEnd(); ++i) {
@@ -170,14 +378,33 @@ void StressField::accumulate(const Engine& e) {
   ++samples;
 }
 
-StressField StressField::averaged() const {
-  StressField out = *this;
-  if (samples > 0) {
-    const double inv = 1.0 / samples;
-    for (auto* v : {&out.c_xx, &out.c_xy, &out.c_yx, &out.c_yy, &out.k_xx, &out.k_xy, &out.k_yx, &out.k_yy})
-      for (double& x : *v) x *= inv;
-  }
+void StressField::averagedInto(StressField& out) const {
+  out.spec = spec;
+  out.method = method;
   out.samples = 1;
+  out.fine = FineStressGrid{};
+  const double inv = samples > 0 ? 1.0 / samples : 1.0;
+  const size_t n = static_cast<size_t>(spec.nx) * spec.ny;
+  std::vector<double>* oc[4] = {&out.c_xx, &out.c_xy, &out.c_yx, &out.c_yy};
+  std::vector<double>* ok[4] = {&out.k_xx, &out.k_xy, &out.k_yx, &out.k_yy};
+  for (auto* v : oc) v->resize(n);
+  for (auto* v : ok) v->resize(n);
+  if (fastActive() && fine.M > 0) {
+    smoothFine(fine, spec, fine.contact, inv, oc);  // fine.rows is the scratch
+    smoothFine(fine, spec, fine.kinetic, inv, ok);
+    return;
+  }
+  const std::vector<double>* ic[4] = {&c_xx, &c_xy, &c_yx, &c_yy};
+  const std::vector<double>* ik[4] = {&k_xx, &k_xy, &k_yx, &k_yy};
+  for (int a = 0; a < 4; ++a) {
+    for (size_t k = 0; k < n; ++k) (*oc[a])[k] = (*ic[a])[k] * inv;
+    for (size_t k = 0; k < n; ++k) (*ok[a])[k] = (*ik[a])[k] * inv;
+  }
+}
+
+StressField StressField::averaged() const {
+  StressField out;
+  averagedInto(out);
   return out;
 }
 

@@ -41,7 +41,7 @@ Scheduler::Scheduler(const Engine& e, const OutputRates& rates, const ExtraStops
       vel_(rates.velocity_rate, e.dt()),
       sample_(rates.stress_rate > 0 ? std::max(rates.stress_sample_rate, rates.stress_rate) : 0.0, e.dt()),
       msg_(rates.stress_rate, e.dt()) {
-  field_.reset(StressGridSpec::wholeBox(e.state(), rates.stress_cell, rates.kernel_width));
+  field_.reset(StressGridSpec::wholeBox(e.state(), rates.stress_cell, rates.kernel_width), rates.stress_method);
   next_clock_ = nextMultiple(origin_, stops_.clock_every);
   next_marker_ = nextMultiple(origin_, stops_.marker_every);
   next_ckpt_ = stops_.checkpoint_every ? origin_ + stops_.checkpoint_every : kNever;
@@ -106,7 +106,7 @@ StopEvents Scheduler::advance(Engine& e, const Wants& wants, uint64_t max_steps)
         window_.time = e.time();
         window_.length = static_cast<double>(s - window_start_) * dt_;
         window_.samples = field_.samples;
-        window_.grid = field_.averaged();
+        field_.averagedInto(window_.grid);  // reuses the window's buffers
         window_.surface = surface_;
         ev.stress = true;
         ++stress_windows_;

@@ -34,17 +34,68 @@ struct StressGridSpec {
   static StressGridSpec wholeBox(const State& s, double cell, double kernel_width);
 };
 
+// How a StressField is accumulated (the published field is the same up to
+// the measured error, docs/PERFORMANCE.md "Stress grid"):
+//   kExact  every contact and moving grain is spread over its truncated
+//           Gaussian at every snapshot (14 x 14 nodes at the defaults); the
+//           reference, and what the coarse arrays hold right after accumulate().
+//   kFast   every snapshot deposits each term on a fine grid (spacing
+//           h/M, M = ceil(8 h / w): 4 at the defaults) with cubic Lagrange
+//           weights (4 x 4 fine nodes), and the window is smoothed once, in
+//           averaged()/averagedInto(), by a separable convolution whose 1D
+//           weights are the exact deposit's own (same truncation, same
+//           normalisation over the nodes reached) evaluated at the fine
+//           nodes.  Smoothing is linear, so this is the exact field with each
+//           term's kernel interpolated (cubically) between fine nodes:
+//           relative error <= 0.28 (h / (M w))^4 per axis of one kernel's
+//           peak (7e-5 at the defaults), the integral still exact (the
+//           Lagrange weights sum to one).  Kernels under half a cell (w < h/2) and
+//           fine grids above 2^22 nodes fall back to kExact (fastActive()).
+enum class StressMethod { kExact, kFast };
+
+// The fine grid of kFast (see above); an implementation detail of
+// StressField, public only so that StressField stays an aggregate of data.
+struct FineStressGrid {
+  int M = 0;                 // fine nodes per cell; 0: not built
+  int nfx = 0, nfy = 0;      // fine nodes (with margins)
+  int pad_x = 0, pad_y = 0;  // fine nodes before the grid's first edge
+  double delta = 0;          // fine spacing h / M
+  bool periodic = false;     // x periodic over nx cells (the whole box)
+  int span = 0;              // coarse nodes a fine node's weights reach (2 rc + 2)
+  StressGridSpec built;      // the spec the weights were built for
+  double built_lx = 0;       // the box length they were built for
+  // per fine node of an axis: the first coarse node reached and `span`
+  // normalised weights (the exact deposit's, at the fine node)
+  std::vector<int> lo_x, lo_y;
+  std::vector<double> w_x, w_y;
+  // accumulated raw terms, 4 interleaved components (xx, xy, yx, yy) per
+  // fine node, row-major (jy * nfx + jx) * 4
+  std::vector<double> contact, kinetic;
+  mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
+};
+
 struct StressField {
   StressGridSpec spec;
   // contact and kinetic parts, each xx, xy, yx, yy, in kn (2D stress = force/length)
   std::vector<double> c_xx, c_xy, c_yx, c_yy;
   std::vector<double> k_xx, k_xy, k_yx, k_yy;
   int samples = 0;  // snapshots averaged
+  StressMethod method = StressMethod::kExact;
+  FineStressGrid fine;  // kFast's accumulator (empty in kExact and in averaged copies)
+  // Zero the field for `spec` (keeps `method`; buffers are reused when the
+  // spec is unchanged, so a reset per window allocates nothing).
   void reset(const StressGridSpec& spec);
+  void reset(const StressGridSpec& spec, StressMethod m);
   // Add one snapshot (the engine's contacts() must be from the current step).
+  // kFast: the coarse arrays stay zero until averaged()/averagedInto().
   void accumulate(const Engine& e);
   // Divide by the number of samples (call once, on a copy, to publish).
+  // kFast: smooths the fine grid into the coarse arrays of the result.
   StressField averaged() const;
+  // The same into `out`, reusing its buffers (out.fine is left empty).
+  void averagedInto(StressField& out) const;
+  // Whether kFast is in effect (method kFast and the kernel resolved).
+  bool fastActive() const;
   double integral(const std::vector<double>& f) const;  // sum * cell^2
 };
 

@@ -47,6 +47,10 @@ struct OutputRates {
   double stress_cell = 1.0;         // grid cell [d]
   double kernel_width = 2.0;        // coarse-graining width w [d]
   int surface_bins = 36;            // sigma_rr(theta) bins
+  // how the window's grid is accumulated (observables.h): kFast deposits each
+  // snapshot on a fine grid and smooths once per window (default); kExact
+  // spreads every snapshot's Gaussians (the reference)
+  StressMethod stress_method = StressMethod::kFast;
 };
 
 struct ExtraStops {

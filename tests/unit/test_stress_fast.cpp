@@ -1,0 +1,175 @@
+// The fast stress window (StressMethod::kFast: fine-grid deposit, one
+// separable smoothing per window) against the exact per-snapshot Gaussian
+// deposit (kExact, the reference), on a real bed: a packed scene dragged
+// past yield, several snapshots averaged.
+//
+// Targets (issue 12, item 1): at the defaults (cell 1 d, w = 2 d) the fast
+// field differs from the exact one by at most 1e-3 of the field's largest
+// |value| (per component, contact and kinetic parts), and its integral
+// equals the virial to round-off.  The figures are printed (the measured
+// error quoted in docs/PERFORMANCE.md).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "granular_drag/core/engine.h"
+#include "granular_drag/core/observables.h"
+#include "granular_drag/core/scheduler.h"
+
+using namespace granular_drag;
+
+namespace {
+
+Scene smallBed() {
+  Scene sc;
+  sc.grains.n = 400;
+  sc.drag_force = 0.05;
+  return sc;
+}
+
+struct Pair {
+  StressField exact, fast;
+};
+
+// Accumulates `snaps` snapshots, `every` steps apart, into both methods; the
+// virials of all snapshots summed into cv/kv.
+Pair window(Engine& e, const StressGridSpec& g, int snaps, int every, std::array<double, 4>& cv,
+            std::array<double, 4>& kv) {
+  StressField ex, fa;
+  ex.reset(g, StressMethod::kExact);
+  fa.reset(g, StressMethod::kFast);
+  cv = {0, 0, 0, 0};
+  kv = {0, 0, 0, 0};
+  for (int k = 0; k < snaps; ++k) {
+    e.step(every, true);
+    ex.accumulate(e);
+    fa.accumulate(e);
+    const auto c = totalContactVirial(e), v = totalKineticVirial(e);
+    for (int a = 0; a < 4; ++a) {
+      cv[a] += c[a];
+      kv[a] += v[a];
+    }
+  }
+  return {ex.averaged(), fa.averaged()};
+}
+
+const std::vector<double>& comp(const StressField& f, int k) {
+  const std::vector<double>* v[8] = {&f.c_xx, &f.c_xy, &f.c_yx, &f.c_yy, &f.k_xx, &f.k_xy, &f.k_yx, &f.k_yy};
+  return *v[k];
+}
+
+// max |fast - exact| / max |exact| over the nodes of component k
+double relError(const Pair& p, int k) {
+  const auto &a = comp(p.exact, k), &b = comp(p.fast, k);
+  double emax = 0, vmax = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    emax = std::max(emax, std::fabs(a[i] - b[i]));
+    vmax = std::max(vmax, std::fabs(a[i]));
+  }
+  return vmax > 0 ? emax / vmax : emax;
+}
+
+}  // namespace
+
+TEST(StressFast, MatchesTheExactFieldAtTheDefaults) {
+  Engine e(smallBed());
+  e.step(2000);  // moving
+  const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
+  std::array<double, 4> cv, kv;
+  const Pair p = window(e, g, 6, 37, cv, kv);
+  ASSERT_TRUE(p.fast.fastActive());
+  double worst = 0;
+  const char* names[8] = {"c_xx", "c_xy", "c_yx", "c_yy", "k_xx", "k_xy", "k_yx", "k_yy"};
+  for (int k = 0; k < 8; ++k) {
+    const double r = relError(p, k);
+    worst = std::max(worst, r);
+    std::printf("[ measured ] fast vs exact, %s: max |diff| / max |exact| = %.2e\n", names[k], r);
+    EXPECT_LE(r, 1e-3) << names[k];
+  }
+  std::printf("[ measured ] worst component: %.2e (target 1e-3)\n", worst);
+  // the integral is the virial (averaged over the snapshots) to round-off
+  for (int a = 0; a < 4; ++a) {
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 6, 1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])) / 6) << a;
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, 4 + a)), kv[a] / 6, 1e-11 * (std::fabs(kv[0]) + std::fabs(kv[3])) / 6)
+        << a;
+  }
+}
+
+TEST(StressFast, FastIsInEffectAtTheDefaultsAndFallsBackWhenUnresolved) {
+  Engine e(smallBed());
+  StressField f;
+  f.reset(StressGridSpec::wholeBox(e.state(), 1.0, 2.0), StressMethod::kFast);
+  EXPECT_TRUE(f.fastActive());
+  f.reset(StressGridSpec::wholeBox(e.state(), 1.0, 0.4), StressMethod::kFast);  // w < h/2
+  EXPECT_FALSE(f.fastActive());
+  f.reset(StressGridSpec::wholeBox(e.state(), 1.0, 2.0), StressMethod::kExact);
+  EXPECT_FALSE(f.fastActive());
+}
+
+TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
+  // coarser and finer cells, a wider kernel, and an intruder-frame grid
+  // (not periodic: cut at all four edges)
+  Engine e(smallBed());
+  e.step(2000);
+  struct Case {
+    double cell, width;
+    bool frame;
+  };
+  for (const Case c : {Case{0.5, 1.0, false}, Case{1.0, 1.0, false}, Case{1.0, 0.6, false}, Case{2.0, 5.0, false},
+                      Case{1.0, 2.0, true}}) {
+    StressGridSpec g = StressGridSpec::wholeBox(e.state(), c.cell, c.width);
+    if (c.frame) {
+      g.intruder_frame = true;
+      g.nx = g.ny = static_cast<int>(30 / c.cell);
+      g.origin_x = g.origin_y = -0.5 * g.nx * g.cell;
+    }
+    std::array<double, 4> cv, kv;
+    const Pair p = window(e, g, 3, 29, cv, kv);
+    EXPECT_TRUE(p.fast.fastActive());
+    double worst = 0;
+    for (int k = 0; k < 8; ++k) worst = std::max(worst, relError(p, k));
+    std::printf("[ measured ] cell %.1f width %.1f%s: worst component %.2e\n", c.cell, c.width,
+                c.frame ? " (intruder frame)" : "", worst);
+    for (int k = 0; k < 8; ++k)
+      EXPECT_LE(relError(p, k), 1e-3) << "cell " << c.cell << " width " << c.width << " frame " << c.frame << " comp "
+                                      << k;
+    if (!c.frame) {
+      for (int a = 0; a < 4; ++a)
+        EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 3, 1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3]))) << a;
+    }
+  }
+}
+
+TEST(StressFast, SchedulerWindowsAgreeWithTheExactMethod) {
+  // the run loop's windows, fast (default) against exact, same engine path
+  Scene sc = smallBed();
+  Engine e1(sc), e2(sc);
+  OutputRates fast, exact;
+  fast.stress_rate = exact.stress_rate = 0.2;
+  fast.stress_sample_rate = exact.stress_sample_rate = 2.0;
+  exact.stress_method = StressMethod::kExact;
+  EXPECT_EQ(fast.stress_method, StressMethod::kFast);  // the default
+  Scheduler s1(e1, fast), s2(e2, exact);
+  int windows = 0;
+  while (windows < 2) {
+    const StopEvents a = s1.advance(e1, Wants{});
+    const StopEvents b = s2.advance(e2, Wants{});
+    ASSERT_EQ(a.stress, b.stress);
+    if (!a.stress) continue;
+    ++windows;
+    const StressField& f = s1.stressWindow().grid;
+    const StressField& x = s2.stressWindow().grid;
+    ASSERT_EQ(s1.stressWindow().samples, s2.stressWindow().samples);
+    EXPECT_TRUE(f.fine.contact.empty());  // the published copy carries no fine grid
+    double emax = 0, vmax = 0;
+    for (size_t i = 0; i < x.c_xx.size(); ++i) {
+      emax = std::max(emax, std::fabs(f.c_xx[i] - x.c_xx[i]) + std::fabs(f.c_yy[i] - x.c_yy[i]));
+      vmax = std::max(vmax, std::fabs(x.c_xx[i]) + std::fabs(x.c_yy[i]));
+    }
+    EXPECT_LE(emax, 1e-3 * vmax);
+  }
+}
