@@ -141,12 +141,13 @@ struct Depositor {
 
 // Fine nodes per cell for a kernel of width w on cells h: the cubic
 // interpolation error of one kernel is <= 0.28 (delta/w)^4 of its peak per
-// axis, delta = h/M; delta <= w/8 gives <= 7e-5.  0: a kernel narrower than
-// half a cell (M would pass 16; the exact deposit is cheap there: <= 6 x 6
+// axis, delta = h/M; delta <= w/6 gives <= 2.2e-4 (measured on a bed: 1e-4,
+// StressFast tests; delta <= w/8 gave 3.4e-5 for a third more smoothing).  0: a kernel narrower than
+// half a cell (M would pass 12; the exact deposit is cheap there: <= 6 x 6
 // nodes): use kExact.
 int fineFactor(const StressGridSpec& g) {
   if (!(g.kernel_width >= 0.5 * g.cell)) return 0;
-  return std::max(1, static_cast<int>(std::ceil(8.0 * g.cell / g.kernel_width - 1e-9)));
+  return std::max(1, static_cast<int>(std::ceil(6.0 * g.cell / g.kernel_width - 1e-9)));
 }
 
 bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
@@ -221,33 +222,63 @@ inline void cubicWeights(double e, double* L) {
 }
 
 // Deposits the tensor (a, b, c, d) at grid-local (px, py) on the fine grid:
-// 4 x 4 nodes, 4 components each (unit stride along a row).
-inline void fineDeposit(FineStressGrid& f, double lx, double px, double py, double a, double b, double c, double d,
-                        double* acc) {
+// 4 x 4 nodes, 4 components each, i.e. four rows of 16 contiguous doubles.
+inline void fineDeposit(const FineStressGrid& f, double lx, double inv_lx, double inv_delta, double px, double py,
+                        double a, double b, double c, double d, double* __restrict acc) {
   if (f.periodic) {
-    px -= lx * std::floor(px / lx);  // into [0, Lx)
+    px -= lx * std::floor(px * inv_lx);  // into [0, Lx)
     if (px >= lx) px = 0.0;
   }
-  const double inv = 1.0 / f.delta;
-  const double fx = px * inv + f.pad_x, fy = py * inv + f.pad_y;
+  const double fx = px * inv_delta + f.pad_x, fy = py * inv_delta + f.pad_y;
   if (!(fx >= 1.0 && fy >= 1.0 && fx < f.nfx - 2.0 && fy < f.nfy - 2.0)) return;  // reaches no node
   const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
   double Lx[4], Ly[4];
   cubicWeights(fx - jx, Lx);
   cubicWeights(fy - jy, Ly);
-  const double t[4] = {a, b, c, d};
-  for (int qy = 0; qy < 4; ++qy) {
-    double* __restrict row = acc + (static_cast<size_t>(jy - 1 + qy) * f.nfx + (jx - 1)) * 4;
-    for (int qx = 0; qx < 4; ++qx) {
-      const double wgt = Lx[qx] * Ly[qy];
-      for (int k = 0; k < 4; ++k) row[qx * 4 + k] += wgt * t[k];
-    }
+  double r16[16];  // one row of the stencil: weight x tensor
+  for (int qx = 0; qx < 4; ++qx) {
+    r16[qx * 4 + 0] = Lx[qx] * a;
+    r16[qx * 4 + 1] = Lx[qx] * b;
+    r16[qx * 4 + 2] = Lx[qx] * c;
+    r16[qx * 4 + 3] = Lx[qx] * d;
+  }
+  double* __restrict row = acc + (static_cast<size_t>(jy - 1) * f.nfx + (jx - 1)) * 4;
+  const size_t stride = static_cast<size_t>(f.nfx) * 4;
+  for (int qy = 0; qy < 4; ++qy, row += stride) {
+    const double ly = Ly[qy];
+    for (int k = 0; k < 16; ++k) row[k] += ly * r16[k];
+  }
+}
+
+// The snapshot's pass: every contact and every moving grain onto the fine
+// grid.  Compiled twice (AVX and baseline x86-64, chosen at load time by the
+// CPU): the same multiplies and adds in the same order, so the same sums
+// bit for bit, at half the instructions where AVX is there.
+__attribute__((target_clones("avx", "default"))) void depositSnapshot(
+    const FineStressGrid& f, const Engine& e, const StressGridSpec& g, double ox, double oy, double* cacc,
+    double* kacc) {
+  const State& s = e.state();
+  const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta;
+  const double cx0 = ox + 0.5 * g.nx * g.cell;
+  auto local = [&](double px) {
+    // grid-local x; the grid's periodic image nearest its centre in the intruder frame
+    if (!g.intruder_frame) return px - ox;
+    return cx0 + wrapDx(px - cx0, s.Lx) - ox;
+  };
+  for (const ContactRecord& c : e.contacts())
+    fineDeposit(f, lx, inv_lx, inv_delta, local(c.cx), c.cy - oy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx,
+                c.ry * c.fy, cacc);
+  for (int i = 0; i < s.mobileEnd(); ++i) {
+    const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
+    if (vx == 0.0 && vy == 0.0) continue;
+    const double mxy = m * vx * vy;
+    fineDeposit(f, lx, inv_lx, inv_delta, local(s.x[i]), s.y[i] - oy, m * vx * vx, mxy, mxy, m * vy * vy, kacc);
   }
 }
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
 // rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
-void smoothFine(const FineStressGrid& f, const StressGridSpec& g, const std::vector<double>& acc, double scale,
+__attribute__((target_clones("avx", "default"))) void smoothFine(const FineStressGrid& f, const StressGridSpec& g, const std::vector<double>& acc, double scale,
                 std::vector<double>* out[4]) {
   const int nfx = f.nfx, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
@@ -345,29 +376,19 @@ void StressField::accumulate(const Engine& e) {
     oy += s.y[0];
   }
   const bool periodic = !g.intruder_frame && std::fabs(g.nx * g.cell - s.Lx) < 1e-9 * s.Lx;
+  if (fastActive()) {
+    // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
+    prepareFine(fine, g, periodic, s.Lx);
+    depositSnapshot(fine, e, g, ox, oy, fine.contact.data(), fine.kinetic.data());
+    ++samples;
+    return;
+  }
+  Depositor dep{g, periodic, ox, oy};
   auto local = [&](double px) {
     // bring px to the grid's periodic image nearest its centre
     if (!g.intruder_frame) return px;
     return ox + 0.5 * g.nx * g.cell + wrapDx(px - (ox + 0.5 * g.nx * g.cell), s.Lx);
   };
-  if (fastActive()) {
-    // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
-    prepareFine(fine, g, periodic, s.Lx);
-    const double lx = g.nx * g.cell;
-    double* cacc = fine.contact.data();
-    double* kacc = fine.kinetic.data();
-    for (const ContactRecord& c : e.contacts())
-      fineDeposit(fine, lx, local(c.cx) - ox, c.cy - oy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy, cacc);
-    for (int i = 0; i < s.mobileEnd(); ++i) {
-      const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
-      if (vx == 0.0 && vy == 0.0) continue;
-      const double mxy = m * vx * vy;
-      fineDeposit(fine, lx, local(s.x[i]) - ox, s.y[i] - oy, m * vx * vx, mxy, mxy, m * vy * vy, kacc);
-    }
-    ++samples;
-    return;
-  }
-  Depositor dep{g, periodic, ox, oy};
   for (const ContactRecord& c : e.contacts())
     dep(local(c.cx), c.cy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy, c_xx, c_xy, c_yx, c_yy);
   for (int i = 0; i < s.mobileEnd(); ++i) {

@@ -40,7 +40,7 @@ struct StressGridSpec {
 //           Gaussian at every snapshot (14 x 14 nodes at the defaults); the
 //           reference, and what the coarse arrays hold right after accumulate().
 //   kFast   every snapshot deposits each term on a fine grid (spacing
-//           h/M, M = ceil(8 h / w): 4 at the defaults) with cubic Lagrange
+//           h/M, M = ceil(6 h / w): 3 at the defaults) with cubic Lagrange
 //           weights (4 x 4 fine nodes), and the window is smoothed once, in
 //           averaged()/averagedInto(), by a separable convolution whose 1D
 //           weights are the exact deposit's own (same truncation, same
@@ -48,7 +48,9 @@ struct StressGridSpec {
 //           nodes.  Smoothing is linear, so this is the exact field with each
 //           term's kernel interpolated (cubically) between fine nodes:
 //           relative error <= 0.28 (h / (M w))^4 per axis of one kernel's
-//           peak (7e-5 at the defaults), the integral still exact (the
+//           peak (2.2e-4 at the defaults; measured 1e-4 of the field's
+//           largest value on a bed, tests/unit/test_stress_fast.cpp), the
+//           integral still exact (the
 //           Lagrange weights sum to one).  Kernels under half a cell (w < h/2) and
 //           fine grids above 2^22 nodes fall back to kExact (fastActive()).
 enum class StressMethod { kExact, kFast };
