@@ -204,6 +204,13 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.nfy = g.ny * M + 2 * margin + 1;
   const double inv_w2 = 1.0 / (w * w), step2 = std::exp(-2.0 * h * h * inv_w2);
   buildAxis(f.nfx, f.pad_x, f.delta, g.nx, periodic, h, inv_w2, step2, rc, f.lo_x, f.w_x);
+  f.ix_x.assign(f.w_x.size(), 0);  // the coarse column of each x weight: wrapped, or 0 where the weight is 0
+  for (int j = 0; j < f.nfx; ++j) {
+    for (int q = 0; q < f.span; ++q) {
+      const int n = f.lo_x[j] + q;
+      f.ix_x[static_cast<size_t>(j) * f.span + q] = periodic ? ((n % g.nx) + g.nx) % g.nx : (n >= 0 && n < g.nx ? n : 0);
+    }
+  }
   buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
   const size_t n = static_cast<size_t>(f.nfx) * f.nfy * 4;
   f.contact.assign(n, 0.0);
@@ -320,16 +327,16 @@ __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStres
     for (int jx = 0; jx < nfx; ++jx) {
       const double* t = r + jx * 4;
       if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
+      const double t0 = t[0] * inv_area, t1 = t[1] * inv_area, t2 = t[2] * inv_area, t3 = t[3] * inv_area;
       const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
+      const int* ix = f.ix_x.data() + static_cast<size_t>(jx) * span;  // wrapped or clamped (weight 0)
       for (int q = 0; q < span; ++q) {
-        int ix = f.lo_x[jx] + q;
-        if (f.periodic) {
-          ix = ((ix % g.nx) + g.nx) % g.nx;
-        } else if (ix < 0 || ix >= g.nx) {
-          continue;
-        }
-        const double wq = wx[q] * inv_area;
-        for (int k = 0; k < 4; ++k) o[k][ix] += wq * t[k];
+        const double wq = wx[q];
+        const int n = ix[q];
+        o[0][n] += wq * t0;
+        o[1][n] += wq * t1;
+        o[2][n] += wq * t2;
+        o[3][n] += wq * t3;
       }
     }
   }

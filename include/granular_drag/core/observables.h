@@ -70,6 +70,7 @@ struct FineStressGrid {
   // normalised weights (the exact deposit's, at the fine node)
   std::vector<int> lo_x, lo_y;
   std::vector<double> w_x, w_y;
+  std::vector<int> ix_x;  // coarse column of each x weight (wrapped; 0 where the weight is 0)
   // accumulated raw terms, 4 interleaved components (xx, xy, yx, yy) per
   // fine node, row-major (jy * nfx + jx) * 4
   std::vector<double> contact, kinetic;
