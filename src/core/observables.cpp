@@ -228,29 +228,23 @@ inline void cubicWeights(double e, double* L) {
   L[3] = ep1 * e * em1 * (1.0 / 6.0);
 }
 
-// Deposits the tensor (a, b, c, d) at grid-local (px, py) on the fine grid:
-// 4 x 4 nodes, 4 components each, i.e. four rows of 16 contiguous doubles.
-inline void fineDeposit(const FineStressGrid& f, double lx, double inv_lx, double inv_delta, double px, double py,
-                        double a, double b, double c, double d, double* __restrict acc) {
-  if (f.periodic) {
-    px -= lx * std::floor(px * inv_lx);  // into [0, Lx)
-    if (px >= lx) px = 0.0;
-  }
-  const double fx = px * inv_delta + f.pad_x, fy = py * inv_delta + f.pad_y;
-  if (!(fx >= 1.0 && fy >= 1.0 && fx < f.nfx - 2.0 && fy < f.nfy - 2.0)) return;  // reaches no node
+// Deposits the tensor t at fine-grid coordinates (fx, fy) (in fine nodes,
+// margins included, inside the grid's stencil range): 4 x 4 nodes, 4
+// components each, i.e. four rows of 16 contiguous doubles.
+inline void fineDeposit(int nfx, double fx, double fy, const double* t, double* __restrict acc) {
   const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
   double Lx[4], Ly[4];
   cubicWeights(fx - jx, Lx);
   cubicWeights(fy - jy, Ly);
   double r16[16];  // one row of the stencil: weight x tensor
   for (int qx = 0; qx < 4; ++qx) {
-    r16[qx * 4 + 0] = Lx[qx] * a;
-    r16[qx * 4 + 1] = Lx[qx] * b;
-    r16[qx * 4 + 2] = Lx[qx] * c;
-    r16[qx * 4 + 3] = Lx[qx] * d;
+    r16[qx * 4 + 0] = Lx[qx] * t[0];
+    r16[qx * 4 + 1] = Lx[qx] * t[1];
+    r16[qx * 4 + 2] = Lx[qx] * t[2];
+    r16[qx * 4 + 3] = Lx[qx] * t[3];
   }
-  double* __restrict row = acc + (static_cast<size_t>(jy - 1) * f.nfx + (jx - 1)) * 4;
-  const size_t stride = static_cast<size_t>(f.nfx) * 4;
+  double* __restrict row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
+  const size_t stride = static_cast<size_t>(nfx) * 4;
   for (int qy = 0; qy < 4; ++qy, row += stride) {
     const double ly = Ly[qy];
     for (int k = 0; k < 16; ++k) row[k] += ly * r16[k];
@@ -258,28 +252,55 @@ inline void fineDeposit(const FineStressGrid& f, double lx, double inv_lx, doubl
 }
 
 // The snapshot's pass: every contact and every moving grain onto the fine
-// grid.  Compiled twice (AVX and baseline x86-64, chosen at load time by the
-// CPU): the same multiplies and adds in the same order, so the same sums
-// bit for bit, at half the instructions where AVX is there.
+// grid.  The terms are first gathered (point, tensor) and bucketed by band
+// of 8 fine rows (a counting sort), then deposited band by band, so the
+// deposits sweep the fine grid once instead of jumping about it in grain
+// order (the grid, ~1 MB per part at the defaults, does not fit a core's
+// L2; in grain order most deposits missed it).  The sums are the same
+// terms in another order (round-off only).  Compiled twice (AVX and
+// baseline x86-64, chosen at load time by the CPU): the same multiplies
+// and adds in the same order, so the same sums bit for bit on either clone.
 __attribute__((target_clones("avx", "default"))) void depositSnapshot(
-    const FineStressGrid& f, const Engine& e, const StressGridSpec& g, double ox, double oy, double* cacc,
+    FineStressGrid& f, const Engine& e, const StressGridSpec& g, double ox, double oy, double* cacc,
     double* kacc) {
   const State& s = e.state();
   const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta;
   const double cx0 = ox + 0.5 * g.nx * g.cell;
+  const double xmax = f.nfx - 2.0, ymax = f.nfy - 2.0;
+  const int nbands = (f.nfy >> 3) + 1;
+  std::vector<double>& terms = f.terms;  // 7 doubles a term: fx, fy, t[4], part
+  terms.clear();
+  auto add = [&](double px, double py, double a, double b, double c, double d, double part) {
+    if (f.periodic) {
+      px -= lx * std::floor(px * inv_lx);  // into [0, Lx)
+      if (px >= lx) px = 0.0;
+    }
+    const double fx = px * inv_delta + f.pad_x, fy = py * inv_delta + f.pad_y;
+    if (!(fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax)) return;  // reaches no node
+    terms.insert(terms.end(), {fx, fy, a, b, c, d, part});
+  };
   auto local = [&](double px) {
     // grid-local x; the grid's periodic image nearest its centre in the intruder frame
     if (!g.intruder_frame) return px - ox;
     return cx0 + wrapDx(px - cx0, s.Lx) - ox;
   };
   for (const ContactRecord& c : e.contacts())
-    fineDeposit(f, lx, inv_lx, inv_delta, local(c.cx), c.cy - oy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx,
-                c.ry * c.fy, cacc);
+    add(local(c.cx), c.cy - oy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy, 0.0);
   for (int i = 0; i < s.mobileEnd(); ++i) {
     const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
     if (vx == 0.0 && vy == 0.0) continue;
     const double mxy = m * vx * vy;
-    fineDeposit(f, lx, inv_lx, inv_delta, local(s.x[i]), s.y[i] - oy, m * vx * vx, mxy, mxy, m * vy * vy, kacc);
+    add(local(s.x[i]), s.y[i] - oy, m * vx * vx, mxy, mxy, m * vy * vy, 1.0);
+  }
+  const int n = static_cast<int>(terms.size() / 7);
+  f.band_start.assign(nbands + 1, 0);
+  for (int k = 0; k < n; ++k) ++f.band_start[(static_cast<int>(terms[7 * k + 1]) >> 3) + 1];
+  for (int b = 0; b < nbands; ++b) f.band_start[b + 1] += f.band_start[b];
+  f.order.resize(n);
+  for (int k = 0; k < n; ++k) f.order[f.band_start[static_cast<int>(terms[7 * k + 1]) >> 3]++] = k;
+  for (const int k : f.order) {
+    const double* t = terms.data() + 7 * k;
+    fineDeposit(f.nfx, t[0], t[1], t + 2, t[6] == 0.0 ? cacc : kacc);
   }
 }
 

@@ -75,6 +75,9 @@ struct FineStressGrid {
   // fine node, row-major (jy * nfx + jx) * 4
   std::vector<double> contact, kinetic;
   mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
+  // snapshot scratch (capacity kept): the terms bucketed by band of fine rows
+  std::vector<double> terms;
+  std::vector<int> band_start, order;
 };
 
 struct StressField {
