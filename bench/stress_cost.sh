@@ -1,0 +1,71 @@
+#!/bin/bash
+# What the stress grid costs a user: the default bag run with stress on
+# against the same run with output.stress_rate=0, alternating, user CPU time
+# (/usr/bin/time -f %U) of each, and the ratio on / off per round and its
+# median.
+#
+#   bench/stress_cost.sh [--sim PATH] [--reps 3] [--time 1000] [--callgrind T]
+#
+#   --sim PATH     the tool (default build/devel/lib/granular_drag/granular_drag_sim)
+#   --reps N       rounds (each: on, off; default 3)
+#   --time T       simulated time [t0] (default 1000, the issue's run)
+#   --callgrind T  also count instructions (valgrind --tool=callgrind, load
+#                  independent) of both runs at T t0 and print their ratio
+#
+# The run: granular_drag_sim --scene config/paper_phi080.yaml --drag-force 0.05
+# --time T --bag B (stress windows every 50 t0, 1 snapshot per t0, cell 1 d,
+# w = 2 d), against the same with --set output.stress_rate=0.
+# Results: docs/PERFORMANCE.md, "Stress grid".
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SIM=build/devel/lib/granular_drag/granular_drag_sim
+REPS=3
+TIME=1000
+CG=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --sim) SIM="$2"; shift 2 ;;
+    --reps) REPS="$2"; shift 2 ;;
+    --time) TIME="$2"; shift 2 ;;
+    --callgrind) CG="$2"; shift 2 ;;
+    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    *) echo "unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+[ -x "$SIM" ] || { echo "no tool at $SIM (build first, or --sim)" >&2; exit 2; }
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+ARGS=(--scene config/paper_phi080.yaml --drag-force 0.05 --quiet)
+
+run() {  # $1 = on|off, $2 = time; prints user CPU seconds
+  local extra=()
+  [ "$1" = off ] && extra=(--set output.stress_rate=0)
+  /usr/bin/time -f %U -o "$TMP/t" "$SIM" "${ARGS[@]}" --time "$2" --bag "$TMP/b.bag" "${extra[@]}" >/dev/null
+  rm -f "$TMP/b.bag"
+  cat "$TMP/t"
+}
+
+echo "# $SIM, --time $TIME, $REPS rounds (on, off alternating), user CPU [s]"
+ratios=()
+for r in $(seq 1 "$REPS"); do
+  on=$(run on "$TIME")
+  off=$(run off "$TIME")
+  ratio=$(python3 -c "print(f'{$on / $off:.3f}')")
+  ratios+=("$ratio")
+  echo "round $r: stress on $on s, off $off s, on/off $ratio"
+done
+python3 -c "import statistics, sys; r = [float(x) for x in sys.argv[1:]]; print(f'median on/off {statistics.median(r):.3f} (range {min(r):.3f}-{max(r):.3f})')" "${ratios[@]}"
+
+if [ -n "$CG" ]; then
+  for m in on off; do
+    extra=()
+    [ "$m" = off ] && extra=(--set output.stress_rate=0)
+    valgrind --tool=callgrind --callgrind-out-file="$TMP/cg.$m" "$SIM" "${ARGS[@]}" --time "$CG" \
+      --bag "$TMP/b.bag" "${extra[@]}" >/dev/null 2>"$TMP/vg.$m"
+    rm -f "$TMP/b.bag"
+    grep -o 'Collected : [0-9]*' "$TMP/vg.$m" | awk '{print $3}' >"$TMP/ir.$m"
+  done
+  on=$(cat "$TMP/ir.on")
+  off=$(cat "$TMP/ir.off")
+  python3 -c "print(f'callgrind --time $CG: stress on {$on:.4g} Ir, off {$off:.4g} Ir, on/off {$on / $off:.3f}')"
+fi
