@@ -1,13 +1,19 @@
 // Checkpoint and restart (see checkpoint.h).
 #include "granular_drag/io/checkpoint.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 #include <vector>
 
+#include "granular_drag/core/packing.h"
+#include "granular_drag/io/file_checks.h"
 #include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {
@@ -58,6 +64,7 @@ class Reader {
   void vec(std::vector<T>& v, size_t expect) {
     const uint64_t n = pod<uint64_t>();
     if (n != expect) throw CheckpointError("checkpoint '" + path + "' is corrupt (array size)");
+    if (n > (buf.size() - pos) / sizeof(T)) throw CheckpointError("checkpoint '" + path + "' is truncated");
     v.resize(n);
     raw(v.data(), n * sizeof(T));
   }
@@ -72,6 +79,90 @@ class Reader {
   std::string path;
   size_t pos = 0;
 };
+
+// The values of a checkpoint whose checksum matched, checked for what the
+// engine needs (issue 13): a checksum only says the file is the one written,
+// not that what was written (or re-summed by an editor) is a state.
+class Check {
+ public:
+  explicit Check(const std::string& path) : path_(path) {}
+  [[noreturn]] void fail(const std::string& what) const {
+    throw CheckpointError("checkpoint '" + path_ + "' is not a valid state: " + what);
+  }
+  void finite(double v, const char* name) const {
+    if (!std::isfinite(v)) fail(std::string(name) + " = " + num(v) + " is not finite");
+  }
+  void finite(const std::vector<double>& v, const char* name) const {
+    for (size_t i = 0; i < v.size(); ++i)
+      if (!std::isfinite(v[i])) fail(std::string(name) + "[" + std::to_string(i) + "] = " + num(v[i]) + " is not finite");
+  }
+  void range(double v, double lo, double hi, const char* name) const {
+    if (!(v >= lo && v <= hi))
+      fail(std::string(name) + " = " + num(v) + " is out of range [" + num(lo) + ", " + num(hi) + "]");
+  }
+  static std::string num(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.17g", v);
+    return b;
+  }
+
+ private:
+  std::string path_;
+};
+
+bool near(double a, double b) { return std::fabs(a - b) <= 1e-9 * std::max(1.0, std::fabs(b)); }
+
+// The state against its (validated, derived) scene: box, counts, the
+// per-particle constants of each species, the walls where the scene puts
+// them, every particle inside the box, every dynamic value finite.
+void validateState(const Scene& sc, const State& s, const Check& c) {
+  c.finite(s.time, "time");
+  c.range(s.time, 0, 1e15, "time");
+  c.finite(s.Lx, "Lx");
+  c.finite(s.Ly, "Ly");
+  if (!near(s.Lx, sc.derived.Lx) || !near(s.Ly, sc.derived.Ly))
+    c.fail("box " + Check::num(s.Lx) + " x " + Check::num(s.Ly) + " is not its scene's " + Check::num(sc.derived.Lx) +
+           " x " + Check::num(sc.derived.Ly) + " (was the embedded scene edited?)");
+  if (s.n_walls != 2 * sc.derived.n_wall_per_side)
+    c.fail("n_walls = " + std::to_string(s.n_walls) + ", its scene has " + std::to_string(2 * sc.derived.n_wall_per_side));
+  State ref;
+  layoutParticles(sc, ref);  // radii, masses, walls as the scene makes them
+  const int n = s.size(), n1 = s.mobileEnd();
+  c.finite(s.x, "x");
+  c.finite(s.y, "y");
+  c.finite(s.vx, "vx");
+  c.finite(s.vy, "vy");
+  c.finite(s.w, "w");
+  c.finite(s.fx, "fx");
+  c.finite(s.fy, "fy");
+  c.finite(s.tq, "tq");
+  c.finite(s.vpx, "vpx");
+  c.finite(s.vpy, "vpy");
+  c.finite(s.wp, "wp");
+  const double hx = 0.5 * s.Lx, hy = 0.5 * s.Ly;
+  for (int i = 0; i < n; ++i) {
+    const std::string at = "particle " + std::to_string(i);
+    const int want = i == 0 ? kIntruder : i < n1 ? -1 : kWall;
+    const int sp = s.species[i];
+    if (want >= 0 ? sp != want : (sp != kSmall && sp != kLarge))
+      c.fail(at + " has species " + std::to_string(sp) + ", its place needs " +
+             (want == kIntruder ? "2 (intruder)" : want == kWall ? "3 (wall)" : "0 or 1 (a grain)"));
+    // grains are renumbered by the packing: compare with a reference particle of the same species
+    const int r = i == 0 || i >= n1 ? i : (sp == kSmall ? 1 : 1 + sc.derived.n_small);
+    if (r < ref.size() && (!near(s.radius[i], ref.radius[r]) || !near(s.mass[i], ref.mass[r]) ||
+                           !near(s.inv_mass[i], ref.inv_mass[r]) || !near(s.inv_inertia[i], ref.inv_inertia[r])))
+      c.fail(at + ": radius " + Check::num(s.radius[i]) + ", mass " + Check::num(s.mass[i]) +
+             " are not its species' in the scene (radius " + Check::num(ref.radius[r]) + ", mass " +
+             Check::num(ref.mass[r]) + ")");
+    if (i >= n1) {
+      if (s.x[i] != ref.x[i] || s.y[i] != ref.y[i]) c.fail(at + " (a wall) is not where its scene puts it");
+      continue;
+    }
+    if (!(s.x[i] >= -hx && s.x[i] <= hx) || !(s.y[i] >= -hy && s.y[i] <= hy))
+      c.fail(at + " at (" + Check::num(s.x[i]) + ", " + Check::num(s.y[i]) + ") is outside the box " + Check::num(s.Lx) +
+             " x " + Check::num(s.Ly));
+  }
+}
 
 uint64_t fnv(const char* p, size_t n) {
   uint64_t h = 1469598103934665603ull;
@@ -152,10 +243,20 @@ struct CheckpointIO {
     s.intruder_image = r.pod<int64_t>();
     const size_t n = static_cast<size_t>(1 + s.n_grains + s.n_walls);
     if (s.n_grains != scene.grains.n) throw CheckpointError("checkpoint '" + r.path + "' does not match its scene");
+    if (s.n_walls < 0 || s.n_walls > (1 << 28)) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (n_walls)");
+    // the arrays' size from the header's counts, against the file before any allocation
+    if (static_cast<double>(n) * 16 * sizeof(double) > static_cast<double>(r.buf.size()))
+      throw CheckpointError("checkpoint '" + r.path + "' is truncated: its counts need more bytes than the file has");
     for (auto* v : {&s.x, &s.y, &s.vx, &s.vy, &s.w, &s.fx, &s.fy, &s.tq, &s.vpx, &s.vpy, &s.wp, &s.radius,
                     &s.inv_mass, &s.inv_inertia, &s.mass})
       r.vec(*v, n);
     r.vec(s.species, n);
+    const Check c(r.path);
+    {
+      Scene derived = scene;
+      derived.derive();
+      validateState(derived, s, c);
+    }
     std::unique_ptr<Engine> e(new Engine(std::move(scene), std::move(s), Engine::FromState{}));
     NeighborList& nl = e->nl_;
     {
@@ -170,6 +271,10 @@ struct CheckpointIO {
       r.vec(nl.y_at_build_, n);
       nl.rebuilds_ = r.pod<int32_t>();
       nl.built_ = true;
+      for (int64_t k = 0; k + 1 < static_cast<int64_t>(nl.start.size()); ++k)
+        if (nl.start[k + 1] < nl.start[k]) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour rows)");
+      c.finite(nl.x_at_build_, "the neighbour list's x at build");
+      c.finite(nl.y_at_build_, "the neighbour list's y at build");
       if (nl.start[0] != 0 || static_cast<uint64_t>(nl.start[n]) != np)
         throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour rows)");
       for (uint64_t k = 0; k < np; ++k)
@@ -182,10 +287,20 @@ struct CheckpointIO {
       r.vec(pfx, nl.nbr.size());
       r.vec(pfy, nl.nbr.size());
       r.vec(pft, nl.nbr.size());
+      c.finite(pfx, "pair force x");
+      c.finite(pfy, "pair force y");
+      c.finite(pft, "pair torque");
     }
-    e->mode_ = static_cast<DriveMode>(r.pod<int32_t>());
+    const int32_t mode = r.pod<int32_t>();
+    if (mode < static_cast<int32_t>(DriveMode::Force) || mode > static_cast<int32_t>(DriveMode::Held))
+      c.fail("drive mode " + std::to_string(mode) + " is not one of force, velocity, held");
+    e->mode_ = static_cast<DriveMode>(mode);
     e->drag_force_ = r.pod<double>();
     e->drive_velocity_ = r.pod<double>();
+    // finite and bounded (not the keys' ranges: the node's services may set
+    // a command outside them, and its checkpoint must still load)
+    c.range(e->drag_force_, -1e6, 1e6, "drag force");
+    c.range(e->drive_velocity_, -1e6, 1e6, "drive velocity");
     const uint64_t next = r.pod<uint64_t>();
     if (next > n) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (external forces)");
     for (uint64_t k = 0; k < next; ++k) {
@@ -193,13 +308,16 @@ struct CheckpointIO {
       x.i = r.pod<int32_t>();
       x.fx = r.pod<double>();
       x.fy = r.pod<double>();
+      if (x.i < 0 || static_cast<size_t>(x.i) >= n) c.fail("an external force on particle " + std::to_string(x.i));
+      c.finite(x.fx, "external fx");
+      c.finite(x.fy, "external fy");
       e->external_.push_back(x);
     }
     e->ledger_on_ = r.pod<uint8_t>() != 0;
     EnergyLedger& L = e->ledger_;
     for (double* v : {&L.initial, &L.work_in, &L.dissipated_normal, &L.dissipated_tangential, &L.dissipated_sliding,
                       &L.dissipated_bottom, &L.dissipated_sleep})
-      *v = r.pod<double>();
+      *v = r.pod<double>(), c.finite(*v, "an energy ledger term");
     std::vector<uint8_t> asleep;
     std::vector<double> calm;
     const uint64_t na = r.pod<uint64_t>();
@@ -214,6 +332,14 @@ struct CheckpointIO {
     e->intruder_cfx_ = r.pod<double>();
     e->intruder_cfy_ = r.pod<double>();
     e->intruder_ctq_ = r.pod<double>();
+    c.finite(e->max_overlap_seen_, "largest overlap seen");
+    c.range(e->max_overlap_seen_, 0, 1e3, "largest overlap seen");
+    c.finite(e->intruder_cfx_, "intruder contact fx");
+    c.finite(e->intruder_cfy_, "intruder contact fy");
+    c.finite(e->intruder_ctq_, "intruder contact torque");
+    c.finite(calm, "calm time");
+    for (uint8_t a : asleep)
+      if (a > 1) c.fail("a sleep flag is " + std::to_string(a) + ", not 0 or 1");
     e->initSleep();
     if (e->sleep_on_) {
       if (asleep.size() != n || calm.size() != n)
@@ -247,16 +373,28 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
     if (!f) throw CheckpointError("cannot write checkpoint '" + tmp + "'");
     f.write(w.buf.data(), static_cast<std::streamsize>(w.buf.size()));
     f.flush();
-    if (!f) throw CheckpointError("writing checkpoint '" + tmp + "' failed (disk full?)");
+    f.close();
+    if (!f) {
+      std::remove(tmp.c_str());  // no partial file left behind
+      throw CheckpointError("writing checkpoint '" + tmp + "' failed (disk full?)");
+    }
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw CheckpointError("cannot rename '" + tmp + "' to '" + path + "'");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw CheckpointError("cannot rename '" + tmp + "' to '" + path + "': " + why);
+  }
 }
 
 Restored loadCheckpoint(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw CheckpointError("checkpoint '" + path + "' cannot be read");
-  std::vector<char> buf((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::string bytes;
+  try {
+    bytes = readInputFile(path, "checkpoint", kMaxCheckpointBytes);
+  } catch (const FileError& e) {
+    throw CheckpointError(e.what());
+  }
+  std::vector<char> buf(bytes.begin(), bytes.end());
+  std::string().swap(bytes);
   if (buf.size() < sizeof kMagic + 8 || std::memcmp(buf.data(), kMagic, 6) != 0)
     throw CheckpointError("'" + path + "' is not a granular_drag checkpoint");
   if (std::memcmp(buf.data(), kMagic, sizeof kMagic) != 0)

@@ -1,14 +1,18 @@
 // YAML scene files.  See scene_file.h.
 #include "granular_drag/io/scene_file.h"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <functional>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 #include <stdexcept>
+
+#include "granular_drag/io/file_checks.h"
 
 namespace granular_drag {
 
@@ -159,6 +163,67 @@ bool isGroup(const std::string& prefix) {
 // unbounded recursion.  kMaxDepth is a second guard.
 constexpr int kMaxDepth = 16;
 
+// A pre-scan of the text as a stream of parser events (no node tree, no
+// alias expansion, constant memory) before YAML::Load builds one: a scene
+// file is one document of ~60 scalars two levels deep with no anchors, so
+// the bounds below are generous for it and make an alias bomb or a huge
+// document a quick refusal.
+constexpr int kMaxScanDepth = 8;
+constexpr long kMaxNodes = 10000;
+constexpr long kMaxAliases = 64;
+
+class ScanLimits : public YAML::EventHandler {
+ public:
+  explicit ScanLimits(std::string origin) : origin_(std::move(origin)) {}
+  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& m, YAML::anchor_t a) override { node(m, a); }
+  void OnAlias(const YAML::Mark& m, YAML::anchor_t) override {
+    if (++aliases_ > kMaxAliases)
+      fail(m, "more than " + std::to_string(kMaxAliases) + " aliases (*name): refused (an alias bomb?)");
+    node(m, 0);
+  }
+  void OnScalar(const YAML::Mark& m, const std::string&, YAML::anchor_t a, const std::string&) override { node(m, a); }
+  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a, YAML::EmitterStyle::value) override {
+    open(m, a);
+  }
+  void OnSequenceEnd() override { --depth_; }
+  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a, YAML::EmitterStyle::value) override {
+    open(m, a);
+  }
+  void OnMapEnd() override { --depth_; }
+
+ private:
+  [[noreturn]] void fail(const YAML::Mark& m, const std::string& what) {
+    throw SceneError(origin_ + ": line " + std::to_string(m.line + 1) + ": " + what);
+  }
+  void node(const YAML::Mark& m, YAML::anchor_t a) {
+    if (a != 0 && ++aliases_ > kMaxAliases)
+      fail(m, "more than " + std::to_string(kMaxAliases) + " anchors and aliases: refused");
+    if (++nodes_ > kMaxNodes) fail(m, "more than " + std::to_string(kMaxNodes) + " YAML nodes: not a scene file");
+  }
+  void open(const YAML::Mark& m, YAML::anchor_t a) {
+    node(m, a);
+    if (++depth_ > kMaxScanDepth)
+      fail(m, "nesting deeper than " + std::to_string(kMaxScanDepth) + " levels: not a scene file");
+  }
+  std::string origin_;
+  int depth_ = 0;
+  long nodes_ = 0, aliases_ = 0;
+};
+
+void scanYaml(const std::string& text, const std::string& origin) {
+  std::istringstream in(text);
+  YAML::Parser parser(in);
+  ScanLimits limits(origin);
+  try {
+    if (parser.HandleNextDocument(limits) && parser.HandleNextDocument(limits))
+      throw SceneError(origin + ": more than one YAML document: a scene file is one");
+  } catch (const YAML::Exception& e) {
+    throw SceneError(origin + ": not valid YAML: " + e.what());
+  }
+}
+
 void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, const std::string& origin,
           int depth = 0) {
   if (depth > kMaxDepth) throw SceneError(origin + ": " + prefix + ": nesting is too deep");
@@ -166,6 +231,7 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
     throw SceneError(origin + ": " + (prefix.empty() ? std::string("the document") : prefix) +
                      " must be a mapping of keys");
   }
+  std::set<std::string> seen;  // yaml-cpp keeps both of a duplicated key: the last would win silently
   for (const auto& kv : node) {
     std::string k;
     try {
@@ -174,6 +240,7 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
       throw SceneError(origin + ": a key is not a string");
     }
     const std::string full = prefix.empty() ? k : prefix + "." + k;
+    if (!seen.insert(k).second) throw SceneError(origin + ": duplicate key '" + full + "'");
     const YAML::Node& v = kv.second;
     if (v.IsMap()) {
       if (!isGroup(full))
@@ -272,6 +339,7 @@ void validateSceneFile(const SceneFile& sf) {
 
 SceneFile parseSceneYaml(const std::string& text, const std::string& origin) {
   SceneFile sf;
+  scanYaml(text, origin);
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -288,21 +356,13 @@ SceneFile parseSceneYaml(const std::string& text, const std::string& origin) {
 }
 
 SceneFile loadSceneFile(const std::string& path) {
-  YAML::Node root;
+  std::string text;
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw SceneError("scene file '" + path + "' cannot be read");
-  } catch (const YAML::Exception& e) {
-    throw SceneError(path + ": not valid YAML: " + e.what());
+    text = readInputFile(path, "scene file", kMaxYamlBytes);
+  } catch (const FileError& e) {
+    throw SceneError(e.what());
   }
-  SceneFile sf;
-  try {
-    if (!root.IsNull()) walk(root, "", sf, path);
-  } catch (const YAML::Exception& e) {
-    throw SceneError(path + ": not a valid scene: " + e.what());
-  }
-  return sf;
+  return parseSceneYaml(text, path);
 }
 
 void setKey(SceneFile& sf, const std::string& key, const std::string& value) {

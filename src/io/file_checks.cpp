@@ -1,0 +1,108 @@
+// Input and output file checks (see file_checks.h).
+#include "granular_drag/io/file_checks.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+namespace granular_drag {
+
+namespace {
+
+std::string kindOf(mode_t m) {
+  if (S_ISDIR(m)) return "a directory";
+  if (S_ISFIFO(m)) return "a FIFO";
+  if (S_ISCHR(m)) return "a character device";
+  if (S_ISBLK(m)) return "a block device";
+  if (S_ISSOCK(m)) return "a socket";
+  return "not a regular file";
+}
+
+std::string mib(uint64_t b) { return std::to_string(b >> 20) + " MiB"; }
+
+std::string dirOf(const std::string& path) {
+  auto slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+}  // namespace
+
+std::string readInputFile(const std::string& path, const char* what, uint64_t max_bytes) {
+  const std::string name = std::string(what) + " '" + path + "'";
+  if (path.empty()) throw FileError(std::string(what) + ": the path is empty");
+  // O_NONBLOCK: opening a FIFO with no writer returns at once instead of
+  // blocking; the type check below then refuses it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) throw FileError(name + " cannot be read: " + std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st;
+  if (::fstat(fd, &st) != 0) throw FileError(name + " cannot be read: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) throw FileError(name + " is " + kindOf(st.st_mode) + ", not a regular file");
+  const uint64_t size = static_cast<uint64_t>(st.st_size);
+  if (size > max_bytes)
+    throw FileError(name + " is " + mib(size) + ": larger than the limit of " + mib(max_bytes) + " for a " + what);
+  // back to blocking reads for a regular file (O_NONBLOCK has no effect on
+  // one, cleared for clarity)
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  std::string out;
+  out.resize(static_cast<size_t>(size));
+  size_t got = 0;
+  while (got < out.size()) {
+    const ssize_t n = ::read(fd, &out[got], out.size() - got);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw FileError(name + " cannot be read: " + std::strerror(errno));
+    }
+    if (n == 0) break;  // shrank while reading
+    got += static_cast<size_t>(n);
+  }
+  out.resize(got);
+  char extra;
+  if (got == size && ::read(fd, &extra, 1) > 0)  // grew while reading
+    throw FileError(name + " changed while it was read");
+  return out;
+}
+
+void checkOutputPath(const std::string& path, const char* what) {
+  const std::string name = std::string(what) + " '" + path + "'";
+  if (path.empty()) throw FileError(std::string(what) + ": the path is empty");
+  if (path.back() == '/') throw FileError(name + " names a directory, not a file");
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0) {
+    if (!S_ISREG(st.st_mode)) throw FileError(name + " exists and is " + kindOf(st.st_mode) + ", not a regular file");
+  } else if (errno != ENOENT) {
+    throw FileError(name + " cannot be written: " + std::strerror(errno));
+  }
+  const std::string dir = dirOf(path);
+  if (::stat(dir.c_str(), &st) != 0)
+    throw FileError(name + " cannot be written: its directory '" + dir + "' " +
+                    (errno == ENOENT ? "does not exist" : std::strerror(errno)));
+  if (!S_ISDIR(st.st_mode)) throw FileError(name + " cannot be written: '" + dir + "' is not a directory");
+  // A probe file in the directory: access(W_OK) says yes to root on /proc
+  // and says nothing of a read-only mount.
+  const std::string probe = dir + "/.granular_drag_probe." + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    if (errno != EEXIST) throw FileError(name + " cannot be written: a file in '" + dir + "': " + std::strerror(errno));
+  } else {
+    ::close(fd);
+    ::unlink(probe.c_str());
+  }
+  struct statvfs fs;
+  if (::statvfs(dir.c_str(), &fs) == 0) {
+    const uint64_t room = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
+    if (room < kMinFreeBytes)
+      throw FileError(name + " cannot be written: " + std::to_string(room >> 10) + " KiB free in '" + dir +
+                      "', less than the minimum of " + mib(kMinFreeBytes));
+  }
+}
+
+}  // namespace granular_drag

@@ -1,0 +1,208 @@
+// Hostile inputs (issue 13): files that are not regular, too large, YAML
+// alias bombs, duplicate keys, and checkpoints edited with their checksum
+// recomputed are refused with a message naming what is wrong.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+
+#include "granular_drag/io/checkpoint.h"
+#include "granular_drag/io/file_checks.h"
+#include "granular_drag/io/scene_file.h"
+#include "granular_drag/io/summary.h"
+
+using namespace granular_drag;
+
+namespace {
+std::string tmpPath(const char* name) { return std::string(::testing::TempDir()) + name; }
+
+template <class E>
+std::string errorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+void writeFile(const std::string& path, const std::string& bytes) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << bytes;
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+uint64_t fnv(const char* p, size_t n) {
+  uint64_t h = 1469598103934665603ull;
+  for (size_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(p[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// the checksum of an edited checkpoint, recomputed as an attacker would
+void resum(std::string& b) {
+  const uint64_t s = fnv(b.data(), b.size() - 8);
+  std::memcpy(&b[b.size() - 8], &s, 8);
+}
+}  // namespace
+
+TEST(InputFiles, DirectoryDevZeroFifoAndSizeAreRefused) {
+  EXPECT_NE(errorOf<SceneError>([] { loadSceneFile("/tmp"); }).find("a directory"), std::string::npos);
+  EXPECT_NE(errorOf<CheckpointError>([] { loadCheckpoint("/tmp"); }).find("a directory"), std::string::npos);
+  EXPECT_NE(errorOf<CheckpointError>([] { loadCheckpoint("/dev/zero"); }).find("character device"), std::string::npos);
+  const std::string fifo = tmpPath("gd_fifo");
+  std::remove(fifo.c_str());
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  // would block in open() without O_NONBLOCK (no writer)
+  EXPECT_NE(errorOf<CheckpointError>([&] { loadCheckpoint(fifo); }).find("a FIFO"), std::string::npos);
+  EXPECT_NE(errorOf<SceneError>([&] { loadSceneFile(fifo); }).find("a FIFO"), std::string::npos);
+  std::remove(fifo.c_str());
+  const std::string big = tmpPath("gd_big.yaml");
+  {
+    std::ofstream f(big);
+    f.seekp(static_cast<std::streamoff>(kMaxYamlBytes));  // sparse: no disk used
+    f << "\n";
+  }
+  EXPECT_NE(errorOf<SceneError>([&] { loadSceneFile(big); }).find("larger than the limit"), std::string::npos);
+  std::remove(big.c_str());
+}
+
+TEST(InputFiles, YamlBombsAndDuplicatesAreRefused) {
+  // the 370-byte "billion laughs": 9 levels of 9 aliases
+  std::string bomb = "a: &a [\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\",\"lol\"]\n";
+  for (char c = 'b'; c <= 'i'; ++c) {
+    const char p = c - 1;
+    bomb += std::string(1, c) + ": &" + c + " [";
+    for (int k = 0; k < 9; ++k) bomb += std::string(k ? "," : "") + "*" + p;
+    bomb += "]\n";
+  }
+  EXPECT_NE(errorOf<SceneError>([&] { parseSceneYaml(bomb); }).find("aliases"), std::string::npos);
+  std::string deep = "a: ";
+  for (int k = 0; k < 100; ++k) deep += "[";
+  EXPECT_NE(errorOf<SceneError>([&] { parseSceneYaml(deep); }).find("nesting"), std::string::npos);
+  std::string wide;
+  for (int k = 0; k < 20000; ++k) wide += "k" + std::to_string(k) + ": 1\n";
+  EXPECT_NE(errorOf<SceneError>([&] { parseSceneYaml(wide); }).find("YAML nodes"), std::string::npos);
+  EXPECT_NE(errorOf<SceneError>([] { parseSceneYaml("phi: 0.8\nphi: 0.7\n"); }).find("duplicate key 'phi'"),
+            std::string::npos);
+  EXPECT_NE(errorOf<SceneError>([] { parseSceneYaml("grains:\n  n: 5\n  n: 6\n"); }).find("duplicate key 'grains.n'"),
+            std::string::npos);
+  EXPECT_NE(errorOf<SceneError>([] { parseSceneYaml("phi: 0.8\n---\nphi: 0.7\n"); }).find("one YAML document"),
+            std::string::npos);
+  // a scene as written by dumpSceneYaml passes
+  EXPECT_NO_THROW(parseSceneYaml(dumpSceneYaml(SceneFile{})));
+}
+
+TEST(OutputFiles, CheckedBeforeTheRun) {
+  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/tmp", "summary"); }).find("a directory"), std::string::npos);
+  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/tmp/", "summary"); }).find("directory"), std::string::npos);
+  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/nonexistent/x.json", "summary"); }).find("does not exist"),
+            std::string::npos);
+  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/proc/x.json", "summary"); }).find("cannot be written"),
+            std::string::npos);
+  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/dev/null", "bag"); }).find("not a regular file"),
+            std::string::npos);
+  EXPECT_NO_THROW(checkOutputPath(tmpPath("gd_out.json"), "summary"));
+}
+
+TEST(Summary, NonUtf8BytesKeepTheJsonValid) {
+  EXPECT_EQ(jsonEscape("a\xff" "b"), "\"a\\\\xffb\"");
+  EXPECT_EQ(jsonEscape("\xc3\xa9"), "\"\xc3\xa9\"");  // valid UTF-8 kept
+  EXPECT_EQ(jsonEscape("\xc3"), "\"\\\\xc3\"");        // truncated sequence
+  EXPECT_EQ(jsonEscape("\xed\xa0\x80"), "\"\\\\xed\\\\xa0\\\\x80\"");  // a surrogate
+}
+
+class EditedCheckpoint : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    SceneFile sf;
+    sf.scene.grains.n = 300;
+    sf.scene.intruder.diameter = 4;
+    sf.scene.drag_force = 0.05;
+    yaml = dumpSceneYaml(sf);
+    Engine e(sf.scene);
+    e.step(200);
+    path = tmpPath("gd_edit.ckpt");
+    saveCheckpoint(e, yaml, path);
+    bytes = readFile(path);
+    // layout (checkpoint.cpp): magic 8, yaml (u64 + text), n_grains i32,
+    // n_walls i32, Lx, Ly, time, step, image, then x (u64 + n doubles), y ...
+    state = 8 + 8 + yaml.size();
+    n = 1 + 300 + 0;
+    int32_t nw;
+    std::memcpy(&nw, &bytes[state + 4], 4);
+    n += nw;
+  }
+  void TearDown() override { std::remove(path.c_str()); }
+  std::string refusal(std::string b) {
+    resum(b);
+    writeFile(path, b);
+    return errorOf<CheckpointError>([&] { loadCheckpoint(path); });
+  }
+  void putDouble(std::string& b, size_t at, double v) { std::memcpy(&b[at], &v, 8); }
+  size_t lxAt() const { return state + 8; }
+  size_t timeAt() const { return state + 24; }
+  size_t xAt(int i) const { return state + 48 + 8 + 8 * i; }
+  size_t yAt(int i) const { return xAt(0) + 8 * n + 8 + 8 * i; }
+  std::string yaml, path, bytes;
+  size_t state = 0, n = 0;
+};
+
+TEST_F(EditedCheckpoint, UneditedLoads) {
+  EXPECT_EQ(refusal(bytes), "(accepted)");
+}
+
+TEST_F(EditedCheckpoint, NanTime) {
+  std::string b = bytes;
+  putDouble(b, timeAt(), NAN);
+  EXPECT_NE(refusal(b).find("time = nan is not finite"), std::string::npos) << refusal(b);
+}
+
+TEST_F(EditedCheckpoint, ZeroBox) {
+  std::string b = bytes;
+  putDouble(b, lxAt(), 0.0);
+  EXPECT_NE(refusal(b).find("box 0 x"), std::string::npos) << refusal(b);
+}
+
+TEST_F(EditedCheckpoint, ParticleFarOutside) {
+  std::string b = bytes;
+  putDouble(b, xAt(5), 1e300);
+  EXPECT_NE(refusal(b).find("particle 5 at (1.0000000000000001e+300"), std::string::npos) << refusal(b);
+  b = bytes;
+  putDouble(b, yAt(7), -1e3);
+  EXPECT_NE(refusal(b).find("particle 7"), std::string::npos) << refusal(b);
+  b = bytes;
+  putDouble(b, xAt(3), INFINITY);
+  EXPECT_NE(refusal(b).find("x[3] = inf is not finite"), std::string::npos) << refusal(b);
+}
+
+TEST_F(EditedCheckpoint, EditedEmbeddedScene) {
+  // same length, so the layout stays: an out-of-range value, then a valid one
+  // that no longer matches the saved box
+  const size_t at = bytes.find("phi: 0.8");
+  ASSERT_NE(at, std::string::npos);
+  std::string b = bytes;
+  b.replace(at, 8, "phi: 0.9");
+  EXPECT_NE(refusal(b).find("phi = 0.9"), std::string::npos) << refusal(b);
+  b = bytes;
+  b.replace(at, 8, "phi: 0.7");
+  EXPECT_NE(refusal(b).find("is not its scene's"), std::string::npos) << refusal(b);
+}
+
+TEST_F(EditedCheckpoint, CountsBeyondTheFile) {
+  std::string b = bytes;
+  const uint64_t huge = 1ull << 40;
+  std::memcpy(&b[xAt(0) - 8], &huge, 8);  // x's length
+  EXPECT_NE(refusal(b).find("corrupt"), std::string::npos) << refusal(b);
+}
