@@ -79,7 +79,8 @@ double overlapForces(State& s, const NeighborList& nl, const std::vector<double>
 }
 
 // FIRE on the mobile grains (1..N) until max overlap < tol or budget spent.
-double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget) {
+double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget,
+                 const Scene::Packing& opt, PackingProgress report) {
   // The neighbour list works on s.radius: temporarily install the scaled radii.
   std::vector<double> saved = s.radius;
   s.radius = rad;
@@ -92,7 +93,19 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
   int since_neg = 0;
   double max_ov = overlapForces(s, nl, rad);
   int it = 0;
+  // the progress hook about every 2e5 particle-iterations (~1 ms of work)
+  const int every = std::max(1, 200000 / std::max(1, n1));
+  report.budget = budget;
+  report.tol = tol;
   for (; it < budget && max_ov >= tol; ++it) {
+    if (opt.progress && it % every == 0) {
+      report.iteration = it;
+      report.max_overlap = max_ov;
+      if (!opt.progress(report)) {
+        s.radius = saved;
+        throw PackingCancelled("packing cancelled");
+      }
+    }
     // P = F.v over mobile grains
     double P = 0, vn = 0, fn = 0;
     for (int i = n0; i < n1; ++i) {
@@ -220,14 +233,17 @@ void preparePacking(const Scene& sc, uint64_t seed, State& s) {
     bool last = k == stages;
     double tol = last ? sc.packing.max_overlap : 0.02;
     int budget = last ? sc.packing.max_iterations : std::max(2000, sc.packing.max_iterations / 10);
-    max_ov = relaxFire(s, nl, rad, tol, budget);
+    PackingProgress report;
+    report.stage = k;
+    report.stages = stages;
+    max_ov = relaxFire(s, nl, rad, tol, budget, sc.packing, report);
   }
   if (max_ov >= sc.packing.max_overlap) {
     std::ostringstream o;
     o << "packing: relaxation did not reach packing.max_overlap = " << sc.packing.max_overlap
       << " d within packing.max_iterations = " << sc.packing.max_iterations
       << " (largest overlap " << max_ov << " d at phi = " << sc.phi
-      << "): lower phi (jamming is near 0.84) or raise packing.max_iterations";
+      << "): lower phi (jamming is near 0.84; 0.835 packs with the defaults) or raise packing.max_iterations";
     throw SceneError(o.str());
   }
 }

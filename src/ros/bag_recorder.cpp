@@ -25,13 +25,15 @@ std::string mib(uint64_t b) {
 }  // namespace
 
 BagRecorder::BagRecorder(const std::string& path, const std::string& scene_yaml, bool compress)
-    : bag_(std::make_unique<rosbag::Bag>()), path_(path) {
+    : bag_(std::make_unique<rosbag::Bag>()), path_(path), active_(path + ".active") {
   try {
-    bag_->open(path, rosbag::bagmode::Write);
+    bag_->open(active_, rosbag::bagmode::Write);
   } catch (const rosbag::BagException& e) {
-    throw std::runtime_error("cannot open bag '" + path + "' for writing: " + e.what());
+    throw std::runtime_error("cannot open bag '" + active_ + "' for writing: " + e.what());
   }
   if (compress) bag_->setCompression(rosbag::compression::LZ4);
+  bag_->setChunkThreshold(kChunkBytes);
+  last_chunk_ = std::chrono::steady_clock::now();
   open_ = true;
   write(topics::kScene, simTime(0), toSceneMsg(scene_yaml));
 }
@@ -63,7 +65,7 @@ void BagRecorder::checkRoom() {
   if (room < headroom()) {
     const size_t n = messages_;
     close();
-    throw std::runtime_error("bag '" + path_ + "': disk full (" + mib(room) + " left for it, " + mib(headroom()) +
+    throw std::runtime_error("bag '" + active_ + "': disk full (" + mib(room) + " left for it, " + mib(headroom()) +
                              " needed to go on and still close it): recording stopped after " + std::to_string(n) +
                              " messages; the bag is closed and readable");
   }
@@ -76,17 +78,26 @@ void BagRecorder::failWrite(const std::string& why) {
     close();
     state = "the bag is closed and readable with the first " + std::to_string(n) + " messages";
   } catch (const std::exception& e) {
-    state = std::string("closing it failed too (") + e.what() + "): run `rosbag reindex " + path_ + "`";
+    state = std::string("closing it failed too (") + e.what() + "): run `rosbag reindex " + active_ + "`";
   }
-  throw std::runtime_error("writing bag '" + path_ + "' failed (disk full?): " + why + "; " + state);
+  throw std::runtime_error("writing bag '" + active_ + "' failed (disk full?): " + why + "; " + state);
 }
 
 template <class M>
 void BagRecorder::write(const char* topic, const ros::Time& stamp, const M& m) {
   if (!open_) return;
   checkRoom();
+  // A chunk is written when it passes the threshold; a threshold of 0 for one
+  // message closes the open chunk after it, so at least every kChunkSeconds.
+  const auto now = std::chrono::steady_clock::now();
+  const bool flush = std::chrono::duration<double>(now - last_chunk_).count() >= kChunkSeconds;
   try {
+    if (flush) bag_->setChunkThreshold(0);
     bag_->write(topic, stamp, m);
+    if (flush) {
+      bag_->setChunkThreshold(kChunkBytes);
+      last_chunk_ = now;
+    }
   } catch (const rosbag::BagException& e) {
     failWrite(e.what());
   }
@@ -119,6 +130,8 @@ void BagRecorder::close() {
     (void)bag_.release();
     throw;
   }
+  if (std::rename(active_.c_str(), path_.c_str()) != 0)
+    throw std::runtime_error("bag closed as '" + active_ + "' but renaming it to '" + path_ + "' failed");
 }
 
 }  // namespace granular_drag

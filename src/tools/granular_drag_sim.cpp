@@ -1,14 +1,21 @@
 // granular_drag_sim: the headless run tool.  No ROS master: prepares the
 // packing, runs for the given sim time, records a bag with the node's topics
 // and writes a JSON summary.  Ctrl-C (SIGINT) or SIGTERM stops cleanly: the
-// bag is closed (indexed) and the summary says "interrupted": true.
+// bag is closed (indexed) and the summary says "interrupted": true, in every
+// phase (packing, stepping, writing) within ~0.1 s; a second signal exits at
+// once.  Inputs are checked (regular file, size) before they are parsed,
+// outputs before packing starts (docs/STABILITY.md).
 #include <ros/time.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -17,6 +24,8 @@
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/core/collision.h"
 #include "granular_drag/core/engine.h"
+#include "granular_drag/core/packing.h"
+#include "granular_drag/io/file_checks.h"
 #include "granular_drag/ros/bag_recorder.h"
 #include "granular_drag/io/output_rates.h"
 #include "granular_drag/io/scene_file.h"
@@ -30,7 +39,25 @@ using namespace granular_drag;
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void onSignal(int) { g_stop = true; }
+extern "C" void onSignal(int) {
+  if (g_stop.exchange(true)) _exit(130);  // the second signal: now
+}
+
+// The work a run may take without --force (docs/STABILITY.md).
+constexpr double kMaxParticleSteps = 1e12;  // ~1 day at 1e7 particle-steps/s
+constexpr double kBytesPerParticle = 400;   // state, list, history, packing copies (measured ~200 while packing)
+
+double memAvailableBytes() {
+  std::ifstream f("/proc/meminfo");
+  std::string key;
+  double kb;
+  std::string unit;
+  while (f >> key >> kb) {
+    std::getline(f, unit);
+    if (key == "MemAvailable:") return kb * 1024;
+  }
+  return NAN;
+}
 
 const char* kUsage =
     "usage: granular_drag_sim --scene FILE [options]\n"
@@ -52,6 +79,8 @@ const char* kUsage =
     "                      per particle: index species diameter mass x y (species 0 small,\n"
     "                      1 large, 2 intruder, 3 wall), with the box in a header\n"
     "  --list-keys         print every scene key with type, units and range, and exit\n"
+    "  --force             run a scene above the work or memory limit (more than 1e12\n"
+    "                      particle-steps, or more memory than /proc/meminfo has available)\n"
     "exit status: 0 done, 2 bad input, 3 cannot write output, 4 the engine's health\n"
     "guard stopped the run (NaN, overlap or energy bound), 130 interrupted\n";
 
@@ -59,7 +88,7 @@ struct Args {
   std::string scene, bag, summary, packing, checkpoint, resume;
   double checkpoint_every = 0;
   std::vector<std::string> sets;
-  bool quiet = false, print_scene = false, list_keys = false, compress = false;
+  bool quiet = false, print_scene = false, list_keys = false, compress = false, force = false;
 };
 
 Args parse(int argc, char** argv) {
@@ -88,6 +117,7 @@ Args parse(int argc, char** argv) {
         throw SceneError("--checkpoint-every = '" + v + "' is not valid: a sim time > 0 [t0]");
     }
     else if (s == "--quiet") a.quiet = true;
+    else if (s == "--force") a.force = true;
     else if (s == "--compress") a.compress = true;
     else if (s == "--print-scene") a.print_scene = true;
     else if (s == "--list-keys") a.list_keys = true;
@@ -116,7 +146,11 @@ std::string pairTypesJson(const Scene& sc) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
+  // first of all, so that loading and packing are interruptible too
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: writes fail (EFBIG) and are reported, not fatal
   Args args;
   SceneFile sf;
   std::unique_ptr<Engine> resumed;  // --resume: the checkpoint's engine
@@ -153,9 +187,49 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
-  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: writes fail (EFBIG) and are reported, not fatal
+  // Every output before any work: a run never ends unable to save itself.
+  try {
+    if (!args.bag.empty()) checkOutputPath(args.bag, "bag");
+    if (!args.summary.empty()) checkOutputPath(args.summary, "summary");
+    if (!args.checkpoint.empty()) checkOutputPath(args.checkpoint, "checkpoint");
+    if (!args.packing.empty()) checkOutputPath(args.packing, "packing file");
+  } catch (const FileError& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 3;
+  }
+
+  // Absurd work or memory: refused with the estimate unless --force.
+  {
+    Scene derived = sf.scene;  // a resumed scene is not derived yet
+    derived.derive();
+    const double n = sf.scene.grains.n + 1.0;
+    const double steps = sf.run.time / derived.derived.dt;
+    const double work = n * steps;
+    const double mem = n * kBytesPerParticle, avail = memAvailableBytes();
+    char msg[512];
+    if (!(work <= kMaxParticleSteps)) {
+      std::snprintf(msg, sizeof msg,
+                    "the run needs %.3g steps of %.0f particles = %.3g particle-steps (dt = %.3g t0, run.time = %.6g "
+                    "t0), more than the limit of %.0e (about %.3g days at 1e7 particle-steps/s): check dt_fraction, "
+                    "masses and run.time, or give --force",
+                    steps, n, work, derived.derived.dt, sf.run.time, kMaxParticleSteps, work / 1e7 / 86400);
+      if (!args.force) {
+        std::cerr << "granular_drag_sim: " << msg << "\n";
+        return 2;
+      }
+    }
+    if (std::isfinite(avail) && mem > avail) {
+      std::snprintf(msg, sizeof msg,
+                    "the scene's %.0f particles need about %.2f GiB (%.0f B each), more than the %.2f GiB available "
+                    "(/proc/meminfo MemAvailable): lower grains.n or give --force",
+                    n, mem / 1073741824.0, kBytesPerParticle, avail / 1073741824.0);
+      if (!args.force) {
+        std::cerr << "granular_drag_sim: " << msg << "\n";
+        return 2;
+      }
+    }
+  }
+
   ros::Time::init();
 
   const auto wall0 = std::chrono::steady_clock::now();
@@ -169,10 +243,31 @@ int main(int argc, char** argv) {
     try {
       if (!args.quiet) std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
                                  << ", seed = " << sf.scene.seed << "\n";
-      engine = std::make_unique<Engine>(sf.scene);
+      // the packing's hook: honours a stop request and talks every few seconds
+      Scene scene = sf.scene;
+      const auto pack0 = std::chrono::steady_clock::now();
+      auto last = pack0;
+      const bool quiet = args.quiet, tty = isatty(fileno(stderr)) != 0;
+      scene.packing.progress = [&](const PackingProgress& p) {
+        if (g_stop) return false;
+        const auto now = std::chrono::steady_clock::now();
+        if (!quiet && std::chrono::duration<double>(now - last).count() >= (tty ? 0.5 : 3.0)) {
+          last = now;
+          std::fprintf(stderr, "%spacking: stage %d/%d, iteration %ld of at most %ld, largest overlap %.3g d (target %.3g), "
+                       "elapsed %.0f s%s", tty ? "\r" : "", p.stage + 1, p.stages + 1, p.iteration, p.budget,
+                       p.max_overlap, p.tol, std::chrono::duration<double>(now - pack0).count(), tty ? "\033[K" : "\n");
+          std::fflush(stderr);
+        }
+        return true;
+      };
+      engine = std::make_unique<Engine>(scene);
+      if (!quiet && tty) std::fprintf(stderr, "\n");
     } catch (const SceneError& e) {
       std::cerr << "granular_drag_sim: " << e.what() << "\n";
       return 2;
+    } catch (const PackingCancelled&) {
+      std::cerr << "\ngranular_drag_sim: interrupted while packing: nothing was simulated or written\n";
+      return 130;
     }
   }
   const std::string scene_yaml = dumpSceneYaml(sf);
@@ -197,7 +292,12 @@ int main(int argc, char** argv) {
     std::fprintf(f, "# index species diameter mass x y\n");
     for (int i = 0; i < s.size(); ++i)
       std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i], s.y[i]);
-    std::fclose(f);
+    const bool failed = std::ferror(f) != 0;
+    if (std::fclose(f) != 0 || failed) {
+      std::remove(args.packing.c_str());
+      std::cerr << "granular_drag_sim: writing packing '" << args.packing << "' failed (disk full?)\n";
+      return 3;
+    }
   }
 
   std::unique_ptr<BagRecorder> bag;
@@ -220,10 +320,20 @@ int main(int argc, char** argv) {
   Progress progress(static_cast<double>(total_steps), "steps", args.quiet);
   const auto run0 = std::chrono::steady_clock::now();
   std::string error;
-  bool health_failure = false, output_failure = false;
+  bool health_failure = false;  // else an error is writing an output (exit 3)
+  // Steps per advance() capped so that one takes ~kSliceSeconds of wall time
+  // whatever the output rates: a stop request is seen within ~0.1 s.
+  constexpr double kSliceSeconds = 0.05;
+  uint64_t slice = 16;
   try {
     while (!g_stop && e.stepCount() - step0 < total_steps) {
-      const StopEvents ev = sched.advance(e, wants, total_steps - (e.stepCount() - step0));
+      const auto a0 = std::chrono::steady_clock::now();
+      const StopEvents ev = sched.advance(e, wants, std::min(slice, total_steps - (e.stepCount() - step0)));
+      const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - a0).count();
+      if (ev.steps > 0) {
+        const double per_step = std::max(took, 1e-7) / static_cast<double>(ev.steps);
+        slice = static_cast<uint64_t>(std::clamp(kSliceSeconds / per_step, 1.0, 1e6));
+      }
       if (ev.intruder) {
         const IntruderSample& is = sched.intruderSample();
         if (bag) bag->intruder(is);
@@ -243,7 +353,6 @@ int main(int argc, char** argv) {
     health_failure = true;
   } catch (const std::exception& ex) {
     error = ex.what();  // writing the bag or a checkpoint failed (e.g. disk full)
-    output_failure = true;
   }
   const double run_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - run0).count();
   const uint64_t steps = e.stepCount() - step0;
@@ -297,7 +406,16 @@ int main(int argc, char** argv) {
   j.raw("pair_types", pairTypesJson(sc));
   // e_t of a small grain on the intruder, averaged over impact parameters
   // (two-grain simulations with this scene's law and dt): Eq. 3 needs it.
-  j.num("e_t", meanTangentialRestitution(sc, 1.0, sc.intruder.diameter));
+  {
+    // its two-grain runs are guarded by the scene's health bounds too: a
+    // tight health.max_overlap may stop them (then e_t is unknown, not a crash)
+    double e_t = NAN;
+    try {
+      e_t = meanTangentialRestitution(sc, 1.0, sc.intruder.diameter);
+    } catch (const std::exception&) {
+    }
+    j.num("e_t", e_t);
+  }
   j.boolean("interrupted", g_stop.load());
   j.boolean("complete", !g_stop && error.empty() && steps == total_steps);
   if (!error.empty()) j.str("error", error);
@@ -305,14 +423,31 @@ int main(int argc, char** argv) {
     try {
       j.writeAtomically(args.summary);
     } catch (const std::exception& ex) {
-      std::cerr << "granular_drag_sim: " << ex.what() << "\n";
+      // the results are not lost: the summary goes to stdout
+      std::cout << j.text() << std::flush;
+      std::cerr << "granular_drag_sim: " << ex.what() << ": the summary is on stdout instead\n";
+      if (!error.empty()) std::cerr << "granular_drag_sim: " << error << "\n";
       return 3;
     }
   }
   if (!args.quiet) std::cerr << j.text();
   if (!error.empty()) {
     std::cerr << "granular_drag_sim: " << error << "\n";
-    return health_failure ? 4 : output_failure ? 3 : 1;
+    return health_failure ? 4 : 3;  // every other failure of the run is writing an output
   }
   return g_stop ? 130 : 0;
+}
+
+int main(int argc, char** argv) {
+  // Whatever escapes run() is reported, never an abort: input problems
+  // (also memory for an input) are exit 2.
+  try {
+    return run(argc, argv);
+  } catch (const std::bad_alloc&) {
+    std::cerr << "granular_drag_sim: out of memory (an input too large for this machine?)\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 2;
+  }
 }

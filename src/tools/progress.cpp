@@ -30,7 +30,7 @@ void Progress::update(double done, const std::string& extra) {
   double f = total_ > 0 ? done / total_ : 1.0;
   if (tty_) {
     if (since < 0.2) return;
-  } else if (since < 30.0 && f - last_fraction_ < 0.1) {
+  } else if (since < 5.0 && f - last_fraction_ < 0.1) {
     return;
   }
   last_ = now;

@@ -1,5 +1,5 @@
 // Terminal progress: a bar with rate and ETA on a terminal; plain periodic
-// lines (every 10% or 30 s) when stderr is not one (logs, CI).
+// lines (every 10% or 5 s) when stderr is not one (logs, CI).
 #pragma once
 
 #include <chrono>

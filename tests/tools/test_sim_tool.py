@@ -283,5 +283,150 @@ class DiskFull(unittest.TestCase):
         self.assertFalse(os.path.exists(self.summary + ".tmp"))
 
 
+class Hostile(unittest.TestCase):
+    """Issue 13: hangs end within their bound, crashes are clear errors with
+    a documented exit code, late failures are found before packing."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="gd_sim_hostile_")
+        self.bag = os.path.join(self.dir, "run.bag")
+        self.summary = os.path.join(self.dir, "summary.json")
+
+    def refused(self, args, code, *texts, timeout=60):
+        t0 = time.monotonic()
+        r = run(args, timeout=timeout)
+        self.assertEqual(r.returncode, code, r.stderr)
+        for t in texts:
+            self.assertIn(t, r.stderr)
+        self.assertNotIn("terminate called", r.stderr)
+        return r, time.monotonic() - t0
+
+    def test_directory_dev_zero_and_fifo_inputs(self):
+        self.refused(["--scene", self.dir], 2, "a directory")
+        self.refused(["--resume", self.dir], 2, "a directory")
+        self.refused(["--resume", "/dev/zero"], 2, "character device")
+        fifo = os.path.join(self.dir, "fifo")
+        os.mkfifo(fifo)
+        self.refused(["--resume", fifo], 2, "a FIFO", timeout=30)  # no writer: open() must not block
+        self.refused(["--scene", fifo], 2, "a FIFO", timeout=30)
+
+    def test_big_yaml_bomb_and_duplicates(self):
+        big = os.path.join(self.dir, "big.yaml")
+        with open(big, "w") as f:  # a 50 MB map
+            line = "k%09d: 1\n"
+            f.write("".join(line % k for k in range(50 * 2 ** 20 // 12)))
+        _, took = self.refused(["--scene", big], 2, "larger than the limit of 16 MiB")
+        bomb = os.path.join(self.dir, "bomb.yaml")
+        with open(bomb, "w") as f:
+            f.write('a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n')
+            for c in "bcdefghi":
+                f.write("%s: &%s [%s]\n" % (c, c, ",".join(["*" + chr(ord(c) - 1)] * 9)))
+        self.refused(["--scene", bomb], 2, "aliases")
+        dup = os.path.join(self.dir, "dup.yaml")
+        with open(dup, "w") as f:
+            f.write("phi: 0.8\ngrains:\n  n: 300\n  n: 400\n")
+        self.refused(["--scene", dup], 2, "duplicate key 'grains.n'")
+
+    def test_absurd_work_is_refused_unless_forced(self):
+        for key in ("dt_fraction=1e-12", "dt_fraction=1e-300", "intruder.mass=1e-300"):
+            r, _ = self.refused(["--scene", SCENE, "--set", key], 2)
+            self.assertTrue("particle-steps" in r.stderr or "out of range" in r.stderr or "dt_fraction" in r.stderr,
+                            r.stderr)
+        self.refused(["--scene", SCENE, "--set", "dt_fraction=1e-12"], 2, "particle-steps", "--force")
+
+    def test_outputs_checked_before_packing(self):
+        base = ["--scene", SCENE] + SMALL + ["--time", "1e5"]
+        for opt, path in (("--summary", "/proc/x.json"), ("--bag", "/nonexistent/dir/run.bag"),
+                          ("--checkpoint", self.dir), ("--write-packing", "/proc/packing.txt")):
+            r, _ = self.refused(base + [opt, path], 3, path)
+            self.assertNotIn("preparing packing", r.stderr)
+
+    def test_failed_checkpoint_is_exit_3_and_leaves_no_tmp(self):
+        ck = os.path.join(self.dir, "state.ckpt")
+        r = subprocess.run([SIM, "--scene", SCENE, "--quiet"] + SMALL + ["--time", "2", "--checkpoint", ck,
+                            "--summary", self.summary], capture_output=True, text=True, timeout=120,
+                           preexec_fn=limited(20000))
+        self.assertEqual(r.returncode, 3, r.stderr)
+        self.assertIn("checkpoint", r.stderr)
+        self.assertEqual(sorted(os.listdir(self.dir)), ["summary.json"])  # no checkpoint, no .tmp
+        s = load(self.summary)
+        self.assertFalse(s["complete"])
+        self.assertIn("checkpoint", s["error"])
+
+    def test_unwritable_summary_at_the_end_goes_to_stdout(self):
+        r = subprocess.run([SIM, "--scene", SCENE, "--quiet"] + SMALL + ["--time", "5", "--summary", self.summary],
+                           capture_output=True, text=True, timeout=120, preexec_fn=limited(300))
+        self.assertEqual(r.returncode, 3, r.stderr)
+        self.assertIn("the summary is on stdout", r.stderr)
+        s = json.loads(r.stdout)
+        self.assertGreater(s["steps"], 0)
+
+    def test_non_utf8_path_keeps_summary_json_valid(self):
+        d = os.path.join(os.fsencode(self.dir), b"bad\xffname")
+        os.mkdir(d)
+        summary = os.path.join(os.fsencode(self.dir), b"summary.json")
+        r = subprocess.run([os.fsencode(SIM), b"--scene", os.fsencode(SCENE), b"--quiet"] +
+                           [os.fsencode(a) for a in SMALL] +
+                           [b"--time", b"200", b"--set", b"output.stress_rate=1", b"--bag", os.path.join(d, b"r.bag"),
+                            b"--summary", summary], capture_output=True, timeout=120, preexec_fn=limited(3000000))
+        self.assertEqual(r.returncode, 3, r.stderr)
+        with open(summary, "rb") as f:
+            s = json.loads(f.read().decode("utf-8"))
+        self.assertIn("bad\\xffname", s["error"])
+
+    def wait_for(self, pred, limit):
+        t0 = time.monotonic()
+        while not pred():
+            if time.monotonic() - t0 > limit:
+                self.fail("condition not met in %.0f s" % limit)
+            time.sleep(0.05)
+
+    def stop_within(self, p, sig, bound=3.0):
+        """Sends `sig`; the tool must exit 130 within `bound` s (the target is
+        0.5 s, docs/STABILITY.md gives the measured figure; the bound is
+        generous so that a loaded machine does not flake)."""
+        t0 = time.monotonic()
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=60)
+        took = time.monotonic() - t0
+        self.assertEqual(p.returncode, 130, err)
+        self.assertLess(took, bound, err)
+        return err
+
+    def test_sigint_with_sparse_outputs_is_prompt(self):
+        p = subprocess.Popen([SIM, "--scene", SCENE] + SMALL +
+                             ["--set", "output.velocity_rate=1e-5", "--set", "output.stress_rate=0", "--time", "1e6",
+                              "--bag", self.bag, "--summary", self.summary, "--quiet"],
+                             stderr=subprocess.PIPE, text=True)
+        time.sleep(3.0)
+        self.stop_within(p, signal.SIGINT)
+        self.assertTrue(load(self.summary)["interrupted"])
+
+    def test_sigterm_during_packing_is_prompt_and_packing_talks(self):
+        p = subprocess.Popen([SIM, "--scene", SCENE, "--set", "grains.n=200000", "--time", "1"],
+                             stderr=subprocess.PIPE, text=True)
+        time.sleep(5.0)
+        err = self.stop_within(p, signal.SIGTERM)
+        self.assertIn("packing: stage", err)
+        self.assertIn("interrupted while packing", err)
+
+    def test_sigkill_bag_is_recovered_by_reindex(self):
+        p = subprocess.Popen([SIM, "--scene", SCENE] + SMALL + ["--time", "1e6", "--set", "output.stress_rate=0.5",
+                             "--bag", self.bag, "--quiet"], stderr=subprocess.DEVNULL)
+        active = self.bag + ".active"
+        # a few kill-safe chunks: the recorder closes one at least every 2 s
+        self.wait_for(lambda: os.path.exists(active) and os.path.getsize(active) > 200000, 60)
+        time.sleep(2.5)
+        p.kill()
+        p.wait(timeout=30)
+        self.assertFalse(os.path.exists(self.bag))  # never a final name on an unindexed bag
+        r = subprocess.run(["rosbag", "reindex", active], capture_output=True, text=True, timeout=120,
+                           cwd=self.dir)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        os.rename(active, self.bag)
+        with rosbag.Bag(self.bag) as b:
+            self.assertGreater(b.get_message_count(topic_filters=["intruder/velocity"]), 10)
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

@@ -12,14 +12,21 @@
 #pragma once
 
 #include <cstdint>
+#include <stdexcept>
 
 #include "granular_drag/core/scene.h"
 #include "granular_drag/core/state.h"
 
 namespace granular_drag {
 
+// Raised when scene.packing.progress returns false.
+struct PackingCancelled : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 // Fills `s` (particles, walls, radii, masses; velocities zero).  Throws
-// SceneError if relaxation does not reach the overlap bound in the budget.
+// SceneError if relaxation does not reach the overlap bound in the budget,
+// PackingCancelled if scene.packing.progress asked to stop.
 void preparePacking(const Scene& scene, uint64_t seed, State& s);
 
 // Places the particles of the scene (radii, masses, species, walls, intruder

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -30,6 +31,13 @@ struct SceneError : std::runtime_error {
 enum class DriveMode { Force, Velocity, Held };
 const char* toString(DriveMode m);
 DriveMode driveModeFromString(const std::string& s);  // throws SceneError
+
+// What preparePacking reports to Scene::packing.progress.
+struct PackingProgress {
+  int stage = 0, stages = 0;      // growth stage (0..stages; the last relaxes to packing.max_overlap)
+  long iteration = 0, budget = 0;  // FIRE iterations in this stage and its budget
+  double max_overlap = 0, tol = 0; // largest overlap now, and the stage's target [d]
+};
 
 struct Scene {
   // ---- top level (the paper's symbols) ----
@@ -115,6 +123,12 @@ struct Scene {
   struct Packing {
     double max_overlap = 1.0e-4;  // target largest overlap after preparation [d]
     int max_iterations = 200000;  // relaxation iteration budget
+    // Not a key (never read from or written to a file, no effect on the
+    // result): called by preparePacking about every 2e5 particle-iterations
+    // of relaxation; returning false cancels the packing (PackingCancelled,
+    // core/packing.h).  The headless tool shows progress and honours
+    // SIGINT/SIGTERM with it.
+    std::function<bool(const PackingProgress&)> progress;
   } packing;
 
   // ---- derived (filled by derive(); read-only for callers) ----

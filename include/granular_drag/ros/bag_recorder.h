@@ -9,10 +9,18 @@
 // (indexed, readable as is) and write() throws std::runtime_error saying so.
 // A write that fails anyway (the disk filled between two checks) is reported
 // the same way, with the bag closed if the index still fits.
+//
+// SIGKILL (or a power cut): the bag is written as `PATH.active` and renamed
+// to PATH only once closed and indexed (as `rosbag record` does), so a bag
+// under its final name is always complete.  Chunks are small (kChunkBytes)
+// and one is closed at least every kChunkSeconds of wall time while messages
+// come, so `rosbag reindex PATH.active` recovers all but the last few
+// seconds of a killed run (README, "Recovering a killed run").
 #pragma once
 
 #include <rosbag/bag.h>
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -23,6 +31,9 @@ namespace granular_drag {
 
 class BagRecorder {
  public:
+  static constexpr uint32_t kChunkBytes = 64u << 10;  // rosbag's default is 768 KiB
+  static constexpr double kChunkSeconds = 2.0;
+
   // Opens `path` for writing (throws std::runtime_error naming the path).
   BagRecorder(const std::string& path, const std::string& scene_yaml, bool compress = false);
   ~BagRecorder();
@@ -31,6 +42,7 @@ class BagRecorder {
   void stress(const StressWindow& w);
   void close();
   size_t messages() const { return messages_; }
+  const std::string& activePath() const { return active_; }
   // Bytes the recorder keeps free for closing the bag (index, last chunk).
   uint64_t headroom() const;
 
@@ -43,8 +55,9 @@ class BagRecorder {
   // unique_ptr: after a close that failed (no room for the index) the Bag is
   // released, not destroyed, because its destructor would retry and throw.
   std::unique_ptr<rosbag::Bag> bag_;
-  std::string path_;
+  std::string path_, active_;  // the final name, and PATH.active while recording
   bool open_ = false;
+  std::chrono::steady_clock::time_point last_chunk_;
   size_t messages_ = 0;
 };
 
