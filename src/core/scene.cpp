@@ -50,11 +50,16 @@ DriveMode driveModeFromString(const std::string& s) {
 // (the key text and README; validate also capped it at 1e6, which the
 // stability argument, scale-free in kn, does not need).
 #define FIELD(member) [](Scene& s) -> void* { return &s.member; }
+// phi and drag_force (issue 13, docs/STABILITY.md, "The health guard's
+// bounds, measured"): phi = 0.8375 and 0.84 do not pack with the default
+// packing settings for every seed, 0.835 does; a 2000 t0 run of the default
+// scene stays below the default health.max_overlap = 0.1 d up to |F| = 0.1
+// (largest overlap 0.084 d) and passes it at 0.12 (0.104 d).
 const std::vector<SceneParam>& sceneParams() {
   using P = ParamType;
   static const std::vector<SceneParam> t = {
-      {{"phi", P::Double, "-", openClosed(0.05, 0.84), "area fraction of grains + intruder in the free area"}, FIELD(phi)},
-      {{"drag_force", P::Double, "kn d", closed(-10, 10), "F_drag on the intruder along +x (force mode)"}, FIELD(drag_force)},
+      {{"phi", P::Double, "-", openClosed(0.05, 0.835), "area fraction of grains + intruder in the free area"}, FIELD(phi)},
+      {{"drag_force", P::Double, "kn d", closed(-0.1, 0.1), "F_drag on the intruder along +x (force mode)"}, FIELD(drag_force)},
       {{"seed", P::UInt64, "-", anyValue(), "packing seed"}, FIELD(seed)},
       // unstable from 0.14 (docs/STABILITY.md)
       {{"dt_fraction", P::Double, "-", openClosed(0, 0.1), "dt as a fraction of the smallest pair time pi/omega"}, FIELD(dt_fraction)},

@@ -4,7 +4,7 @@ grains:
   n: 300
 intruder:
   diameter: 4.0
-drag_force: 0.5
+drag_force: 0.1       # the largest the scene accepts (0.5 before issue 13)
 health:
   max_overlap: 0.005
 output:

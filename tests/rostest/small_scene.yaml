@@ -10,3 +10,8 @@ output:
   stress_rate: 0.5    # a stress grid every 2 t0
   stress_sample_rate: 2.0
   stress_cell: 2.0
+health:
+  # the tests drive this bed in velocity mode up to 0.1 d/t0, whose overlaps
+  # (0.24 d; 0.09 d at 0.03) pass the 0.1 d default bound (issue 13): they
+  # check the interface, not the physics
+  max_overlap: 0.5

@@ -108,7 +108,7 @@ class LaunchCliTest(unittest.TestCase):
         self.assertIn("process has died", out, msg)
 
     def test_bad_scene_range(self):
-        self.bad_scene("phi: 0.95\n", ["phi = 0.95 is out of range", "(0.05, 0.84]"])
+        self.bad_scene("phi: 0.95\n", ["phi = 0.95 is out of range", "(0.05, 0.835]"])
 
     def test_bad_scene_type(self):
         self.bad_scene("grains:\n  n: many\n", ["~scene/grains/n", "grains.n"])

@@ -38,7 +38,7 @@ class BadInput(unittest.TestCase):
         r = run(["--scene", SCENE, "--set", "phi=0.95"])
         self.assertEqual(r.returncode, 2)
         self.assertIn("phi = 0.95", r.stderr)
-        self.assertIn("valid (0.05, 0.84]", r.stderr)
+        self.assertIn("valid (0.05, 0.835]", r.stderr)
 
     def test_unknown_key_and_option(self):
         r = run(["--scene", SCENE, "--set", "grains.count=3"])
@@ -156,7 +156,7 @@ class Runs(unittest.TestCase):
     def test_health_guard_stops_with_clear_error(self):
         # a violent drag against a tight overlap bound: the guard stops the
         # run (exit 4), says what and which particles, and the bag is intact
-        r = run(["--scene", SCENE] + SMALL + ["--drag-force", "5", "--set", "health.max_overlap=0.02",
+        r = run(["--scene", SCENE] + SMALL + ["--drag-force", "0.1", "--set", "health.max_overlap=0.02",
                  "--time", "500", "--bag", self.bag, "--summary", self.summary, "--quiet"])
         self.assertEqual(r.returncode, 4, r.stderr)
         self.assertIn("health: overlap", r.stderr)
@@ -333,6 +333,17 @@ class Hostile(unittest.TestCase):
             self.assertTrue("particle-steps" in r.stderr or "out of range" in r.stderr or "dt_fraction" in r.stderr,
                             r.stderr)
         self.refused(["--scene", SCENE, "--set", "dt_fraction=1e-12"], 2, "particle-steps", "--force")
+
+    def test_guard_bounds_follow_the_measurement(self):
+        # F = 1 ran to exit 0 with overlaps of 0.43 d; now outside the range
+        self.refused(["--scene", SCENE, "--drag-force", "1.0", "--time", "2000"], 2, "drag_force = 1",
+                     "[-0.1, 0.1]")
+        self.refused(["--scene", SCENE, "--set", "phi=0.84"], 2, "(0.05, 0.835]")
+        # the documented maximum packs with the default packing settings
+        r = run(["--scene", SCENE, "--set", "phi=0.835", "--time", "1", "--quiet", "--summary", self.summary],
+                timeout=300)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertLess(load(self.summary)["max_overlap"], 0.1)
 
     def test_outputs_checked_before_packing(self):
         base = ["--scene", SCENE] + SMALL + ["--time", "1e5"]

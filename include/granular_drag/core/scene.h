@@ -115,7 +115,7 @@ struct Scene {
 
   // The engine's self-check (engine.h, HealthError).
   struct Health {
-    double max_overlap = 0.5;          // largest overlap tolerated [d]
+    double max_overlap = 0.1;          // largest overlap tolerated [d]: what a contact may physically reach (docs/STABILITY.md)
     double max_energy_residual = 1.0;  // |ledger residual| / (work + initial energy) tolerated (ledger on)
     int check_interval = 1000;         // steps between energy checks
   } health;
