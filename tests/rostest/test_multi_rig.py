@@ -14,7 +14,7 @@ import rospy
 import rostest
 from geometry_msgs.msg import TwistStamped
 from rosgraph_msgs.msg import Clock, Log
-from std_srvs.srv import Trigger
+from granular_drag.srv import SaveCheckpoint
 from tf2_msgs.msg import TFMessage
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -96,9 +96,9 @@ class MultiRigTest(unittest.TestCase):
         paths = {}
         for r in RIGS:
             rospy.wait_for_service("/%s/save_checkpoint" % r, timeout=HANG_S)
-            res = rospy.ServiceProxy("/%s/save_checkpoint" % r, Trigger)()
+            res = rospy.ServiceProxy("/%s/save_checkpoint" % r, SaveCheckpoint)(path="")  # empty: the default file
             self.assertTrue(res.success, res.message)
-            path = res.message.split("saved ", 1)[1].split(" at sim time")[0]
+            path = res.path
             self.assertEqual(os.path.basename(path), "%s.granular_drag.ckpt" % r)
             # relative paths are relative to the node's cwd: ROS_HOME under roslaunch
             full = path if os.path.isabs(path) else os.path.join(rospkg.get_ros_home(), path)
