@@ -106,21 +106,22 @@ TEST(Rig, InvalidCommandsAreRejectedAndCounted) {
   const double dt = e->dt();
   Recorder out;
   RigSettings s = paused();
-  s.max_drag_force = 0.5;
-  s.max_drag_velocity = 2.0;
+  s.max_drag_force = 0.01;
+  s.max_drag_velocity = 0.02;  // slow: the health guard's 0.1 d overlap bound holds
   RigController rig(std::move(e), everyStep(dt), s, out);
   rig.start();
   EXPECT_FALSE(rig.command(DriveMode::Force, 0.6));
   EXPECT_FALSE(rig.command(DriveMode::Force, std::nan("")));
-  EXPECT_FALSE(rig.command(DriveMode::Velocity, -2.5));
+  EXPECT_FALSE(rig.command(DriveMode::Velocity, -0.025));
   EXPECT_FALSE(rig.command(DriveMode::Velocity, INFINITY));
-  EXPECT_TRUE(rig.command(DriveMode::Velocity, 1.5));  // force limit does not apply to speeds
-  ASSERT_TRUE(rig.step(1).ok);
+  EXPECT_TRUE(rig.command(DriveMode::Velocity, 0.015));  // above the force limit: speeds have their own
+  const RigReply rep = rig.step(1);
+  ASSERT_TRUE(rep.ok) << rep.message;
   const RigStats st = rig.stats();
   EXPECT_EQ(st.commands_rejected, 4u);
   EXPECT_EQ(st.commands_accepted, 1u);
   EXPECT_EQ(st.mode, "velocity");
-  EXPECT_DOUBLE_EQ(st.command, 1.5);
+  EXPECT_DOUBLE_EQ(st.command, 0.015);
 }
 
 TEST(Rig, WatchdogDropsTheForceAndReArmsOnTheNextCommand) {
