@@ -21,8 +21,8 @@
 #include <string>
 #include <vector>
 
-#include "granular_drag/core/engine.h"
 #include "granular_drag/core/collision.h"
+#include "granular_drag/core/engine.h"
 #include "granular_drag/core/observables.h"
 
 using namespace granular_drag;
@@ -37,7 +37,10 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&]() -> const char* {
-      if (i + 1 >= argc) { std::fprintf(stderr, "%s needs a value\n", a.c_str()); std::exit(2); }
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", a.c_str());
+        std::exit(2);
+      }
       return argv[++i];
     };
     if (a == "--n") {
@@ -45,20 +48,34 @@ int main(int argc, char** argv) {
       std::stringstream ss(next());
       std::string tok;
       while (std::getline(ss, tok, ',')) ns.push_back(static_cast<int>(std::atof(tok.c_str())));
-    } else if (a == "--particle-steps") budget = std::atof(next());
-    else if (a == "--drag-force") base.drag_force = std::atof(next());
-    else if (a == "--ledger") ledger = true;
-    else if (a == "--threads") base.compute.threads = std::atoi(next());
-    else if (a == "--sleep") base.sleep.enabled = true;
-    else if (a == "--sleep-velocity") base.sleep.velocity = std::atof(next());
-    else if (a == "--sleep-time") base.sleep.time = std::atof(next());
-    else if (a == "--phi") base.phi = std::atof(next());
-    else if (a == "--dt-fraction") base.dt_fraction = std::atof(next());
-    else if (a == "--skin") base.neighbor.skin = std::atof(next());
-    else if (a == "--seed") base.seed = std::strtoull(next(), nullptr, 10);
-    else if (a == "--time") sim_time = std::atof(next());
-    else if (a == "--transient") transient = std::atof(next());
-    else if (a == "--record-every") record_every = std::atoi(next());
+    } else if (a == "--particle-steps")
+      budget = std::atof(next());
+    else if (a == "--drag-force")
+      base.drag_force = std::atof(next());
+    else if (a == "--ledger")
+      ledger = true;
+    else if (a == "--threads")
+      base.compute.threads = std::atoi(next());
+    else if (a == "--sleep")
+      base.sleep.enabled = true;
+    else if (a == "--sleep-velocity")
+      base.sleep.velocity = std::atof(next());
+    else if (a == "--sleep-time")
+      base.sleep.time = std::atof(next());
+    else if (a == "--phi")
+      base.phi = std::atof(next());
+    else if (a == "--dt-fraction")
+      base.dt_fraction = std::atof(next());
+    else if (a == "--skin")
+      base.neighbor.skin = std::atof(next());
+    else if (a == "--seed")
+      base.seed = std::strtoull(next(), nullptr, 10);
+    else if (a == "--time")
+      sim_time = std::atof(next());
+    else if (a == "--transient")
+      transient = std::atof(next());
+    else if (a == "--record-every")
+      record_every = std::atoi(next());
     else if (a == "--restitution") {
       // error of a head-on small-small collision's e_n against the clamped
       // law's closed form at this dt_fraction (phase-averaged over 8 offsets
@@ -66,22 +83,27 @@ int main(int argc, char** argv) {
       base.derive();
       const BinaryCollision c = simulateBinaryCollision(base, 1.0, 1.0, 0.01, 0.0);
       const double e = restitution(base.contact.kn, base.derived.eta_n, 0.5);
-      std::printf("restitution dt_fraction=%g e_n=%.8f closed=%.8f rel_err=%.3e\n", base.dt_fraction, c.e_n, e,
-                  std::fabs(c.e_n - e) / e);
+      std::printf("restitution dt_fraction=%g e_n=%.8f closed=%.8f rel_err=%.3e\n", base.dt_fraction, c.e_n,
+                  e, std::fabs(c.e_n - e) / e);
       return 0;
-    }
-    else if (a == "--stress") stress = true;    // with --record-every: whole-box grid, cell 1 d, w = 2 d
-    else if (a == "--surface") surface = true;  // with --record-every: sigma_rr(theta), 36 bins
+    } else if (a == "--stress")
+      stress = true;  // with --record-every: whole-box grid, cell 1 d, w = 2 d
+    else if (a == "--surface")
+      surface = true;  // with --record-every: sigma_rr(theta), 36 bins
     else {
-      std::fprintf(stderr, "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
-                   "[--sleep] [--sleep-velocity v] [--sleep-time t] [--phi p] [--dt-fraction f] [--skin s] [--seed k] "
-                   "[--time T0] [--transient T1] [--record-every K]\n", argv[0]);
+      std::fprintf(
+          stderr,
+          "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
+          "[--sleep] [--sleep-velocity v] [--sleep-time t] [--phi p] [--dt-fraction f] [--skin s] [--seed k] "
+          "[--time T0] [--transient T1] [--record-every K]\n",
+          argv[0]);
       return 2;
     }
   }
-  std::printf("# phi=%g, F_drag=%g, dt=t_c*%g, skin=%g, threads %d, sleep %s, ledger %s, seed %llu\n", base.phi,
-              base.drag_force, base.dt_fraction, base.neighbor.skin, base.compute.threads,
-              base.sleep.enabled ? "on" : "off", ledger ? "on" : "off", static_cast<unsigned long long>(base.seed));
+  std::printf("# phi=%g, F_drag=%g, dt=t_c*%g, skin=%g, threads %d, sleep %s, ledger %s, seed %llu\n",
+              base.phi, base.drag_force, base.dt_fraction, base.neighbor.skin, base.compute.threads,
+              base.sleep.enabled ? "on" : "off", ledger ? "on" : "off",
+              static_cast<unsigned long long>(base.seed));
   std::printf("%10s %10s %10s %10s %12s %8s %8s %8s %8s %8s %12s %12s %8s\n", "N", "pack_s", "steps", "run_s",
               "pstep_per_s", "kick_%", "nbr_%", "force_%", "kick2_%", "rebuilds", "V", "res/work", "asleep");
   for (int n : ns) {
@@ -94,8 +116,10 @@ int main(int argc, char** argv) {
     const int warm = sim_time > 0 ? 0 : 200;
     e.step(warm);
     const StepProfile p0 = e.profile();
-    long steps = sim_time > 0 ? std::lround(sim_time / e.dt()) : std::max(100L, static_cast<long>(budget / (n + 1)));
-    const long t_start = sim_time > 0 ? std::lround((transient >= 0 ? transient : 0.5 * sim_time) / e.dt()) : steps;
+    long steps =
+        sim_time > 0 ? std::lround(sim_time / e.dt()) : std::max(100L, static_cast<long>(budget / (n + 1)));
+    const long t_start =
+        sim_time > 0 ? std::lround((transient >= 0 ? transient : 0.5 * sim_time) / e.dt()) : steps;
     double x_start = 0, sleep_sum = 0;
     long sleep_samples = 0;
     const long chunk = record_every > 0 ? record_every : 100;
@@ -126,8 +150,8 @@ int main(int argc, char** argv) {
       EnergyLedger L = e.energy();
       res = L.residual() / std::max(std::fabs(L.work_in), 1e-300);
     }
-    std::printf("%10d %10.2f %10ld %10.3f %12.4g %8.1f %8.1f %8.1f %8.1f %8d %12.6g %12.4g %8.3f\n", n, pack, steps,
-                run, steps * double(n + 1) / run, 100 * (p.kick_drift - p0.kick_drift) / tot,
+    std::printf("%10d %10.2f %10ld %10.3f %12.4g %8.1f %8.1f %8.1f %8.1f %8d %12.6g %12.4g %8.3f\n", n, pack,
+                steps, run, steps * double(n + 1) / run, 100 * (p.kick_drift - p0.kick_drift) / tot,
                 100 * (p.neighbors - p0.neighbors) / tot, 100 * (p.forces - p0.forces) / tot,
                 100 * (p.kick - p0.kick) / tot, p.rebuilds - p0.rebuilds, V, res,
                 sleep_samples ? sleep_sum / sleep_samples : 0.0);

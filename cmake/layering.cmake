@@ -3,3 +3,6 @@
 #   io/ includes nothing of ros/ and no ROS header.
 add_test(NAME layering
          COMMAND /bin/bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/layering.sh ${CMAKE_CURRENT_SOURCE_DIR})
+
+# The code follows .clang-format (tests/format.sh).
+add_test(NAME format COMMAND /bin/bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/format.sh ${CMAKE_CURRENT_SOURCE_DIR})

@@ -61,11 +61,16 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--scene") scene_path = need();
-    else if (a == "--set") sets.push_back(need());
-    else if (a == "--steps") steps = std::atoll(need().c_str());
-    else if (a == "--every") every = std::atoll(need().c_str());
-    else if (a == "--dt-fraction-unchecked") dt_unchecked = std::atof(need().c_str());
+    if (a == "--scene")
+      scene_path = need();
+    else if (a == "--set")
+      sets.push_back(need());
+    else if (a == "--steps")
+      steps = std::atoll(need().c_str());
+    else if (a == "--every")
+      every = std::atoll(need().c_str());
+    else if (a == "--dt-fraction-unchecked")
+      dt_unchecked = std::atof(need().c_str());
     else {
       std::fprintf(stderr, "probe: unknown option %s\n", a.c_str());
       return 2;
@@ -97,19 +102,22 @@ int main(int argc, char** argv) {
       const EnergyLedger L = eng.energy();
       const IntruderState in = eng.intruder();
       std::printf(
-          "{\"step\": %lld, \"t\": %.10g, \"residual\": %.6g, \"relative_residual\": %.6g, \"work_in\": %.6g, "
+          "{\"step\": %lld, \"t\": %.10g, \"residual\": %.6g, \"relative_residual\": %.6g, \"work_in\": "
+          "%.6g, "
           "\"kinetic\": %.6g, \"overlap_now\": %.6g, \"overlap_seen\": %.6g, \"vx\": %.6g, \"x\": %.6g}\n",
           done, eng.time(), num(L.residual()), num(L.relativeResidual()), num(L.work_in), num(L.kinetic),
           num(eng.currentMaxOverlap()), num(eng.maxOverlapSeen()), num(in.vx), num(in.x));
       std::fflush(stdout);
     }
   } catch (const HealthError& e) {
-    std::printf("{\"end\": \"health\", \"error\": \"%s\", \"step\": %llu, \"t\": %.10g, \"overlap_seen\": %.6g}\n",
-                esc(e.what()).c_str(), static_cast<unsigned long long>(e.step), e.time, num(eng.maxOverlapSeen()));
+    std::printf(
+        "{\"end\": \"health\", \"error\": \"%s\", \"step\": %llu, \"t\": %.10g, \"overlap_seen\": %.6g}\n",
+        esc(e.what()).c_str(), static_cast<unsigned long long>(e.step), e.time, num(eng.maxOverlapSeen()));
     return 4;
   }
   const EnergyLedger L = eng.energy();
-  std::printf("{\"end\": \"completed\", \"steps\": %lld, \"relative_residual\": %.6g, \"overlap_seen\": %.6g}\n", done,
-              num(L.relativeResidual()), num(eng.maxOverlapSeen()));
+  std::printf(
+      "{\"end\": \"completed\", \"steps\": %lld, \"relative_residual\": %.6g, \"overlap_seen\": %.6g}\n",
+      done, num(L.relativeResidual()), num(eng.maxOverlapSeen()));
   return 0;
 }

@@ -7,8 +7,7 @@
 
 namespace granular_drag {
 
-BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed,
-                                        double angle) {
+BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed, double angle) {
   // A tiny scene: particle a is the one grain (diameter d1), particle b is
   // the intruder (diameter d2, free: force mode with no drag, no bottom
   // friction since g = 0), so any size ratio can be studied, grain-intruder
@@ -72,7 +71,8 @@ BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2,
   bool touched = false;
   double t_begin = 0, t_end = 0, max_ov = 0;
   double ov_prev = -gap, t_prev = 0;
-  const double max_time = 100.0 * collisionTime(sc.contact.kn, e.scene().derived.eta_n, 0.5) + 10 * gap / speed;
+  const double max_time =
+      100.0 * collisionTime(sc.contact.kn, e.scene().derived.eta_n, 0.5) + 10 * gap / speed;
   double nx = 0, ny = 0;
   while (e.time() < max_time) {
     normal(nx, ny);

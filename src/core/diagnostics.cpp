@@ -13,14 +13,15 @@ namespace granular_drag {
 // Balance: kinetic + elastic - initial = work_in - dissipated_*  (+ residual)
 double EnergyLedger::residual() const {
   return (kinetic + elastic - initial) - work_in +
-         (dissipated_normal + dissipated_tangential + dissipated_sliding + dissipated_bottom + dissipated_sleep);
+         (dissipated_normal + dissipated_tangential + dissipated_sliding + dissipated_bottom +
+          dissipated_sleep);
 }
 
 double EnergyLedger::relativeResidual() const {
-  double scale = std::max({std::fabs(work_in),
-                           dissipated_normal + dissipated_tangential + dissipated_sliding + dissipated_bottom +
-                               dissipated_sleep,
-                           initial, 1e-300});
+  double scale = std::max(
+      {std::fabs(work_in),
+       dissipated_normal + dissipated_tangential + dissipated_sliding + dissipated_bottom + dissipated_sleep,
+       initial, 1e-300});
   return residual() / scale;
 }
 

@@ -124,10 +124,10 @@ void Engine::step(int n, bool record_last) {
     const Clock::time_point t1 = Clock::now();
     if (nl_.update(s_)) ++profile_.rebuilds;  // neighbors.cpp
     const Clock::time_point t2 = Clock::now();
-    computeForces(record);  // forces.cpp
+    computeForces(record);      // forces.cpp
     if (sleep_on_) wakePass();  // sleep.cpp
     const Clock::time_point t3 = Clock::now();
-    secondKick();  // integrate.cpp
+    secondKick();                // integrate.cpp
     if (sleep_on_) sleepPass();  // sleep.cpp
     profile_.kick_drift += seconds(t0, t1);
     profile_.neighbors += seconds(t1, t2);
@@ -137,13 +137,14 @@ void Engine::step(int n, bool record_last) {
     s_.intruder_angle += dt_ * s_.w[0];  // intruder/pose orientation only
     ++s_.step;
     ++profile_.steps;
-    if (ledger_on_ && s_.step % static_cast<uint64_t>(scene_.health.check_interval) == 0) checkEnergy();  // health.cpp
+    if (ledger_on_ && s_.step % static_cast<uint64_t>(scene_.health.check_interval) == 0)
+      checkEnergy();  // health.cpp
   }
 }
 
 IntruderState Engine::intruder() const {
-  return {s_.intruderXUnwrapped(), s_.y[0], s_.vx[0], s_.vy[0], s_.w[0],
-          intruder_cfx_, intruder_cfy_, intruder_ctq_, s_.intruder_angle};
+  return {s_.intruderXUnwrapped(), s_.y[0],       s_.vx[0],      s_.vy[0],         s_.w[0],
+          intruder_cfx_,           intruder_cfy_, intruder_ctq_, s_.intruder_angle};
 }
 
 }  // namespace granular_drag

@@ -46,10 +46,14 @@ template <typename F>
 inline void withSwitches(bool a, bool b, F&& f) {
   using T = std::true_type;
   using N = std::false_type;
-  if (a && b) f(T{}, T{});
-  else if (a) f(T{}, N{});
-  else if (b) f(N{}, T{});
-  else f(N{}, N{});
+  if (a && b)
+    f(T{}, T{});
+  else if (a)
+    f(T{}, N{});
+  else if (b)
+    f(N{}, T{});
+  else
+    f(N{}, N{});
 }
 
 }  // namespace
@@ -57,9 +61,12 @@ inline void withSwitches(bool a, bool b, F&& f) {
 void Engine::computeForces(bool record) {
   withSwitches(friction_on_, ledger_on_, [&](auto friction, auto ledger) {
     constexpr bool F = decltype(friction)::value, L = decltype(ledger)::value;
-    if (buffered_) forcesBuffered<F, L>(record);
-    else if (record) forcesSerial<F, L, true>();
-    else forcesSerial<F, L, false>();
+    if (buffered_)
+      forcesBuffered<F, L>(record);
+    else if (record)
+      forcesSerial<F, L, true>();
+    else
+      forcesSerial<F, L, false>();
   });
 }
 
@@ -114,8 +121,8 @@ void Engine::forcesSerial() {
         return;
       }
       const double aj = rad[j];
-      const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j], ai, aj, wi,
-                                                w[j], Friction ? hist[k] : 0.0);
+      const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j], ai,
+                                                aj, wi, w[j], Friction ? hist[k] : 0.0);
       max_ov = std::max(max_ov, e.delta);
       fxi += e.Fx;
       fyi += e.Fy;
@@ -258,8 +265,8 @@ void Engine::forcesBuffered(bool record) {
             pft[k] = 0.0;
             return;
           }
-          const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j], ai,
-                                                    rad[j], wi, w[j], Friction ? hist[k] : 0.0);
+          const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j],
+                                                    ai, rad[j], wi, w[j], Friction ? hist[k] : 0.0);
           max_ov = std::max(max_ov, e.delta);
           fxi += e.Fx;
           fyi += e.Fy;

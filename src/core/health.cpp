@@ -18,7 +18,8 @@ namespace granular_drag {
 
 void Engine::fail(const std::string& what, std::vector<int> particles) {
   char when[96];
-  std::snprintf(when, sizeof when, " (step %llu, t = %.6g t0)", static_cast<unsigned long long>(s_.step), s_.time);
+  std::snprintf(when, sizeof when, " (step %llu, t = %.6g t0)", static_cast<unsigned long long>(s_.step),
+                s_.time);
   failure_ = std::make_shared<HealthError>(what + when, s_.step, s_.time, std::move(particles));
   throw *failure_;
 }
@@ -26,8 +27,8 @@ void Engine::fail(const std::string& what, std::vector<int> particles) {
 void Engine::checkFinite() {
   std::vector<int> bad;
   for (int i = 0; i < s_.mobileEnd(); ++i) {
-    if (std::isfinite(s_.vx[i]) && std::isfinite(s_.vy[i]) && std::isfinite(s_.w[i]) && std::isfinite(s_.x[i]) &&
-        std::isfinite(s_.y[i]))
+    if (std::isfinite(s_.vx[i]) && std::isfinite(s_.vy[i]) && std::isfinite(s_.w[i]) &&
+        std::isfinite(s_.x[i]) && std::isfinite(s_.y[i]))
       continue;
     if (bad.size() < 16) bad.push_back(i);
   }
@@ -51,7 +52,8 @@ void Engine::checkOverlap(double max_ov) {
   char buf[256];
   std::snprintf(buf, sizeof buf,
                 "health: overlap %.4g d between particles %d and %d exceeds health.max_overlap = %.4g d "
-                "(0 is the intruder; indices above N are walls): contacts are too soft for this drive or dt is too large",
+                "(0 is the intruder; indices above N are walls): contacts are too soft for this drive or dt "
+                "is too large",
                 max_ov, bi, bj, scene_.health.max_overlap);
   fail(buf, {bi, bj});
 }
@@ -72,11 +74,12 @@ void Engine::checkEnergy() {
   const double floor = 1e-6 * s_.mobileEnd();
   if (res > floor && res > scene_.health.max_energy_residual * put_in) {
     char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "health: energy residual %.4g kn d^2 is %.3g of the energy put in (work %.4g, initial %.4g; bound "
-                  "health.max_energy_residual = %.3g): energy appears from nowhere; lower dt_fraction",
-                  L.residual(), put_in > 0 ? res / put_in : INFINITY, L.work_in, L.initial,
-                  scene_.health.max_energy_residual);
+    std::snprintf(
+        buf, sizeof buf,
+        "health: energy residual %.4g kn d^2 is %.3g of the energy put in (work %.4g, initial %.4g; bound "
+        "health.max_energy_residual = %.3g): energy appears from nowhere; lower dt_fraction",
+        L.residual(), put_in > 0 ? res / put_in : INFINITY, L.work_in, L.initial,
+        scene_.health.max_energy_residual);
     fail(buf, {});
   }
 }

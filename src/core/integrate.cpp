@@ -59,8 +59,10 @@ void Engine::kickDrift() {
     s.vpy[i] = 2.0 * s.vy[i] - s.vpy[i];
     s.wp[i] = 2.0 * s.w[i] - s.wp[i];
     double xn = s.x[i] + dt * s.vx[i];
-    if (xn >= halfLx) xn -= s.Lx;
-    else if (xn < -halfLx) xn += s.Lx;
+    if (xn >= halfLx)
+      xn -= s.Lx;
+    else if (xn < -halfLx)
+      xn += s.Lx;
     s.x[i] = xn;
     s.y[i] += dt * s.vy[i];
   }
@@ -70,8 +72,10 @@ void Engine::kickDrift() {
     // drift, exact for Verlet.  Velocity mode: minus the contact force's
     // work on the held intruder (the controller's power), half here and
     // half in secondKick.
-    if (mode_ == DriveMode::Force) ledger_.work_in += drag_force_ * dt * s.vx[0];
-    else if (mode_ == DriveMode::Velocity) ledger_.work_in -= intruder_cfx_ * dt * s.vx[0] * 0.5;
+    if (mode_ == DriveMode::Force)
+      ledger_.work_in += drag_force_ * dt * s.vx[0];
+    else if (mode_ == DriveMode::Velocity)
+      ledger_.work_in -= intruder_cfx_ * dt * s.vx[0] * 0.5;
     for (const External& ex : external_) ledger_.work_in += dt * (ex.fx * s.vx[ex.i] + ex.fy * s.vy[ex.i]);
   }
 }

@@ -42,7 +42,10 @@ bool NeighborList::update(const State& s, bool force) {
       for (int i = 0; i < n; ++i) {
         double dx = wrapDx(s.x[i] - x_at_build_[i], s.Lx);
         double dy = s.y[i] - y_at_build_[i];
-        if (dx * dx + dy * dy > lim) { need = true; break; }
+        if (dx * dx + dy * dy > lim) {
+          need = true;
+          break;
+        }
       }
     }
     if (!need) return false;
@@ -102,7 +105,10 @@ void NeighborList::build(const State& s) {
     int cx1 = static_cast<int>(std::floor((s.x[0] + reach + 0.5 * Lx) * wx));
     int cy0 = std::max(0, static_cast<int>(std::floor((s.y[0] - reach - y0_) / cell_)));
     int cy1 = std::min(ncy_ - 1, static_cast<int>(std::floor((s.y[0] + reach - y0_) / cell_)));
-    if (cx1 - cx0 + 1 >= ncx_) { cx0 = 0; cx1 = ncx_ - 1; }
+    if (cx1 - cx0 + 1 >= ncx_) {
+      cx0 = 0;
+      cx1 = ncx_ - 1;
+    }
     const size_t row_begin = nbr.size();
     for (int cy = cy0; cy <= cy1; ++cy) {
       for (int cxr = cx0; cxr <= cx1; ++cxr) {
@@ -154,9 +160,15 @@ void NeighborList::build(const State& s) {
       int a = old_start_[i], ae = old_start_[i + 1];
       int b = start[i], be = start[i + 1];
       while (a < ae && b < be) {
-        if (old_nbr_[a] < nbr[b]) ++a;
-        else if (old_nbr_[a] > nbr[b]) ++b;
-        else { history[b] = old_history_[a]; ++a; ++b; }
+        if (old_nbr_[a] < nbr[b])
+          ++a;
+        else if (old_nbr_[a] > nbr[b])
+          ++b;
+        else {
+          history[b] = old_history_[a];
+          ++a;
+          ++b;
+        }
       }
     }
   }

@@ -18,7 +18,6 @@ StressGridSpec StressGridSpec::wholeBox(const State& s, double cell, double kern
   return g;
 }
 
-
 namespace {
 
 // The deposit window of one axis: the two nodes that bracket the point and
@@ -49,7 +48,7 @@ int axisWeights(double p, double origin, double h, double inv_w2, double step2, 
   const double f = (p - origin) / h - 0.5;
   const int qa = static_cast<int>(std::floor(f));  // the bracket's left node
   const int lo = qa - rc, span = 2 * rc + 2;
-  const int m = f - qa <= 0.5 ? rc : rc + 1;  // the nearest node, in the window
+  const int m = f - qa <= 0.5 ? rc : rc + 1;          // the nearest node, in the window
   const double u0 = origin + (lo + m + 0.5) * h - p;  // in [-h/2, h/2]
   g[m] = 1.0;
   double gq = 1.0, r = std::exp(-(2.0 * u0 * h + h * h) * inv_w2);
@@ -151,8 +150,8 @@ int fineFactor(const StressGridSpec& g) {
 }
 
 bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
-  return a.origin_x == b.origin_x && a.origin_y == b.origin_y && a.cell == b.cell && a.nx == b.nx && a.ny == b.ny &&
-         a.kernel_width == b.kernel_width && a.intruder_frame == b.intruder_frame;
+  return a.origin_x == b.origin_x && a.origin_y == b.origin_y && a.cell == b.cell && a.nx == b.nx &&
+         a.ny == b.ny && a.kernel_width == b.kernel_width && a.intruder_frame == b.intruder_frame;
 }
 
 constexpr size_t kMaxFineNodes = size_t{1} << 22;
@@ -161,8 +160,8 @@ constexpr size_t kMaxFineNodes = size_t{1} << 22;
 // grid's first edge, grid-local coordinates) reaches coarse nodes lo[j] ..
 // lo[j] + span - 1 with the exact deposit's weights (axisWeights, the same
 // window), cut to the grid unless periodic, normalised over what they reach.
-void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double h, double inv_w2, double step2,
-               int rc, std::vector<int>& lo, std::vector<double>& w) {
+void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double h, double inv_w2,
+               double step2, int rc, std::vector<int>& lo, std::vector<double>& w) {
   const int span = 2 * rc + 2;
   lo.assign(nf, 0);
   w.assign(static_cast<size_t>(nf) * span, 0.0);
@@ -208,7 +207,8 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   for (int j = 0; j < f.nfx; ++j) {
     for (int q = 0; q < f.span; ++q) {
       const int n = f.lo_x[j] + q;
-      f.ix_x[static_cast<size_t>(j) * f.span + q] = periodic ? ((n % g.nx) + g.nx) % g.nx : (n >= 0 && n < g.nx ? n : 0);
+      f.ix_x[static_cast<size_t>(j) * f.span + q] =
+          periodic ? ((n % g.nx) + g.nx) % g.nx : (n >= 0 && n < g.nx ? n : 0);
     }
   }
   buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
@@ -260,9 +260,9 @@ inline void fineDeposit(int nfx, double fx, double fy, const double* t, double* 
 // terms in another order (round-off only).  Compiled twice (AVX and
 // baseline x86-64, chosen at load time by the CPU): the same multiplies
 // and adds in the same order, so the same sums bit for bit on either clone.
-__attribute__((target_clones("avx", "default"))) void depositSnapshot(
-    FineStressGrid& f, const Engine& e, const StressGridSpec& g, double ox, double oy, double* cacc,
-    double* kacc) {
+__attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
+                                                                      const StressGridSpec& g, double ox,
+                                                                      double oy, double* cacc, double* kacc) {
   const State& s = e.state();
   const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta;
   const double cx0 = ox + 0.5 * g.nx * g.cell;
@@ -306,8 +306,10 @@ __attribute__((target_clones("avx", "default"))) void depositSnapshot(
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
 // rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
-__attribute__((target_clones("avx", "default"))) void smoothFine(const FineStressGrid& f, const StressGridSpec& g, const std::vector<double>& acc, double scale,
-                std::vector<double>* out[4]) {
+__attribute__((target_clones("avx", "default"))) void smoothFine(const FineStressGrid& f,
+                                                                 const StressGridSpec& g,
+                                                                 const std::vector<double>& acc, double scale,
+                                                                 std::vector<double>* out[4]) {
   const int nfx = f.nfx, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
   std::fill(f.rows.begin(), f.rows.end(), 0.0);
@@ -344,7 +346,8 @@ __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStres
   for (int iy = 0; iy < g.ny; ++iy) {
     const double* r = f.rows.data() + iy * rowlen;
     const size_t base = static_cast<size_t>(iy) * g.nx;
-    double* o[4] = {out[0]->data() + base, out[1]->data() + base, out[2]->data() + base, out[3]->data() + base};
+    double* o[4] = {out[0]->data() + base, out[1]->data() + base, out[2]->data() + base,
+                    out[3]->data() + base};
     for (int jx = 0; jx < nfx; ++jx) {
       const double* t = r + jx * 4;
       if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
@@ -391,7 +394,8 @@ bool StressField::fastActive() const {
   if (M == 0) return false;
   const int rc = std::min(kMaxHalf, static_cast<int>(std::ceil(3.0 * spec.kernel_width / spec.cell)));
   const size_t margin = static_cast<size_t>((rc + 1) * M + 3);
-  const size_t n = (static_cast<size_t>(spec.nx) * M + 2 * margin + 1) * (static_cast<size_t>(spec.ny) * M + 2 * margin + 1);
+  const size_t n = (static_cast<size_t>(spec.nx) * M + 2 * margin + 1) *
+                   (static_cast<size_t>(spec.ny) * M + 2 * margin + 1);
   return n <= kMaxFineNodes;
 }
 
@@ -500,7 +504,7 @@ void SurfaceStressAccumulator::accumulate(const Engine& e) {
     // into the intruder, so -n is outward; the grain pushes along +n.
     const double r = std::sqrt(c.rx * c.rx + c.ry * c.ry);
     const double nx = c.rx / r, ny = c.ry / r;
-    const double theta = std::atan2(-ny, -nx);  // polar angle of the contact point
+    const double theta = std::atan2(-ny, -nx);    // polar angle of the contact point
     const double inward = c.fx * nx + c.fy * ny;  // compression positive
     int b = static_cast<int>(std::floor((theta + M_PI) / (2 * M_PI) * bins));
     b = std::min(std::max(b, 0), bins - 1);

@@ -2,8 +2,8 @@
 #include "granular_drag/core/packing.h"
 
 #include <algorithm>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <sstream>
 
@@ -40,8 +40,7 @@ void layoutParticles(const Scene& sc, State& s) {
   setParticle(0, sc.intruder.diameter, g.intruder_mass, kIntruder);
   for (int k = 0; k < n_grains; ++k) {
     bool small = k < g.n_small;
-    setParticle(1 + k, small ? g.d_small : g.d_large, small ? g.m_small : g.m_large,
-                small ? kSmall : kLarge);
+    setParticle(1 + k, small ? g.d_small : g.d_large, small ? g.m_small : g.m_large, small ? kSmall : kLarge);
   }
   for (int k = 0; k < g.n_wall_per_side; ++k) {
     double xw = -0.5 * g.Lx + (k + 0.5) * g.wall_spacing;
@@ -136,7 +135,10 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
       double sx = dt * s.vx[i], sy = dt * s.vy[i];
       // cap a step at 0.1 d so a large force never throws a grain through a wall
       double st = std::sqrt(sx * sx + sy * sy);
-      if (st > 0.1) { sx *= 0.1 / st; sy *= 0.1 / st; }
+      if (st > 0.1) {
+        sx *= 0.1 / st;
+        sy *= 0.1 / st;
+      }
       s.x[i] += sx;
       s.y[i] += sy;
       if (s.x[i] >= 0.5 * s.Lx) s.x[i] -= s.Lx;
@@ -152,7 +154,6 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
   std::fill(s.fy.begin(), s.fy.end(), 0.0);
   return max_ov;
 }
-
 
 // Memory locality: grains numbered in the order of the cells they sit in.
 //
@@ -176,7 +177,8 @@ void sortGrainsByCell(State& s, double cell) {
   std::vector<int64_t> key(ng);
   for (int k = 0; k < ng; ++k) {
     const int i = 1 + k;
-    const int64_t cx = std::min<int64_t>(ncx - 1, std::max<int64_t>(0, static_cast<int64_t>((s.x[i] - x0) / cell)));
+    const int64_t cx =
+        std::min<int64_t>(ncx - 1, std::max<int64_t>(0, static_cast<int64_t>((s.x[i] - x0) / cell)));
     const int64_t cy = std::max<int64_t>(0, static_cast<int64_t>((s.y[i] - y0) / cell));
     key[k] = cy * ncx + cx;
   }
@@ -241,8 +243,8 @@ void preparePacking(const Scene& sc, uint64_t seed, State& s) {
   if (max_ov >= sc.packing.max_overlap) {
     std::ostringstream o;
     o << "packing: relaxation did not reach packing.max_overlap = " << sc.packing.max_overlap
-      << " d within packing.max_iterations = " << sc.packing.max_iterations
-      << " (largest overlap " << max_ov << " d at phi = " << sc.phi
+      << " d within packing.max_iterations = " << sc.packing.max_iterations << " (largest overlap " << max_ov
+      << " d at phi = " << sc.phi
       << "): lower phi (jamming is near 0.84; 0.835 packs with the defaults) or raise packing.max_iterations";
     throw SceneError(o.str());
   }

@@ -67,7 +67,9 @@ std::string intervalText(const ParamRange& r, const ParamBound& lo, const ParamB
   return std::string(r.lo_open ? "(" : "[") + boundText(lo) + ", " + boundText(hi) + (r.hi_open ? ")" : "]");
 }
 
-double evaluate(const ParamBound& b, const ParamLookup& lookup) { return b.of ? b.value * lookup(b.of) : b.value; }
+double evaluate(const ParamBound& b, const ParamLookup& lookup) {
+  return b.of ? b.value * lookup(b.of) : b.value;
+}
 
 }  // namespace
 
@@ -75,8 +77,12 @@ std::string rangeText(const ParamSpec& p) {
   const ParamRange& r = p.range;
   std::string s;
   switch (r.kind) {
-    case ParamRange::Any: s = "any"; break;
-    case ParamRange::Interval: s = intervalText(r, r.lo, r.hi); break;
+    case ParamRange::Any:
+      s = "any";
+      break;
+    case ParamRange::Interval:
+      s = intervalText(r, r.lo, r.hi);
+      break;
     case ParamRange::Choice:
       for (const char* c : r.choices) s += (s.empty() ? "" : ", ") + std::string(c);
       break;
@@ -105,11 +111,16 @@ void checkParam(const ParamSpec& p, double v, const ParamLookup& lookup) {
 double paramValue(ParamType t, const void* f) {
   switch (t) {
     case ParamType::Double:
-    case ParamType::AutoDouble: return *static_cast<const double*>(f);
-    case ParamType::Int: return *static_cast<const int*>(f);
-    case ParamType::UInt64: return static_cast<double>(*static_cast<const uint64_t*>(f));
-    case ParamType::Bool: return *static_cast<const bool*>(f) ? 1.0 : 0.0;
-    case ParamType::Enum: return 0;  // an enum class: valid by construction, never compared
+    case ParamType::AutoDouble:
+      return *static_cast<const double*>(f);
+    case ParamType::Int:
+      return *static_cast<const int*>(f);
+    case ParamType::UInt64:
+      return static_cast<double>(*static_cast<const uint64_t*>(f));
+    case ParamType::Bool:
+      return *static_cast<const bool*>(f) ? 1.0 : 0.0;
+    case ParamType::Enum:
+      return 0;  // an enum class: valid by construction, never compared
   }
   return 0;
 }

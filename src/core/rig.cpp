@@ -25,8 +25,8 @@ constexpr uint64_t kStretch = 32;  // steps between two looks at commands and re
 
 }  // namespace
 
-RigController::RigController(std::unique_ptr<Engine> engine, const OutputRates& rates, const RigSettings& settings,
-                             RigOutput& out)
+RigController::RigController(std::unique_ptr<Engine> engine, const OutputRates& rates,
+                             const RigSettings& settings, RigOutput& out)
     : engine_(std::move(engine)),
       scheduler_(*engine_, rates,
                  ExtraStops{everySteps(settings.clock_rate, engine_->dt()),
@@ -130,7 +130,8 @@ std::string RigController::checkAdvance(uint64_t k, const RigCommand& cmd) const
   char buf[200];
   if (k < 1) return "steps = 0 is out of range: valid 1 .. max_step_count";
   if (p_.max_advance_steps > 0 && k > p_.max_advance_steps) {
-    std::snprintf(buf, sizeof buf, "steps = %llu is above the bound of one call: valid 1 .. %llu (~max_step_count)",
+    std::snprintf(buf, sizeof buf,
+                  "steps = %llu is above the bound of one call: valid 1 .. %llu (~max_step_count)",
                   static_cast<unsigned long long>(k), static_cast<unsigned long long>(p_.max_advance_steps));
     return buf;
   }
@@ -204,7 +205,8 @@ RigAdvanceResult RigController::wait(std::future<RigAdvanceResult>& fut) {
   return fut.get();
 }
 
-RigAdvanceResult RigController::advance(uint64_t k, const RigCommand& cmd, std::shared_ptr<RigAdvanceHandle> handle) {
+RigAdvanceResult RigController::advance(uint64_t k, const RigCommand& cmd,
+                                        std::shared_ptr<RigAdvanceHandle> handle) {
   auto fut = advanceAsync(k, cmd, std::move(handle));
   return wait(fut);
 }
@@ -284,7 +286,8 @@ RigStats RigController::stats() const {
 std::string RigController::info() const {
   char buf[256];
   std::snprintf(buf, sizeof buf, "sim_time: %.17g\nstep: %llu\ndt: %.17g\npaused: %s", engine_->time(),
-                static_cast<unsigned long long>(engine_->stepCount()), engine_->dt(), paused_ ? "true" : "false");
+                static_cast<unsigned long long>(engine_->stepCount()), engine_->dt(),
+                paused_ ? "true" : "false");
   return buf;
 }
 
@@ -351,8 +354,7 @@ bool RigController::syncWait() {
     std::unique_lock<std::mutex> lk(req_mu_);
     const auto ready = [this] { return stop_ || !requests_.empty() || cmd_seq_ != sync_seen_seq_; };
     const double left = sync_deadline_ - wallNow();
-    if (!ready() && left > 0)
-      req_cv_.wait_for(lk, std::chrono::duration<double>(std::min(left, 0.1)), ready);
+    if (!ready() && left > 0) req_cv_.wait_for(lk, std::chrono::duration<double>(std::min(left, 0.1)), ready);
     if (stop_ || !requests_.empty()) return false;
   }
   if (cmd_seq_ != sync_seen_seq_) {
@@ -367,10 +369,11 @@ bool RigController::syncWait() {
   ++sync_timeouts_;
   if (now - sync_last_log_ > 5.0) {
     char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "sync mode: no command within ~sync_timeout = %g s at sim time %.6g: advancing one period with the "
-                  "last command (%llu timeouts so far)",
-                  p_.sync_timeout, engine_->time(), static_cast<unsigned long long>(sync_timeouts_));
+    std::snprintf(
+        buf, sizeof buf,
+        "sync mode: no command within ~sync_timeout = %g s at sim time %.6g: advancing one period with the "
+        "last command (%llu timeouts so far)",
+        p_.sync_timeout, engine_->time(), static_cast<unsigned long long>(sync_timeouts_));
     out_.log(RigLog::Warn, buf);
     sync_last_log_ = now;
   }
@@ -396,7 +399,8 @@ void RigController::advanceChunk() {
   if (a.handle->cancelRequested()) return cancelAdvance("its caller");
   const uint64_t done = engine_->stepCount() - a.step0;
   runSteps(std::min<uint64_t>(kStretch, a.total - done), false);
-  if (!health_error_.empty()) return finishAdvance(false, false, "the health guard stopped the rig (" + health_error_ + ")");
+  if (!health_error_.empty())
+    return finishAdvance(false, false, "the health guard stopped the rig (" + health_error_ + ")");
   if (stop_) return finishAdvance(false, true, "rig shutting down");
   if (engine_->stepCount() - a.step0 >= a.total) {
     out_.clock(engine_->time());
@@ -469,7 +473,8 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
     const double stop_wall = wallNow();
     Wants wants;
     wants.stress = want_stress_;
-    wants.markers = want_markers_ && !marker_busy_ && stop_wall - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
+    wants.markers =
+        want_markers_ && !marker_busy_ && stop_wall - last_marker_wall_ >= 1.0 / p_.marker_max_wall_rate;
     wants.marker_contacts = wants.markers && p_.marker_contacts;
     StopEvents ev;
     try {

@@ -27,9 +27,12 @@ std::string fmt(double v) {
 
 const char* toString(DriveMode m) {
   switch (m) {
-    case DriveMode::Force: return "force";
-    case DriveMode::Velocity: return "velocity";
-    case DriveMode::Held: return "held";
+    case DriveMode::Force:
+      return "force";
+    case DriveMode::Velocity:
+      return "velocity";
+    case DriveMode::Held:
+      return "held";
   }
   return "?";
 }
@@ -41,7 +44,8 @@ constexpr DriveMode kDriveModes[] = {DriveMode::Force, DriveMode::Velocity, Driv
 DriveMode driveModeFromString(const std::string& s) {
   for (DriveMode m : kDriveModes)
     if (s == toString(m)) return m;
-  throw SceneError("drive.mode = '" + s + "' is not valid: one of " + rangeText(findSceneParam("drive.mode")->spec));
+  throw SceneError("drive.mode = '" + s + "' is not valid: one of " +
+                   rangeText(findSceneParam("drive.mode")->spec));
 }
 
 // The scene's keys, in file order.  Ranges: where the four hand-written
@@ -58,41 +62,83 @@ DriveMode driveModeFromString(const std::string& s) {
 const std::vector<SceneParam>& sceneParams() {
   using P = ParamType;
   static const std::vector<SceneParam> t = {
-      {{"phi", P::Double, "-", openClosed(0.05, 0.835), "area fraction of grains + intruder in the free area"}, FIELD(phi)},
-      {{"drag_force", P::Double, "kn d", closed(-0.1, 0.1), "F_drag on the intruder along +x (force mode)"}, FIELD(drag_force)},
+      {{"phi", P::Double, "-", openClosed(0.05, 0.835),
+        "area fraction of grains + intruder in the free area"},
+       FIELD(phi)},
+      {{"drag_force", P::Double, "kn d", closed(-0.1, 0.1), "F_drag on the intruder along +x (force mode)"},
+       FIELD(drag_force)},
       {{"seed", P::UInt64, "-", anyValue(), "packing seed"}, FIELD(seed)},
       // unstable from 0.14 (docs/STABILITY.md)
-      {{"dt_fraction", P::Double, "-", openClosed(0, 0.1), "dt as a fraction of the smallest pair time pi/omega"}, FIELD(dt_fraction)},
+      {{"dt_fraction", P::Double, "-", openClosed(0, 0.1),
+        "dt as a fraction of the smallest pair time pi/omega"},
+       FIELD(dt_fraction)},
       {{"grains.n", P::Int, "-", closed(1, 2e7), "number of mobile grains N"}, FIELD(grains.n)},
       {{"grains.size_ratio", P::Double, "-", closed(1, 3), "large/small diameter"}, FIELD(grains.size_ratio)},
-      {{"grains.small_fraction", P::Double, "-", closed(0, 1), "number fraction of small grains"}, FIELD(grains.small_fraction)},
-      {{"intruder.diameter", P::Double, "d", closed(1, 100), "intruder diameter D"}, FIELD(intruder.diameter)},
-      {{"intruder.mass", P::AutoDouble, "m", openClosed(0, 1e9), "intruder mass M; auto: (D/d)^2 m"}, FIELD(intruder.mass)},
+      {{"grains.small_fraction", P::Double, "-", closed(0, 1), "number fraction of small grains"},
+       FIELD(grains.small_fraction)},
+      {{"intruder.diameter", P::Double, "d", closed(1, 100), "intruder diameter D"},
+       FIELD(intruder.diameter)},
+      {{"intruder.mass", P::AutoDouble, "m", openClosed(0, 1e9), "intruder mass M; auto: (D/d)^2 m"},
+       FIELD(intruder.mass)},
       {{"contact.kn", P::Double, "kn", openClosed(0, 1e6), "normal spring"}, FIELD(contact.kn)},
       // dt is set by kn; a stiffer tangential spring is unstable (docs/STABILITY.md)
-      {{"contact.kt", P::Double, "kn", between({0}, true, {2, "contact.kn"}, false), "tangential spring"}, FIELD(contact.kt)},
-      {{"contact.e_n", P::Double, "-", openClosed(0, 1), "small-small restitution (eta_n derived from it); checked while contact.eta_n is auto", "contact.eta_n"}, FIELD(contact.e_n)},
-      {{"contact.eta_n", P::AutoDouble, "sqrt(m kn)", closed(0, 1e6), "normal dashpot; auto: from contact.e_n"}, FIELD(contact.eta_n)},
-      {{"contact.eta_t", P::AutoDouble, "sqrt(m kn)", closed(0, 1e6), "tangential dashpot; auto: eta_n"}, FIELD(contact.eta_t)},
-      {{"contact.mu", P::Double, "-", closed(0, 10), "Coulomb coefficient between particles"}, FIELD(contact.mu)},
-      {{"bottom.mu_b", P::Double, "-", closed(0, 10), "Coulomb coefficient grain-bottom"}, FIELD(bottom.mu_b)},
-      {{"bottom.mass_weighted", P::Bool, "-", oneOf({"true", "false"}), "friction mu_b m_i g (true), or mu_b g for every grain as the paper's Eq. 1 is printed (false)"}, FIELD(bottom.mass_weighted)},
+      {{"contact.kt", P::Double, "kn", between({0}, true, {2, "contact.kn"}, false), "tangential spring"},
+       FIELD(contact.kt)},
+      {{"contact.e_n", P::Double, "-", openClosed(0, 1),
+        "small-small restitution (eta_n derived from it); checked while contact.eta_n is auto",
+        "contact.eta_n"},
+       FIELD(contact.e_n)},
+      {{"contact.eta_n", P::AutoDouble, "sqrt(m kn)", closed(0, 1e6),
+        "normal dashpot; auto: from contact.e_n"},
+       FIELD(contact.eta_n)},
+      {{"contact.eta_t", P::AutoDouble, "sqrt(m kn)", closed(0, 1e6), "tangential dashpot; auto: eta_n"},
+       FIELD(contact.eta_t)},
+      {{"contact.mu", P::Double, "-", closed(0, 10), "Coulomb coefficient between particles"},
+       FIELD(contact.mu)},
+      {{"bottom.mu_b", P::Double, "-", closed(0, 10), "Coulomb coefficient grain-bottom"},
+       FIELD(bottom.mu_b)},
+      {{"bottom.mass_weighted", P::Bool, "-", oneOf({"true", "false"}),
+        "friction mu_b m_i g (true), or mu_b g for every grain as the paper's Eq. 1 is printed (false)"},
+       FIELD(bottom.mass_weighted)},
       {{"bottom.g", P::Double, "kn d/m", closed(0, 1), "gravitational acceleration"}, FIELD(bottom.g)},
       {{"box.aspect", P::Double, "-", closed(0.1, 20), "Lx/Ly"}, FIELD(box.aspect)},
       {{"walls.diameter", P::Double, "d", closed(0.2, 5), "wall particle diameter"}, FIELD(walls.diameter)},
-      {{"walls.spacing", P::Double, "d", between({0.5, "walls.diameter"}, false, {1, "walls.diameter"}, false), "wall particle centre spacing (adjusted to tile Lx)"}, FIELD(walls.spacing)},
+      {{"walls.spacing", P::Double, "d",
+        between({0.5, "walls.diameter"}, false, {1, "walls.diameter"}, false),
+        "wall particle centre spacing (adjusted to tile Lx)"},
+       FIELD(walls.spacing)},
       {{"neighbor.skin", P::Double, "d", openClosed(0, 2), "Verlet skin"}, FIELD(neighbor.skin)},
-      {{"compute.threads", P::Int, "-", closed(1, 1024), "OpenMP threads of the step; results are bitwise independent of it (docs/PERFORMANCE.md)"}, FIELD(compute.threads)},
-      {{"sleep.enabled", P::Bool, "-", oneOf({"true", "false"}), "put resting grains to sleep: skipped until their force exceeds mu_b m g (docs/PERFORMANCE.md)"}, FIELD(sleep.enabled)},
-      {{"sleep.velocity", P::Double, "d/t0", closed(0, 1), "speed (and a|w|) below which a grain may fall asleep"}, FIELD(sleep.velocity)},
-      {{"sleep.time", P::Double, "t0", closed(0, 1e6), "time a grain must stay calm (also |F|, |tau|/a < mu_b m g) before it sleeps"}, FIELD(sleep.time)},
-      {{"drive.mode", P::Enum, "-", oneOf({toString(DriveMode::Force), toString(DriveMode::Velocity), toString(DriveMode::Held)}), "how the intruder is driven"}, FIELD(drive.mode)},
-      {{"drive.velocity", P::Double, "d/t0", closed(-10, 10), "prescribed v_x in velocity mode"}, FIELD(drive.velocity)},
-      {{"health.max_overlap", P::Double, "d", openClosed(0, 2), "largest overlap before the run stops with an error"}, FIELD(health.max_overlap)},
-      {{"health.max_energy_residual", P::Double, "-", openClosed(0, 10), "energy residual / (work + initial energy) before the run stops (ledger on)"}, FIELD(health.max_energy_residual)},
-      {{"health.check_interval", P::Int, "steps", closed(1, 1e9), "steps between energy-balance checks"}, FIELD(health.check_interval)},
-      {{"packing.max_overlap", P::Double, "d", openClosed(0, 0.01), "largest overlap accepted after preparation"}, FIELD(packing.max_overlap)},
-      {{"packing.max_iterations", P::Int, "-", closed(100, 1e8), "relaxation budget"}, FIELD(packing.max_iterations)},
+      {{"compute.threads", P::Int, "-", closed(1, 1024),
+        "OpenMP threads of the step; results are bitwise independent of it (docs/PERFORMANCE.md)"},
+       FIELD(compute.threads)},
+      {{"sleep.enabled", P::Bool, "-", oneOf({"true", "false"}),
+        "put resting grains to sleep: skipped until their force exceeds mu_b m g (docs/PERFORMANCE.md)"},
+       FIELD(sleep.enabled)},
+      {{"sleep.velocity", P::Double, "d/t0", closed(0, 1),
+        "speed (and a|w|) below which a grain may fall asleep"},
+       FIELD(sleep.velocity)},
+      {{"sleep.time", P::Double, "t0", closed(0, 1e6),
+        "time a grain must stay calm (also |F|, |tau|/a < mu_b m g) before it sleeps"},
+       FIELD(sleep.time)},
+      {{"drive.mode", P::Enum, "-",
+        oneOf({toString(DriveMode::Force), toString(DriveMode::Velocity), toString(DriveMode::Held)}),
+        "how the intruder is driven"},
+       FIELD(drive.mode)},
+      {{"drive.velocity", P::Double, "d/t0", closed(-10, 10), "prescribed v_x in velocity mode"},
+       FIELD(drive.velocity)},
+      {{"health.max_overlap", P::Double, "d", openClosed(0, 2),
+        "largest overlap before the run stops with an error"},
+       FIELD(health.max_overlap)},
+      {{"health.max_energy_residual", P::Double, "-", openClosed(0, 10),
+        "energy residual / (work + initial energy) before the run stops (ledger on)"},
+       FIELD(health.max_energy_residual)},
+      {{"health.check_interval", P::Int, "steps", closed(1, 1e9), "steps between energy-balance checks"},
+       FIELD(health.check_interval)},
+      {{"packing.max_overlap", P::Double, "d", openClosed(0, 0.01),
+        "largest overlap accepted after preparation"},
+       FIELD(packing.max_overlap)},
+      {{"packing.max_iterations", P::Int, "-", closed(100, 1e8), "relaxation budget"},
+       FIELD(packing.max_iterations)},
   };
   return t;
 }
@@ -138,7 +184,7 @@ Clamped clampedCollision(double kn, double eta, double m_eff) {
   const double w = std::sqrt(w2);
   const double tf = (kPi - std::atan2(eta * w, kn - eta * g)) / w;
   const double vel = std::exp(-g * tf) * (std::cos(w * tf) - g / w * std::sin(w * tf));  // delta'/v0
-  const double ov = std::exp(-g * tf) * std::sin(w * tf) / w;                             // delta/v0
+  const double ov = std::exp(-g * tf) * std::sin(w * tf) / w;                            // delta/v0
   const double e = std::fabs(vel);
   return {e, e > 0 ? tf + ov / e : std::numeric_limits<double>::infinity()};
 }
@@ -155,8 +201,10 @@ double etaFromRestitution(double kn, double e, double m_eff) {
   double lo = 0, hi = 2 * std::sqrt(kn * m_eff);  // critical damping
   for (int it = 0; it < 200; ++it) {
     double mid = 0.5 * (lo + hi);
-    if (restitution(kn, mid, m_eff) > e) lo = mid;
-    else hi = mid;
+    if (restitution(kn, mid, m_eff) > e)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }
@@ -216,7 +264,8 @@ void Scene::derive() {
                      "): raise grains.n or box.aspect");
   }
   if (Ly < intruder.diameter + 2 * g.d_large + dw) {
-    throw SceneError("box: Ly = " + fmt(Ly) + " d leaves no room for the intruder between the walls (needs Ly > " +
+    throw SceneError("box: Ly = " + fmt(Ly) +
+                     " d leaves no room for the intruder between the walls (needs Ly > " +
                      fmt(intruder.diameter + 2 * g.d_large + dw) + "): raise grains.n or lower box.aspect");
   }
 
@@ -233,9 +282,10 @@ void Scene::derive() {
   // bound keeps a margin: dt <= 0.15 m_eff / max(eta_n, eta_t).
   const double eta_max = std::max(g.eta_n, g.eta_t);
   if (eta_max > 0 && g.dt > 0.15 * m_ss / eta_max) {
-    throw SceneError("dt = " + fmt(g.dt) + " exceeds the dashpot stability limit 0.15 m_eff/max(eta_n, eta_t) = " +
-                     fmt(0.15 * m_ss / eta_max) + ": lower dt_fraction to at most " +
-                     fmt(dt_fraction * 0.15 * m_ss / eta_max / g.dt) + ", or raise contact.e_n / lower contact.eta_t");
+    throw SceneError(
+        "dt = " + fmt(g.dt) + " exceeds the dashpot stability limit 0.15 m_eff/max(eta_n, eta_t) = " +
+        fmt(0.15 * m_ss / eta_max) + ": lower dt_fraction to at most " +
+        fmt(dt_fraction * 0.15 * m_ss / eta_max / g.dt) + ", or raise contact.e_n / lower contact.eta_t");
   }
 }
 
@@ -245,8 +295,8 @@ std::vector<Scene::PairType> Scene::pairTypes() const {
   auto red = [](double a, double b) { return a * b / (a + b); };
   std::vector<PairType> out;
   auto add = [&](const char* name, double meff) {
-    out.push_back({name, meff, collisionTime(contact.kn, g.eta_n, meff), restitution(contact.kn, g.eta_n, meff),
-                   contactDuration(contact.kn, g.eta_n, meff)});
+    out.push_back({name, meff, collisionTime(contact.kn, g.eta_n, meff),
+                   restitution(contact.kn, g.eta_n, meff), contactDuration(contact.kn, g.eta_n, meff)});
   };
   if (g.n_small > 0) add("small-small", red(ms, ms));
   if (g.n_small > 0 && g.n_large > 0) add("small-large", red(ms, ml));

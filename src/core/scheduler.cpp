@@ -41,7 +41,8 @@ Scheduler::Scheduler(const Engine& e, const OutputRates& rates, const ExtraStops
       vel_(rates.velocity_rate, e.dt()),
       sample_(rates.stress_rate > 0 ? std::max(rates.stress_sample_rate, rates.stress_rate) : 0.0, e.dt()),
       msg_(rates.stress_rate, e.dt()) {
-  field_.reset(StressGridSpec::wholeBox(e.state(), rates.stress_cell, rates.kernel_width), rates.stress_method);
+  field_.reset(StressGridSpec::wholeBox(e.state(), rates.stress_cell, rates.kernel_width),
+               rates.stress_method);
   next_clock_ = nextMultiple(origin_, stops_.clock_every);
   next_marker_ = nextMultiple(origin_, stops_.marker_every);
   next_ckpt_ = stops_.checkpoint_every ? origin_ + stops_.checkpoint_every : kNever;

@@ -48,7 +48,8 @@ void Engine::setAsleep(int i, bool on) {
   forEachPairInRow(PairView(s_, nl_), i, [&](const ListPair& p) { awake_nbrs_[p.j] += d; });
   for (int r = rstart_[i]; r < rstart_[i + 1]; ++r) {
     const int k = rpair_[r];
-    const int owner = static_cast<int>(std::upper_bound(nl_.start.begin(), nl_.start.end(), k) - nl_.start.begin()) - 1;
+    const int owner =
+        static_cast<int>(std::upper_bound(nl_.start.begin(), nl_.start.end(), k) - nl_.start.begin()) - 1;
     awake_nbrs_[owner] += d;
   }
   if (!on) calm_time_[i] = 0.0;
@@ -100,7 +101,8 @@ void Engine::sleepPass() {
     bool pushed = false;
     for (const External& ex : external_) pushed |= ex.i == i;
     if (pushed) continue;
-    ke += 0.5 * s.mass[i] * (s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i]) + 0.5 * s.w[i] * s.w[i] / s.inv_inertia[i];
+    ke +=
+        0.5 * s.mass[i] * (s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i]) + 0.5 * s.w[i] * s.w[i] / s.inv_inertia[i];
     s.vx[i] = s.vy[i] = s.w[i] = 0.0;
     s.vpx[i] = s.vpy[i] = s.wp[i] = 0.0;
     calm_time_[i] = 0.0;

@@ -3,8 +3,8 @@
 namespace granular_drag {
 
 void State::resize(int n) {
-  for (auto* v : {&x, &y, &vx, &vy, &w, &fx, &fy, &tq, &vpx, &vpy, &wp, &radius, &inv_mass,
-                  &inv_inertia, &mass})
+  for (auto* v :
+       {&x, &y, &vx, &vy, &w, &fx, &fy, &tq, &vpx, &vpy, &wp, &radius, &inv_mass, &inv_inertia, &mass})
     v->assign(n, 0.0);
   species.assign(n, kSmall);
 }

@@ -94,7 +94,8 @@ class Check {
   }
   void finite(const std::vector<double>& v, const char* name) const {
     for (size_t i = 0; i < v.size(); ++i)
-      if (!std::isfinite(v[i])) fail(std::string(name) + "[" + std::to_string(i) + "] = " + num(v[i]) + " is not finite");
+      if (!std::isfinite(v[i]))
+        fail(std::string(name) + "[" + std::to_string(i) + "] = " + num(v[i]) + " is not finite");
   }
   void range(double v, double lo, double hi, const char* name) const {
     if (!(v >= lo && v <= hi))
@@ -121,10 +122,12 @@ void validateState(const Scene& sc, const State& s, const Check& c) {
   c.finite(s.Lx, "Lx");
   c.finite(s.Ly, "Ly");
   if (!near(s.Lx, sc.derived.Lx) || !near(s.Ly, sc.derived.Ly))
-    c.fail("box " + Check::num(s.Lx) + " x " + Check::num(s.Ly) + " is not its scene's " + Check::num(sc.derived.Lx) +
-           " x " + Check::num(sc.derived.Ly) + " (was the embedded scene edited?)");
+    c.fail("box " + Check::num(s.Lx) + " x " + Check::num(s.Ly) + " is not its scene's " +
+           Check::num(sc.derived.Lx) + " x " + Check::num(sc.derived.Ly) +
+           " (was the embedded scene edited?)");
   if (s.n_walls != 2 * sc.derived.n_wall_per_side)
-    c.fail("n_walls = " + std::to_string(s.n_walls) + ", its scene has " + std::to_string(2 * sc.derived.n_wall_per_side));
+    c.fail("n_walls = " + std::to_string(s.n_walls) + ", its scene has " +
+           std::to_string(2 * sc.derived.n_wall_per_side));
   State ref;
   layoutParticles(sc, ref);  // radii, masses, walls as the scene makes them
   const int n = s.size(), n1 = s.mobileEnd();
@@ -146,11 +149,14 @@ void validateState(const Scene& sc, const State& s, const Check& c) {
     const int sp = s.species[i];
     if (want >= 0 ? sp != want : (sp != kSmall && sp != kLarge))
       c.fail(at + " has species " + std::to_string(sp) + ", its place needs " +
-             (want == kIntruder ? "2 (intruder)" : want == kWall ? "3 (wall)" : "0 or 1 (a grain)"));
+             (want == kIntruder ? "2 (intruder)"
+              : want == kWall   ? "3 (wall)"
+                                : "0 or 1 (a grain)"));
     // grains are renumbered by the packing: compare with a reference particle of the same species
     const int r = i == 0 || i >= n1 ? i : (sp == kSmall ? 1 : 1 + sc.derived.n_small);
-    if (r < ref.size() && (!near(s.radius[i], ref.radius[r]) || !near(s.mass[i], ref.mass[r]) ||
-                           !near(s.inv_mass[i], ref.inv_mass[r]) || !near(s.inv_inertia[i], ref.inv_inertia[r])))
+    if (r < ref.size() &&
+        (!near(s.radius[i], ref.radius[r]) || !near(s.mass[i], ref.mass[r]) ||
+         !near(s.inv_mass[i], ref.inv_mass[r]) || !near(s.inv_inertia[i], ref.inv_inertia[r])))
       c.fail(at + ": radius " + Check::num(s.radius[i]) + ", mass " + Check::num(s.mass[i]) +
              " are not its species' in the scene (radius " + Check::num(ref.radius[r]) + ", mass " +
              Check::num(ref.mass[r]) + ")");
@@ -159,8 +165,8 @@ void validateState(const Scene& sc, const State& s, const Check& c) {
       continue;
     }
     if (!(s.x[i] >= -hx && s.x[i] <= hx) || !(s.y[i] >= -hy && s.y[i] <= hy))
-      c.fail(at + " at (" + Check::num(s.x[i]) + ", " + Check::num(s.y[i]) + ") is outside the box " + Check::num(s.Lx) +
-             " x " + Check::num(s.Ly));
+      c.fail(at + " at (" + Check::num(s.x[i]) + ", " + Check::num(s.y[i]) + ") is outside the box " +
+             Check::num(s.Lx) + " x " + Check::num(s.Ly));
   }
 }
 
@@ -186,8 +192,8 @@ struct CheckpointIO {
     w.pod(s.time);
     w.pod(s.step);
     w.pod(s.intruder_image);
-    for (const auto* v : {&s.x, &s.y, &s.vx, &s.vy, &s.w, &s.fx, &s.fy, &s.tq, &s.vpx, &s.vpy, &s.wp, &s.radius,
-                          &s.inv_mass, &s.inv_inertia, &s.mass})
+    for (const auto* v : {&s.x, &s.y, &s.vx, &s.vy, &s.w, &s.fx, &s.fy, &s.tq, &s.vpx, &s.vpy, &s.wp,
+                          &s.radius, &s.inv_mass, &s.inv_inertia, &s.mass})
       w.vec(*v);
     w.vec(s.species);
     // The neighbour list exactly as it is (rows, history, the positions of
@@ -201,7 +207,8 @@ struct CheckpointIO {
     w.vec(nl.x_at_build_);
     w.vec(nl.y_at_build_);
     w.pod<int32_t>(nl.rebuilds_);
-    const bool buffers = e.buffered_ && e.pairs_for_rebuild_ == nl.rebuilds_ && e.pfx_.size() == nl.nbr.size();
+    const bool buffers =
+        e.buffered_ && e.pairs_for_rebuild_ == nl.rebuilds_ && e.pfx_.size() == nl.nbr.size();
     w.pod<uint8_t>(buffers);
     if (buffers) {
       w.vec(e.pfx_);
@@ -242,11 +249,14 @@ struct CheckpointIO {
     s.step = r.pod<uint64_t>();
     s.intruder_image = r.pod<int64_t>();
     const size_t n = static_cast<size_t>(1 + s.n_grains + s.n_walls);
-    if (s.n_grains != scene.grains.n) throw CheckpointError("checkpoint '" + r.path + "' does not match its scene");
-    if (s.n_walls < 0 || s.n_walls > (1 << 28)) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (n_walls)");
+    if (s.n_grains != scene.grains.n)
+      throw CheckpointError("checkpoint '" + r.path + "' does not match its scene");
+    if (s.n_walls < 0 || s.n_walls > (1 << 28))
+      throw CheckpointError("checkpoint '" + r.path + "' is corrupt (n_walls)");
     // the arrays' size from the header's counts, against the file before any allocation
     if (static_cast<double>(n) * 16 * sizeof(double) > static_cast<double>(r.buf.size()))
-      throw CheckpointError("checkpoint '" + r.path + "' is truncated: its counts need more bytes than the file has");
+      throw CheckpointError("checkpoint '" + r.path +
+                            "' is truncated: its counts need more bytes than the file has");
     for (auto* v : {&s.x, &s.y, &s.vx, &s.vy, &s.w, &s.fx, &s.fy, &s.tq, &s.vpx, &s.vpy, &s.wp, &s.radius,
                     &s.inv_mass, &s.inv_inertia, &s.mass})
       r.vec(*v, n);
@@ -260,7 +270,8 @@ struct CheckpointIO {
     std::unique_ptr<Engine> e(new Engine(std::move(scene), std::move(s), Engine::FromState{}));
     NeighborList& nl = e->nl_;
     {
-      const double dmax = std::max({e->scene_.derived.d_small, e->scene_.derived.d_large, e->scene_.walls.diameter});
+      const double dmax =
+          std::max({e->scene_.derived.d_small, e->scene_.derived.d_large, e->scene_.walls.diameter});
       nl.configure(e->scene_.neighbor.skin, dmax, e->s_);
       r.vec(nl.start, n + 1);
       const uint64_t np = r.pod<uint64_t>();
@@ -272,7 +283,8 @@ struct CheckpointIO {
       nl.rebuilds_ = r.pod<int32_t>();
       nl.built_ = true;
       for (int64_t k = 0; k + 1 < static_cast<int64_t>(nl.start.size()); ++k)
-        if (nl.start[k + 1] < nl.start[k]) throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour rows)");
+        if (nl.start[k + 1] < nl.start[k])
+          throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour rows)");
       c.finite(nl.x_at_build_, "the neighbour list's x at build");
       c.finite(nl.y_at_build_, "the neighbour list's y at build");
       if (nl.start[0] != 0 || static_cast<uint64_t>(nl.start[n]) != np)
@@ -308,15 +320,16 @@ struct CheckpointIO {
       x.i = r.pod<int32_t>();
       x.fx = r.pod<double>();
       x.fy = r.pod<double>();
-      if (x.i < 0 || static_cast<size_t>(x.i) >= n) c.fail("an external force on particle " + std::to_string(x.i));
+      if (x.i < 0 || static_cast<size_t>(x.i) >= n)
+        c.fail("an external force on particle " + std::to_string(x.i));
       c.finite(x.fx, "external fx");
       c.finite(x.fy, "external fy");
       e->external_.push_back(x);
     }
     e->ledger_on_ = r.pod<uint8_t>() != 0;
     EnergyLedger& L = e->ledger_;
-    for (double* v : {&L.initial, &L.work_in, &L.dissipated_normal, &L.dissipated_tangential, &L.dissipated_sliding,
-                      &L.dissipated_bottom, &L.dissipated_sleep})
+    for (double* v : {&L.initial, &L.work_in, &L.dissipated_normal, &L.dissipated_tangential,
+                      &L.dissipated_sliding, &L.dissipated_bottom, &L.dissipated_sleep})
       *v = r.pod<double>(), c.finite(*v, "an energy ledger term");
     std::vector<uint8_t> asleep;
     std::vector<double> calm;
@@ -401,7 +414,8 @@ Restored loadCheckpoint(const std::string& path) {
     throw CheckpointError("checkpoint '" + path + "' has an unsupported version");
   uint64_t sum;
   std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
-  if (fnv(buf.data(), buf.size() - 8) != sum) throw CheckpointError("checkpoint '" + path + "' is corrupt (checksum)");
+  if (fnv(buf.data(), buf.size() - 8) != sum)
+    throw CheckpointError("checkpoint '" + path + "' is corrupt (checksum)");
   std::vector<char> body(buf.begin(), buf.end() - 8);
   Reader r(body, path);
   char magic[8];
@@ -434,9 +448,10 @@ Resumed resumeRun(const std::string& path, const std::vector<std::string>& overr
     SceneFile probe = out.scene;
     applyOverride(probe, o);
     if (dumpSceneYaml(probe) != saved)
-      throw SceneError(key + " = " + o.substr(o.find('=') + 1) +
-                       " differs from the checkpoint's: a resumed run keeps the checkpoint's physics; only run.* and "
-                       "output.* keys may change");
+      throw SceneError(
+          key + " = " + o.substr(o.find('=') + 1) +
+          " differs from the checkpoint's: a resumed run keeps the checkpoint's physics; only run.* and "
+          "output.* keys may change");
   }
   validateSceneFile(out.scene);
   out.engine = std::move(r.engine);

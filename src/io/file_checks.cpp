@@ -48,7 +48,8 @@ std::string readInputFile(const std::string& path, const char* what, uint64_t ma
   if (!S_ISREG(st.st_mode)) throw FileError(name + " is " + kindOf(st.st_mode) + ", not a regular file");
   const uint64_t size = static_cast<uint64_t>(st.st_size);
   if (size > max_bytes)
-    throw FileError(name + " is " + mib(size) + ": larger than the limit of " + mib(max_bytes) + " for a " + what);
+    throw FileError(name + " is " + mib(size) + ": larger than the limit of " + mib(max_bytes) + " for a " +
+                    what);
   // back to blocking reads for a regular file (O_NONBLOCK has no effect on
   // one, cleared for clarity)
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
@@ -77,7 +78,8 @@ void checkOutputPath(const std::string& path, const char* what) {
   if (path.back() == '/') throw FileError(name + " names a directory, not a file");
   struct stat st;
   if (::stat(path.c_str(), &st) == 0) {
-    if (!S_ISREG(st.st_mode)) throw FileError(name + " exists and is " + kindOf(st.st_mode) + ", not a regular file");
+    if (!S_ISREG(st.st_mode))
+      throw FileError(name + " exists and is " + kindOf(st.st_mode) + ", not a regular file");
   } else if (errno != ENOENT) {
     throw FileError(name + " cannot be written: " + std::strerror(errno));
   }
@@ -91,7 +93,8 @@ void checkOutputPath(const std::string& path, const char* what) {
   const std::string probe = dir + "/.granular_drag_probe." + std::to_string(::getpid());
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
   if (fd < 0) {
-    if (errno != EEXIST) throw FileError(name + " cannot be written: a file in '" + dir + "': " + std::strerror(errno));
+    if (errno != EEXIST)
+      throw FileError(name + " cannot be written: a file in '" + dir + "': " + std::strerror(errno));
   } else {
     ::close(fd);
     ::unlink(probe.c_str());

@@ -22,8 +22,8 @@ NodeParam base(std::string name, T type, std::string units, std::string range, s
   return k;
 }
 
-NodeParam num(std::string name, double NodeParams::*d, std::string units, std::string range, double lo, bool lo_open,
-              double hi, bool hi_open, bool zero_ok, std::string help) {
+NodeParam num(std::string name, double NodeParams::*d, std::string units, std::string range, double lo,
+              bool lo_open, double hi, bool hi_open, bool zero_ok, std::string help) {
   NodeParam k = base(std::move(name), T::Double, std::move(units), std::move(range), std::move(help));
   k.d = d;
   k.lo = lo;
@@ -47,8 +47,9 @@ NodeParam integer(std::string name, int NodeParams::*i, std::string units, std::
   return k;
 }
 
-NodeParam text(std::string name, std::string NodeParams::*s, std::string range, std::vector<std::string> choices,
-               std::string help, std::string shown_default = "", bool per_call = false) {
+NodeParam text(std::string name, std::string NodeParams::*s, std::string range,
+               std::vector<std::string> choices, std::string help, std::string shown_default = "",
+               bool per_call = false) {
   NodeParam k = base(std::move(name), T::String, "-", std::move(range), std::move(help));
   k.s = s;
   k.choices = std::move(choices);
@@ -59,86 +60,99 @@ NodeParam text(std::string name, std::string NodeParams::*s, std::string range, 
 
 std::vector<NodeParam> makeTable() {
   std::vector<NodeParam> t;
-  t.push_back(num("real_time_factor", &NodeParams::real_time_factor, "t0 per wall s", "0 or (0, 1e6]", 0, false, 1e6,
-                  false, true,
-                  "1: tracks the wall clock; 0: as fast as possible. If the node cannot keep up, it does not burst to "
-                  "catch up"));
+  t.push_back(num(
+      "real_time_factor", &NodeParams::real_time_factor, "t0 per wall s", "0 or (0, 1e6]", 0, false, 1e6,
+      false, true,
+      "1: tracks the wall clock; 0: as fast as possible. If the node cannot keep up, it does not burst to "
+      "catch up"));
   t.push_back(num("clock_rate", &NodeParams::clock_rate, "1/t0", "(0, 1e6]", 0, true, 1e6, false, false,
                   "`/clock` rate in sim time"));
-  t.push_back(num("clock_max_wall_rate", &NodeParams::clock_max_wall_rate, "Hz (wall)", "(0, 1e6]", 0, true, 1e6,
-                  false, false,
-                  "cap on the timed `/clock` messages per wall second (as Gazebo's `pub_clock_frequency`): as fast as "
-                  "possible, ticks closer than its inverse are left out"));
+  t.push_back(num(
+      "clock_max_wall_rate", &NodeParams::clock_max_wall_rate, "Hz (wall)", "(0, 1e6]", 0, true, 1e6, false,
+      false,
+      "cap on the timed `/clock` messages per wall second (as Gazebo's `pub_clock_frequency`): as fast as "
+      "possible, ticks closer than its inverse are left out"));
   t.push_back(num("marker_rate", &NodeParams::marker_rate, "1/t0", "(0, 1e3]", 0, true, 1e3, false, false,
                   "`particles` rate (upper bound)"));
-  t.push_back(num("marker_max_wall_rate", &NodeParams::marker_max_wall_rate, "Hz (wall)", "(0, 1e3]", 0, true, 1e3,
-                  false, false,
-                  "cap on `particles` snapshots per wall second (what a display draws); matters when the sim runs "
-                  "faster than real time"));
-  t.push_back(text("marker_color", &NodeParams::marker_color, "`speed`, `pressure`", {"speed", "pressure"},
-                   "grain colour: speed \\|v\\|, or contact pressure (sum of \\|F\\| of a grain's contacts / its "
-                   "perimeter, kn). Both are normalised to the largest value in the snapshot"));
+  t.push_back(
+      num("marker_max_wall_rate", &NodeParams::marker_max_wall_rate, "Hz (wall)", "(0, 1e3]", 0, true, 1e3,
+          false, false,
+          "cap on `particles` snapshots per wall second (what a display draws); matters when the sim runs "
+          "faster than real time"));
+  t.push_back(
+      text("marker_color", &NodeParams::marker_color, "`speed`, `pressure`", {"speed", "pressure"},
+           "grain colour: speed \\|v\\|, or contact pressure (sum of \\|F\\| of a grain's contacts / its "
+           "perimeter, kn). Both are normalised to the largest value in the snapshot"));
   t.push_back(text("stress_marker_component", &NodeParams::stress_marker_component,
                    "`contact_xx` ... `contact_yy`, `kinetic_xx` ... `kinetic_yy`, `pressure`",
-                   {"contact_xx", "contact_xy", "contact_yx", "contact_yy", "kinetic_xx", "kinetic_xy", "kinetic_yx",
-                    "kinetic_yy", "pressure"},
+                   {"contact_xx", "contact_xy", "contact_yx", "contact_yy", "kinetic_xx", "kinetic_xy",
+                    "kinetic_yx", "kinetic_yy", "pressure"},
                    "heat-map component; pressure = (sigma_xx + sigma_yy)/2 of contact + kinetic"));
-  t.push_back(num("command_timeout", &NodeParams::command_timeout, "t0 (sim time)", "0 or > 0", 0, false, kInf, true,
-                  true,
-                  "watchdog: with no valid command for this long, the force drops to 0 (force mode, F = 0), a WARN is "
-                  "logged and the diagnostics show it. The next valid command re-arms it"));
+  t.push_back(num(
+      "command_timeout", &NodeParams::command_timeout, "t0 (sim time)", "0 or > 0", 0, false, kInf, true,
+      true,
+      "watchdog: with no valid command for this long, the force drops to 0 (force mode, F = 0), a WARN is "
+      "logged and the diagnostics show it. The next valid command re-arms it"));
   t.back().shown_default = "0 (off)";
   t.push_back(num("max_drag_force", &NodeParams::max_drag_force, "kn d", "(0, 10]", 0, true, 10, false, false,
                   "accepted \\|drag_force\\|"));
-  t.push_back(num("max_drag_velocity", &NodeParams::max_drag_velocity, "d/t0", "(0, 10]", 0, true, 10, false, false,
-                  "accepted \\|drag_velocity\\|"));
+  t.push_back(num("max_drag_velocity", &NodeParams::max_drag_velocity, "d/t0", "(0, 10]", 0, true, 10, false,
+                  false, "accepted \\|drag_velocity\\|"));
   {
     NodeParam k = base("start_paused", T::Bool, "-", "", "start paused (use `step` / `resume`)");
     k.b = &NodeParams::start_paused;
     t.push_back(k);
   }
-  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", "> 0", 0, true, kInf, true, false,
-                  "`/diagnostics` period"));
+  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", "> 0", 0, true, kInf, true,
+                  false, "`/diagnostics` period"));
   t.push_back(integer("publish_queue", &NodeParams::publish_queue, "messages", ">= 10", 10,
                       "publish jobs buffered before the oldest is dropped (counted)"));
-  t.push_back(integer("max_step_count", &NodeParams::max_step_count, "steps", ">= 1", 1,
-                      "bound on K of one `step` call or `advance` goal; a larger one is refused naming the bound"));
+  t.push_back(
+      integer("max_step_count", &NodeParams::max_step_count, "steps", ">= 1", 1,
+              "bound on K of one `step` call or `advance` goal; a larger one is refused naming the bound"));
   {
-    NodeParam k = base("sync_mode", T::Bool, "-", "",
-                       "synchronous mode for topic controllers: while running, the rig advances one control period "
-                       "(up to its next intruder sample) only after a command arrived since the last period ended, "
-                       "or after `~sync_timeout` (logged, counted)");
+    NodeParam k =
+        base("sync_mode", T::Bool, "-", "",
+             "synchronous mode for topic controllers: while running, the rig advances one control period "
+             "(up to its next intruder sample) only after a command arrived since the last period ended, "
+             "or after `~sync_timeout` (logged, counted)");
     k.b = &NodeParams::sync_mode;
     t.push_back(k);
   }
-  t.push_back(num("sync_period", &NodeParams::sync_period, "t0", "0 or (0, 1e6]", 0, false, 1e6, false, true,
-                  "sync mode's control period: the intruder topics go out once per period; 0: 1/`output.velocity_rate`"));
+  t.push_back(num(
+      "sync_period", &NodeParams::sync_period, "t0", "0 or (0, 1e6]", 0, false, 1e6, false, true,
+      "sync mode's control period: the intruder topics go out once per period; 0: 1/`output.velocity_rate`"));
   t.back().shown_default = "0 (1/`output.velocity_rate`)";
   t.push_back(num("sync_timeout", &NodeParams::sync_timeout, "wall s", "(0, 1e6]", 0, true, 1e6, false, false,
                   "sync mode: a period starts without a command after this long (a WARN at most every 5 s)"));
-  t.push_back(text("checkpoint_path", &NodeParams::checkpoint_path, "", {},
-                   "file `save_checkpoint` writes when its request's `path` is empty; the default is one file per node, so rigs in other "
-                   "namespaces never overwrite each other's",
-                   "the node's name without the leading `/`, `/` as `.`, plus `.ckpt`: `granular_drag.ckpt`, "
-                   "`rig1.granular_drag.ckpt` in namespace `rig1` (relative to the node's cwd, `$ROS_HOME` under "
-                   "roslaunch)"));
+  t.push_back(
+      text("checkpoint_path", &NodeParams::checkpoint_path, "", {},
+           "file `save_checkpoint` writes when its request's `path` is empty; the default is one file per "
+           "node, so rigs in other "
+           "namespaces never overwrite each other's",
+           "the node's name without the leading `/`, `/` as `.`, plus `.ckpt`: `granular_drag.ckpt`, "
+           "`rig1.granular_drag.ckpt` in namespace `rig1` (relative to the node's cwd, `$ROS_HOME` under "
+           "roslaunch)"));
   {
-    NodeParam k = base("publish_clock", T::Bool, "-", "",
-                       "publish `/clock` (only when `/use_sim_time` is true). Exactly one rig on a master should: a "
-                       "rig with `true` that finds another `/clock` publisher logs a WARN naming it (checked every 2 "
-                       "wall s); a rig with `false` runs on its own sim time and stamps its messages with it");
+    NodeParam k =
+        base("publish_clock", T::Bool, "-", "",
+             "publish `/clock` (only when `/use_sim_time` is true). Exactly one rig on a master should: a "
+             "rig with `true` that finds another `/clock` publisher logs a WARN naming it (checked every 2 "
+             "wall s); a rig with `false` runs on its own sim time and stamps its messages with it");
     k.b = &NodeParams::publish_clock;
     t.push_back(k);
   }
-  t.push_back(text("frame_prefix", &NodeParams::frame_prefix, "", {},
-                   "tf frames and `frame_id`s are `<prefix>/bed` and `<prefix>/intruder` (plain `bed`, `intruder` "
-                   "when empty). Unset: the `tf_prefix` parameter if one is found up the namespace, else the node's "
-                   "namespace without the leading `/`",
-                   "unset (`rig1` in namespace `/rig1`, empty in `/`)"));
-  t.push_back(text("resume_from", &NodeParams::resume_from, "a checkpoint file", {},
-                   "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
-                   "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it",
-                   "unset"));
+  t.push_back(
+      text("frame_prefix", &NodeParams::frame_prefix, "", {},
+           "tf frames and `frame_id`s are `<prefix>/bed` and `<prefix>/intruder` (plain `bed`, `intruder` "
+           "when empty). Unset: the `tf_prefix` parameter if one is found up the namespace, else the node's "
+           "namespace without the leading `/`",
+           "unset (`rig1` in namespace `/rig1`, empty in `/`)"));
+  t.push_back(
+      text("resume_from", &NodeParams::resume_from, "a checkpoint file", {},
+           "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
+           "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it",
+           "unset"));
   return t;
 }
 
@@ -163,20 +177,28 @@ const NodeParam* findNodeParam(const std::string& name) {
 
 const char* typeName(NodeParam::Type t) {
   switch (t) {
-    case T::Double: return "double";
-    case T::Int: return "int";
-    case T::Bool: return "bool";
-    case T::String: return "string";
+    case T::Double:
+      return "double";
+    case T::Int:
+      return "int";
+    case T::Bool:
+      return "bool";
+    case T::String:
+      return "string";
   }
   return "?";
 }
 
 std::string valueText(const NodeParam& k, const NodeParams& p) {
   switch (k.type) {
-    case T::Double: return number(p.*k.d);
-    case T::Int: return std::to_string(p.*k.i);
-    case T::Bool: return p.*k.b ? "true" : "false";
-    case T::String: return p.*k.s;
+    case T::Double:
+      return number(p.*k.d);
+    case T::Int:
+      return std::to_string(p.*k.i);
+    case T::Bool:
+      return p.*k.b ? "true" : "false";
+    case T::String:
+      return p.*k.s;
   }
   return "";
 }
@@ -214,7 +236,8 @@ std::string nodeParamMarkdown() {
     std::string def = k.shown_default;
     if (def.empty()) def = k.type == T::String ? "`" + valueText(k, defaults) + "`" : valueText(k, defaults);
     std::string row = "|";
-    for (const std::string& cell : {"`~" + k.name + "`", std::string(typeName(k.type)), k.units, def, k.range, k.help})
+    for (const std::string& cell :
+         {"`~" + k.name + "`", std::string(typeName(k.type)), k.units, def, k.range, k.help})
       row += cell.empty() ? " |" : " " + cell + " |";
     out += row + "\n";
   }

@@ -82,9 +82,12 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
     return d;
   };
   switch (e.type()) {
-    case T::Double: *static_cast<double*>(p) = toDouble(v); break;
+    case T::Double:
+      *static_cast<double*>(p) = toDouble(v);
+      break;
     case T::AutoDouble:
-      if (v == "auto" || v == "~" || v == "null" || v.empty()) *static_cast<double*>(p) = -1.0;
+      if (v == "auto" || v == "~" || v == "null" || v.empty())
+        *static_cast<double*>(p) = -1.0;
       else {
         double d = toDouble(v);
         if (!(d >= 0) || !std::isfinite(d)) typeError(e, v, "auto or a finite number >= 0");
@@ -108,11 +111,16 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
       break;
     }
     case T::Bool:
-      if (v == "true" || v == "True" || v == "1") *static_cast<bool*>(p) = true;
-      else if (v == "false" || v == "False" || v == "0") *static_cast<bool*>(p) = false;
-      else typeError(e, v, "a boolean");
+      if (v == "true" || v == "True" || v == "1")
+        *static_cast<bool*>(p) = true;
+      else if (v == "false" || v == "False" || v == "0")
+        *static_cast<bool*>(p) = false;
+      else
+        typeError(e, v, "a boolean");
       break;
-    case T::Enum: *static_cast<DriveMode*>(p) = driveModeFromString(v); break;  // the one enum key
+    case T::Enum:
+      *static_cast<DriveMode*>(p) = driveModeFromString(v);
+      break;  // the one enum key
   }
 }
 
@@ -134,17 +142,29 @@ std::string valueText(SceneFile& sf, const Entry& e) {
   void* p = e.ref(sf);
   std::ostringstream o;
   switch (e.type()) {
-    case T::Double: o << shortest(*static_cast<double*>(p)); break;
+    case T::Double:
+      o << shortest(*static_cast<double*>(p));
+      break;
     case T::AutoDouble: {
       double d = *static_cast<double*>(p);
-      if (d < 0) o << "auto";
-      else o << shortest(d);
+      if (d < 0)
+        o << "auto";
+      else
+        o << shortest(d);
       break;
     }
-    case T::Int: o << *static_cast<int*>(p); break;
-    case T::UInt64: o << *static_cast<uint64_t*>(p); break;
-    case T::Bool: o << (*static_cast<bool*>(p) ? "true" : "false"); break;
-    case T::Enum: o << toString(*static_cast<DriveMode*>(p)); break;
+    case T::Int:
+      o << *static_cast<int*>(p);
+      break;
+    case T::UInt64:
+      o << *static_cast<uint64_t*>(p);
+      break;
+    case T::Bool:
+      o << (*static_cast<bool*>(p) ? "true" : "false");
+      break;
+    case T::Enum:
+      o << toString(*static_cast<DriveMode*>(p));
+      break;
   }
   return o.str();
 }
@@ -153,7 +173,8 @@ std::string valueText(SceneFile& sf, const Entry& e) {
 bool isGroup(const std::string& prefix) {
   for (const auto& e : table()) {
     const std::string k = e.key();
-    if (k.size() > prefix.size() && k.compare(0, prefix.size(), prefix) == 0 && k[prefix.size()] == '.') return true;
+    if (k.size() > prefix.size() && k.compare(0, prefix.size(), prefix) == 0 && k[prefix.size()] == '.')
+      return true;
   }
   return false;
 }
@@ -184,12 +205,16 @@ class ScanLimits : public YAML::EventHandler {
       fail(m, "more than " + std::to_string(kMaxAliases) + " aliases (*name): refused (an alias bomb?)");
     node(m, 0);
   }
-  void OnScalar(const YAML::Mark& m, const std::string&, YAML::anchor_t a, const std::string&) override { node(m, a); }
-  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a, YAML::EmitterStyle::value) override {
+  void OnScalar(const YAML::Mark& m, const std::string&, YAML::anchor_t a, const std::string&) override {
+    node(m, a);
+  }
+  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a,
+                       YAML::EmitterStyle::value) override {
     open(m, a);
   }
   void OnSequenceEnd() override { --depth_; }
-  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a, YAML::EmitterStyle::value) override {
+  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a,
+                  YAML::EmitterStyle::value) override {
     open(m, a);
   }
   void OnMapEnd() override { --depth_; }
@@ -201,7 +226,8 @@ class ScanLimits : public YAML::EventHandler {
   void node(const YAML::Mark& m, YAML::anchor_t a) {
     if (a != 0 && ++aliases_ > kMaxAliases)
       fail(m, "more than " + std::to_string(kMaxAliases) + " anchors and aliases: refused");
-    if (++nodes_ > kMaxNodes) fail(m, "more than " + std::to_string(kMaxNodes) + " YAML nodes: not a scene file");
+    if (++nodes_ > kMaxNodes)
+      fail(m, "more than " + std::to_string(kMaxNodes) + " YAML nodes: not a scene file");
   }
   void open(const YAML::Mark& m, YAML::anchor_t a) {
     node(m, a);
@@ -271,12 +297,20 @@ const std::vector<RunParam>& runParams() {
 #define FIELD(member) [](RunConfig& r) -> void* { return &r.member; }
   static const std::vector<RunParam> t = {
       {{"run.time", P::Double, "t0", openClosed(0, 1e9), "simulated time of a run"}, FIELD(time)},
-      {{"run.transient", P::AutoDouble, "t0", between({0}, false, {1, "run.time"}, true), "start of the steady state; auto: detected by MSER-5 (docs/VALIDATION_METHODS.md)"}, FIELD(transient)},
-      {{"output.velocity_rate", P::Double, "1/t0", openClosed(0, 1e3), "rate of the intruder topics"}, FIELD(velocity_rate)},
-      {{"output.stress_rate", P::Double, "1/t0", closed(0, 10), "rate of stress messages (each the average since the last); 0: off"}, FIELD(stress_rate)},
-      {{"output.stress_sample_rate", P::Double, "1/t0", openClosed(0, 100), "snapshots per t0 in a stress average"}, FIELD(stress_sample_rate)},
+      {{"run.transient", P::AutoDouble, "t0", between({0}, false, {1, "run.time"}, true),
+        "start of the steady state; auto: detected by MSER-5 (docs/VALIDATION_METHODS.md)"},
+       FIELD(transient)},
+      {{"output.velocity_rate", P::Double, "1/t0", openClosed(0, 1e3), "rate of the intruder topics"},
+       FIELD(velocity_rate)},
+      {{"output.stress_rate", P::Double, "1/t0", closed(0, 10),
+        "rate of stress messages (each the average since the last); 0: off"},
+       FIELD(stress_rate)},
+      {{"output.stress_sample_rate", P::Double, "1/t0", openClosed(0, 100),
+        "snapshots per t0 in a stress average"},
+       FIELD(stress_sample_rate)},
       {{"output.stress_cell", P::Double, "d", closed(0.1, 10), "stress grid cell"}, FIELD(stress_cell)},
-      {{"output.kernel_width", P::Double, "d", closed(0.1, 20), "coarse-graining width w"}, FIELD(kernel_width)},
+      {{"output.kernel_width", P::Double, "d", closed(0.1, 20), "coarse-graining width w"},
+       FIELD(kernel_width)},
       {{"output.surface_bins", P::Int, "-", closed(4, 720), "bins of sigma_rr(theta)"}, FIELD(surface_bins)},
       {{"output.ledger", P::Bool, "-", oneOf({"true", "false"}), "keep the energy ledger"}, FIELD(ledger)},
   };
@@ -286,12 +320,18 @@ const std::vector<RunParam>& runParams() {
 
 static const char* typeName(ParamType t) {
   switch (t) {
-    case T::Double: return "double";
-    case T::AutoDouble: return "double or auto";
-    case T::Int: return "int";
-    case T::UInt64: return "uint64";
-    case T::Bool: return "bool";
-    case T::Enum: return "string";
+    case T::Double:
+      return "double";
+    case T::AutoDouble:
+      return "double or auto";
+    case T::Int:
+      return "int";
+    case T::UInt64:
+      return "uint64";
+    case T::Bool:
+      return "bool";
+    case T::Enum:
+      return "string";
   }
   return "?";
 }
@@ -341,13 +381,14 @@ void validateSceneFile(const SceneFile& sf) {
   Scene sc = sf.scene;
   sc.derive();
   const double dt = sc.derived.dt;
-  for (const auto& [key, rate] : {std::pair<const char*, double>{"output.velocity_rate", sf.run.velocity_rate},
-                                  {"output.stress_sample_rate", sf.run.stress_sample_rate}}) {
+  for (const auto& [key, rate] :
+       {std::pair<const char*, double>{"output.velocity_rate", sf.run.velocity_rate},
+        {"output.stress_sample_rate", sf.run.stress_sample_rate}}) {
     if (rate * dt > 1.0 + 1e-12) {
       char buf[320];
       std::snprintf(buf, sizeof buf,
-                    "%s = %g is above one per step: at most 1/dt = %.6g /t0 with this scene (dt = %.6g t0)", key,
-                    rate, 1.0 / dt, dt);
+                    "%s = %g is above one per step: at most 1/dt = %.6g /t0 with this scene (dt = %.6g t0)",
+                    key, rate, 1.0 / dt, dt);
       throw SceneError(buf);
     }
   }
@@ -389,8 +430,7 @@ void setKey(SceneFile& sf, const std::string& key, const std::string& value) {
 
 void applyOverride(SceneFile& sf, const std::string& a) {
   auto eq = a.find('=');
-  if (eq == std::string::npos || eq == 0)
-    throw SceneError("--set '" + a + "' is not of the form key=value");
+  if (eq == std::string::npos || eq == 0) throw SceneError("--set '" + a + "' is not of the form key=value");
   std::string v = a.substr(eq + 1);
   setKey(sf, a.substr(0, eq), v);
 }

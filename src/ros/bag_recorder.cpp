@@ -1,13 +1,13 @@
 #include "granular_drag/ros/bag_recorder.h"
 
-#include "granular_drag/ros/ros_conversions.h"
-
 #include <rosbag/exceptions.h>
 #include <sys/resource.h>
 #include <sys/statvfs.h>
 
 #include <cstdio>
 #include <stdexcept>
+
+#include "granular_drag/ros/ros_conversions.h"
 
 namespace granular_drag {
 
@@ -65,9 +65,10 @@ void BagRecorder::checkRoom() {
   if (room < headroom()) {
     const size_t n = messages_;
     close();
-    throw std::runtime_error("bag '" + active_ + "': disk full (" + mib(room) + " left for it, " + mib(headroom()) +
-                             " needed to go on and still close it): recording stopped after " + std::to_string(n) +
-                             " messages; the bag is closed and readable");
+    throw std::runtime_error("bag '" + active_ + "': disk full (" + mib(room) + " left for it, " +
+                             mib(headroom()) +
+                             " needed to go on and still close it): recording stopped after " +
+                             std::to_string(n) + " messages; the bag is closed and readable");
   }
 }
 

@@ -21,16 +21,16 @@
 #include <string>
 #include <vector>
 
-#include "granular_drag/io/checkpoint.h"
 #include "granular_drag/core/collision.h"
 #include "granular_drag/core/engine.h"
 #include "granular_drag/core/packing.h"
+#include "granular_drag/core/scheduler.h"
+#include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/file_checks.h"
-#include "granular_drag/ros/bag_recorder.h"
 #include "granular_drag/io/output_rates.h"
 #include "granular_drag/io/scene_file.h"
 #include "granular_drag/io/summary.h"
-#include "granular_drag/core/scheduler.h"
+#include "granular_drag/ros/bag_recorder.h"
 #include "granular_drag/ros/ros_conversions.h"
 #include "progress.h"
 
@@ -45,7 +45,8 @@ extern "C" void onSignal(int) {
 
 // The work a run may take without --force (docs/STABILITY.md).
 constexpr double kMaxParticleSteps = 1e12;  // ~1 day at 1e7 particle-steps/s
-constexpr double kBytesPerParticle = 400;   // state, list, history, packing copies (measured ~200 while packing)
+constexpr double kBytesPerParticle =
+    400;  // state, list, history, packing copies (measured ~200 while packing)
 
 double memAvailableBytes() {
   std::ifstream f("/proc/meminfo");
@@ -100,28 +101,42 @@ Args parse(int argc, char** argv) {
   };
   for (int i = 1; i < argc; ++i) {
     std::string s = argv[i];
-    if (s == "--scene") a.scene = need(i);
-    else if (s == "--set") a.sets.push_back(need(i));
-    else if (s == "--drag-force") a.sets.push_back("drag_force=" + need(i));
-    else if (s == "--time") a.sets.push_back("run.time=" + need(i));
-    else if (s == "--seed") a.sets.push_back("seed=" + need(i));
-    else if (s == "--bag") a.bag = need(i);
-    else if (s == "--summary") a.summary = need(i);
-    else if (s == "--write-packing") a.packing = need(i);
-    else if (s == "--checkpoint") a.checkpoint = need(i);
-    else if (s == "--resume") a.resume = need(i);
+    if (s == "--scene")
+      a.scene = need(i);
+    else if (s == "--set")
+      a.sets.push_back(need(i));
+    else if (s == "--drag-force")
+      a.sets.push_back("drag_force=" + need(i));
+    else if (s == "--time")
+      a.sets.push_back("run.time=" + need(i));
+    else if (s == "--seed")
+      a.sets.push_back("seed=" + need(i));
+    else if (s == "--bag")
+      a.bag = need(i);
+    else if (s == "--summary")
+      a.summary = need(i);
+    else if (s == "--write-packing")
+      a.packing = need(i);
+    else if (s == "--checkpoint")
+      a.checkpoint = need(i);
+    else if (s == "--resume")
+      a.resume = need(i);
     else if (s == "--checkpoint-every") {
       const std::string v = need(i);
       char* end = nullptr;
       a.checkpoint_every = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(a.checkpoint_every > 0))
         throw SceneError("--checkpoint-every = '" + v + "' is not valid: a sim time > 0 [t0]");
-    }
-    else if (s == "--quiet") a.quiet = true;
-    else if (s == "--force") a.force = true;
-    else if (s == "--compress") a.compress = true;
-    else if (s == "--print-scene") a.print_scene = true;
-    else if (s == "--list-keys") a.list_keys = true;
+    } else if (s == "--quiet")
+      a.quiet = true;
+    else if (s == "--force")
+      a.force = true;
+    else if (s == "--compress")
+      a.compress = true;
+    else if (s == "--print-scene")
+      a.print_scene = true;
+    else if (s == "--list-keys")
+      a.list_keys = true;
     else if (s == "-h" || s == "--help") {
       std::cout << kUsage;
       std::exit(0);
@@ -209,21 +224,23 @@ int run(int argc, char** argv) {
     const double mem = n * kBytesPerParticle, avail = memAvailableBytes();
     char msg[512];
     if (!(work <= kMaxParticleSteps)) {
-      std::snprintf(msg, sizeof msg,
-                    "the run needs %.3g steps of %.0f particles = %.3g particle-steps (dt = %.3g t0, run.time = %.6g "
-                    "t0), more than the limit of %.0e (about %.3g days at 1e7 particle-steps/s): check dt_fraction, "
-                    "masses and run.time, or give --force",
-                    steps, n, work, derived.derived.dt, sf.run.time, kMaxParticleSteps, work / 1e7 / 86400);
+      std::snprintf(
+          msg, sizeof msg,
+          "the run needs %.3g steps of %.0f particles = %.3g particle-steps (dt = %.3g t0, run.time = %.6g "
+          "t0), more than the limit of %.0e (about %.3g days at 1e7 particle-steps/s): check dt_fraction, "
+          "masses and run.time, or give --force",
+          steps, n, work, derived.derived.dt, sf.run.time, kMaxParticleSteps, work / 1e7 / 86400);
       if (!args.force) {
         std::cerr << "granular_drag_sim: " << msg << "\n";
         return 2;
       }
     }
     if (std::isfinite(avail) && mem > avail) {
-      std::snprintf(msg, sizeof msg,
-                    "the scene's %.0f particles need about %.2f GiB (%.0f B each), more than the %.2f GiB available "
-                    "(/proc/meminfo MemAvailable): lower grains.n or give --force",
-                    n, mem / 1073741824.0, kBytesPerParticle, avail / 1073741824.0);
+      std::snprintf(
+          msg, sizeof msg,
+          "the scene's %.0f particles need about %.2f GiB (%.0f B each), more than the %.2f GiB available "
+          "(/proc/meminfo MemAvailable): lower grains.n or give --force",
+          n, mem / 1073741824.0, kBytesPerParticle, avail / 1073741824.0);
       if (!args.force) {
         std::cerr << "granular_drag_sim: " << msg << "\n";
         return 2;
@@ -238,12 +255,13 @@ int run(int argc, char** argv) {
   if (resumed) {
     engine = std::move(resumed);
     if (!args.quiet)
-      std::cerr << "resumed from " << args.resume << " at t = " << engine->time() << " t0, step " << engine->stepCount()
-                << "\n";
+      std::cerr << "resumed from " << args.resume << " at t = " << engine->time() << " t0, step "
+                << engine->stepCount() << "\n";
   } else {
     try {
-      if (!args.quiet) std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
-                                 << ", seed = " << sf.scene.seed << "\n";
+      if (!args.quiet)
+        std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
+                  << ", seed = " << sf.scene.seed << "\n";
       // the packing's hook: honours a stop request and talks every few seconds
       Scene scene = sf.scene;
       const auto pack0 = std::chrono::steady_clock::now();
@@ -254,9 +272,12 @@ int run(int argc, char** argv) {
         const auto now = std::chrono::steady_clock::now();
         if (!quiet && std::chrono::duration<double>(now - last).count() >= (tty ? 0.5 : 3.0)) {
           last = now;
-          std::fprintf(stderr, "%spacking: stage %d/%d, iteration %ld of at most %ld, largest overlap %.3g d (target %.3g), "
-                       "elapsed %.0f s%s", tty ? "\r" : "", p.stage + 1, p.stages + 1, p.iteration, p.budget,
-                       p.max_overlap, p.tol, std::chrono::duration<double>(now - pack0).count(), tty ? "\033[K" : "\n");
+          std::fprintf(
+              stderr,
+              "%spacking: stage %d/%d, iteration %ld of at most %ld, largest overlap %.3g d (target %.3g), "
+              "elapsed %.0f s%s",
+              tty ? "\r" : "", p.stage + 1, p.stages + 1, p.iteration, p.budget, p.max_overlap, p.tol,
+              std::chrono::duration<double>(now - pack0).count(), tty ? "\033[K" : "\n");
           std::fflush(stderr);
         }
         return true;
@@ -275,8 +296,9 @@ int run(int argc, char** argv) {
   Engine& e = *engine;
   const Scene& sc = e.scene();
   if (!args.quiet) {
-    std::fprintf(stderr, "box %.3f x %.3f d, phi %.6f, dt %.6g t0 (t_c/%.0f), %d wall particles\n", sc.derived.Lx,
-                 sc.derived.Ly, e.achievedPhi(), e.dt(), 1.0 / sc.dt_fraction, e.state().n_walls);
+    std::fprintf(stderr, "box %.3f x %.3f d, phi %.6f, dt %.6g t0 (t_c/%.0f), %d wall particles\n",
+                 sc.derived.Lx, sc.derived.Ly, e.achievedPhi(), e.dt(), 1.0 / sc.dt_fraction,
+                 e.state().n_walls);
     for (const auto& p : sc.pairTypes())
       std::fprintf(stderr, "  e_n %-15s %.4f  (contact %.3f t0)\n", p.name.c_str(), p.e_n, p.t_contact);
   }
@@ -288,11 +310,12 @@ int run(int argc, char** argv) {
       return 3;
     }
     const State& s = e.state();
-    std::fprintf(f, "# granular_drag packing: Lx %.17g Ly %.17g n_grains %d n_walls %d dt %.17g\n", s.Lx, s.Ly,
-                 s.n_grains, s.n_walls, e.dt());
+    std::fprintf(f, "# granular_drag packing: Lx %.17g Ly %.17g n_grains %d n_walls %d dt %.17g\n", s.Lx,
+                 s.Ly, s.n_grains, s.n_walls, e.dt());
     std::fprintf(f, "# index species diameter mass x y\n");
     for (int i = 0; i < s.size(); ++i)
-      std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i], s.y[i]);
+      std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i],
+                   s.y[i]);
     const bool failed = std::ferror(f) != 0;
     if (std::fclose(f) != 0 || failed) {
       std::remove(args.packing.c_str());
@@ -312,7 +335,8 @@ int run(int argc, char** argv) {
   // The run loop (core/scheduler.h): stress only when a bag records it.
   ExtraStops stops;
   if (args.checkpoint_every > 0)
-    stops.checkpoint_every = std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
+    stops.checkpoint_every =
+        std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
   Scheduler sched(e, outputRates(sf.run), stops);
   const Wants wants{/*stress=*/bag != nullptr, /*markers=*/false, /*marker_contacts=*/false};
   std::vector<double> ts, vs;  // the intruder's v_x series, for the summary's steady-state speed
@@ -402,7 +426,8 @@ int run(int argc, char** argv) {
   }
   j.num("wall_seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
   j.num("run_seconds", run_seconds);
-  j.num("particle_steps_per_second", run_seconds > 0 ? steps * static_cast<double>(sc.grains.n + 1) / run_seconds : 0);
+  j.num("particle_steps_per_second",
+        run_seconds > 0 ? steps * static_cast<double>(sc.grains.n + 1) / run_seconds : 0);
   j.num("bag_messages", static_cast<double>(bag_messages));
   j.raw("pair_types", pairTypesJson(sc));
   // e_t of a small grain on the intruder, averaged over impact parameters

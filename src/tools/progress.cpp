@@ -17,8 +17,10 @@ std::string hms(double s) {
   if (!std::isfinite(s) || s < 0) return "--:--";
   char b[32];
   int h = static_cast<int>(s / 3600), m = static_cast<int>(s / 60) % 60, sec = static_cast<int>(s) % 60;
-  if (h > 0) std::snprintf(b, sizeof b, "%d:%02d:%02d", h, m, sec);
-  else std::snprintf(b, sizeof b, "%02d:%02d", m, sec);
+  if (h > 0)
+    std::snprintf(b, sizeof b, "%d:%02d:%02d", h, m, sec);
+  else
+    std::snprintf(b, sizeof b, "%02d:%02d", m, sec);
   return b;
 }
 }  // namespace
@@ -57,8 +59,8 @@ void Progress::print(double done, const std::string& extra, bool final) {
                  unit_.c_str(), hms(eta).c_str(), extra.c_str());
     if (final) std::fprintf(stderr, "\n");
   } else {
-    std::fprintf(stderr, "progress %5.1f%%  %.4g %s/s  elapsed %s  ETA %s  %s\n", 100 * f, rate, unit_.c_str(),
-                 hms(el).c_str(), hms(eta).c_str(), extra.c_str());
+    std::fprintf(stderr, "progress %5.1f%%  %.4g %s/s  elapsed %s  ETA %s  %s\n", 100 * f, rate,
+                 unit_.c_str(), hms(el).c_str(), hms(eta).c_str(), extra.c_str());
   }
   std::fflush(stderr);
 }

@@ -202,8 +202,8 @@ TEST(Engine, ListRebuildsDoNotChangeTheRun) {
   };
   const auto [ha, ra, sa] = run(0.3);
   const auto [hb, rb, sb] = run(0.02);
-  ASSERT_GT(sa, 0.0);      // sticking contacts carried history
-  ASSERT_GT(rb, 5 * ra);   // the small skin rebuilt far more often
+  ASSERT_GT(sa, 0.0);     // sticking contacts carried history
+  ASSERT_GT(rb, 5 * ra);  // the small skin rebuilt far more often
   EXPECT_EQ(ha, hb);
   EXPECT_EQ(sa, sb);
 }
@@ -220,10 +220,10 @@ TEST(DragLaw, StuckBelowYieldMovesAbove) {
     return std::make_pair(x1 - x0, (e.intruder().x - x1) / (e.time() - t1));
   };
   auto low = run(0.005);
-  EXPECT_LT(std::fabs(low.first), 0.5);      // settles within half a grain
-  EXPECT_LT(std::fabs(low.second), 1e-5);    // and then does not move
+  EXPECT_LT(std::fabs(low.first), 0.5);    // settles within half a grain
+  EXPECT_LT(std::fabs(low.second), 1e-5);  // and then does not move
   auto high = run(0.05);
-  EXPECT_GT(high.second, 5e-3);              // clearly positive mean speed
+  EXPECT_GT(high.second, 5e-3);  // clearly positive mean speed
 }
 
 // The intruder's rotation angle (intruder/pose orientation) is its spin

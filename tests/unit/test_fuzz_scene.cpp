@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "granular_drag/io/scene_file.h"
 #include "granular_drag/core/scene.h"
+#include "granular_drag/io/scene_file.h"
 
 using namespace granular_drag;
 
@@ -36,7 +36,8 @@ Outcome expectValidOrSceneError(const std::string& input, const std::function<vo
     EXPECT_GT(std::string(e.what()).size(), 0u) << "empty SceneError message for input:\n" << input;
     return Outcome::Refused;
   } catch (const std::exception& e) {
-    ADD_FAILURE() << "non-SceneError exception (" << typeid(e).name() << "): " << e.what() << "\ninput:\n" << input;
+    ADD_FAILURE() << "non-SceneError exception (" << typeid(e).name() << "): " << e.what() << "\ninput:\n"
+                  << input;
   } catch (...) {
     ADD_FAILURE() << "non-std exception for input:\n" << input;
   }
@@ -81,16 +82,106 @@ std::vector<std::string> keys() {
 // range, special spellings, wrong types.
 const std::vector<std::string>& valuePool() {
   static const std::vector<std::string> v = {
-      "0", "1", "-1", "0.5", "0.8", "0.84", "0.840000001", "0.05", "0.25", "0.2500001", "2", "3", "10", "10.5",
-      "100", "1e6", "1e6.0", "1000001", "2e7", "2e9", "3e9", "-2e9", "1e308", "1e309", "-1e309", "1e-308",
-      "4.9e-324", "1e-400", "-0", "-0.0", "+1", "0x10", "0x1p-3", "1_000", "1,5", "1.5.5", ".5", "5.", "1e", "e5",
-      "--1", "nan", "NaN", ".nan", ".NaN", "-nan", "inf", "-inf", "+inf", ".inf", "-.inf", "Infinity", "INF",
-      "infinity", "1e1000", "auto", "Auto", "AUTO", "~", "null", "Null", "", " ", "\t", "true", "false", "True",
-      "yes", "no", "on", "force", "velocity", "held", "Force", "hold", "18446744073709551615",
-      "18446744073709551616", "99999999999999999999999", "-18446744073709551615", "007", "1 2", "[1, 2]", "{a: 1}",
-      "'0.5'", "\"0.5\"", "0.5 # c", "0.5\n", "\x01", "\xff\xfe", "\xc3\xa9", std::string(4096, '9'),
-      std::string(10000, 'a'), "1" + std::string(400, '0'), "0." + std::string(400, '0') + "1",
-      "1e" + std::string(50, '9'), "2147483647", "2147483648", "-2147483649", "1.0000000000000002", "0.1e1",
+      "0",
+      "1",
+      "-1",
+      "0.5",
+      "0.8",
+      "0.84",
+      "0.840000001",
+      "0.05",
+      "0.25",
+      "0.2500001",
+      "2",
+      "3",
+      "10",
+      "10.5",
+      "100",
+      "1e6",
+      "1e6.0",
+      "1000001",
+      "2e7",
+      "2e9",
+      "3e9",
+      "-2e9",
+      "1e308",
+      "1e309",
+      "-1e309",
+      "1e-308",
+      "4.9e-324",
+      "1e-400",
+      "-0",
+      "-0.0",
+      "+1",
+      "0x10",
+      "0x1p-3",
+      "1_000",
+      "1,5",
+      "1.5.5",
+      ".5",
+      "5.",
+      "1e",
+      "e5",
+      "--1",
+      "nan",
+      "NaN",
+      ".nan",
+      ".NaN",
+      "-nan",
+      "inf",
+      "-inf",
+      "+inf",
+      ".inf",
+      "-.inf",
+      "Infinity",
+      "INF",
+      "infinity",
+      "1e1000",
+      "auto",
+      "Auto",
+      "AUTO",
+      "~",
+      "null",
+      "Null",
+      "",
+      " ",
+      "\t",
+      "true",
+      "false",
+      "True",
+      "yes",
+      "no",
+      "on",
+      "force",
+      "velocity",
+      "held",
+      "Force",
+      "hold",
+      "18446744073709551615",
+      "18446744073709551616",
+      "99999999999999999999999",
+      "-18446744073709551615",
+      "007",
+      "1 2",
+      "[1, 2]",
+      "{a: 1}",
+      "'0.5'",
+      "\"0.5\"",
+      "0.5 # c",
+      "0.5\n",
+      "\x01",
+      "\xff\xfe",
+      "\xc3\xa9",
+      std::string(4096, '9'),
+      std::string(10000, 'a'),
+      "1" + std::string(400, '0'),
+      "0." + std::string(400, '0') + "1",
+      "1e" + std::string(50, '9'),
+      "2147483647",
+      "2147483648",
+      "-2147483649",
+      "1.0000000000000002",
+      "0.1e1",
   };
   return v;
 }
@@ -148,20 +239,77 @@ std::string randomDoc(std::mt19937_64& rng, const std::vector<std::string>& ks) 
 // Hand-written malformed documents: each one is refused or validates.
 TEST(FuzzScene, MalformedDocuments) {
   std::vector<std::string> docs = {
-      "", "\n", "#", "---", "...", "--- \n...", "phi", "0.8", "[1, 2, 3]", "- phi: 0.8", "phi: [0.8]",
-      "phi: {a: 1}", "phi:", "phi: ~", "phi: 0.8\nphi: 0.7", "phi: 0.8\nphi: nope", "grains: 5",
-      "grains: [1]", "grains:\n  n: 10\ngrains:\n  n: 20", "grains: {n: 10, n: 20}", "{phi: 0.8", "phi: 'abc",
-      "phi: \"abc", "phi: 0.8\n  bad indent: 1", "\tphi: 0.8", ": 0.8", "? phi\n: 0.8", "? [a, b]\n: 1",
-      "[a]: 1", "{a: 1}: 2", "~: 1", "1: 2", "phi: &a 0.8\ndrag_force: *a", "phi: *undefined",
-      "a: &x\n  b: *x", "grains: &g\n  n: 10\nintruder: *g", "grains: &g {n: *g}",
-      "phi: !!str 0.8", "phi: !!float 0.8", "phi: !!binary aGVsbG8=", "phi: !custom 0.8", "%YAML 1.2\n---\nphi: 0.8",
-      "%TAG ! tag:x,2000:\n---\nphi: !a 0.8", "phi: |\n  0.8\n", "phi: >\n  0.8\n", "phi: 0.8\n---\nphi: 0.9",
-      "phi: 0.8\n...\ngarbage: [", "phi: .nan", "phi: .inf", "phi: -.inf", "drag_force: 1e400",
-      "seed: -1", "seed: 1.5", "seed: 18446744073709551616", "grains.n: 10", "grains:\n  n: 1e99",
-      "grains:\n  n: 2147483648", "drive:\n  mode: sideways", "drive:\n  mode: [force]", "output:\n  ledger: maybe",
-      "intruder:\n  mass: -3", "intruder:\n  mass: auto", "intruder:\n  mass: ~", "contact:\n  eta_n: nan",
-      "run:\n  time: 10\n  transient: 10", "run:\n  transient: auto", std::string("phi: 0.8\0drag_force: 1", 22),
-      "\xef\xbb\xbfphi: 0.8", "\xff\xfe\x00p\x00h\x00i", "phi: \"\\u0000\"", "phi: \"\\x41\"",
+      "",
+      "\n",
+      "#",
+      "---",
+      "...",
+      "--- \n...",
+      "phi",
+      "0.8",
+      "[1, 2, 3]",
+      "- phi: 0.8",
+      "phi: [0.8]",
+      "phi: {a: 1}",
+      "phi:",
+      "phi: ~",
+      "phi: 0.8\nphi: 0.7",
+      "phi: 0.8\nphi: nope",
+      "grains: 5",
+      "grains: [1]",
+      "grains:\n  n: 10\ngrains:\n  n: 20",
+      "grains: {n: 10, n: 20}",
+      "{phi: 0.8",
+      "phi: 'abc",
+      "phi: \"abc",
+      "phi: 0.8\n  bad indent: 1",
+      "\tphi: 0.8",
+      ": 0.8",
+      "? phi\n: 0.8",
+      "? [a, b]\n: 1",
+      "[a]: 1",
+      "{a: 1}: 2",
+      "~: 1",
+      "1: 2",
+      "phi: &a 0.8\ndrag_force: *a",
+      "phi: *undefined",
+      "a: &x\n  b: *x",
+      "grains: &g\n  n: 10\nintruder: *g",
+      "grains: &g {n: *g}",
+      "phi: !!str 0.8",
+      "phi: !!float 0.8",
+      "phi: !!binary aGVsbG8=",
+      "phi: !custom 0.8",
+      "%YAML 1.2\n---\nphi: 0.8",
+      "%TAG ! tag:x,2000:\n---\nphi: !a 0.8",
+      "phi: |\n  0.8\n",
+      "phi: >\n  0.8\n",
+      "phi: 0.8\n---\nphi: 0.9",
+      "phi: 0.8\n...\ngarbage: [",
+      "phi: .nan",
+      "phi: .inf",
+      "phi: -.inf",
+      "drag_force: 1e400",
+      "seed: -1",
+      "seed: 1.5",
+      "seed: 18446744073709551616",
+      "grains.n: 10",
+      "grains:\n  n: 1e99",
+      "grains:\n  n: 2147483648",
+      "drive:\n  mode: sideways",
+      "drive:\n  mode: [force]",
+      "output:\n  ledger: maybe",
+      "intruder:\n  mass: -3",
+      "intruder:\n  mass: auto",
+      "intruder:\n  mass: ~",
+      "contact:\n  eta_n: nan",
+      "run:\n  time: 10\n  transient: 10",
+      "run:\n  transient: auto",
+      std::string("phi: 0.8\0drag_force: 1", 22),
+      "\xef\xbb\xbfphi: 0.8",
+      "\xff\xfe\x00p\x00h\x00i",
+      "phi: \"\\u0000\"",
+      "phi: \"\\x41\"",
   };
   // deep nesting of flow and block collections, and of scene groups
   for (int depth : {10, 100, 1000, 3000, 20000}) {
@@ -249,7 +397,8 @@ TEST(FuzzScene, RandomDocuments) {
   for (int i = 0; i < 1500; ++i) {
     std::string d = randomDoc(rng, ks);
     if (rng() % 5 == 0) d = d.substr(0, rng() % (d.size() + 1));  // truncated
-    if (!d.empty() && rng() % 7 == 0) d[rng() % d.size()] = static_cast<char>(rng() & 0xff);  // one byte flipped
+    if (!d.empty() && rng() % 7 == 0)
+      d[rng() % d.size()] = static_cast<char>(rng() & 0xff);  // one byte flipped
     (fullPipeline(d, [&] { return parseSceneYaml(d, "<doc>"); }) == Outcome::Valid ? valid : refused)++;
   }
   EXPECT_GT(valid, 0);
@@ -275,12 +424,24 @@ TEST(FuzzScene, RandomKeyCombinations) {
       return "auto";
     double v;
     switch (rng() % 6) {
-      case 0: v = std::pow(10.0, -12 + 20 * u(rng)); break;   // any decade
-      case 1: v = u(rng); break;
-      case 2: v = std::floor(u(rng) * 100); break;
-      case 3: v = -std::pow(10.0, -3 + 6 * u(rng)); break;
-      case 4: v = std::pow(10.0, -3 + 6 * u(rng)); break;
-      default: v = (rng() % 2 ? 1 : -1) * std::ldexp(1.0, static_cast<int>(rng() % 64)); break;
+      case 0:
+        v = std::pow(10.0, -12 + 20 * u(rng));
+        break;  // any decade
+      case 1:
+        v = u(rng);
+        break;
+      case 2:
+        v = std::floor(u(rng) * 100);
+        break;
+      case 3:
+        v = -std::pow(10.0, -3 + 6 * u(rng));
+        break;
+      case 4:
+        v = std::pow(10.0, -3 + 6 * u(rng));
+        break;
+      default:
+        v = (rng() % 2 ? 1 : -1) * std::ldexp(1.0, static_cast<int>(rng() % 64));
+        break;
     }
     if (k == "grains.n" || k == "seed" || k == "health.check_interval" || k == "packing.max_iterations" ||
         k == "output.surface_bins")

@@ -60,7 +60,8 @@ void resum(std::string& b) {
 TEST(InputFiles, DirectoryDevZeroFifoAndSizeAreRefused) {
   EXPECT_NE(errorOf<SceneError>([] { loadSceneFile("/tmp"); }).find("a directory"), std::string::npos);
   EXPECT_NE(errorOf<CheckpointError>([] { loadCheckpoint("/tmp"); }).find("a directory"), std::string::npos);
-  EXPECT_NE(errorOf<CheckpointError>([] { loadCheckpoint("/dev/zero"); }).find("character device"), std::string::npos);
+  EXPECT_NE(errorOf<CheckpointError>([] { loadCheckpoint("/dev/zero"); }).find("character device"),
+            std::string::npos);
   const std::string fifo = tmpPath("gd_fifo");
   std::remove(fifo.c_str());
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
@@ -74,7 +75,8 @@ TEST(InputFiles, DirectoryDevZeroFifoAndSizeAreRefused) {
     f.seekp(static_cast<std::streamoff>(kMaxYamlBytes));  // sparse: no disk used
     f << "\n";
   }
-  EXPECT_NE(errorOf<SceneError>([&] { loadSceneFile(big); }).find("larger than the limit"), std::string::npos);
+  EXPECT_NE(errorOf<SceneError>([&] { loadSceneFile(big); }).find("larger than the limit"),
+            std::string::npos);
   std::remove(big.c_str());
 }
 
@@ -96,19 +98,25 @@ TEST(InputFiles, YamlBombsAndDuplicatesAreRefused) {
   EXPECT_NE(errorOf<SceneError>([&] { parseSceneYaml(wide); }).find("YAML nodes"), std::string::npos);
   EXPECT_NE(errorOf<SceneError>([] { parseSceneYaml("phi: 0.8\nphi: 0.7\n"); }).find("duplicate key 'phi'"),
             std::string::npos);
-  EXPECT_NE(errorOf<SceneError>([] { parseSceneYaml("grains:\n  n: 5\n  n: 6\n"); }).find("duplicate key 'grains.n'"),
+  EXPECT_NE(errorOf<SceneError>([] {
+              parseSceneYaml("grains:\n  n: 5\n  n: 6\n");
+            }).find("duplicate key 'grains.n'"),
             std::string::npos);
-  EXPECT_NE(errorOf<SceneError>([] { parseSceneYaml("phi: 0.8\n---\nphi: 0.7\n"); }).find("one YAML document"),
-            std::string::npos);
+  EXPECT_NE(
+      errorOf<SceneError>([] { parseSceneYaml("phi: 0.8\n---\nphi: 0.7\n"); }).find("one YAML document"),
+      std::string::npos);
   // a scene as written by dumpSceneYaml passes
   EXPECT_NO_THROW(parseSceneYaml(dumpSceneYaml(SceneFile{})));
 }
 
 TEST(OutputFiles, CheckedBeforeTheRun) {
-  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/tmp", "summary"); }).find("a directory"), std::string::npos);
-  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/tmp/", "summary"); }).find("directory"), std::string::npos);
-  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/nonexistent/x.json", "summary"); }).find("does not exist"),
+  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/tmp", "summary"); }).find("a directory"),
             std::string::npos);
+  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/tmp/", "summary"); }).find("directory"),
+            std::string::npos);
+  EXPECT_NE(
+      errorOf<FileError>([] { checkOutputPath("/nonexistent/x.json", "summary"); }).find("does not exist"),
+      std::string::npos);
   EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/proc/x.json", "summary"); }).find("cannot be written"),
             std::string::npos);
   EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/dev/null", "bag"); }).find("not a regular file"),
@@ -117,9 +125,11 @@ TEST(OutputFiles, CheckedBeforeTheRun) {
 }
 
 TEST(Summary, NonUtf8BytesKeepTheJsonValid) {
-  EXPECT_EQ(jsonEscape("a\xff" "b"), "\"a\\\\xffb\"");
-  EXPECT_EQ(jsonEscape("\xc3\xa9"), "\"\xc3\xa9\"");  // valid UTF-8 kept
-  EXPECT_EQ(jsonEscape("\xc3"), "\"\\\\xc3\"");        // truncated sequence
+  EXPECT_EQ(jsonEscape("a\xff"
+                       "b"),
+            "\"a\\\\xffb\"");
+  EXPECT_EQ(jsonEscape("\xc3\xa9"), "\"\xc3\xa9\"");                   // valid UTF-8 kept
+  EXPECT_EQ(jsonEscape("\xc3"), "\"\\\\xc3\"");                        // truncated sequence
   EXPECT_EQ(jsonEscape("\xed\xa0\x80"), "\"\\\\xed\\\\xa0\\\\x80\"");  // a surrogate
 }
 
@@ -159,9 +169,7 @@ class EditedCheckpoint : public ::testing::Test {
   size_t state = 0, n = 0;
 };
 
-TEST_F(EditedCheckpoint, UneditedLoads) {
-  EXPECT_EQ(refusal(bytes), "(accepted)");
-}
+TEST_F(EditedCheckpoint, UneditedLoads) { EXPECT_EQ(refusal(bytes), "(accepted)"); }
 
 TEST_F(EditedCheckpoint, NanTime) {
   std::string b = bytes;

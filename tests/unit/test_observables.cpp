@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "granular_drag/core/engine.h"
-#include "granular_drag/io/summary.h"
 #include "granular_drag/core/observables.h"
 #include "granular_drag/core/pairs.h"
+#include "granular_drag/io/summary.h"
 
 using namespace granular_drag;
 
@@ -80,7 +80,8 @@ TEST(Observables, ContactsRecordedOnlyWhenAsked) {
     const std::vector<ContactRecord> rec = e.contacts();
     // the touching pairs of the current state, in list order
     std::vector<std::pair<int, int>> touching;
-    forEachContact(PairView(e.state(), e.neighbors()), [&](const ListPair& p) { touching.emplace_back(p.i, p.j); });
+    forEachContact(PairView(e.state(), e.neighbors()),
+                   [&](const ListPair& p) { touching.emplace_back(p.i, p.j); });
     ASSERT_GT(touching.size(), 500u);
     ASSERT_EQ(rec.size(), touching.size()) << "buffered " << buffered;
     for (size_t c = 0; c < rec.size(); ++c) {

@@ -347,7 +347,9 @@ TEST(Rig, CallRunsOnTheSimThreadBetweenSteps) {
   RigController rig(std::move(e), everyStep(dt), paused(), out);
   rig.start();
   ASSERT_TRUE(rig.step(4).ok);
-  const RigReply r = rig.call([](const Engine& en) { return RigReply{true, std::to_string(en.stepCount())}; });
+  const RigReply r = rig.call([](const Engine& en) {
+    return RigReply{true, std::to_string(en.stepCount())};
+  });
   EXPECT_TRUE(r.ok);
   EXPECT_EQ(r.message, "4");
   rig.stop();
@@ -388,6 +390,7 @@ TEST(NodeParams, ReadmeRowsAreTheTable) {
   std::vector<std::string> table;
   std::istringstream rows(nodeParamMarkdown());
   for (std::string line; std::getline(rows, line);) table.push_back(line);
-  EXPECT_EQ(readme, table) << "README's node parameter rows differ from io/node_params.cpp; the table gives:\n"
-                           << nodeParamMarkdown();
+  EXPECT_EQ(readme, table)
+      << "README's node parameter rows differ from io/node_params.cpp; the table gives:\n"
+      << nodeParamMarkdown();
 }

@@ -204,7 +204,7 @@ TEST(RigAdvance, SyncModeAdvancesOnePeriodPerCommand) {
   RigSettings s;
   s.real_time_factor = 0;
   s.sync_mode = true;
-  s.sync_timeout = 1000.0;  // never, in this test
+  s.sync_timeout = 1000.0;               // never, in this test
   const double rate = 1.0 / (4.5 * dt);  // a period of 4 or 5 steps
   RigController rig(std::move(e), rates(rate), s, out);
   rig.start();

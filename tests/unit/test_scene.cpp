@@ -7,8 +7,8 @@
 #include <fstream>
 #include <limits>
 
-#include "granular_drag/io/scene_file.h"
 #include "granular_drag/core/scene.h"
+#include "granular_drag/io/scene_file.h"
 
 using namespace granular_drag;
 
@@ -82,7 +82,8 @@ TEST(SceneFile, ParsesNestedKeysAndOverrides) {
 TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
   EXPECT_NE(errorOf([] { parseSceneYaml("phii: 0.8"); }).find("unknown key 'phii'"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("grains:\n  nn: 3"); }).find("grains.nn"), std::string::npos);
-  EXPECT_NE(errorOf([] { parseSceneYaml("phi: abc"); }).find("phi = 'abc' is not a number"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("phi: abc"); }).find("phi = 'abc' is not a number"),
+            std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("grains:\n  n: 2.5"); }).find("integer"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("phi: [1, 2]"); }).find("scalar"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("phi: 0.8\n  bad: : :"); }).find("YAML"), std::string::npos);

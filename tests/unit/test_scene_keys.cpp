@@ -59,7 +59,8 @@ const ParamSpec* specOf(const std::string& key) {
 
 TEST(SceneKeys, ReadmeTableIsTheKeyTable) {
   const std::string readme = readmeTable();
-  ASSERT_FALSE(readme.empty()) << "README.md has no '| key | type | units | range | default | meaning |' table";
+  ASSERT_FALSE(readme.empty())
+      << "README.md has no '| key | type | units | range | default | meaning |' table";
   EXPECT_EQ(readme, sceneKeysMarkdown())
       << "README.md's scene-key table differs from the key table; replace it with the expected text above "
          "(granular_drag::sceneKeysMarkdown())";
@@ -113,7 +114,8 @@ TEST(SceneKeys, ValidationFollowsTheDeclaredRanges) {
       double v;
       bool ok;
     };
-    for (Probe pr : {Probe{lo, !p.range.lo_open}, Probe{hi, !p.range.hi_open}, Probe{below, false}, Probe{above, false}}) {
+    for (Probe pr : {Probe{lo, !p.range.lo_open}, Probe{hi, !p.range.hi_open}, Probe{below, false},
+                     Probe{above, false}}) {
       // AutoDouble keys take no negative numbers at all (a type error, not a range one)
       if (p.type == ParamType::AutoDouble && pr.v < 0) continue;
       const std::string v = text(pr.v), msg = errorOf(def, k.key, v);
@@ -138,13 +140,15 @@ TEST(SceneKeys, ValidationFollowsTheDeclaredRanges) {
 TEST(SceneKeys, MessagesNameKeyValueAndRange) {
   const SceneFile def;
   EXPECT_EQ(errorOf(def, "phi", "0.95"), "phi = 0.95 is out of range: valid (0.05, 0.835]");
-  EXPECT_EQ(errorOf(def, "contact.kt", "3"), "contact.kt = 3 is out of range: valid (0, 2 contact.kn] = (0, 2]");
+  EXPECT_EQ(errorOf(def, "contact.kt", "3"),
+            "contact.kt = 3 is out of range: valid (0, 2 contact.kn] = (0, 2]");
   EXPECT_EQ(errorOf(def, "walls.spacing", "0.4"),
             "walls.spacing = 0.4 is out of range: valid [0.5 walls.diameter, walls.diameter] = [0.5, 1]");
   EXPECT_EQ(errorOf(def, "run.transient", "2000"),
             "run.transient = 2000 is out of range: valid auto or [0, run.time) = [0, 2000)");
   EXPECT_EQ(errorOf(def, "grains.n", "2.5"), "grains.n = '2.5' is not an integer: valid [1, 2e7]");
-  EXPECT_EQ(errorOf(def, "drive.mode", "fly"), "drive.mode = 'fly' is not valid: one of force, velocity, held");
+  EXPECT_EQ(errorOf(def, "drive.mode", "fly"),
+            "drive.mode = 'fly' is not valid: one of force, velocity, held");
 }
 
 // Where issue 10's four hand-written copies disagreed, the choice made.

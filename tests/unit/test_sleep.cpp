@@ -43,7 +43,10 @@ TEST(Sleep, PushedSleeperWakes) {
   e.step(static_cast<int>(50.0 / e.dt()));
   int i = -1;
   for (int k = 1; k < e.state().mobileEnd(); ++k)
-    if (e.asleep()[k]) { i = k; break; }
+    if (e.asleep()[k]) {
+      i = k;
+      break;
+    }
   ASSERT_GT(i, 0);
   const double x0 = e.state().x[i];
   e.setExternalForce(i, 0.01, 0.0);  // far above mu_b m g

@@ -93,8 +93,11 @@ TEST(StressFast, MatchesTheExactFieldAtTheDefaults) {
   std::printf("[ measured ] worst component: %.2e (target 1e-3)\n", worst);
   // the integral is the virial (averaged over the snapshots) to round-off
   for (int a = 0; a < 4; ++a) {
-    EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 6, 1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])) / 6) << a;
-    EXPECT_NEAR(p.fast.integral(comp(p.fast, 4 + a)), kv[a] / 6, 1e-11 * (std::fabs(kv[0]) + std::fabs(kv[3])) / 6)
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 6,
+                1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])) / 6)
+        << a;
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, 4 + a)), kv[a] / 6,
+                1e-11 * (std::fabs(kv[0]) + std::fabs(kv[3])) / 6)
         << a;
   }
 }
@@ -119,8 +122,8 @@ TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
     double cell, width;
     bool frame;
   };
-  for (const Case c : {Case{0.5, 1.0, false}, Case{1.0, 1.0, false}, Case{1.0, 0.6, false}, Case{2.0, 5.0, false},
-                      Case{1.0, 2.0, true}}) {
+  for (const Case c : {Case{0.5, 1.0, false}, Case{1.0, 1.0, false}, Case{1.0, 0.6, false},
+                       Case{2.0, 5.0, false}, Case{1.0, 2.0, true}}) {
     StressGridSpec g = StressGridSpec::wholeBox(e.state(), c.cell, c.width);
     if (c.frame) {
       g.intruder_frame = true;
@@ -135,11 +138,13 @@ TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
     std::printf("[ measured ] cell %.1f width %.1f%s: worst component %.2e\n", c.cell, c.width,
                 c.frame ? " (intruder frame)" : "", worst);
     for (int k = 0; k < 8; ++k)
-      EXPECT_LE(relError(p, k), 1e-3) << "cell " << c.cell << " width " << c.width << " frame " << c.frame << " comp "
-                                      << k;
+      EXPECT_LE(relError(p, k), 1e-3)
+          << "cell " << c.cell << " width " << c.width << " frame " << c.frame << " comp " << k;
     if (!c.frame) {
       for (int a = 0; a < 4; ++a)
-        EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 3, 1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3]))) << a;
+        EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 3,
+                    1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])))
+            << a;
     }
   }
 }

@@ -10,10 +10,10 @@
 namespace granular_drag {
 
 struct BinaryCollision {
-  double e_n;         // -v_n(after)/v_n(before) of the relative normal velocity
-  double e_t;         // -v_t(after)/v_t(before) of the contact-point slip velocity
-  double t_contact;   // duration of the contact [t0]
-  double max_overlap; // [d]
+  double e_n;             // -v_n(after)/v_n(before) of the relative normal velocity
+  double e_t;             // -v_t(after)/v_t(before) of the contact-point slip velocity
+  double t_contact;       // duration of the contact [t0]
+  double max_overlap;     // [d]
   double momentum_error;  // |P_after - P_before| / |P_before|
 };
 
@@ -22,8 +22,7 @@ struct BinaryCollision {
 // impact angle `angle` between the relative velocity and the line of centres
 // at contact (0: head-on), with bottom friction and gravity off.
 // `base` supplies the contact parameters and dt_fraction.
-BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed,
-                                        double angle);
+BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed, double angle);
 
 // e_t averaged over impact parameters uniform in [0, R) (K collisions): the
 // value Eq. 3's collision model needs, for grain d1 on body d2.

@@ -87,7 +87,8 @@ struct PairEval {
 
 template <bool Friction>
 inline PairEval evaluatePair(const ContactParams& c, double dt, double dx, double dy, double r2, double cut,
-                             double dvx, double dvy, double ai, double aj, double wi, double wj, double xi_old) {
+                             double dvx, double dvy, double ai, double aj, double wi, double wj,
+                             double xi_old) {
   PairEval e;
   const double r = std::sqrt(r2);
   const double inv_r = 1.0 / r;
@@ -114,8 +115,10 @@ inline void ledgerPair(const ContactParams& c, double dt, const PairEval& e, dou
   d_n += e.pf.p_n * dt;
   if constexpr (Friction) {
     const double lost = -e.pf.ft * e.v_t * dt - 0.5 * c.kt * (e.pf.xi * e.pf.xi - e.xi_old * e.xi_old);
-    if (e.pf.sliding) d_s += lost;
-    else d_t += lost;
+    if (e.pf.sliding)
+      d_s += lost;
+    else
+      d_t += lost;
   }
 }
 

@@ -21,10 +21,10 @@
 #pragma once
 
 #include <array>
-#include <stdexcept>
-#include <string>
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "granular_drag/core/contact.h"
@@ -62,14 +62,14 @@ struct ContactRecord {
 //   kinetic + elastic - initial = work_in - dissipated_*  (+ residual)
 struct EnergyLedger {
   double kinetic = 0, elastic = 0, initial = 0;
-  double work_in = 0;             // by F_drag (force mode) or by the speed controller
-  double dissipated_normal = 0;   // normal dashpot (and no-attraction clamp)
+  double work_in = 0;                // by F_drag (force mode) or by the speed controller
+  double dissipated_normal = 0;      // normal dashpot (and no-attraction clamp)
   double dissipated_tangential = 0;  // tangential dashpot while sticking
-  double dissipated_sliding = 0;  // Coulomb sliding between particles
-  double dissipated_bottom = 0;   // bottom-plate friction, -m dv_b.(v0 + v')/2 per half kick (bottom.h)
-  double dissipated_sleep = 0;    // kinetic energy a grain had when it fell asleep (sleep.enabled)
-  double residual() const;        // signed, kn d^2
-  double relativeResidual() const;  // residual / max(work_in, total dissipated, initial)
+  double dissipated_sliding = 0;     // Coulomb sliding between particles
+  double dissipated_bottom = 0;      // bottom-plate friction, -m dv_b.(v0 + v')/2 per half kick (bottom.h)
+  double dissipated_sleep = 0;       // kinetic energy a grain had when it fell asleep (sleep.enabled)
+  double residual() const;           // signed, kn d^2
+  double relativeResidual() const;   // residual / max(work_in, total dissipated, initial)
 };
 
 struct StepProfile {
@@ -132,7 +132,7 @@ class Engine {
 
   IntruderState intruder() const;
   const std::vector<ContactRecord>& contacts() const { return contacts_; }
-  EnergyLedger energy() const;   // kinetic and elastic evaluated now
+  EnergyLedger energy() const;  // kinetic and elastic evaluated now
   const StepProfile& profile() const { return profile_; }
   double maxOverlapSeen() const { return max_overlap_seen_; }  // [d]
   double currentMaxOverlap() const;                            // [d], evaluated now
@@ -176,7 +176,7 @@ class Engine {
   void forcesSerial();  // threads = 1, no sleep: the reaction goes straight to fx[j]
   template <bool Friction, bool Ledger>
   void forcesBuffered(bool record);  // threads > 1 or sleep: per-pair buffer + gather
-  bool ensurePairBuffers();  // true when the list was rebuilt since the last call
+  bool ensurePairBuffers();          // true when the list was rebuilt since the last call
   void finishForces(double max_ov);  // overlap guard, load cell, drive, external forces
 
   // sleep.cpp
@@ -222,16 +222,16 @@ class Engine {
   std::shared_ptr<HealthError> failure_;
 
   // Multi-core and sleeping (forces.cpp, "The buffered kernel"; sleep.cpp).
-  int nt_ = 1;            // scene.compute.threads
-  bool sleep_on_ = false; // scene.sleep.enabled
-  bool buffered_ = false; // nt_ > 1 || sleep_on_: per-pair force buffer + gather
-  int pairs_for_rebuild_ = -1;  // nl_.rebuilds() the pair buffers belong to
-  std::vector<double> pfx_, pfy_, pft_;      // force on i (row owner) and F_t of pair k
-  std::vector<int32_t> rstart_, rpair_;      // reverse index: pairs k with nbr[k] == j, in row order
-  std::vector<double> blk_;                  // per-block ledger partials (fixed blocks: order-independent)
-  std::vector<uint8_t> asleep_;              // 1: asleep (walls always)
-  std::vector<int32_t> awake_nbrs_;          // awake list neighbours of each particle
-  std::vector<double> calm_time_;            // time each grain has stayed calm [t0]
+  int nt_ = 1;                           // scene.compute.threads
+  bool sleep_on_ = false;                // scene.sleep.enabled
+  bool buffered_ = false;                // nt_ > 1 || sleep_on_: per-pair force buffer + gather
+  int pairs_for_rebuild_ = -1;           // nl_.rebuilds() the pair buffers belong to
+  std::vector<double> pfx_, pfy_, pft_;  // force on i (row owner) and F_t of pair k
+  std::vector<int32_t> rstart_, rpair_;  // reverse index: pairs k with nbr[k] == j, in row order
+  std::vector<double> blk_;              // per-block ledger partials (fixed blocks: order-independent)
+  std::vector<uint8_t> asleep_;          // 1: asleep (walls always)
+  std::vector<int32_t> awake_nbrs_;      // awake list neighbours of each particle
+  std::vector<double> calm_time_;        // time each grain has stayed calm [t0]
 };
 
 }  // namespace granular_drag

@@ -26,10 +26,10 @@ namespace granular_drag {
 // (origin_x + (ix + 0.5) cell, origin_y + (iy + 0.5) cell).
 struct StressGridSpec {
   double origin_x = 0, origin_y = 0;  // lower-left corner [d]
-  double cell = 1.0;                   // [d]
+  double cell = 1.0;                  // [d]
   int nx = 0, ny = 0;
-  double kernel_width = 2.0;          // w [d]
-  bool intruder_frame = false;        // true: grid origin relative to the intruder centre
+  double kernel_width = 2.0;    // w [d]
+  bool intruder_frame = false;  // true: grid origin relative to the intruder centre
   // The whole box, cells of size `cell`.
   static StressGridSpec wholeBox(const State& s, double cell, double kernel_width);
 };

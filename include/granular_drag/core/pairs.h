@@ -48,8 +48,13 @@ struct PairView {
   double Lx;
   int rows;
   PairView(const State& s, const NeighborList& nl, const double* radii = nullptr)
-      : x(s.x.data()), y(s.y.data()), radius(radii ? radii : s.radius.data()), start(nl.start.data()),
-        nbr(nl.nbr.data()), Lx(s.Lx), rows(static_cast<int>(nl.start.size()) - 1) {}
+      : x(s.x.data()),
+        y(s.y.data()),
+        radius(radii ? radii : s.radius.data()),
+        start(nl.start.data()),
+        nbr(nl.nbr.data()),
+        Lx(s.Lx),
+        rows(static_cast<int>(nl.start.size()) - 1) {}
 };
 
 template <typename Pre, typename F>
@@ -77,7 +82,8 @@ inline void forEachPairInRow(const PairView& v, int i, Pre&& pre, F&& f) {
 
 template <typename F>
 inline void forEachPairInRow(const PairView& v, int i, F&& f) {
-  forEachPairInRow(v, i, [](int, int) { return false; }, f);
+  forEachPairInRow(
+      v, i, [](int, int) { return false; }, f);
 }
 
 template <typename F>

@@ -51,8 +51,8 @@ struct ParamSpec {
 };
 
 // Shorthands for the tables.
-ParamRange closed(double lo, double hi);           // [lo, hi]
-ParamRange openClosed(double lo, double hi);       // (lo, hi]
+ParamRange closed(double lo, double hi);      // [lo, hi]
+ParamRange openClosed(double lo, double hi);  // (lo, hi]
 ParamRange between(ParamBound lo, bool lo_open, ParamBound hi, bool hi_open);
 ParamRange anyValue();
 ParamRange oneOf(std::vector<const char*> choices);

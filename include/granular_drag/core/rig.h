@@ -54,10 +54,10 @@ struct RigSettings {
   double marker_max_wall_rate = 30.0;   // at most this many marker snapshots per wall second [Hz]
   bool marker_contacts = false;         // marker snapshots need the step's contacts (pressure colours)
   bool start_paused = false;
-  uint64_t max_advance_steps = 0;       // bound on one advance()'s steps; 0: none
-  bool sync_mode = false;               // running: one period per command (see above)
-  double sync_timeout = 1.0;            // wall s a sync period waits for its command
-  double paused_clock_period = 0.2;     // while paused, the clock repeats every this many wall s; 0: never
+  uint64_t max_advance_steps = 0;    // bound on one advance()'s steps; 0: none
+  bool sync_mode = false;            // running: one period per command (see above)
+  double sync_timeout = 1.0;         // wall s a sync period waits for its command
+  double paused_clock_period = 0.2;  // while paused, the clock repeats every this many wall s; 0: never
 };
 
 // A drive command carried by an advance (lockstep): applied at the step
@@ -71,11 +71,11 @@ struct RigCommand {
 // What an advance reports at its end (and, as far as it got, on the way).
 struct RigAdvanceResult {
   bool ok = false;
-  bool cancelled = false;   // by its caller, pause, resume or reset
+  bool cancelled = false;  // by its caller, pause, resume or reset
   std::string message;
   uint64_t steps_done = 0;
-  double sim_time = 0;      // [t0]
-  uint64_t step = 0;        // the engine's step count
+  double sim_time = 0;  // [t0]
+  uint64_t step = 0;    // the engine's step count
   IntruderState intruder{};
   std::string mode = "force";  // the drive at the end
   double command = 0;          // its value (force [kn d] or velocity [d/t0])
@@ -174,13 +174,14 @@ class RigController {
   void markerDelivered() { marker_busy_ = false; }
   RigReply pause();
   RigReply resume();
-  RigReply step(int k);           // only while paused: exactly k steps (advance(k) without a command)
+  RigReply step(int k);  // only while paused: exactly k steps (advance(k) without a command)
   // Only while paused and not stopped by the health guard: applies cmd at the
   // next step boundary, then runs exactly k steps (1 <= k <= max_advance_steps)
   // and returns the state at the end.  One at a time (another one running:
   // refused).  Cancelled by handle->cancel(), pause, resume or reset (then
   // ok false, cancelled true, and the state where it stopped).
-  RigAdvanceResult advance(uint64_t k, const RigCommand& cmd, std::shared_ptr<RigAdvanceHandle> handle = nullptr);
+  RigAdvanceResult advance(uint64_t k, const RigCommand& cmd,
+                           std::shared_ptr<RigAdvanceHandle> handle = nullptr);
   // The same without waiting: the reply comes through the future.
   std::future<RigAdvanceResult> advanceAsync(uint64_t k, const RigCommand& cmd,
                                              std::shared_ptr<RigAdvanceHandle> handle = nullptr);

@@ -34,9 +34,9 @@ DriveMode driveModeFromString(const std::string& s);  // throws SceneError
 
 // What preparePacking reports to Scene::packing.progress.
 struct PackingProgress {
-  int stage = 0, stages = 0;      // growth stage (0..stages; the last relaxes to packing.max_overlap)
-  long iteration = 0, budget = 0;  // FIRE iterations in this stage and its budget
-  double max_overlap = 0, tol = 0; // largest overlap now, and the stage's target [d]
+  int stage = 0, stages = 0;        // growth stage (0..stages; the last relaxes to packing.max_overlap)
+  long iteration = 0, budget = 0;   // FIRE iterations in this stage and its budget
+  double max_overlap = 0, tol = 0;  // largest overlap now, and the stage's target [d]
 };
 
 struct Scene {
@@ -44,11 +44,12 @@ struct Scene {
   double phi = 0.80;          // area fraction of grains + intruder in the free area (see box)
   double drag_force = 0.025;  // F_drag along +x on the intruder [kn d]
   uint64_t seed = 1;          // packing seed
-  double dt_fraction = 0.04;  // dt = dt_fraction * t_c(stiffest, lightest pair); t_c/25 chosen from the run-time/error sweep (docs/PERFORMANCE.md)
+  double dt_fraction = 0.04;  // dt = dt_fraction * t_c(stiffest, lightest pair); t_c/25 chosen from the
+                              // run-time/error sweep (docs/PERFORMANCE.md)
 
   struct Grains {
-    int n = 2000;               // number of mobile grains N
-    double size_ratio = 1.4;    // large/small diameter r
+    int n = 2000;                 // number of mobile grains N
+    double size_ratio = 1.4;      // large/small diameter r
     double small_fraction = 0.5;  // number fraction of small grains
   } grains;
 
@@ -62,20 +63,20 @@ struct Scene {
   // eta_n derived) or eta_n itself is given; the other is < 0.
   struct Contact {
     double kn = 1.0;
-    double kt = 1.0;        // tangential spring (paper: kt = kn)
-    double e_n = 0.8;       // restitution of the small-small pair (the model's, no attraction)
-    double eta_n = -1.0;    // normal dashpot coefficient [sqrt(m kn)]; < 0: derived from e_n
-    double eta_t = -1.0;    // tangential dashpot; < 0: eta_t = eta_n (paper)
-    double mu = 0.3;        // grain-grain (and grain-intruder, grain-wall) Coulomb coefficient
+    double kt = 1.0;      // tangential spring (paper: kt = kn)
+    double e_n = 0.8;     // restitution of the small-small pair (the model's, no attraction)
+    double eta_n = -1.0;  // normal dashpot coefficient [sqrt(m kn)]; < 0: derived from e_n
+    double eta_t = -1.0;  // tangential dashpot; < 0: eta_t = eta_n (paper)
+    double mu = 0.3;      // grain-grain (and grain-intruder, grain-wall) Coulomb coefficient
   } contact;
 
   struct Bottom {
-    double mu_b = 0.3;   // grain-bottom Coulomb coefficient
+    double mu_b = 0.3;  // grain-bottom Coulomb coefficient
     // true: the friction force is mu_b m_i g (docs/physics.md, "Equation of motion": the units need
     // the m_i the printed Eq. 1 omits); false: mu_b g for every grain
     // whatever its mass (Eq. 1 as printed, with g a force per grain).
     bool mass_weighted = true;
-    double g = 1.0e-4;   // gravitational acceleration [kn d / m]
+    double g = 1.0e-4;  // gravitational acceleration [kn d / m]
   } bottom;
 
   struct Box {
@@ -115,7 +116,8 @@ struct Scene {
 
   // The engine's self-check (engine.h, HealthError).
   struct Health {
-    double max_overlap = 0.1;          // largest overlap tolerated [d]: what a contact may physically reach (docs/STABILITY.md)
+    double max_overlap =
+        0.1;  // largest overlap tolerated [d]: what a contact may physically reach (docs/STABILITY.md)
     double max_energy_residual = 1.0;  // |ledger residual| / (work + initial energy) tolerated (ledger on)
     int check_interval = 1000;         // steps between energy checks
   } health;
@@ -140,8 +142,8 @@ struct Scene {
     double Lx = 0, Ly = 0;
     int n_wall_per_side = 0;
     double wall_spacing = 1.0;
-    double free_area = 0;      // Lx*Ly minus the wall disks' halves inside the box
-    double t_c_min = 0;        // smallest collision time over all pair types
+    double free_area = 0;  // Lx*Ly minus the wall disks' halves inside the box
+    double t_c_min = 0;    // smallest collision time over all pair types
     double dt = 0;
     int n_small = 0, n_large = 0;
   } derived;
@@ -149,9 +151,9 @@ struct Scene {
   // Restitution and collision time of one pair type, for the report.
   struct PairType {
     std::string name;
-    double m_eff;  // effective mass (m_i for a fixed wall)
-    double t_c;    // half period pi/omega of the damped spring (sets dt; inf if overdamped)
-    double e_n;    // normal restitution of the model (no attraction)
+    double m_eff;      // effective mass (m_i for a fixed wall)
+    double t_c;        // half period pi/omega of the damped spring (sets dt; inf if overdamped)
+    double e_n;        // normal restitution of the model (no attraction)
     double t_contact;  // overlap duration of the model (no attraction)
   };
 

@@ -82,15 +82,15 @@ struct StressWindow {
 
 // What happened at one stop.
 struct StopEvents {
-  uint64_t steps = 0;          // steps run by this advance()
-  bool intruder = false;       // intruderSample() is new
-  bool stress = false;         // stressWindow() is new
-  bool clock = false;          // a clock stop
-  bool marker_due = false;     // a marker stop (taken or not)
-  bool marker = false;         // a marker stop that was wanted: take the snapshot now
-  bool checkpoint = false;     // a checkpoint stop
-  bool contacts = false;       // Engine::contacts() is from this stop's last step
-  bool limit = false;          // max_steps reached
+  uint64_t steps = 0;       // steps run by this advance()
+  bool intruder = false;    // intruderSample() is new
+  bool stress = false;      // stressWindow() is new
+  bool clock = false;       // a clock stop
+  bool marker_due = false;  // a marker stop (taken or not)
+  bool marker = false;      // a marker stop that was wanted: take the snapshot now
+  bool checkpoint = false;  // a checkpoint stop
+  bool contacts = false;    // Engine::contacts() is from this stop's last step
+  bool limit = false;       // max_steps reached
 };
 
 class Scheduler {

@@ -18,19 +18,19 @@ namespace granular_drag {
 
 struct State {
   // hot: read and written every step
-  std::vector<double> x, y;        // position [d]
-  std::vector<double> vx, vy;      // velocity [d/t0] at the full step
-  std::vector<double> w;           // angular velocity [1/t0]
-  std::vector<double> fx, fy;      // force [kn d] (contact + drag, without bottom friction)
-  std::vector<double> tq;          // torque [kn d^2]
+  std::vector<double> x, y;          // position [d]
+  std::vector<double> vx, vy;        // velocity [d/t0] at the full step
+  std::vector<double> w;             // angular velocity [1/t0]
+  std::vector<double> fx, fy;        // force [kn d] (contact + drag, without bottom friction)
+  std::vector<double> tq;            // torque [kn d^2]
   std::vector<double> vpx, vpy, wp;  // predicted full-step velocities used by the dashpots
   // warm: read every step, written once
-  std::vector<double> radius;      // [d]
-  std::vector<double> inv_mass;    // 1/m, 0 for walls
-  std::vector<double> inv_inertia; // 1/I, I = m a^2 / 2 (disk), 0 for walls
+  std::vector<double> radius;       // [d]
+  std::vector<double> inv_mass;     // 1/m, 0 for walls
+  std::vector<double> inv_inertia;  // 1/I, I = m a^2 / 2 (disk), 0 for walls
   // cold
   std::vector<double> mass;
-  std::vector<uint8_t> species;    // 0 small, 1 large, 2 intruder, 3 wall
+  std::vector<uint8_t> species;  // 0 small, 1 large, 2 intruder, 3 wall
 
   int n_grains = 0;  // N
   int n_walls = 0;
@@ -38,8 +38,8 @@ struct State {
   double time = 0;
   uint64_t step = 0;
   int64_t intruder_image = 0;
-  double intruder_angle = 0;  // the intruder's rotation angle [rad], the spin w[0] summed over steps (display only;
-                              // not in checkpoints: a resumed run starts it at 0)
+  double intruder_angle = 0;  // the intruder's rotation angle [rad], the spin w[0] summed over steps (display
+                              // only; not in checkpoints: a resumed run starts it at 0)
 
   int size() const { return static_cast<int>(x.size()); }
   int mobileEnd() const { return n_grains + 1; }  // one past the last integrated particle

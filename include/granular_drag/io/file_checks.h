@@ -26,9 +26,10 @@ struct FileError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-constexpr uint64_t kMaxYamlBytes = 16ull << 20;        // 16 MiB: a scene file is ~2 KiB
-constexpr uint64_t kMaxCheckpointBytes = 64ull << 30;  // 64 GiB: ~1e8 grains; the header's counts bound it further
-constexpr uint64_t kMinFreeBytes = 1ull << 20;         // 1 MiB free at least in an output's file system
+constexpr uint64_t kMaxYamlBytes = 16ull << 20;  // 16 MiB: a scene file is ~2 KiB
+constexpr uint64_t kMaxCheckpointBytes = 64ull
+                                         << 30;  // 64 GiB: ~1e8 grains; the header's counts bound it further
+constexpr uint64_t kMinFreeBytes = 1ull << 20;   // 1 MiB free at least in an output's file system
 
 // The whole file as bytes; throws FileError naming `what`, the path and the
 // reason (missing, unreadable, a directory, a FIFO or device, too large).

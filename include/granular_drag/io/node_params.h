@@ -12,32 +12,33 @@
 namespace granular_drag {
 
 struct NodeParams {
-  double real_time_factor = 1.0;        // sim t0 per wall second; 0: as fast as possible
-  double clock_rate = 10.0;             // /clock messages per t0 of sim time
-  double clock_max_wall_rate = 1000.0;  // timed /clock messages per wall second at most [Hz]
-  double marker_rate = 5.0;             // particles MarkerArray per t0 of sim time
-  double marker_max_wall_rate = 30.0;   // particles snapshots per wall second at most [Hz]
-  std::string marker_color = "speed";   // speed | pressure
+  double real_time_factor = 1.0;                     // sim t0 per wall second; 0: as fast as possible
+  double clock_rate = 10.0;                          // /clock messages per t0 of sim time
+  double clock_max_wall_rate = 1000.0;               // timed /clock messages per wall second at most [Hz]
+  double marker_rate = 5.0;                          // particles MarkerArray per t0 of sim time
+  double marker_max_wall_rate = 30.0;                // particles snapshots per wall second at most [Hz]
+  std::string marker_color = "speed";                // speed | pressure
   std::string stress_marker_component = "pressure";  // contact_xx .. kinetic_yy | pressure
-  double command_timeout = 0.0;         // t0 of sim time without a valid command -> force 0; 0: off
-  double max_drag_force = 10.0;         // |drag_force| accepted [kn d]
-  double max_drag_velocity = 10.0;      // |drag_velocity| accepted [d/t0]
+  double command_timeout = 0.0;     // t0 of sim time without a valid command -> force 0; 0: off
+  double max_drag_force = 10.0;     // |drag_force| accepted [kn d]
+  double max_drag_velocity = 10.0;  // |drag_velocity| accepted [d/t0]
   bool start_paused = false;
-  double diagnostic_period = 1.0;       // wall seconds between /diagnostics
-  int publish_queue = 2000;             // jobs buffered for the publish thread before the oldest is dropped
-  int max_step_count = 10000000;        // bound on the steps of one step / advance call
-  bool sync_mode = false;               // running: one control period per command
-  double sync_period = 0.0;             // sync mode's control period [t0]; 0: 1/output.velocity_rate
-  double sync_timeout = 1.0;            // wall s a period waits for its command
-  std::string checkpoint_path;          // save_checkpoint's file when its request names none; empty: from the node's name
-  bool publish_clock = true;            // publish /clock (with /use_sim_time); one rig per master
-  std::string frame_prefix;             // tf frames <prefix>/bed, <prefix>/intruder; unset: from the namespace
-  std::string resume_from;              // a checkpoint to start from; empty: a new packing
+  double diagnostic_period = 1.0;  // wall seconds between /diagnostics
+  int publish_queue = 2000;        // jobs buffered for the publish thread before the oldest is dropped
+  int max_step_count = 10000000;   // bound on the steps of one step / advance call
+  bool sync_mode = false;          // running: one control period per command
+  double sync_period = 0.0;        // sync mode's control period [t0]; 0: 1/output.velocity_rate
+  double sync_timeout = 1.0;       // wall s a period waits for its command
+  std::string
+      checkpoint_path;  // save_checkpoint's file when its request names none; empty: from the node's name
+  bool publish_clock = true;  // publish /clock (with /use_sim_time); one rig per master
+  std::string frame_prefix;   // tf frames <prefix>/bed, <prefix>/intruder; unset: from the namespace
+  std::string resume_from;    // a checkpoint to start from; empty: a new packing
 };
 
 struct NodeParam {
   enum class Type { Double, Int, Bool, String };
-  std::string name;   // without the ~
+  std::string name;  // without the ~
   Type type = Type::Double;
   std::string units;
   std::string range;  // as the messages and the README show it; empty: any
@@ -47,7 +48,7 @@ struct NodeParam {
   double lo = 0, hi = 0;
   bool lo_open = false, hi_open = false, zero_ok = false, bounded = false;
   std::vector<std::string> choices;
-  bool per_call = false;   // read at each service call, not at start-up
+  bool per_call = false;      // read at each service call, not at start-up
   std::string shown_default;  // README's default column where the value alone says too little
   double NodeParams::*d = nullptr;
   int NodeParams::*i = nullptr;

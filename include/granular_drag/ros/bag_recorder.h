@@ -46,7 +46,6 @@ class BagRecorder {
   // Bytes the recorder keeps free for closing the bag (index, last chunk).
   uint64_t headroom() const;
 
-
  private:
   template <class M>
   void write(const char* topic, const ros::Time& stamp, const M& m);

@@ -20,12 +20,12 @@ namespace granular_drag {
 
 // Topic names, relative (a rig can live in a namespace), and the frame.
 namespace topics {
-constexpr const char* kVelocity = "intruder/velocity";  // geometry_msgs/TwistStamped
-constexpr const char* kPose = "intruder/pose";          // geometry_msgs/PoseStamped
-constexpr const char* kWrench = "intruder/wrench";      // geometry_msgs/WrenchStamped (load cell)
-constexpr const char* kStressGrid = "stress_grid";      // granular_drag/StressGrid
+constexpr const char* kVelocity = "intruder/velocity";    // geometry_msgs/TwistStamped
+constexpr const char* kPose = "intruder/pose";            // geometry_msgs/PoseStamped
+constexpr const char* kWrench = "intruder/wrench";        // geometry_msgs/WrenchStamped (load cell)
+constexpr const char* kStressGrid = "stress_grid";        // granular_drag/StressGrid
 constexpr const char* kSurfaceStress = "surface_stress";  // granular_drag/SurfaceStress
-constexpr const char* kScene = "scene";                 // std_msgs/String: resolved scene YAML
+constexpr const char* kScene = "scene";                   // std_msgs/String: resolved scene YAML
 constexpr const char* kBedFrame = "bed";
 constexpr const char* kIntruderFrame = "intruder";
 }  // namespace topics

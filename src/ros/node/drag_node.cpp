@@ -6,9 +6,8 @@
 #include <rosgraph_msgs/Clock.h>
 #include <xmlrpcpp/XmlRpcException.h>
 
-#include <boost/make_shared.hpp>
-
 #include <algorithm>
+#include <boost/make_shared.hpp>
 #include <chrono>
 #include <cstdio>
 
@@ -44,8 +43,9 @@ bool DragNode::readParams() {
   frames_ = rigFrames(framePrefix(pnh_));
   vis_.setFrame(frames_.bed);
   if (p_.checkpoint_path.empty()) p_.checkpoint_path = defaultCheckpointPath(ros::this_node::getName());
-  ROS_INFO("frames %s, %s; /clock %s; default checkpoint file %s", frames_.bed.c_str(), frames_.intruder.c_str(),
-           pub_clock_on_ ? "published" : "not published", p_.checkpoint_path.c_str());
+  ROS_INFO("frames %s, %s; /clock %s; default checkpoint file %s", frames_.bed.c_str(),
+           frames_.intruder.c_str(), pub_clock_on_ ? "published" : "not published",
+           p_.checkpoint_path.c_str());
   return true;
 }
 
@@ -88,8 +88,8 @@ bool DragNode::init() {
       Resumed r = resumeRun(p_.resume_from, given);
       sf_ = std::move(r.scene);
       engine = std::move(r.engine);
-      ROS_INFO("resumed from checkpoint %s at sim time %.6g (step %llu)", p_.resume_from.c_str(), engine->time(),
-               static_cast<unsigned long long>(engine->stepCount()));
+      ROS_INFO("resumed from checkpoint %s at sim time %.6g (step %llu)", p_.resume_from.c_str(),
+               engine->time(), static_cast<unsigned long long>(engine->stepCount()));
     } else {
       engine = std::make_unique<Engine>(sf_.scene);
       ROS_INFO("packing of %d grains ready in %.2f s (phi %.4f, dt %.6g t0)", engine->state().n_grains,
@@ -130,12 +130,13 @@ bool DragNode::init() {
   if (p_.sync_mode) {  // a control period ends on each intruder sample
     if (p_.sync_period > 0) rates.velocity_rate = 1.0 / p_.sync_period;
     if (rates.velocity_rate <= 0) {
-      ROS_FATAL("invalid parameter ~sync_mode = true: it needs intruder samples (output.velocity_rate > 0 or "
-                "~sync_period > 0)");
+      ROS_FATAL(
+          "invalid parameter ~sync_mode = true: it needs intruder samples (output.velocity_rate > 0 or "
+          "~sync_period > 0)");
       return false;
     }
-    ROS_INFO("sync mode: one control period of %.6g t0 per command (timeout %g wall s)", 1.0 / rates.velocity_rate,
-             p_.sync_timeout);
+    ROS_INFO("sync mode: one control period of %.6g t0 per command (timeout %g wall s)",
+             1.0 / rates.velocity_rate, p_.sync_timeout);
   }
   queue_ = std::make_unique<PublishQueue>(p_.publish_queue);
   rig_ = std::make_unique<RigController>(std::move(engine), rates, rs, static_cast<RigOutput&>(*this));
@@ -162,8 +163,8 @@ void DragNode::advertise() {
   sub_velocity_ = nh_.subscribe("drag_velocity", 10, &DragNode::onVelocity, this);
   srv_pause_ = nh_.advertiseService("pause", &DragNode::onPause, this);
   srv_resume_ = nh_.advertiseService("resume", &DragNode::onResume, this);
-  services_ = std::make_unique<RigServices>(nh_, *rig_,
-                                            RigServices::Config{sf_.scene.seed, p_.checkpoint_path, scene_yaml_});
+  services_ = std::make_unique<RigServices>(
+      nh_, *rig_, RigServices::Config{sf_.scene.seed, p_.checkpoint_path, scene_yaml_});
 
   updater_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
   updater_->setHardwareID("granular_drag");
@@ -236,23 +237,32 @@ void DragNode::markers(const Engine& e, bool contacts) {
 
 void DragNode::log(RigLog level, const std::string& text) {
   switch (level) {
-    case RigLog::Info: ROS_INFO("%s", text.c_str()); break;
-    case RigLog::Warn: ROS_WARN("%s", text.c_str()); break;
-    case RigLog::Error: ROS_ERROR("%s", text.c_str()); break;
+    case RigLog::Info:
+      ROS_INFO("%s", text.c_str());
+      break;
+    case RigLog::Warn:
+      ROS_WARN("%s", text.c_str());
+      break;
+    case RigLog::Error:
+      ROS_ERROR("%s", text.c_str());
+      break;
   }
 }
 
 // ---------------------------------------------------------------- callbacks
 void DragNode::onForce(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Force, m->data))
-    ROS_WARN_THROTTLE(1.0, "drag_force %g rejected: valid finite values in [-%g, %g] kn d; keeping the last valid command",
-                      m->data, rig_->maxDragForce(), rig_->maxDragForce());
+    ROS_WARN_THROTTLE(
+        1.0, "drag_force %g rejected: valid finite values in [-%g, %g] kn d; keeping the last valid command",
+        m->data, rig_->maxDragForce(), rig_->maxDragForce());
 }
 
 void DragNode::onVelocity(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Velocity, m->data))
-    ROS_WARN_THROTTLE(1.0, "drag_velocity %g rejected: valid finite values in [-%g, %g] d/t0; keeping the last valid command",
-                      m->data, rig_->maxDragVelocity(), rig_->maxDragVelocity());
+    ROS_WARN_THROTTLE(
+        1.0,
+        "drag_velocity %g rejected: valid finite values in [-%g, %g] d/t0; keeping the last valid command",
+        m->data, rig_->maxDragVelocity(), rig_->maxDragVelocity());
 }
 
 namespace {

@@ -17,26 +17,25 @@
 // services, wall timers for diagnostics and subscriber-count polling).
 #pragma once
 
+#include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
+#include <std_msgs/Float64.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/transform_broadcaster.h>
 
 #include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include <diagnostic_updater/diagnostic_updater.h>
-#include <std_msgs/Float64.h>
-#include <std_srvs/Trigger.h>
-#include <tf2_ros/transform_broadcaster.h>
-
 #include "granular_drag/core/rig.h"
 #include "granular_drag/io/node_params.h"
 #include "granular_drag/io/scene_file.h"
 #include "graph_watch.h"
 #include "publish_queue.h"
-#include "rig_services.h"
 #include "reconfigure.h"
 #include "rig_names.h"
+#include "rig_services.h"
 #include "visualiser.h"
 
 namespace granular_drag {
@@ -78,8 +77,8 @@ class DragNode : private RigOutput {
   SceneFile sf_;
   std::string scene_yaml_;
   bool use_sim_time_ = false;
-  double lx_ = 1.0;  // the bed's length, for the intruder's wrapped tf frame
-  RigFrames frames_;     // <frame_prefix>/bed, <frame_prefix>/intruder
+  double lx_ = 1.0;            // the bed's length, for the intruder's wrapped tf frame
+  RigFrames frames_;           // <frame_prefix>/bed, <frame_prefix>/intruder
   bool pub_clock_on_ = false;  // use_sim_time and ~publish_clock
   GraphWatch graph_;
   RigReconfigure reconf_;  // dynamic_reconfigure (started with the rig)

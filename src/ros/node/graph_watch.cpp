@@ -34,7 +34,9 @@ void GraphWatch::start(ros::NodeHandle& nh, bool use_sim_time, bool publish_cloc
 void GraphWatch::check(const ros::WallTimerEvent&) {
   if (lost_) return;
   if (!ros::master::check()) {
-    if (!master_down_) ROS_WARN("the ROS master at %s cannot be reached; the rig keeps running", ros::master::getURI().c_str());
+    if (!master_down_)
+      ROS_WARN("the ROS master at %s cannot be reached; the rig keeps running",
+               ros::master::getURI().c_str());
     master_down_ = true;
     return;
   }
@@ -44,10 +46,12 @@ void GraphWatch::check(const ros::WallTimerEvent&) {
   args[1] = ros::this_node::getName();
   if (!ros::master::execute("lookupNode", args, result, payload, false)) {
     lost_ = true;
-    ROS_FATAL("the ROS master at %s was restarted: it no longer knows this node (%s), its topics, services and "
-              "parameters, and roscpp does not register them again. Shutting down (exit status 2); start the launch "
-              "again, which also sets the parameters again (README, \"Master loss\")",
-              ros::master::getURI().c_str(), ros::this_node::getName().c_str());
+    ROS_FATAL(
+        "the ROS master at %s was restarted: it no longer knows this node (%s), its topics, services and "
+        "parameters, and roscpp does not register them again. Shutting down (exit status 2); start the "
+        "launch "
+        "again, which also sets the parameters again (README, \"Master loss\")",
+        ros::master::getURI().c_str(), ros::this_node::getName().c_str());
     ros::requestShutdown();
     return;
   }
@@ -65,11 +69,15 @@ void GraphWatch::checkClock(const std::vector<std::string>& others) {
   if (who == last_clock_report_) return;
   last_clock_report_ = who;
   if (publish_clock_ && !others.empty()) {
-    ROS_WARN("another node publishes /clock besides this rig (%s): ROS time will jump back and forth. On one master "
-             "exactly one rig should have ~publish_clock true (multi_rig.launch: publish_clock:=false for the others)",
-             who.c_str());
+    ROS_WARN(
+        "another node publishes /clock besides this rig (%s): ROS time will jump back and forth. On one "
+        "master "
+        "exactly one rig should have ~publish_clock true (multi_rig.launch: publish_clock:=false for the "
+        "others)",
+        who.c_str());
   } else if (!publish_clock_ && others.empty()) {
-    ROS_WARN("~publish_clock is false and no node publishes /clock: ROS time stands still for nodes on sim time");
+    ROS_WARN(
+        "~publish_clock is false and no node publishes /clock: ROS time stands still for nodes on sim time");
   } else if (!publish_clock_) {
     ROS_INFO("/clock comes from %s (~publish_clock is false)", who.c_str());
   }

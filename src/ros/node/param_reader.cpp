@@ -15,27 +15,34 @@ namespace {
 std::string xmlValue(XmlRpc::XmlRpcValue& v) {
   char buf[64];
   switch (v.getType()) {
-    case XmlRpc::XmlRpcValue::TypeBoolean: return static_cast<bool>(v) ? "true (a bool)" : "false (a bool)";
-    case XmlRpc::XmlRpcValue::TypeInt: return std::to_string(static_cast<int>(v)) + " (an int)";
+    case XmlRpc::XmlRpcValue::TypeBoolean:
+      return static_cast<bool>(v) ? "true (a bool)" : "false (a bool)";
+    case XmlRpc::XmlRpcValue::TypeInt:
+      return std::to_string(static_cast<int>(v)) + " (an int)";
     case XmlRpc::XmlRpcValue::TypeDouble:
       std::snprintf(buf, sizeof buf, "%g (a double)", static_cast<double>(v));
       return buf;
-    case XmlRpc::XmlRpcValue::TypeString: return "'" + static_cast<std::string>(v) + "' (a string)";
-    default: return "a list or mapping";
+    case XmlRpc::XmlRpcValue::TypeString:
+      return "'" + static_cast<std::string>(v) + "' (a string)";
+    default:
+      return "a list or mapping";
   }
 }
 
 // XmlRpc scalar -> the text setKey() parses.
 std::string scalarText(XmlRpc::XmlRpcValue& v, const std::string& key) {
   switch (v.getType()) {
-    case XmlRpc::XmlRpcValue::TypeBoolean: return static_cast<bool>(v) ? "true" : "false";
-    case XmlRpc::XmlRpcValue::TypeInt: return std::to_string(static_cast<int>(v));
+    case XmlRpc::XmlRpcValue::TypeBoolean:
+      return static_cast<bool>(v) ? "true" : "false";
+    case XmlRpc::XmlRpcValue::TypeInt:
+      return std::to_string(static_cast<int>(v));
     case XmlRpc::XmlRpcValue::TypeDouble: {
       char buf[64];
       std::snprintf(buf, sizeof buf, "%.17g", static_cast<double>(v));
       return buf;
     }
-    case XmlRpc::XmlRpcValue::TypeString: return static_cast<std::string>(v);
+    case XmlRpc::XmlRpcValue::TypeString:
+      return static_cast<std::string>(v);
     default:
       throw SceneError(key + " must be a scalar (number, boolean or string)");
   }
@@ -61,9 +68,12 @@ std::string readParam(ros::NodeHandle& pnh, const NodeParam& k, NodeParams& p) {
   using X = XmlRpc::XmlRpcValue;
   switch (k.type) {
     case NodeParam::Type::Double:
-      if (t == X::TypeDouble) p.*k.d = static_cast<double>(v);
-      else if (t == X::TypeInt) p.*k.d = static_cast<int>(v);
-      else break;
+      if (t == X::TypeDouble)
+        p.*k.d = static_cast<double>(v);
+      else if (t == X::TypeInt)
+        p.*k.d = static_cast<int>(v);
+      else
+        break;
       return "";
     case NodeParam::Type::Int:
       if (t != X::TypeInt) break;
@@ -79,8 +89,8 @@ std::string readParam(ros::NodeHandle& pnh, const NodeParam& k, NodeParams& p) {
       return "";
   }
   const std::string type = typeName(k.type);
-  return "invalid parameter ~" + k.name + " = " + xmlValue(v) + ": expected " + (type == "int" ? "an " : "a ") + type +
-         (k.range.empty() ? "" : ", valid " + k.range);
+  return "invalid parameter ~" + k.name + " = " + xmlValue(v) + ": expected " +
+         (type == "int" ? "an " : "a ") + type + (k.range.empty() ? "" : ", valid " + k.range);
 }
 
 }  // namespace

@@ -15,7 +15,8 @@ std::string num(double v) {
 }
 }  // namespace
 
-void RigReconfigure::start(ros::NodeHandle& pnh, RigController& rig, const NodeParams& p, const SceneFile& scene) {
+void RigReconfigure::start(ros::NodeHandle& pnh, RigController& rig, const NodeParams& p,
+                           const SceneFile& scene) {
   rig_ = &rig;
   p_ = p;
   sf_ = scene;
@@ -90,8 +91,8 @@ void RigReconfigure::onChange(RigConfig& c, uint32_t) {
                  num(c.velocity_rate);
       vrate = c.velocity_rate;
     } catch (const SceneError& e) {
-      ROS_WARN("dynamic_reconfigure: invalid parameter ~velocity_rate (output.velocity_rate): %s; keeping %s", e.what(),
-               num(velocity_rate_).c_str());
+      ROS_WARN("dynamic_reconfigure: invalid parameter ~velocity_rate (output.velocity_rate): %s; keeping %s",
+               e.what(), num(velocity_rate_).c_str());
       c.velocity_rate = velocity_rate_;
     }
   }

@@ -9,11 +9,10 @@
 #pragma once
 
 #include <dynamic_reconfigure/server.h>
-
-#include <boost/thread/recursive_mutex.hpp>
 #include <ros/node_handle.h>
 
 #include <atomic>
+#include <boost/thread/recursive_mutex.hpp>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -36,8 +35,8 @@ class RigReconfigure {
  private:
   void onChange(RigConfig& c, uint32_t level);
   RigController* rig_ = nullptr;
-  NodeParams p_;   // the values in force
-  SceneFile sf_;   // for output.velocity_rate's check
+  NodeParams p_;  // the values in force
+  SceneFile sf_;  // for output.velocity_rate's check
   double velocity_rate_ = 0;
   mutable std::mutex mu_;
   boost::recursive_mutex server_mu_;  // what dynamic_reconfigure::Server takes

@@ -30,12 +30,20 @@ void fill(const RigAdvanceResult& r, RigState& m) {
 std::string RigServices::toRigCommand(const DriveCommand& m, RigCommand& out) {
   out = RigCommand{};
   switch (m.mode) {
-    case DriveCommand::KEEP: return "";
-    case DriveCommand::FORCE: out.mode = DriveMode::Force; break;
-    case DriveCommand::VELOCITY: out.mode = DriveMode::Velocity; break;
-    case DriveCommand::HELD: out.mode = DriveMode::Held; break;
+    case DriveCommand::KEEP:
+      return "";
+    case DriveCommand::FORCE:
+      out.mode = DriveMode::Force;
+      break;
+    case DriveCommand::VELOCITY:
+      out.mode = DriveMode::Velocity;
+      break;
+    case DriveCommand::HELD:
+      out.mode = DriveMode::Held;
+      break;
     default:
-      return "command.mode = " + std::to_string(m.mode) + " is invalid: valid 0 (KEEP), 1 (FORCE), 2 (VELOCITY), 3 (HELD)";
+      return "command.mode = " + std::to_string(m.mode) +
+             " is invalid: valid 0 (KEEP), 1 (FORCE), 2 (VELOCITY), 3 (HELD)";
   }
   out.set = true;
   out.value = m.value;

@@ -69,9 +69,9 @@ geometry_msgs::Point point(double x, double y, double z = 0) {
 }  // namespace
 
 const std::vector<std::string>& stressComponents() {
-  static const std::vector<std::string> k = {
-    "contact_xx", "contact_xy", "contact_yx", "contact_yy", "kinetic_xx",
-    "kinetic_xy", "kinetic_yx", "kinetic_yy", "pressure"};
+  static const std::vector<std::string> k = {"contact_xx", "contact_xy", "contact_yx",
+                                             "contact_yy", "kinetic_xx", "kinetic_xy",
+                                             "kinetic_yx", "kinetic_yy", "pressure"};
   return k;
 }
 
@@ -121,8 +121,8 @@ visualization_msgs::Marker stressHeatMap(const StressGrid& g, const std::string&
     for (uint32_t ix = 0; ix < g.nx; ++ix) {
       const size_t k = static_cast<size_t>(iy) * g.nx + ix;
       if (k >= v.size()) break;
-      m.points.push_back(point(g.origin_x + (ix + 0.5) * g.cell_size,
-                               g.origin_y + (iy + 0.5) * g.cell_size, kHeatZ));
+      m.points.push_back(
+          point(g.origin_x + (ix + 0.5) * g.cell_size, g.origin_y + (iy + 0.5) * g.cell_size, kHeatZ));
       std_msgs::ColorRGBA c = diverging(v[k] / vmax);
       c.a = static_cast<float>(kHeatAlpha);
       m.colors.push_back(c);
@@ -288,7 +288,8 @@ const visualization_msgs::MarkerArray& Visualiser::buildMarkers() {
     in.color = rgba(0.95, 0.55, 0.1);
     visualization_msgs::Marker& v = base(4, "intruder_velocity", visualization_msgs::Marker::ARROW);
     v.points.push_back(point(snap.x[0], snap.y[0], kHeatZ + 1.0));
-    v.points.push_back(point(snap.x[0] + arrow_scale * snap.vx[0], snap.y[0] + arrow_scale * snap.vy[0], kHeatZ + 1.0));
+    v.points.push_back(
+        point(snap.x[0] + arrow_scale * snap.vx[0], snap.y[0] + arrow_scale * snap.vy[0], kHeatZ + 1.0));
     v.scale.x = 0.3;  // shaft diameter
     v.scale.y = 0.6;  // head diameter
     v.scale.z = 0.8;  // head length
