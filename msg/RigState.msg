@@ -1,7 +1,7 @@
 # The intruder at the end of a lockstep call (frame bed, sim time in the reply).
 float64 x       # [d], unwrapped (distance travelled)
 float64 y       # [d]
-float64 theta   # rotation angle [rad]; 0 until the engine tracks it (see README)
+float64 theta   # rotation angle [rad], counter-clockwise, the spin integrated since the packing (display and control only)
 float64 vx      # [d/t0]
 float64 vy      # [d/t0]
 float64 w       # spin [1/t0]

@@ -14,7 +14,7 @@ namespace {
 void fill(const RigAdvanceResult& r, RigState& m) {
   m.x = r.intruder.x;
   m.y = r.intruder.y;
-  m.theta = 0.0;  // the engine does not track the angle yet
+  m.theta = r.intruder.angle;  // integrated from the spin (State::intruder_angle); 0 after reset
   m.vx = r.intruder.vx;
   m.vy = r.intruder.vy;
   m.w = r.intruder.w;
