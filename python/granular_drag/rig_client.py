@@ -13,6 +13,7 @@ before the first of the k steps, and the reply is the state after the last.
 Commands: force(F) [kn d], velocity(v) [d/t0], held(), or None (keep the drive)."""
 import collections
 import math
+import time
 
 import actionlib
 import rospy
@@ -20,6 +21,22 @@ from std_srvs.srv import Trigger
 
 from granular_drag.msg import AdvanceAction, AdvanceGoal, DriveCommand
 from granular_drag.srv import Reset, SaveCheckpoint, Step
+
+
+
+def wait_for_action(client, timeout=None):
+    """Waits for a SimpleActionClient's goal to finish, in wall seconds (None: forever).
+
+    actionlib's own wait_for_result counts ROS time, and under /use_sim_time
+    that is the rig's sim time, which an advance races through far faster
+    than the wall clock: a 180 s timeout there can be 0.3 s of wall time.
+    Returns True when the goal is done."""
+    end = None if timeout is None else time.time() + timeout
+    while client.simple_state != actionlib.SimpleGoalState.DONE:
+        if rospy.is_shutdown() or (end is not None and time.time() > end):
+            return False
+        time.sleep(0.01)
+    return True
 
 
 class RigError(RuntimeError):
@@ -93,14 +110,15 @@ class RigClient:
         return max(1, int(round(t / self.dt)))
 
     def advance(self, k, command=None, feedback=None, timeout=None):
-        """A long advance through the `advance` action; feedback(fb) about 10 times a wall second."""
+        """A long advance through the `advance` action; feedback(fb) about 10 times a wall second.
+        timeout: wall seconds (None: wait as long as it takes)."""
         if self._action is None:
             self._action = actionlib.SimpleActionClient(self.ns + "advance", AdvanceAction)
             if not self._action.wait_for_server(rospy.Duration(60.0)):
                 raise RigError("no advance action server")
         cmd = command if command is not None else DriveCommand(mode=DriveCommand.KEEP)
         self._action.send_goal(AdvanceGoal(steps=int(k), command=cmd), feedback_cb=feedback)
-        self._action.wait_for_result(rospy.Duration(timeout) if timeout else rospy.Duration())
+        wait_for_action(self._action, timeout)
         r = self._action.get_result()
         if r is None or not r.success:
             raise RigError(r.message if r else "advance: no result")

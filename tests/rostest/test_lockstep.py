@@ -21,7 +21,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from rig import HANG_S, Rig, wait_until  # noqa: E402
 
 from granular_drag.msg import AdvanceAction, AdvanceGoal, DriveCommand  # noqa: E402
-from granular_drag.rig_client import RigClient, RigError, force, velocity  # noqa: E402
+from granular_drag.rig_client import RigClient, RigError, force, velocity, wait_for_action  # noqa: E402
 from granular_drag.srv import Step  # noqa: E402
 
 HUGE = 1000000000  # ~max_step_count in lockstep.test: days of stepping
@@ -155,7 +155,7 @@ class LockstepTest(unittest.TestCase):
                 wait_until(lambda: len(fb) >= 1, HANG_S, "feedback")
             t0 = time.time()
             ac.cancel_goal()
-            self.assertTrue(ac.wait_for_result(rospy.Duration(HANG_S)))
+            self.assertTrue(wait_for_action(ac, HANG_S))  # wall time: sim time races
             lat.append(time.time() - t0)
             self.assertEqual(ac.get_state(), actionlib.GoalStatus.PREEMPTED)
             r = ac.get_result()
@@ -172,7 +172,7 @@ class LockstepTest(unittest.TestCase):
             wait_until(lambda: len(fb) >= 1, HANG_S, "feedback")
             t0 = time.time()
             self.assertTrue(pause().success)
-            self.assertTrue(ac.wait_for_result(rospy.Duration(HANG_S)))
+            self.assertTrue(wait_for_action(ac, HANG_S))  # wall time: sim time races
             lat.append(time.time() - t0)
             self.assertEqual(ac.get_state(), actionlib.GoalStatus.ABORTED)
             self.assertIn("cancelled by pause", ac.get_result().message)
