@@ -1,4 +1,11 @@
 // Stress observables (Eq. 4, Eq. 5).  See observables.h.
+//
+// Over 400 lines for a reason: the exact per-term Gaussian deposit (the
+// reference) and the fast method (a fine grid smoothed once per window) share
+// one window arithmetic (axisWeights: truncation, normalisation, periodic
+// wrap) in this file's anonymous namespace, and the fast method is only
+// exact-equivalent because it calls the very same code; a split would put
+// that arithmetic in a header of its own for two callers.
 #include "granular_drag/core/observables.h"
 
 #include <algorithm>

@@ -203,6 +203,8 @@ class RigController {
   const Engine& engine() const { return *engine_; }
 
  private:
+  static constexpr uint64_t kStretch = 32;  // steps between two looks at commands and requests
+  static double wallNow();                  // [s], steady clock
   RigReply onSim(std::function<RigReply()> fn);
   void simLoop();
   void applyCommands();
