@@ -42,6 +42,9 @@ void Engine::configureFromScene() {
   friction_on_ = scene_.contact.mu > 0;
   mode_ = scene_.drive.mode;
   drag_force_ = scene_.drag_force;
+  schedule_ = scene_.driveSchedule();
+  schedule_on_ = !schedule_.empty();
+  if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time);
   drive_velocity_ = scene_.drive.velocity;
 #ifdef _OPENMP
   nt_ = scene_.compute.threads;
@@ -92,6 +95,7 @@ void Engine::setExternalForce(int i, double fx, double fy) {
 }
 
 void Engine::command(DriveMode mode, double value) {
+  schedule_on_ = false;
   if (mode == DriveMode::Force) drag_force_ = value;
   if (mode == DriveMode::Velocity) drive_velocity_ = value;
   if (mode == mode_ && mode != DriveMode::Velocity) return;  // nothing imposed changes
@@ -123,6 +127,9 @@ void Engine::step(int n, bool record_last) {
     kickDrift();  // integrate.cpp
     const Clock::time_point t1 = Clock::now();
     if (nl_.update(s_)) ++profile_.rebuilds;  // neighbors.cpp
+    // drive.schedule at the force time t + dt (drive_schedule.h); the drift
+    // above booked its work with the force of the last force phase
+    if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);
     const Clock::time_point t2 = Clock::now();
     computeForces(record);      // forces.cpp
     if (sleep_on_) wakePass();  // sleep.cpp

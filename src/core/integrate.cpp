@@ -7,7 +7,8 @@
 //        v_pred(t + dt) = 2 v(t + dt/2) - v(t)  ( = v(t) + dt a(t) )
 //    which is O(dt^2) accurate and costs one fused multiply-add per particle.
 // 2. Bottom friction acts inside each half kick as an impulse cap
-//    (bottom.h): no chatter, exact stop, exact static friction.
+//    (bottom.h): no chatter, exact stop, exact static friction; or, by
+//    bottom.law, regularised or kinetic-only (bottom.h).
 //
 // Energy ledger (when enabled): the work by the drive is accumulated per
 // step from the same quantities the integrator uses, so the balance residual
@@ -94,9 +95,6 @@ void Engine::secondKick() {
 void Engine::kick() {
   State& s = s_;
   const double h = 0.5 * dt_;
-  const double J = scene_.bottom.mu_b * scene_.bottom.g * h;
-  const bool mass_weighted = scene_.bottom.mass_weighted;
-  const int n1 = s.mobileEnd();
   if (mode_ == DriveMode::Force) {
     s.vx[0] += h * s.fx[0] * s.inv_mass[0];
     s.vy[0] += h * s.fy[0] * s.inv_mass[0];
@@ -104,6 +102,26 @@ void Engine::kick() {
   } else {
     applyDriveConstraint();
   }
+  switch (scene_.bottom.law) {
+    case BottomLaw::Static:
+      kickGrains<BottomLaw::Static>(h);
+      break;
+    case BottomLaw::Regularised:
+      kickGrains<BottomLaw::Regularised>(h);
+      break;
+    case BottomLaw::Kinetic:
+      kickGrains<BottomLaw::Kinetic>(h);
+      break;
+  }
+}
+
+template <BottomLaw Law>
+void Engine::kickGrains(double h) {
+  State& s = s_;
+  const double J = scene_.bottom.mu_b * scene_.bottom.g * h;
+  const double v_reg = scene_.bottom.v_reg;
+  const bool mass_weighted = scene_.bottom.mass_weighted;
+  const int n1 = s.mobileEnd();
   // NaN and inf propagate through a sum: one add per particle checks all.
   double checksum = s.vx[0] + s.vy[0] + s.w[0];
   const int nb = (n1 - 1 + kBlock - 1) / kBlock;
@@ -130,7 +148,7 @@ void Engine::kick() {
       double vy = v0y + h * fya[i] * im[i];
       // mass-weighted friction removes the same speed from every grain;
       // the per-grain force (bottom.mass_weighted = false) removes J m_s/m_i
-      diss += bottomFrictionKick(vx, vy, mass_weighted ? J : J * im[i], ma[i], v0x, v0y);
+      diss += bottomKick<Law>(vx, vy, mass_weighted ? J : J * im[i], v_reg, ma[i], v0x, v0y);
       vxa[i] = vx;
       vya[i] = vy;
       wa[i] += h * tqa[i] * ii[i];

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 
 #include "granular_drag/core/scene.h"
@@ -120,9 +121,25 @@ double paramValue(ParamType t, const void* f) {
     case ParamType::Bool:
       return *static_cast<const bool*>(f) ? 1.0 : 0.0;
     case ParamType::Enum:
-      return 0;  // an enum class: valid by construction, never compared
+      return enumValue(f);
+    case ParamType::String:
+      return 0;  // checked by Scene::validate (its syntax), never compared
   }
   return 0;
 }
+
+int choiceIndex(const ParamSpec& p, const std::string& text) {
+  for (size_t i = 0; i < p.range.choices.size(); ++i)
+    if (text == p.range.choices[i]) return static_cast<int>(i);
+  return -1;
+}
+
+int enumValue(const void* field) {
+  int v;
+  std::memcpy(&v, field, sizeof v);
+  return v;
+}
+
+void setEnumValue(void* field, int index) { std::memcpy(field, &index, sizeof index); }
 
 }  // namespace granular_drag

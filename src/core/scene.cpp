@@ -101,6 +101,13 @@ const std::vector<SceneParam>& sceneParams() {
         "friction mu_b m_i g (true), or mu_b g for every grain as the paper's Eq. 1 is printed (false)"},
        FIELD(bottom.mass_weighted)},
       {{"bottom.g", P::Double, "kn d/m", closed(0, 1), "gravitational acceleration"}, FIELD(bottom.g)},
+      {{"bottom.law", P::Enum, "-", oneOf({"static", "regularised", "kinetic"}),
+        "how the plate holds a resting grain: exact static friction; mu_b m g v/max(|v|, v_reg); or "
+        "nothing (-mu_b m g v/|v|, zero at v = 0) (core/bottom.h)"},
+       FIELD(bottom.law)},
+      {{"bottom.v_reg", P::Double, "d/t0", openClosed(0, 1),
+        "regularisation speed of bottom.law = regularised"},
+       FIELD(bottom.v_reg)},
       {{"box.aspect", P::Double, "-", closed(0.1, 20), "Lx/Ly"}, FIELD(box.aspect)},
       {{"walls.diameter", P::Double, "d", closed(0.2, 5), "wall particle diameter"}, FIELD(walls.diameter)},
       {{"walls.spacing", P::Double, "d",
@@ -126,6 +133,13 @@ const std::vector<SceneParam>& sceneParams() {
        FIELD(drive.mode)},
       {{"drive.velocity", P::Double, "d/t0", closed(-10, 10), "prescribed v_x in velocity mode"},
        FIELD(drive.velocity)},
+      {{"drive.schedule", P::String, "t0:kn d", anyValue(),
+        "drag force over time, \"t1:F1, t2:F2, ...\" (force mode; empty: the constant drag_force; "
+        "core/drive_schedule.h)"},
+       FIELD(drive.schedule)},
+      {{"drive.schedule_shape", P::Enum, "-", oneOf({"steps", "linear"}),
+        "drive.schedule held piecewise constant or interpolated linearly"},
+       FIELD(drive.schedule_shape)},
       {{"health.max_overlap", P::Double, "d", openClosed(0, 2),
         "largest overlap before the run stops with an error"},
        FIELD(health.max_overlap)},
@@ -217,6 +231,28 @@ void Scene::validate() const {
     return paramValue(p->spec.type, p->field(self));
   };
   for (const auto& p : sceneParams()) checkParam(p.spec, paramValue(p.spec.type, p.field(self)), lookup);
+  const DriveSchedule sched = driveSchedule();  // throws on bad syntax
+  const ParamSpec& fspec = findSceneParam("drag_force")->spec;
+  for (const ScheduleKnot& k : sched.knots) {
+    try {
+      checkParam(fspec, k.force, lookup);
+    } catch (const SceneError& e) {
+      throw SceneError("drive.schedule: the force at t = " + fmt(k.t) + ": " + e.what());
+    }
+  }
+  if (!sched.empty() && drive.mode != DriveMode::Force)
+    throw SceneError(std::string("drive.schedule is set but drive.mode = ") + toString(drive.mode) +
+                     ": a force schedule needs drive.mode = force");
+  // Sleeping freezes a grain whose force stays below its static friction:
+  // only the static law has one.
+  if (sleep.enabled && bottom.law != BottomLaw::Static)
+    throw SceneError(std::string("sleep.enabled = true needs bottom.law = static (it is ") +
+                     findSceneParam("bottom.law")->spec.range.choices[static_cast<int>(bottom.law)] +
+                     "): only static friction holds a resting grain below a threshold");
+}
+
+DriveSchedule Scene::driveSchedule() const {
+  return parseDriveSchedule(drive.schedule, drive.schedule_shape == ScheduleShape::Linear, drag_force);
 }
 
 void Scene::derive() {

@@ -65,6 +65,9 @@ std::string validKeys() {
   throw SceneError(std::string(e.key()) + " = '" + v + "' is not " + what + ": valid " + rangeText(*e.spec));
 }
 
+// A string key (drive.schedule) holds a short list, not a document.
+constexpr size_t kMaxStringValue = 4096;
+
 void assign(SceneFile& sf, const Entry& e, const std::string& v) {
   void* p = e.ref(sf);
   auto toDouble = [&](const std::string& s) {
@@ -118,9 +121,19 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
       else
         typeError(e, v, "a boolean");
       break;
-    case T::Enum:
-      *static_cast<DriveMode*>(p) = driveModeFromString(v);
-      break;  // the one enum key
+    case T::Enum: {
+      const int i = choiceIndex(*e.spec, v);
+      if (i < 0)
+        throw SceneError(std::string(e.key()) + " = '" + v + "' is not valid: one of " + rangeText(*e.spec));
+      setEnumValue(p, i);
+      break;
+    }
+    case T::String:
+      if (v.size() > kMaxStringValue)
+        throw SceneError(std::string(e.key()) + ": a value of " + std::to_string(v.size()) +
+                         " characters: at most " + std::to_string(kMaxStringValue));
+      *static_cast<std::string*>(p) = v == "\"\"" ? std::string() : v;  // "" as written in a table
+      break;
   }
 }
 
@@ -163,7 +176,10 @@ std::string valueText(SceneFile& sf, const Entry& e) {
       o << (*static_cast<bool*>(p) ? "true" : "false");
       break;
     case T::Enum:
-      o << toString(*static_cast<DriveMode*>(p));
+      o << e.spec->range.choices.at(static_cast<size_t>(enumValue(p)));
+      break;
+    case T::String:
+      o << *static_cast<std::string*>(p);
       break;
   }
   return o.str();
@@ -279,8 +295,8 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
     if (!e) throw SceneError(origin + ": unknown key '" + full + "': valid keys are " + validKeys());
     if (v.IsSequence())
       throw SceneError(origin + ": " + full + " must be a scalar, not a list: valid " + rangeText(*e->spec));
-    std::string text = v.IsNull() ? std::string("auto") : v.Scalar();
-    if (v.IsNull() && e->type() != T::AutoDouble)
+    std::string text = v.IsNull() ? std::string(e->type() == T::String ? "" : "auto") : v.Scalar();
+    if (v.IsNull() && e->type() != T::AutoDouble && e->type() != T::String)
       throw SceneError(origin + ": " + full + " has no value: valid " + rangeText(*e->spec));
     try {
       assign(sf, *e, text);
@@ -332,6 +348,8 @@ static const char* typeName(ParamType t) {
       return "bool";
     case T::Enum:
       return "string";
+    case T::String:
+      return "string";
   }
   return "?";
 }
@@ -341,7 +359,8 @@ const std::vector<KeyInfo>& sceneKeys() {
     std::vector<KeyInfo> out;
     SceneFile def;
     for (const auto& e : table()) {
-      const std::string dflt = valueText(def, e);
+      std::string dflt = valueText(def, e);
+      if (e.type() == T::String && dflt.empty()) dflt = "\"\"";  // shown as the empty string
       out.push_back({e.key(), typeName(e.type()), e.spec->units, rangeText(*e.spec),
                      std::string(e.spec->help) + " (default " + dflt + ")", dflt, e.spec->help});
     }

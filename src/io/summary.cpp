@@ -191,4 +191,69 @@ void JsonObject::writeAtomically(const std::string& path) const {
   }
 }
 
+std::vector<ScheduleSegment> scheduleSegments(const DriveSchedule& s, double t_end,
+                                              const std::vector<double>& t, const std::vector<double>& x,
+                                              const std::vector<double>& v, double move_distance) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> starts;
+  if (s.knots.empty() || s.knots.front().t > 0) starts.push_back(0.0);
+  for (const ScheduleKnot& k : s.knots) starts.push_back(k.t);
+  std::vector<ScheduleSegment> out;
+  size_t i = 0;  // samples are in time order: one pass
+  for (size_t k = 0; k < starts.size() && starts[k] < t_end; ++k) {
+    ScheduleSegment g;
+    g.t_start = starts[k];
+    g.t_end = k + 1 < starts.size() ? std::min(starts[k + 1], t_end) : t_end;
+    // the force just after the start and just before the end
+    g.force_start = s.forceAt(g.t_start);
+    g.force_end = s.linear ? s.forceAt(g.t_end) : g.force_start;
+    while (i < t.size() && t[i] < g.t_start) ++i;
+    const size_t b = i;
+    while (i < t.size() && t[i] < g.t_end) ++i;
+    const size_t e = i;
+    g.samples = e - b;
+    g.x_start = e > b ? x[b] : nan;
+    g.x_end = e > b ? x[e - 1] : nan;
+    const double mid = 0.5 * (g.t_start + g.t_end);
+    double sum = 0;
+    size_t n = 0;
+    g.t_move = g.force_move = nan;
+    for (size_t j = b; j < e; ++j) {
+      if (t[j] >= mid) {
+        sum += v[j];
+        ++n;
+      }
+      if (std::isnan(g.t_move) && x[j] - g.x_start >= move_distance) {
+        g.t_move = t[j];
+        g.force_move = s.forceAt(t[j]);
+      }
+    }
+    g.late_speed = n > 0 ? sum / static_cast<double>(n) : nan;
+    out.push_back(g);
+  }
+  return out;
+}
+
+std::string scheduleSegmentsJson(const std::vector<ScheduleSegment>& segs) {
+  std::string out = "[";
+  for (size_t k = 0; k < segs.size(); ++k) {
+    const ScheduleSegment& g = segs[k];
+    JsonObject j;
+    j.num("t_start", g.t_start);
+    j.num("t_end", g.t_end);
+    j.num("force_start", g.force_start);
+    j.num("force_end", g.force_end);
+    j.num("x_start", g.x_start);
+    j.num("x_end", g.x_end);
+    j.num("late_speed", g.late_speed);
+    j.num("t_move", g.t_move);
+    j.num("force_move", g.force_move);
+    j.num("samples", static_cast<double>(g.samples));
+    std::string txt = j.text();
+    while (!txt.empty() && (txt.back() == '\n' || txt.back() == ' ')) txt.pop_back();
+    out += (k ? ", " : "") + txt;
+  }
+  return out + "]";
+}
+
 }  // namespace granular_drag

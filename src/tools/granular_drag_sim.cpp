@@ -339,7 +339,9 @@ int run(int argc, char** argv) {
         std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(args.checkpoint_every / e.dt())));
   Scheduler sched(e, outputRates(sf.run), stops);
   const Wants wants{/*stress=*/bag != nullptr, /*markers=*/false, /*marker_contacts=*/false};
-  std::vector<double> ts, vs;  // the intruder's v_x series, for the summary's steady-state speed
+  // the intruder's series (x unwrapped, v_x), for the summary's steady-state
+  // speed, last-half speed and drive.schedule segments
+  std::vector<double> ts, xs, vs;
   const uint64_t total_steps = static_cast<uint64_t>(std::llround(sf.run.time / e.dt()));
   const uint64_t step0 = e.stepCount();
   Progress progress(static_cast<double>(total_steps), "steps", args.quiet);
@@ -363,6 +365,7 @@ int run(int argc, char** argv) {
         const IntruderSample& is = sched.intruderSample();
         if (bag) bag->intruder(is);
         ts.push_back(simTime(is.time).toSec());  // the bag's stamp, as the analysis reads it
+        xs.push_back(is.state.x);
         vs.push_back(is.state.vx);
       }
       if (ev.stress && bag) bag->stress(sched.stressWindow());
@@ -405,6 +408,18 @@ int run(int argc, char** argv) {
   j.num("speed_stderr", st.stderr_);
   j.num("transient", st.transient);
   j.num("speed_samples", static_cast<double>(st.samples));
+  // Displacement over the run's second half / its duration: no transient
+  // cut to choose (docs/VALIDATION_METHODS.md, "Steady speed V of one run").
+  {
+    double late = NAN;
+    if (ts.size() >= 2) {
+      const double mid = 0.5 * (ts.front() + ts.back());
+      size_t k = 0;
+      while (k + 1 < ts.size() && ts[k] < mid) ++k;
+      if (ts.back() > ts[k]) late = (xs.back() - xs[k]) / (ts.back() - ts[k]);
+    }
+    j.num("last_half_speed", late);
+  }
   j.num("phi", e.achievedPhi());
   j.num("drag_force", e.dragForce());
   j.str("drive_mode", toString(e.driveMode()));
@@ -430,6 +445,15 @@ int run(int argc, char** argv) {
         run_seconds > 0 ? steps * static_cast<double>(sc.grains.n + 1) / run_seconds : 0);
   j.num("bag_messages", static_cast<double>(bag_messages));
   j.raw("pair_types", pairTypesJson(sc));
+  {
+    const DriveSchedule sched = sc.driveSchedule();
+    if (!sched.empty()) {
+      // moved = 1 d: far above the elastic give of a jammed bed (~1e-2 d)
+      constexpr double kMoveDistance = 1.0;
+      j.num("schedule_move_distance", kMoveDistance);
+      j.raw("schedule", scheduleSegmentsJson(scheduleSegments(sched, e.time(), ts, xs, vs, kMoveDistance)));
+    }
+  }
   // e_t of a small grain on the intruder, averaged over impact parameters
   // (two-grain simulations with this scene's law and dt): Eq. 3 needs it.
   {

@@ -11,9 +11,11 @@ using namespace granular_drag;
 
 namespace {
 // One free grain (index 1) away from everything, the other parked.
-Engine oneGrain(double g, double mu_b) {
+Engine oneGrain(double g, double mu_b, BottomLaw law = BottomLaw::Static, double v_reg = 1e-3) {
   Scene sc = test::tinyScene(2, g);
   sc.bottom.mu_b = mu_b;
+  sc.bottom.law = law;
+  sc.bottom.v_reg = v_reg;
   Engine e(sc);
   State& s = e.mutableState();
   test::parkGrains(s, 1, -0.25 * s.Ly);
@@ -140,4 +142,80 @@ TEST(Bottom, PerGrainLawDeceleratesHeavyGrainsLess) {
   while (e.time() < 1.5 * t_stop && s.vx[1] > 0) e.step(1);
   EXPECT_NEAR(e.time(), t_stop, e.dt());
   EXPECT_EQ(s.vx[1], 0.0);
+}
+
+// bottom.law = regularised: a grain under a constant sub-threshold force F
+// creeps at the closed-form v = v_reg F/(mu_b m g) (the implicit half kick's
+// fixed point); above the threshold plus v_reg it slides like the static law.
+TEST(Bottom, RegularisedLawCreepsAtVRegTimesForceRatio) {
+  const double g = 1e-4, mu_b = 0.3, v_reg = 1e-3;
+  for (double ratio : {0.1, 0.5, 0.9}) {
+    Engine e = oneGrain(g, mu_b, BottomLaw::Regularised, v_reg);
+    e.setExternalForce(1, ratio * mu_b * g, 0.0);
+    e.step(20000);
+    EXPECT_NEAR(e.state().vx[1], v_reg * ratio, 1e-9 * v_reg) << ratio;
+    EXPECT_EQ(e.state().vy[1], 0.0);
+  }
+  Engine e = oneGrain(g, mu_b, BottomLaw::Regularised, v_reg);
+  const double F = 2.5 * mu_b * g;
+  e.setExternalForce(1, F, 0.0);
+  while (e.state().vx[1] < 2 * v_reg) e.step(100);
+  const double v1 = e.state().vx[1], t1 = e.time();
+  e.step(1000);
+  EXPECT_NEAR((e.state().vx[1] - v1) / (e.time() - t1) / (F - mu_b * g), 1.0, 1e-9);
+}
+
+// bottom.law = kinetic: a sliding grain decelerates at mu_b g as with the
+// static law, but nothing stops it at zero: afterwards its speed stays
+// within one kick's impulse 2 J = mu_b g dt of zero (chatter), and a resting
+// grain under any force starts to move.
+TEST(Bottom, KineticLawDeceleratesThenChattersAndHoldsNothing) {
+  const double g = 1e-4, mu_b = 0.3, v0 = 0.01;
+  Engine e = oneGrain(g, mu_b, BottomLaw::Kinetic);
+  State& s = e.mutableState();
+  s.vx[1] = v0;
+  e.rebuildAfterEdit();
+  const double t_stop = v0 / (mu_b * g);
+  e.step(static_cast<int>(0.5 * t_stop / e.dt()));
+  EXPECT_NEAR(s.vx[1], 0.5 * v0, 2 * mu_b * g * e.dt());
+  e.step(static_cast<int>(t_stop / e.dt()));
+  EXPECT_LE(std::fabs(s.vx[1]), mu_b * g * e.dt() * (1 + 1e-12));
+  // Below the threshold the chatter's phase decides: at 0.9 mu_b m g the
+  // grain creeps (the static law holds it exactly:
+  // StaticBelowThresholdKineticAbove), at exactly half of it the kicks
+  // alternate 0, h F/m and the drift sees zero.
+  Engine f = oneGrain(g, mu_b, BottomLaw::Kinetic);
+  f.setExternalForce(1, 0.9 * mu_b * g, 0.0);
+  const double x0 = f.state().x[1];
+  f.step(1000);
+  EXPECT_GT(f.state().x[1], x0 + 100 * 0.5 * mu_b * g * f.dt() * f.dt());
+}
+
+// Every law books the plate's share so that the kick's energy change splits
+// exactly (the split of HeldGrainDissipatesNothing).
+TEST(Bottom, EveryLawSplitsTheKickEnergyExactly) {
+  const double m = 1.7, v0x = 0.8, v0y = 0.35, sx = 0.9, sy = -0.2;
+  for (double J : {0.1, 10.0}) {
+    for (int law = 0; law < 3; ++law) {
+      double x = sx, y = sy, d = 0;
+      if (law == 0) d = bottomKick<BottomLaw::Static>(x, y, J, 0.3, m, v0x, v0y);
+      if (law == 1) d = bottomKick<BottomLaw::Regularised>(x, y, J, 0.3, m, v0x, v0y);
+      if (law == 2) d = bottomKick<BottomLaw::Kinetic>(x, y, J, 0.3, m, v0x, v0y);
+      const double dk = 0.5 * m * (x * x + y * y - v0x * v0x - v0y * v0y);
+      const double wf = 0.5 * m * ((sx - v0x) * (v0x + x) + (sy - v0y) * (v0y + y));
+      EXPECT_NEAR(dk, wf - d, 1e-13 * (1 + std::fabs(dk))) << J << " law " << law;
+    }
+  }
+}
+
+TEST(Bottom, SleepNeedsTheStaticLaw) {
+  Scene sc;
+  sc.sleep.enabled = true;
+  sc.bottom.law = BottomLaw::Regularised;
+  try {
+    sc.validate();
+    FAIL() << "accepted";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("bottom.law = static"), std::string::npos) << e.what();
+  }
 }

@@ -23,11 +23,34 @@
 // although nothing moved: the jammed-bed leak of issue 13.
 // With bottom.mass_weighted = false (Eq. 1 as printed: a force mu_b g per
 // grain whatever its mass) the cap is J m_s/m_i instead.
+//
+// Two other readings of "u_i" for a grain at rest (bottom.law; the paper
+// does not say), both sharing the ledger booking above through
+// plateDissipation:
+//   regularised  F = -mu_b m g v/max(|v|, v_reg): the half kick solved
+//                implicitly for v' (unconditionally stable): v' = v*(1 -
+//                J/|v*|) when |v*| >= v_reg + J, else v' = v* v_reg/(v_reg + J).
+//                A grain under a sub-threshold force F creeps at
+//                v = v_reg F/(mu_b m g).
+//   kinetic      F = -mu_b m g v/|v| with the direction of v0 (the velocity
+//                the kick starts from, as a force loop would evaluate it) and
+//                zero when v0 = 0; no cap, so a grain near rest chatters
+//                within about J of zero and nothing but its neighbours holds
+//                it in place.
 #pragma once
 
 #include <cmath>
 
+#include "granular_drag/core/scene.h"
+
 namespace granular_drag {
+
+// The plate's share of a half kick whose velocity went v0 -> v' and whose
+// plate part was dv_b: -m dv_b.(v0 + v')/2 (see above).
+inline double plateDissipation(double mass, double dbx, double dby, double v0x, double v0y, double vx,
+                               double vy) {
+  return -0.5 * mass * (dbx * (v0x + vx) + dby * (v0y + vy));
+}
 
 // (vx, vy): v* on entry (after the other forces' half kick), v' on return.
 // (v0x, v0y): the velocity before the half kick.
@@ -48,6 +71,40 @@ inline double bottomFrictionKick(double& vx, double& vy, double J, double mass, 
   vx *= s;
   vy *= s;
   return d;
+}
+
+inline double regularisedFrictionKick(double& vx, double& vy, double J, double v_reg, double mass, double v0x,
+                                      double v0y) {
+  const double v2 = vx * vx + vy * vy;
+  if (v2 == 0.0) return 0.0;
+  const double v = std::sqrt(v2);
+  const double s = v >= v_reg + J ? (v - J) / v : v_reg / (v_reg + J);
+  const double dbx = (s - 1.0) * vx, dby = (s - 1.0) * vy;
+  vx *= s;
+  vy *= s;
+  return plateDissipation(mass, dbx, dby, v0x, v0y, vx, vy);
+}
+
+inline double kineticFrictionKick(double& vx, double& vy, double J, double mass, double v0x, double v0y) {
+  const double u2 = v0x * v0x + v0y * v0y;
+  if (u2 == 0.0) return 0.0;
+  const double k = -J / std::sqrt(u2);
+  const double dbx = k * v0x, dby = k * v0y;
+  vx += dbx;
+  vy += dby;
+  return plateDissipation(mass, dbx, dby, v0x, v0y, vx, vy);
+}
+
+// One grain's plate impulse per bottom.law (J: the speed the plate may take
+// in this half kick).
+template <BottomLaw Law>
+inline double bottomKick(double& vx, double& vy, double J, double v_reg, double mass, double v0x,
+                         double v0y) {
+  if constexpr (Law == BottomLaw::Static) return bottomFrictionKick(vx, vy, J, mass, v0x, v0y);
+  if constexpr (Law == BottomLaw::Regularised)
+    return regularisedFrictionKick(vx, vy, J, v_reg, mass, v0x, v0y);
+  if constexpr (Law == BottomLaw::Kinetic) return kineticFrictionKick(vx, vy, J, mass, v0x, v0y);
+  return 0.0;
 }
 
 }  // namespace granular_drag

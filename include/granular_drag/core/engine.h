@@ -109,7 +109,9 @@ class Engine {
   //   Velocity  value = the intruder's imposed speed along +x [d/t0]; no rotation
   //   Held      value ignored; the intruder is held at rest
   // A switch that changes the intruder's velocity is counted as work by the drive.
+  // A command ends the scene's drive.schedule for the rest of the run.
   void command(DriveMode mode, double value);
+  bool scheduleActive() const { return schedule_on_; }
   DriveMode driveMode() const { return mode_; }
   double dragForce() const { return drag_force_; }
   double driveVelocity() const { return drive_velocity_; }
@@ -167,6 +169,8 @@ class Engine {
   void kickDrift();   // phase 1: remember v(t), half kick, drift, predict v(t+dt), drive work
   void secondKick();  // phase 4: the controller's work, second half kick
   void kick();        // one half kick of every mobile particle
+  template <BottomLaw Law>
+  void kickGrains(double h);  // the grains' part of kick(), per bottom.law
   void applyDriveConstraint();
   double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
 
@@ -206,6 +210,8 @@ class Engine {
   double dt_ = 0;
   DriveMode mode_ = DriveMode::Force;
   double drag_force_ = 0;
+  DriveSchedule schedule_;  // drive.schedule; sets drag_force_ each step while schedule_on_
+  bool schedule_on_ = false;
   double drive_velocity_ = 0;
   bool friction_on_ = true;
   bool ledger_on_ = false;

@@ -22,7 +22,8 @@ enum class ParamType {
   Int,
   UInt64,
   Bool,
-  Enum,  // one of `choices` (stored as an enum class)
+  Enum,    // one of `choices`, stored as an enum class over int whose values are the choices' indices
+  String,  // free text, stored as std::string (its syntax checked by Scene::validate)
 };
 
 // One end of an interval: `value`, or `value` times the key `of` (a bound
@@ -74,7 +75,13 @@ using ParamLookup = std::function<double(const char* key)>;
 void checkParam(const ParamSpec& p, double value, const ParamLookup& lookup);
 
 // The stored value of a parameter of type t at `field` as a double (Bool:
-// 0/1, UInt64: rounded, Enum: 0), for checkParam and lookups.
+// 0/1, UInt64: rounded, Enum: its index, String: 0), for checkParam and lookups.
 double paramValue(ParamType t, const void* field);
+
+// Enum keys: the choice's index, or -1 when `text` is none of the choices.
+int choiceIndex(const ParamSpec& p, const std::string& text);
+// Enum keys are enum classes over int; their storage read and written as that int.
+int enumValue(const void* field);
+void setEnumValue(void* field, int index);
 
 }  // namespace granular_drag

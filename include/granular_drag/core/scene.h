@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "granular_drag/core/drive_schedule.h"
 #include "granular_drag/core/param.h"
 
 namespace granular_drag {
@@ -28,7 +29,11 @@ struct SceneError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class DriveMode { Force, Velocity, Held };
+// Enum keys are enum classes over int, their values the indices of the
+// key's choices in sceneParams() (param.h, setEnumValue).
+enum class DriveMode : int { Force, Velocity, Held };
+enum class BottomLaw : int { Static, Regularised, Kinetic };
+enum class ScheduleShape : int { Steps, Linear };
 const char* toString(DriveMode m);
 DriveMode driveModeFromString(const std::string& s);  // throws SceneError
 
@@ -77,6 +82,14 @@ struct Scene {
     // whatever its mass (Eq. 1 as printed, with g a force per grain).
     bool mass_weighted = true;
     double g = 1.0e-4;  // gravitational acceleration [kn d / m]
+    // How the plate holds a grain at rest (bottom.h; the paper's Eq. 1 only
+    // says u_i, the unit vector of v_i): Static, exact Coulomb static
+    // friction; Regularised, the force mu_b m g v/max(|v|, v_reg), so a
+    // grain under a sub-threshold force creeps; Kinetic, -mu_b m g v/|v| with
+    // the unit vector of a zero velocity taken as zero, as a plain force loop
+    // does: nothing holds a resting grain but its neighbours.
+    BottomLaw law = BottomLaw::Static;
+    double v_reg = 1.0e-3;  // [d/t0] Regularised only
   } bottom;
 
   struct Box {
@@ -112,6 +125,10 @@ struct Scene {
   struct Drive {
     DriveMode mode = DriveMode::Force;
     double velocity = 0.0;  // prescribed v_x in Velocity mode [d/t0]
+    // A drag force that changes during the run (drive_schedule.h): "t:F, ...";
+    // empty: the constant drag_force.
+    std::string schedule;
+    ScheduleShape schedule_shape = ScheduleShape::Steps;
   } drive;
 
   // The engine's self-check (engine.h, HealthError).
@@ -160,6 +177,8 @@ struct Scene {
   // Throws SceneError naming the key, its value and the valid range: every
   // key of sceneParams() against its declared range.
   void validate() const;
+  // drive.schedule parsed (drive_schedule.h); throws SceneError.
+  DriveSchedule driveSchedule() const;
   // Fills `derived`; calls validate() first.
   void derive();
   std::vector<PairType> pairTypes() const;  // after derive()

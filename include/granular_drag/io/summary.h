@@ -7,6 +7,8 @@
 #include <utility>
 #include <vector>
 
+#include "granular_drag/core/drive_schedule.h"
+
 namespace granular_drag {
 
 // Steady-state mean of a series v sampled at increasing times t, and its
@@ -36,6 +38,23 @@ struct SteadyStats {
   size_t samples = 0;
 };
 SteadyStats steadyState(const std::vector<double>& t, const std::vector<double>& v, double transient);
+
+// One segment of a drive.schedule run, from the intruder's samples (t, x
+// unwrapped, v_x): the yield protocols of docs/VALIDATION_METHODS.md
+// ("Yield force: three protocols") read these.  A segment runs from a knot
+// (or t = 0 before the first knot) to the next knot or the run's end.
+struct ScheduleSegment {
+  double t_start = 0, t_end = 0;          // [t0]
+  double force_start = 0, force_end = 0;  // the schedule's F at both ends [kn d]
+  double x_start = 0, x_end = 0;          // intruder x at the segment's first and last sample [d]
+  double late_speed = 0;                  // mean v_x over the segment's second half (NaN: no sample)
+  double t_move = 0, force_move = 0;      // first sample with x - x_start >= move_distance (NaN: none)
+  size_t samples = 0;
+};
+std::vector<ScheduleSegment> scheduleSegments(const DriveSchedule& s, double t_end,
+                                              const std::vector<double>& t, const std::vector<double>& x,
+                                              const std::vector<double>& v, double move_distance);
+std::string scheduleSegmentsJson(const std::vector<ScheduleSegment>& segs);
 
 // A flat JSON object of numbers, booleans and strings, in insertion order.
 class JsonObject {
