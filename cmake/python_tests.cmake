@@ -9,6 +9,8 @@
 #   then scripts/analysis/report.py over their bags into the build tree (not
 #   docs/validation).  It checks that the pipeline runs end to end and that
 #   results.json has every key; the numbers of two tiny runs mean nothing.
+#   Two more runs, one step-down and one ramp (drive.schedule), go through the
+#   yield-protocol analysis (yield_force_stopping, yield_force_ramp).
 add_test(NAME python_analysis
          COMMAND /usr/bin/python3 -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/tests/python -v)
 set_tests_properties(python_analysis PROPERTIES TIMEOUT 300 ENVIRONMENT "MPLBACKEND=Agg")
@@ -19,9 +21,19 @@ add_test(NAME python_smoke_sweep
 /usr/bin/python3 '${CMAKE_CURRENT_SOURCE_DIR}/scripts/sweep.py' --name smoke --results '${GD_SMOKE_DIR}' \
 --sim '$<TARGET_FILE:granular_drag_sim>' --scene '${CMAKE_CURRENT_SOURCE_DIR}/config/paper_phi080.yaml' \
 --phi 0.80 --force 0.005 0.05 --D 10 --seeds 1 --time 20 --set grains.n=400 --set output.stress_rate=0.2 --jobs 2 && \
+/usr/bin/python3 '${CMAKE_CURRENT_SOURCE_DIR}/scripts/sweep.py' --name smoke_stop --results '${GD_SMOKE_DIR}' \
+--sim '$<TARGET_FILE:granular_drag_sim>' --scene '${CMAKE_CURRENT_SOURCE_DIR}/config/paper_phi080.yaml' \
+--phi 0.80 --force 0.005 --D 10 --seeds 1 --time 20 --set grains.n=400 --schedule '0:0.06, 10:{F}' --jobs 2 && \
+/usr/bin/python3 '${CMAKE_CURRENT_SOURCE_DIR}/scripts/sweep.py' --name smoke_ramp --results '${GD_SMOKE_DIR}' \
+--sim '$<TARGET_FILE:granular_drag_sim>' --scene '${CMAKE_CURRENT_SOURCE_DIR}/config/paper_phi080.yaml' \
+--phi 0.80 --force 0.06 --D 10 --seeds 1 --time 20 --set grains.n=400 --schedule '0:0, 20:{F}' \
+--schedule-shape linear --jobs 2 && \
 /usr/bin/python3 '${CMAKE_CURRENT_SOURCE_DIR}/scripts/analysis/report.py' '${GD_SMOKE_DIR}/smoke' \
---out '${GD_SMOKE_DIR}/report' --n-boot 20 && \
+'${GD_SMOKE_DIR}/smoke_stop' '${GD_SMOKE_DIR}/smoke_ramp' --out '${GD_SMOKE_DIR}/report' --n-boot 20 && \
 /usr/bin/python3 -c \"import json,sys; r=json.load(open('${GD_SMOKE_DIR}/report/results.json')); \
-k=['yield_force','theta0','C_over_eq7','sigma_xy_sim_over_airy','sigma_xx_sim_over_airy','dyn_coeff_over_eq3','drop_peak_large']; \
+k=['yield_force','yield_force_rest','yield_force_stopping','yield_force_ramp','theta0','C_over_eq7','theta0_load',\
+'sigma_xy_sim_over_airy','sigma_xx_sim_over_airy','sigma_xy_sim_over_airy_load','dyn_coeff_over_eq3','drop_peak_large']; \
+assert r['yield_force_stopping']['0.80']['fraction_moving'], r['yield_force_stopping']; \
+assert r['yield_force_ramp']['0.80']['n_seeds'] == 1, r['yield_force_ramp']; \
 miss=[x for x in k if x not in r]; assert r['meta']['n_runs']==2, r['meta']; sys.exit('missing %s' % miss if miss else 0)\"")
 set_tests_properties(python_smoke_sweep PROPERTIES TIMEOUT 600 ENVIRONMENT "MPLBACKEND=Agg")

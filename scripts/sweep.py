@@ -59,6 +59,14 @@ def _num(x):
     return ("%.6g" % x)
 
 
+def schedule_text(template, F):
+    """drive.schedule for force F: the template with {F} replaced, e.g.
+    '0:0.06, 500:{F}' (step-down) or '0:0, 3000:{F}' (a ramp to F)."""
+    if "{F}" not in template:
+        raise SystemExit("sweep.py: --schedule needs {F} in it (the grid's force), e.g. '0:0.06, 500:{F}'")
+    return template.replace("{F}", _num(F))
+
+
 def summary_complete(path):
     try:
         with open(path) as f:
@@ -80,6 +88,10 @@ def build_runs(args):
             cmd += ["--time", _num(args.time)]
         for s in args.set:
             cmd += ["--set", s]
+        if args.schedule:
+            # the protocols of docs/VALIDATION_METHODS.md, "Yield force: three protocols"
+            cmd += ["--set", "drive.schedule=" + schedule_text(args.schedule, F),
+                    "--set", "drive.schedule_shape=" + args.schedule_shape]
         cmd += ["--bag", os.path.join(d, "run.bag"), "--summary", os.path.join(d, "summary.json"), "--quiet"]
         runs.append(dict(phi=phi, F=F, D=D, seed=seed, dir=d, cmd=cmd))
     return sweep_dir, runs
@@ -151,6 +163,10 @@ def main(argv=None):
     p.add_argument("--seed-list", type=int, nargs="+", help="explicit seeds (overrides --seeds)")
     p.add_argument("--time", type=float, help="run.time [t0] (default: the scene's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="extra scene override")
+    p.add_argument("--schedule", metavar="TEMPLATE",
+                   help="drive.schedule with {F} for the grid's force: '0:0.06, 500:{F}' steps the force down "
+                        "from a moving start (stopping protocol); with --schedule-shape linear, '0:0, T:{F}' ramps")
+    p.add_argument("--schedule-shape", choices=["steps", "linear"], default="steps")
     p.add_argument("--scene", default=os.path.join(ROOT, "config", "paper_phi080.yaml"),
                    help="base scene (phi and D are set per run)")
     p.add_argument("--sim", default=os.environ.get("GD_SIM", DEFAULT_SIM), help="headless tool (env GD_SIM)")

@@ -26,7 +26,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     __package__ = "analysis"
 
-from analysis import bagio, drag_law, stress_field, surface_stress, velocity_drops  # noqa: E402
+from analysis import bagio, drag_law, stress_field, surface_stress, velocity_drops, yield_protocols  # noqa: E402
 
 PAPER = dict(yield_force={"0.75": 1.1e-2, "0.80": 1.8e-2}, theta0=1.1, C_over_eq7=1.0,
              sigma_xy_sim_over_airy=1.0, sigma_xx_sim_over_airy=2.0, drop_peak_large=1.0)
@@ -116,6 +116,8 @@ def load_runs(dirs, want_grid, log=print):
             if not summ or summ.get("complete") is not True:
                 log("skip %s: summary not complete" % d)
                 continue
+            if summ.get("schedule"):
+                continue  # a yield-protocol run (drive.schedule): yield_protocols.py reads its summary
             bag = os.path.join(d, "run.bag")
             if not os.path.exists(bag):
                 log("skip %s: no run.bag" % d)
@@ -182,27 +184,52 @@ def analyse_drag(runs, v_min, n_boot, e_t_arg, rng):
     return out
 
 
-def analyse_surface(runs, drag, v_min, n_boot, rng):
-    """Gaussian fits per (phi, F) below yield (D = 10, intruder at rest)."""
+def surface_profile(r):
+    """One run's smoothed sigma_rr(theta) after its transient: (theta, profile) or None."""
+    t_min = r.transient if r.transient is not None else -math.inf
+    prof = surface_stress.average_frames(r.data.surface, t_min)
+    if prof is None:
+        prof = surface_stress.average_frames(r.data.surface)
+    if prof is None:
+        return None
+    # smooth over the angle the paper's 2 d coarse-graining spans at r = D/2
+    # (w / (D/2) rad): the contact forces on the intruder are a few dozen
+    # spikes, Eq. 4's field at r = D/2 is not
+    return prof[0], surface_stress.smooth_periodic(prof[0], prof[1], SURFACE_SMOOTHING_W / (0.5 * r.D))
+
+
+def unloaded_profiles(runs):
+    """{phi key: mean smoothed sigma_rr(theta)} of the D = 10 runs at F = 0: the
+    bed's own stress on the resting intruder, which Eq. 5-7 do not contain."""
+    acc = defaultdict(list)
+    for r in runs:
+        if abs(r.D - 10.0) < 1e-9 and r.F == 0 and r.data.surface:
+            p = surface_profile(r)
+            if p is not None:
+                acc[_phi_key(r.phi)].append(p[1])
+    return {pk: np.mean(np.array(v), axis=0) for pk, v in acc.items()}
+
+
+def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
+    """Gaussian fits per (phi, F) below yield (D = 10, intruder at rest).
+    unloaded: {phi key: profile} subtracted first (the load-induced stress;
+    groups whose phi has none are left out)."""
     groups = defaultdict(list)
     for r in runs:
         if abs(r.D - 10.0) > 1e-9 or r.F <= 0 or not r.data.surface:
+            continue
+        if unloaded is not None and _phi_key(r.phi) not in unloaded:
             continue
         fy = drag.get(_phi_key(r.phi), {}).get("fit", {}).get("F_Y")
         below = (r.V <= v_min) and (fy is None or r.F < fy)
         if not below:
             continue
-        t_min = r.transient if r.transient is not None else -math.inf
-        prof = surface_stress.average_frames(r.data.surface, t_min)
-        if prof is None:
-            prof = surface_stress.average_frames(r.data.surface)
+        prof = surface_profile(r)
         if prof is not None:
-            # smooth over the angle the paper's 2 d coarse-graining spans at
-            # r = D/2 (w / (D/2) rad): the contact forces on the intruder are
-            # a few dozen spikes, Eq. 4's field at r = D/2 is not
-            theta_p, sig_p = prof[0], prof[1]
-            sm = surface_stress.smooth_periodic(theta_p, sig_p, SURFACE_SMOOTHING_W / (0.5 * r.D))
-            groups[(_phi_key(r.phi), r.F)].append((theta_p, sm) + tuple(prof[2:]))
+            theta_p, sm = prof
+            if unloaded is not None:
+                sm = sm - unloaded[_phi_key(r.phi)]
+            groups[(_phi_key(r.phi), r.F)].append((theta_p, sm))
     points = []
     for (pk, F), profs in sorted(groups.items()):
         theta = profs[0][0]
@@ -236,18 +263,41 @@ def pick_force(Fs, target):
     return min(Fs, key=lambda f: abs(f - target)) if Fs else None
 
 
-def analyse_field(runs, phi_target, F_target, theta0, n_boot, rng):
+def _run_field(r):
+    t_min = r.transient if r.transient is not None else -math.inf
+    a = stress_field.average_grids(r.data.stress_grids, t_min, r.data.pose_t, r.data.pose_x, r.data.pose_y)
+    if a is None:
+        a = stress_field.average_grids(r.data.stress_grids, -math.inf, r.data.pose_t, r.data.pose_x, r.data.pose_y)
+    return a
+
+
+def analyse_field(runs, phi_target, F_target, theta0, n_boot, rng, load_induced=False):
+    """sim/Airy ratios in the annulus at the F nearest F_target.  load_induced:
+    the F = 0 runs' mean field (same phi) is subtracted from every run first
+    (None when there are none, or their grid differs)."""
     cand = [r for r in runs if abs(r.D - 10.0) < 1e-9 and abs(r.phi - phi_target) < 0.026 and r.data.stress_grids]
+    base = None
+    if load_induced:
+        zero = [a for a in (_run_field(r) for r in cand if r.F == 0) if a is not None]
+        if not zero:
+            return None
+        try:
+            base = stress_field.ensemble_average(zero)
+        except ValueError:
+            return None
+        cand = [r for r in cand if r.F > 0]
     F = pick_force([r.F for r in cand], F_target)
     if F is None:
         return None
     sel = [r for r in cand if r.F == F]
     avgs = []
     for r in sel:
-        t_min = r.transient if r.transient is not None else -math.inf
-        a = stress_field.average_grids(r.data.stress_grids, t_min, r.data.pose_t, r.data.pose_x, r.data.pose_y)
-        if a is None:
-            a = stress_field.average_grids(r.data.stress_grids, -math.inf, r.data.pose_t, r.data.pose_x, r.data.pose_y)
+        a = _run_field(r)
+        if a is not None and base is not None:
+            if a.xx.shape != base.xx.shape:
+                return None
+            a = stress_field.FieldAverage(X=a.X, Y=a.Y, xx=a.xx - base.xx, xy=a.xy - base.xy, yy=a.yy - base.yy,
+                                          samples=a.samples, frames=a.frames)
         if a is not None:
             avgs.append(a)
     if not avgs:
@@ -467,6 +517,23 @@ def build_results(runs, args, log=print):
     for pk in ("0.75", "0.80"):
         dyn.setdefault(pk, _entry(None, None, note="no D = 10 runs at phi = %s" % pk))
     res["yield_force"], res["dyn_coeff_over_eq3"] = yf, dyn
+    # The three protocols (docs/VALIDATION_METHODS.md, "Yield force: three
+    # protocols"): from the summaries, constant-force runs included (rest).
+    yp = yield_protocols.analyse(yield_protocols.load(args.results), args.v_min)
+    for proto, key in (("rest", "yield_force_rest"), ("stopping", "yield_force_stopping"),
+                       ("ramp", "yield_force_ramp")):
+        res[key] = {}
+        for pk in ("0.75", "0.80"):
+            e = dict(yp[proto].get(pk) or {})
+            if not e:
+                res[key][pk] = _entry(None, None, PAPER["yield_force"][pk],
+                                      note="no %s-protocol runs at phi = %s" % (proto, pk))
+                continue
+            v, u = e.pop("value", None), e.pop("uncertainty", None)
+            res[key][pk] = _entry(v, u, PAPER["yield_force"][pk], **e)
+    if args.sensitivity:
+        with open(args.sensitivity) as f:
+            res["sensitivity"] = json.load(f)
     details["drag"] = {pk: {k: v for k, v in d.items()} for pk, d in drag.items()}
     if drag:
         fig_drag(drag, os.path.join(args.out, "fig2_drag_law.png"))
@@ -488,6 +555,24 @@ def build_results(runs, args, log=print):
         res["C_over_eq7"] = _entry(None, None, PAPER["C_over_eq7"], note=note)
     details["surface"] = [{k: v for k, v in p.items() if k not in ("theta", "mean", "sem")} for p in pts]
 
+    # The load-induced comparison (issue 14 item 4): the bed's own stress on
+    # the resting intruder (the F = 0 runs of the same phi) subtracted first.
+    unloaded = unloaded_profiles(runs)
+    lpts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng, unloaded=unloaded) if unloaded else []
+    lgood = [p for p in lpts if "error" not in p and math.isfinite(p["theta0"])]
+    if lgood:
+        lt, lte = weighted_mean([p["theta0"] for p in lgood], [p["theta0_err"] for p in lgood])
+        lc, lce = weighted_mean([p["C_over_eq7"] for p in lgood], [p["C_over_eq7_err"] for p in lgood])
+        res["theta0_load"] = _entry(lt, lte, PAPER["theta0"], n_points=len(lgood),
+                                    method="sigma_rr(F) - sigma_rr(F = 0), same fit")
+        res["C_over_eq7_load"] = _entry(lc, lce, PAPER["C_over_eq7"], n_points=len(lgood),
+                                        method="sigma_rr(F) - sigma_rr(F = 0), same fit")
+    else:
+        note = "no F = 0 runs with surface_stress to subtract"
+        res["theta0_load"] = _entry(None, None, PAPER["theta0"], note=note)
+        res["C_over_eq7_load"] = _entry(None, None, PAPER["C_over_eq7"], note=note)
+    details["surface_load"] = [{k: v for k, v in p.items() if k not in ("theta", "mean", "sem")} for p in lpts]
+
     theta0_used = t0 if t0 is not None and math.isfinite(t0) else PAPER["theta0"]
     fres = analyse_field(runs, 0.80, args.field_force, theta0_used, args.n_boot, rng)
     if fres:
@@ -503,6 +588,17 @@ def build_results(runs, args, log=print):
         note = "no stress_grid from D = 10, phi = 0.80 runs"
         res["sigma_xy_sim_over_airy"] = _entry(None, None, PAPER["sigma_xy_sim_over_airy"], note=note)
         res["sigma_xx_sim_over_airy"] = _entry(None, None, PAPER["sigma_xx_sim_over_airy"], note=note)
+
+    lf = analyse_field(runs, 0.80, args.field_force, theta0_used, args.n_boot, rng, load_induced=True)
+    for comp in ("xy", "xx"):
+        key = "sigma_%s_sim_over_airy_load" % comp
+        if lf:
+            res[key] = _entry(lf["ratio"][comp], lf["ratio_err"][comp], PAPER["sigma_%s_sim_over_airy" % comp],
+                              F_drag=lf["F"], phi=lf["phi"], n_runs=lf["n_runs"], theta0_used=theta0_used,
+                              annulus="D/2+2d < r < D/2+8d", method="field(F) - field(F = 0), same scale fit")
+        else:
+            res[key] = _entry(None, None, PAPER["sigma_%s_sim_over_airy" % comp],
+                              note="no F = 0 runs with stress_grid at phi = 0.80 to subtract")
 
     if fig_trace(runs, os.path.join(args.out, "fig6_velocity.png"), 0.80, args.trace_force):
         figures.append("fig6_velocity.png")
@@ -562,6 +658,7 @@ def main(argv=None):
     p.add_argument("--trace-force", type=float, default=2.5e-2, help="F_drag of the velocity trace")
     p.add_argument("--bins-per-decade", type=int, default=10)
     p.add_argument("--rng-seed", type=int, default=12345)
+    p.add_argument("--sensitivity", help="sensitivity.json of scripts/sensitivity.py, copied into results.json")
     args = p.parse_args(argv)
 
     def want_grid(phi, F, D):

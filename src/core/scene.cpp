@@ -109,6 +109,9 @@ const std::vector<SceneParam>& sceneParams() {
         "regularisation speed of bottom.law = regularised"},
        FIELD(bottom.v_reg)},
       {{"box.aspect", P::Double, "-", closed(0.1, 20), "Lx/Ly"}, FIELD(box.aspect)},
+      {{"box.phi_area", P::Enum, "-", oneOf({"free", "box", "inner"}),
+        "the area phi is a fraction of: Lx Ly less the wall disks' halves; Lx Ly; Lx (Ly - d_w)"},
+       FIELD(box.phi_area)},
       {{"walls.diameter", P::Double, "d", closed(0.2, 5), "wall particle diameter"}, FIELD(walls.diameter)},
       {{"walls.spacing", P::Double, "d",
         between({0.5, "walls.diameter"}, false, {1, "walls.diameter"}, false),
@@ -274,22 +277,36 @@ void Scene::derive() {
   // Box from phi.  phi counts grains and the intruder; the area is the box
   // Lx*Ly less the halves of the wall disks that stick into it (their centres
   // lie on y = +-Ly/2).  With n_w = Lx/s wall disks per side:
-  //   phi (Lx Ly - Lx c) = A,  c = pi d_w^2 / (4 s).
+  //   phi (Lx Ly - Lx c) = A,  c = pi d_w^2 / (4 s)
+  // (box.phi_area = free; box: c = 0; inner: c = d_w).
   const double A = kPi / 4 *
                    (g.n_small * g.d_small * g.d_small + g.n_large * g.d_large * g.d_large +
                     intruder.diameter * intruder.diameter);
   const double dw = walls.diameter;
-  double c = kPi * dw * dw / (4 * walls.spacing);
+  // c: the strip of height per unit length that phi's area leaves out
+  auto strip = [&](double spacing) {
+    switch (box.phi_area) {
+      case PhiArea::Free:
+        return kPi * dw * dw / (4 * spacing);
+      case PhiArea::Box:
+        return 0.0;
+      case PhiArea::Inner:
+        return dw;
+    }
+    return 0.0;
+  };
+  double c = strip(walls.spacing);
   double a = box.aspect;
   double Ly = (a * c + std::sqrt(a * a * c * c + 4 * a * A / phi)) / (2 * a);
   double Lx = a * Ly;
   g.n_wall_per_side = std::max(3, static_cast<int>(std::lround(Lx / walls.spacing)));
   g.wall_spacing = Lx / g.n_wall_per_side;
-  c = kPi * dw * dw / (4 * g.wall_spacing);
+  c = strip(g.wall_spacing);
   Ly = A / (phi * Lx) + c;  // exact phi for this Lx
   g.Lx = Lx;
   g.Ly = Ly;
-  g.free_area = Lx * Ly - Lx * c;
+  // achievedPhi() always divides by the free area (Free's), whatever phi_area
+  g.free_area = Lx * Ly - Lx * kPi * dw * dw / (4 * g.wall_spacing);
 
   // The box must hold the intruder with room around it, and the minimum
   // image must be unique for the largest cut-off.

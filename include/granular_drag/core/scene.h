@@ -34,6 +34,7 @@ struct SceneError : std::runtime_error {
 enum class DriveMode : int { Force, Velocity, Held };
 enum class BottomLaw : int { Static, Regularised, Kinetic };
 enum class ScheduleShape : int { Steps, Linear };
+enum class PhiArea : int { Free, Box, Inner };
 const char* toString(DriveMode m);
 DriveMode driveModeFromString(const std::string& s);  // throws SceneError
 
@@ -94,6 +95,13 @@ struct Scene {
 
   struct Box {
     double aspect = 1.0;  // Lx / Ly
+    // Which area phi divides by (the paper: "packing fraction", no more):
+    // Free, Lx Ly less the wall disks' halves inside the box (Ly between wall
+    // centres); Box, Lx Ly; Inner, Lx (Ly - d_w), Ly measured between the
+    // walls' inner tangents.  Same phi, different boxes: at N = 2000 and
+    // phi = 0.80 the three give an actual free-area fraction of 0.800, 0.812
+    // and 0.797.
+    PhiArea phi_area = PhiArea::Free;
   } box;
 
   // Bumpy walls: fixed particles centred on y = +-Ly/2.
@@ -159,7 +167,7 @@ struct Scene {
     double Lx = 0, Ly = 0;
     int n_wall_per_side = 0;
     double wall_spacing = 1.0;
-    double free_area = 0;  // Lx*Ly minus the wall disks' halves inside the box
+    double free_area = 0;  // Lx*Ly minus the wall disks' halves inside the box (achievedPhi's area)
     double t_c_min = 0;    // smallest collision time over all pair types
     double dt = 0;
     int n_small = 0, n_large = 0;

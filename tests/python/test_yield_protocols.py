@@ -1,0 +1,84 @@
+"""yield_protocols: the three yield-force protocols on hand-made summaries
+with known answers (docs/VALIDATION_METHODS.md, "Yield force: three protocols")."""
+import json
+import os
+import shutil
+import tempfile
+import unittest
+
+import _paths  # noqa: F401
+from analysis import yield_protocols as yp
+
+
+def rest(v):
+    return {"complete": True, "last_half_speed": v}
+
+
+def stop(F, v):
+    return {"complete": True, "schedule": [
+        {"force_start": 0.06, "force_end": 0.06, "late_speed": 0.02, "force_move": 0.06, "t_end": 500},
+        {"force_start": F, "force_end": F, "late_speed": v, "force_move": None, "t_end": 3500}]}
+
+
+def ramp(fm):
+    return {"complete": True, "schedule": [
+        {"force_start": 0.0, "force_end": 0.06, "late_speed": 0.01, "force_move": fm, "t_end": 3000}]}
+
+
+class YieldProtocols(unittest.TestCase):
+    def test_protocol_of(self):
+        self.assertEqual(yp.protocol_of(rest(0)), "rest")
+        self.assertEqual(yp.protocol_of(stop(0.01, 0)), "stopping")
+        self.assertEqual(yp.protocol_of(ramp(0.01)), "ramp")
+
+    def test_crossing_interpolates_between_grid_forces(self):
+        # 0 of 2 moving at 0.01, 1 of 2 at 0.02 (exactly 1/2), 2 of 2 at 0.03
+        F, u, br = yp.crossing([(0.01, 0.0, 2), (0.02, 0.5, 2), (0.03, 1.0, 2)])
+        self.assertAlmostEqual(F, 0.02)
+        self.assertAlmostEqual(u, 0.005)
+        self.assertEqual(br, [0.01, 0.02])
+        F, u, br = yp.crossing([(0.01, 0.0, 4), (0.02, 0.25, 4), (0.03, 0.75, 4)])
+        self.assertAlmostEqual(F, 0.025)
+        self.assertEqual(br, [0.02, 0.03])
+        self.assertEqual(yp.crossing([(0.01, 1.0, 2)])[0], None)  # moving everywhere: no crossing
+        self.assertEqual(yp.crossing([(0.01, 0.0, 2)])[0], None)  # stuck everywhere
+
+    def test_analyse_reads_a_sweep_folder(self):
+        top = tempfile.mkdtemp()
+        try:
+            runs = {"0.80_0.01_10_1": stop(0.01, 1e-5), "0.80_0.01_10_2": stop(0.01, 2e-4),
+                    "0.80_0.02_10_1": stop(0.02, 4e-3), "0.80_0.02_10_2": stop(0.02, 5e-3),
+                    "0.80_0.03_10_1": stop(0.03, 8e-3),
+                    "0.75_0.06_10_1": ramp(0.010), "0.75_0.06_10_2": ramp(0.012),
+                    "0.75_0.005_10_1": rest(0.0), "0.75_0.01_10_1": rest(3e-3)}
+            for name, s in runs.items():
+                os.makedirs(os.path.join(top, name))
+                with open(os.path.join(top, name, "summary.json"), "w") as f:
+                    json.dump(s, f)
+            os.makedirs(os.path.join(top, "0.80_0.05_10_1"))  # no summary: skipped
+            res = yp.analyse(yp.load([top]), v_min=1e-3)
+            st = res["stopping"]["0.80"]
+            self.assertAlmostEqual(st["value"], 0.015)  # 0 -> 1 between 0.01 and 0.02
+            self.assertEqual(st["bracket"], [0.01, 0.02])
+            self.assertAlmostEqual(res["ramp"]["0.75"]["value"], 0.011)
+            self.assertAlmostEqual(res["ramp"]["0.75"]["uncertainty"], 0.001)
+            self.assertAlmostEqual(res["rest"]["0.75"]["value"], 0.0075)
+            # the V^2 fit over the moving stopping runs: three points, F = F_Y + a V^2
+            fit = res["stopping_fit"]["0.80"]
+            self.assertEqual(fit["n_points"], 3)
+            self.assertLess(fit["value"], 0.02)
+        finally:
+            shutil.rmtree(top)
+
+    def test_fit_recovers_a_known_law(self):
+        FY, a = 0.012, 15.0
+        runs = []
+        for i, F in enumerate((0.02, 0.03, 0.04, 0.05)):
+            runs.append((0.75, F, 10.0, 1, stop(F, ((F - FY) / a) ** 0.5)))
+        fit = yp.analyse(runs)["stopping_fit"]["0.75"]
+        self.assertAlmostEqual(fit["value"], FY, places=12)
+        self.assertAlmostEqual(fit["a"], a, places=9)
+
+
+if __name__ == "__main__":
+    unittest.main()
