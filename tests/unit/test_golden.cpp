@@ -1,4 +1,4 @@
-// Behaviour preserved across refactors: the default paper scene's state hash
+// Behaviour preserved across refactors: the two paper scenes' state hashes
 // after 10^4 steps (force mode, F = 0.025, threads 1, ledger on as the tool
 // runs it) is pinned.  A change of this number is a change of the physics or
 // of the order of floating-point operations; a commit that changes it must
@@ -13,17 +13,31 @@
 
 namespace granular_drag {
 
-TEST(Golden, DefaultSceneStateHashAfter1e4Steps) {
-#ifdef __FMA__
-  GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
-#endif
-  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/paper_phi080.yaml");
+// The reference reading (mass-weighted, exact static bottom friction: the
+// engine's own defaults) pins the engine; the paper reading (the quick
+// start's default scene) pins the regularised per-grain plate as well.
+uint64_t hashAfter1e4Steps(const char* file) {
+  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/" + file);
   Engine e(sf.scene);
   e.enableLedger(sf.run.ledger);
   e.step(10000);
   const uint64_t h = e.stateHash();
-  std::printf("default scene, 10^4 steps: state hash 0x%016llx\n", static_cast<unsigned long long>(h));
-  EXPECT_EQ(h, 0xd4498deb3a9641b1ULL);
+  std::printf("%s, 10^4 steps: state hash 0x%016llx\n", file, static_cast<unsigned long long>(h));
+  return h;
+}
+
+TEST(Golden, ReferenceSceneStateHashAfter1e4Steps) {
+#ifdef __FMA__
+  GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
+#endif
+  EXPECT_EQ(hashAfter1e4Steps("reference_phi080.yaml"), 0xd4498deb3a9641b1ULL);
+}
+
+TEST(Golden, PaperSceneStateHashAfter1e4Steps) {
+#ifdef __FMA__
+  GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
+#endif
+  EXPECT_EQ(hashAfter1e4Steps("paper_phi080.yaml"), 0x7df604c330af085bULL);
 }
 
 }  // namespace granular_drag

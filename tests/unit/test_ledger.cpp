@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "granular_drag/core/engine.h"
@@ -38,11 +39,11 @@ TEST(Ledger, HeldGrainBooksNothing) {
 }
 
 namespace {
-// The default scene (config/paper_phi080.yaml, as the tool runs it) at a
-// drag force below yield: the intruder moves a fraction of a grain, then the
+// The reference scene (config/reference_phi080.yaml: exact static bottom
+// friction) at a drag force below yield: the intruder moves a fraction of a grain, then the
 // bed is jammed and nothing more is put in.
 Engine jammedBed() {
-  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/paper_phi080.yaml");
+  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/reference_phi080.yaml");
   sf.scene.drag_force = 0.005;
   return Engine(sf.scene);
 }
@@ -70,7 +71,7 @@ TEST(Ledger, JammedBedClosesAndDoesNotGrow) {
 // The same with sleeping on (sleep.cpp): sleepers are not kicked, and the
 // kinetic energy zeroed on falling asleep is booked as dissipated_sleep.
 TEST(Ledger, JammedBedClosesWithSleeping) {
-  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/paper_phi080.yaml");
+  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/reference_phi080.yaml");
   sf.scene.drag_force = 0.005;
   sf.scene.sleep.enabled = true;
   Engine e(sf.scene);
@@ -79,4 +80,24 @@ TEST(Ledger, JammedBedClosesWithSleeping) {
   const EnergyLedger L = e.energy();
   ASSERT_GT(L.work_in, 0.0);
   EXPECT_LT(std::fabs(L.residual()) / L.work_in, 1e-4) << L.residual() << " " << L.work_in;
+}
+
+// The plate's other readings (bottom.law, core/bottom.h) book their share
+// of the ledger the same way: on the paper scene (regularised, per grain) and
+// with the kinetic law, a moving intruder's ledger closes.  Measured
+// (1000 t0, F = 0.025): residual/work 3.1e-4 for both (the integration error
+// of a moving bed; the reference law on the same run: ~1e-4).
+TEST(Ledger, EveryBottomLawCloses) {
+  for (const char* law : {"regularised", "kinetic"}) {
+    SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/paper_phi080.yaml");
+    if (std::string(law) == "kinetic") sf.scene.bottom.law = BottomLaw::Kinetic;
+    Engine e(sf.scene);
+    e.enableLedger(true);
+    e.step(static_cast<int>(std::lround(1000.0 / e.dt())));
+    const EnergyLedger L = e.energy();
+    ASSERT_GT(L.work_in, 0.0) << law;
+    ASSERT_GT(L.dissipated_bottom, 0.0) << law;
+    std::printf("%s: residual/work %.3g\n", law, L.residual() / L.work_in);
+    EXPECT_LT(std::fabs(L.residual()) / L.work_in, 1e-3) << law;
+  }
 }
