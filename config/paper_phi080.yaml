@@ -1,22 +1,26 @@
 # The paper's scene at phi = 0.80 (Takada et al., EPJ Web Conf. 249, 03033 (2021), Sec. 2).
 # The paper reading: where the paper is silent or ambiguous, the choices that
 # reproduce its numbers, found by measurement (scripts/sensitivity.py;
-# docs/VALIDATION.md, "Sensitivity to the unstated choices" and "The paper
-# reading").  Two differ from the reference reading (config/reference_phi0*.yaml):
-#   bottom.mass_weighted: false  Eq. 1 as printed: the plate's force is mu_b g on
-#                                every grain, "- mu_b g u_i", with no m_i;
-#   bottom.law: regularised      Eq. 1 gives the plate's force only through u_i,
-#                                the unit vector of v_i, undefined at rest: a
-#                                code must regularise it, v/max(|v|, v_reg) with
-#                                v_reg = 1e-3 = 0.1 sqrt(g d), well below the
-#                                intruder's speeds (>= 5e-3) that are compared.
-# With them the V^2-law yield forces are within ~10 % of the paper's and the
-# default run (F = 0.025) moves with velocity drops, as in the paper's Fig. 6.
+# docs/VALIDATION.md, "Sensitivity to the unstated choices").  One differs from
+# the reference reading (config/reference_phi0*.yaml):
+#   bottom.mass_weighted: false  Eq. 1 as printed, "- mu_b g u_i" with no m_i:
+#                                the plate's force is mu_b g on every grain.
+#   bottom.law: static           kept: a resting grain is held exactly.  The
+#                                regularised law (v/max(|v|, v_reg)) matches the
+#                                paper's V^2-law intercepts too, but it makes the
+#                                intruder creep at V ~ 0.5 F below any threshold
+#                                (measured), against the paper's "the object
+#                                cannot move for F < F_Y".
+# With it the stopping-protocol yield forces agree with the paper's within
+# 2 sigma (0.010 and 0.019 against 0.011 and 0.018).
 # Reduced units: d = 1 (small grain), m = 1 (small grain), kn = 1.
 # Keys the paper gives are marked (paper); the others are our documented defaults
 # for what it leaves open (docs/physics.md, README "Scene parameters").
 phi: 0.80                 # (paper) area fraction of grains + intruder in the free area
-drag_force: 0.025       # F_drag [kn d] (paper's Fig. 6 uses 2.5e-2)
+drag_force: 0.035       # F_drag [kn d].  The paper's Fig. 6 uses 0.025 = 1.39 F_Y (its F_Y = 0.018); here
+                        # F_Y from rest is 0.026 (docs/VALIDATION.md), so 0.025 sits on the threshold
+                        # and the intruder stops after ~2000 t0: 0.035 = 1.35 F_Y keeps the paper's
+                        # F/F_Y and its moving regime with velocity drops (mean_speed 1.5e-2).
 seed: 1
 dt_fraction: 0.04       # dt = t_c/25 of the small-small pair: the cheapest setting within tolerance (docs/PERFORMANCE.md, "Run time against error")
 grains:
@@ -37,8 +41,7 @@ bottom:
   mu_b: 0.3             # (paper)
   g: 1.0e-4             # (paper) [kn d / m]
   mass_weighted: false  # (paper, Eq. 1 as printed) mu_b g per grain
-  law: regularised      # u_i regularised at rest (paper silent; measured: see above)
-  v_reg: 1.0e-3         # [d/t0] 0.1 sqrt(g d)
+  law: static           # exact static friction on a resting grain (paper silent; measured: see above)
 box:
   aspect: 1.0           # Lx/Ly (paper silent)
 walls:

@@ -31,12 +31,13 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 from analysis import yield_protocols  # noqa: E402
 
-# (variant id, choice, value, scene overrides).  The reference reading is
-# the current default scene (mass-weighted, static bottom friction, phi over
-# the free area, equal numbers, e_n = 0.8, aspect 1).
+# (variant id, choice, value, scene overrides), each changed from the
+# reference reading (config/reference_phi080.yaml: mass-weighted, static
+# bottom friction, phi over the free area, equal numbers, e_n = 0.8, aspect 1).
 VARIANTS = [
-    ("reference", "reference reading (current defaults)", "-", []),
-    ("pergrain", "bottom friction per grain (Eq. 1 as printed)", "mu_b g", ["bottom.mass_weighted=false"]),
+    ("reference", "reference reading (config/reference_phi0*.yaml)", "-", []),
+    ("pergrain", "bottom friction per grain (Eq. 1 as printed): the paper reading", "mu_b g",
+     ["bottom.mass_weighted=false"]),
     ("reg1e-3", "plate on a resting grain", "regularised, v_reg = 1e-3",
      ["bottom.law=regularised", "bottom.v_reg=1e-3"]),
     ("reg1e-4", "plate on a resting grain", "regularised, v_reg = 1e-4",
@@ -47,11 +48,11 @@ VARIANTS = [
     ("equal_area", "small-grain fraction", "equal areas (0.662)", ["grains.small_fraction=0.662"]),
     ("en09", "restitution e_n", "0.9", ["contact.e_n=0.9"]),
     ("aspect2", "box aspect Lx/Ly", "2", ["box.aspect=2"]),
-    ("paper", "paper reading (config/paper_phi0*.yaml)", "per grain + regularised 1e-3",
+    ("pergrain_reg1e-3", "per grain + regularised plate", "v_reg = 1e-3",
      ["bottom.mass_weighted=false", "bottom.law=regularised", "bottom.v_reg=1e-3"]),
-    ("paper_vreg3e-4", "paper reading, v_reg", "3e-4",
+    ("pergrain_reg3e-4", "per grain + regularised plate", "v_reg = 3e-4",
      ["bottom.mass_weighted=false", "bottom.law=regularised", "bottom.v_reg=3e-4"]),
-    ("paper_vreg3e-3", "paper reading, v_reg", "3e-3",
+    ("pergrain_reg3e-3", "per grain + regularised plate", "v_reg = 3e-3",
      ["bottom.mass_weighted=false", "bottom.law=regularised", "bottom.v_reg=3e-3"]),
 ]
 

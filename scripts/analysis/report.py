@@ -199,15 +199,21 @@ def surface_profile(r):
 
 
 def unloaded_profiles(runs):
-    """{phi key: mean smoothed sigma_rr(theta)} of the D = 10 runs at F = 0: the
-    bed's own stress on the resting intruder, which Eq. 5-7 do not contain."""
-    acc = defaultdict(list)
+    """{phi key: mean smoothed sigma_rr(theta)} and {(phi key, seed): profile} of
+    the D = 10 runs at F = 0: the bed's own stress on the resting intruder,
+    which Eq. 5-7 do not contain.  A loaded run is compared with the F = 0
+    run of its own seed (the same packing) when there is one, else with the
+    mean over seeds."""
+    acc, per_seed = defaultdict(list), {}
     for r in runs:
         if abs(r.D - 10.0) < 1e-9 and r.F == 0 and r.data.surface:
             p = surface_profile(r)
             if p is not None:
                 acc[_phi_key(r.phi)].append(p[1])
-    return {pk: np.mean(np.array(v), axis=0) for pk, v in acc.items()}
+                per_seed[(_phi_key(r.phi), r.seed)] = p[1]
+    means = {pk: np.mean(np.array(v), axis=0) for pk, v in acc.items()}
+    means["per_seed"] = per_seed
+    return means
 
 
 def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
@@ -228,14 +234,14 @@ def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
         if prof is not None:
             theta_p, sm = prof
             if unloaded is not None:
-                sm = sm - unloaded[_phi_key(r.phi)]
+                sm = sm - unloaded["per_seed"].get((_phi_key(r.phi), r.seed), unloaded[_phi_key(r.phi)])
             groups[(_phi_key(r.phi), r.F)].append((theta_p, sm))
     points = []
     for (pk, F), profs in sorted(groups.items()):
         theta = profs[0][0]
         P = np.array([p[1] for p in profs])
         try:
-            fit = surface_stress.ensemble_fit(theta, P, n_boot=n_boot, rng=rng)
+            fit = surface_stress.ensemble_fit(theta, P, n_boot=n_boot, rng=rng, offset=unloaded is not None)
         except (RuntimeError, ValueError) as e:
             points.append(dict(phi=pk, F=F, error=str(e)))
             continue
@@ -250,7 +256,7 @@ def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
             fit["theta0_err"] = fit["theta0_err"] * tf / t0
             fit["theta0"] = t0
         ratio, ratio_err = surface_stress.c_over_eq7(fit["C"], fit["C_err"], fit["theta0"], fit["theta0_err"], F, 10.0)
-        points.append(dict(phi=pk, F=F, n_seeds=fit["n_seeds"], theta0=fit["theta0"], theta0_err=fit["theta0_err"],
+        points.append(dict(phi=pk, F=F, n_seeds=fit["n_seeds"], c0=fit.get("c0"), theta0=fit["theta0"], theta0_err=fit["theta0_err"],
                            C=fit["C"], C_err=fit["C_err"], C_over_eq7=ratio, C_over_eq7_err=ratio_err,
                            method=fit["method"], theta=theta.tolist(), mean=fit["mean"].tolist(),
                            sem=None if fit["sem"] is None else fit["sem"].tolist(),
@@ -558,15 +564,15 @@ def build_results(runs, args, log=print):
     # The load-induced comparison (issue 14 item 4): the bed's own stress on
     # the resting intruder (the F = 0 runs of the same phi) subtracted first.
     unloaded = unloaded_profiles(runs)
-    lpts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng, unloaded=unloaded) if unloaded else []
+    lpts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng, unloaded=unloaded) if len(unloaded) > 1 else []
     lgood = [p for p in lpts if "error" not in p and math.isfinite(p["theta0"])]
     if lgood:
         lt, lte = weighted_mean([p["theta0"] for p in lgood], [p["theta0_err"] for p in lgood])
         lc, lce = weighted_mean([p["C_over_eq7"] for p in lgood], [p["C_over_eq7_err"] for p in lgood])
         res["theta0_load"] = _entry(lt, lte, PAPER["theta0"], n_points=len(lgood),
-                                    method="sigma_rr(F) - sigma_rr(F = 0), same fit")
+                                    method="sigma_rr(F) - sigma_rr(F = 0) of the same seed, Eq. 5 plus a free constant")
         res["C_over_eq7_load"] = _entry(lc, lce, PAPER["C_over_eq7"], n_points=len(lgood),
-                                        method="sigma_rr(F) - sigma_rr(F = 0), same fit")
+                                        method="sigma_rr(F) - sigma_rr(F = 0) of the same seed, Eq. 5 plus a free constant")
     else:
         note = "no F = 0 runs with surface_stress to subtract"
         res["theta0_load"] = _entry(None, None, PAPER["theta0"], note=note)

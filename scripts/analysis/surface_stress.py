@@ -74,9 +74,17 @@ def smooth_periodic(theta, sigma, width: float):
     return k @ sigma
 
 
-def fit_gaussian(theta, sigma, sigma_err: Optional[Sequence[float]] = None):
-    """Fit Eq. 5.  Returns dict C, theta0, C_err, theta0_err (from the covariance;
-    with sigma_err None the residual scatter sets the scale)."""
+def gaussian_offset(theta, C, theta0, c0):
+    """Eq. 5 plus a constant: the load-induced profile sigma_rr(F) - sigma_rr(0)
+    goes below zero behind the intruder, where the load relieves the bed's own
+    pressure, so it is fitted with a free baseline c0."""
+    return gaussian(theta, C, theta0) + c0
+
+
+def fit_gaussian(theta, sigma, sigma_err: Optional[Sequence[float]] = None, offset: bool = False):
+    """Fit Eq. 5 (offset: plus a constant c0, returned too).  Returns dict C,
+    theta0, C_err, theta0_err (from the covariance; with sigma_err None the
+    residual scatter sets the scale)."""
     theta = np.asarray(theta, float)
     sigma = np.asarray(sigma, float)
     err = None
@@ -90,14 +98,23 @@ def fit_gaussian(theta, sigma, sigma_err: Optional[Sequence[float]] = None):
     # initial theta0 from the half-maximum width: exp(-(t/t0)^2) = 1/2 at t = t0 sqrt(ln 2)
     above = np.abs(theta[sigma >= 0.5 * C0]) if C0 > 0 else np.array([1.0])
     t0 = float(above.max() / math.sqrt(math.log(2.0))) if above.size and above.max() > 0 else 1.0
-    p, cov = curve_fit(gaussian, theta, sigma, p0=(C0, max(t0, 0.1)), sigma=err,
-                       absolute_sigma=err is not None,
-                       bounds=([-np.inf, 1e-3], [np.inf, math.pi]), maxfev=20000)
-    perr = np.sqrt(np.diag(cov)) if np.all(np.isfinite(cov)) else (math.nan, math.nan)
-    return dict(C=float(p[0]), theta0=float(abs(p[1])), C_err=float(perr[0]), theta0_err=float(perr[1]))
+    if offset:
+        c00 = float(np.min(sigma))
+        p, cov = curve_fit(gaussian_offset, theta, sigma, p0=(C0 - c00, max(t0, 0.1), c00), sigma=err,
+                           absolute_sigma=err is not None,
+                           bounds=([-np.inf, 1e-3, -np.inf], [np.inf, math.pi, np.inf]), maxfev=20000)
+    else:
+        p, cov = curve_fit(gaussian, theta, sigma, p0=(C0, max(t0, 0.1)), sigma=err,
+                           absolute_sigma=err is not None,
+                           bounds=([-np.inf, 1e-3], [np.inf, math.pi]), maxfev=20000)
+    perr = np.sqrt(np.diag(cov)) if np.all(np.isfinite(cov)) else (math.nan,) * len(p)
+    out = dict(C=float(p[0]), theta0=float(abs(p[1])), C_err=float(perr[0]), theta0_err=float(perr[1]))
+    if offset:
+        out.update(c0=float(p[2]), c0_err=float(perr[2]))
+    return out
 
 
-def ensemble_fit(theta, profiles, n_boot: int = 500, rng=None):
+def ensemble_fit(theta, profiles, n_boot: int = 500, rng=None, offset: bool = False):
     """Fit the seed-averaged profile; bootstrap over seeds for the uncertainty.
 
     profiles: array (n_seeds, n_bins).  Returns fit_gaussian's dict plus
@@ -106,7 +123,7 @@ def ensemble_fit(theta, profiles, n_boot: int = 500, rng=None):
     n = P.shape[0]
     mean = P.mean(axis=0)
     sem = P.std(axis=0, ddof=1) / math.sqrt(n) if n > 1 else None
-    res = fit_gaussian(theta, mean, sem)
+    res = fit_gaussian(theta, mean, sem, offset=offset)
     res.update(mean=mean, sem=sem, n_seeds=n, method="covariance")
     if n >= 3 and n_boot > 0:
         rng = np.random.default_rng(rng)
@@ -114,7 +131,7 @@ def ensemble_fit(theta, profiles, n_boot: int = 500, rng=None):
         for _ in range(n_boot):
             idx = rng.integers(0, n, n)
             try:
-                r = fit_gaussian(theta, P[idx].mean(axis=0))
+                r = fit_gaussian(theta, P[idx].mean(axis=0), offset=offset)
             except RuntimeError:
                 continue
             reps.append((r["C"], r["theta0"]))

@@ -7,6 +7,10 @@ uncertainty, the difference, and whether they agree within the uncertainty
 
     scripts/analysis/validation_table.py docs/validation/results.json \
         --doc docs/VALIDATION.md --name reduced
+
+Given scripts/sensitivity.py's sensitivity.json (a list of rows) it renders
+the sensitivity table instead: F_Y by each protocol at both phi and theta0
+per choice ("< x": moving at every grid force, the smallest being x).
 """
 import argparse
 import json
@@ -74,6 +78,38 @@ def table(res):
     return "\n".join(out)
 
 
+def _pm(row, key):
+    v, u = row.get(key), row.get(key + "_err")
+    if v is None:
+        b = row.get(key.replace("F_Y", "bracket"))
+        if isinstance(b, list) and b and b[0] is None and b[1] is not None:
+            return "< %s" % fmt(b[1])  # moving at every grid force
+        if isinstance(b, list) and len(b) > 1 and b[1] is None and b[0] is not None:
+            return "> %s" % fmt(b[0])  # stuck at every grid force
+        return "-"
+    return "%s +- %s" % (fmt(v), fmt(u)) if u is not None else fmt(v)
+
+
+def sensitivity_table(rows):
+    """scripts/sensitivity.py's rows as the sensitivity table of VALIDATION.md."""
+    out = ["| choice | value | F_Y rest 0.75 / 0.80 | F_Y stopping 0.75 / 0.80 | F_Y ramp 0.75 / 0.80 "
+           "| V^2 intercept 0.75 / 0.80 | theta0 |", "|---|---|---|---|---|---|---|"]
+    out.append("| paper | | 0.011 / 0.018 | | | 0.011 / 0.018 | 1.1 |")
+    for r in rows:
+        cells = [r.get("choice", ""), r.get("value", "")]
+        for tag in ("", "_stopping", "_ramp", "_fit"):
+            cells.append("%s / %s" % (_pm(r, "F_Y%s_075" % tag), _pm(r, "F_Y%s_080" % tag)))
+        t = r.get("theta0")
+        if t is None:
+            cells.append("-")
+        elif t > 3.0:  # the fit ran into its bound pi: no Gaussian in the profile
+            cells.append("fit failed (theta0 at the bound pi)")
+        else:
+            cells.append("%s +- %s" % (fmt(t), fmt(r.get("theta0_err"))))
+        out.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("results")
@@ -82,7 +118,7 @@ def main():
     a = ap.parse_args()
     with open(a.results) as f:
         res = json.load(f)
-    t = table(res)
+    t = sensitivity_table(res) if isinstance(res, list) else table(res)
     if not a.doc:
         print(t)
         return 0

@@ -20,6 +20,18 @@ class ValidationTable(unittest.TestCase):
         self.assertIn("n/a (all moving)", t)
         self.assertIn("not computed", t)  # a key the results lack
 
+    def test_sensitivity_rows(self):
+        rows = [{"choice": "c", "value": "v", "F_Y_075": 0.012, "F_Y_075_err": 0.002, "F_Y_080": None,
+                 "bracket_080": [None, 0.01], "F_Y_stopping_075": None, "bracket_stopping_075": [0.03, None],
+                 "theta0": 3.11},
+                {"choice": "d", "value": "w", "theta0": 0.6, "theta0_err": 0.01}]
+        t = validation_table.sensitivity_table(rows).splitlines()
+        self.assertEqual(len(t), 5)  # header, rule, the paper's row, two rows
+        self.assertIn("0.012 +- 0.002 / < 0.01", t[3])  # moving at every grid force
+        self.assertIn("> 0.03 / -", t[3])  # stuck at every grid force
+        self.assertIn("fit failed", t[3])
+        self.assertIn("0.6 +- 0.01", t[4])
+
     def test_splices_between_markers(self):
         with tempfile.NamedTemporaryFile("w", suffix=".md", delete=False) as f:
             f.write("head\n<!-- results:x:begin -->\nold\n<!-- results:x:end -->\ntail\n")

@@ -37,7 +37,7 @@ TEST(Golden, PaperSceneStateHashAfter1e4Steps) {
 #ifdef __FMA__
   GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
 #endif
-  EXPECT_EQ(hashAfter1e4Steps("paper_phi080.yaml"), 0x7df604c330af085bULL);
+  EXPECT_EQ(hashAfter1e4Steps("paper_phi080.yaml"), 0x86177ee3de13d0a6ULL);
 }
 
 }  // namespace granular_drag

@@ -83,14 +83,14 @@ TEST(Ledger, JammedBedClosesWithSleeping) {
 }
 
 // The plate's other readings (bottom.law, core/bottom.h) book their share
-// of the ledger the same way: on the paper scene (regularised, per grain) and
-// with the kinetic law, a moving intruder's ledger closes.  Measured
-// (1000 t0, F = 0.025): residual/work 3.1e-4 for both (the integration error
+// of the ledger the same way: on the paper scene (per grain) with the
+// regularised and the kinetic law, a moving intruder's ledger closes.  Measured
+// (1000 t0, F = 0.035): residual/work 4.5e-4 for both (the integration error
 // of a moving bed; the reference law on the same run: ~1e-4).
 TEST(Ledger, EveryBottomLawCloses) {
   for (const char* law : {"regularised", "kinetic"}) {
     SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/paper_phi080.yaml");
-    if (std::string(law) == "kinetic") sf.scene.bottom.law = BottomLaw::Kinetic;
+    sf.scene.bottom.law = std::string(law) == "kinetic" ? BottomLaw::Kinetic : BottomLaw::Regularised;
     Engine e(sf.scene);
     e.enableLedger(true);
     e.step(static_cast<int>(std::lround(1000.0 / e.dt())));
