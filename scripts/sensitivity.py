@@ -48,6 +48,7 @@ VARIANTS = [
     ("equal_area", "small-grain fraction", "equal areas (0.662)", ["grains.small_fraction=0.662"]),
     ("en09", "restitution e_n", "0.9", ["contact.e_n=0.9"]),
     ("aspect2", "box aspect Lx/Ly", "2", ["box.aspect=2"]),
+    ("aspect05", "box aspect Lx/Ly", "0.5", ["box.aspect=0.5"]),
     ("pergrain_reg1e-3", "per grain + regularised plate", "v_reg = 1e-3",
      ["bottom.mass_weighted=false", "bottom.law=regularised", "bottom.v_reg=1e-3"]),
     ("pergrain_reg3e-4", "per grain + regularised plate", "v_reg = 3e-4",
