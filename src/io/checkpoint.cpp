@@ -20,7 +20,13 @@ namespace granular_drag {
 
 namespace {
 
-constexpr char kMagic[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '1'};
+// "GDCKPT" + a two-digit version.  02 (this writer) appends the intruder's
+// integrated rotation angle (State::intruder_angle) after the load cell; 01
+// (before it) is still read, and such a file resumes with the angle 0: the
+// angle only orients intruder/pose and the Step / Advance replies' theta, it
+// takes no part in the dynamics or the state hash.
+constexpr char kMagic[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '2'};
+constexpr char kMagicV1[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '1'};
 
 class Writer {
  public:
@@ -237,9 +243,11 @@ struct CheckpointIO {
     w.pod(e.intruder_cfx_);
     w.pod(e.intruder_cfy_);
     w.pod(e.intruder_ctq_);
+    w.pod(s.intruder_angle);  // version 02
   }
 
-  static std::unique_ptr<Engine> read(Scene scene, Reader& r) {
+  // version: 1 or 2 (the magic's digits)
+  static std::unique_ptr<Engine> read(Scene scene, Reader& r, int version) {
     State s;
     s.n_grains = r.pod<int32_t>();
     s.n_walls = r.pod<int32_t>();
@@ -350,6 +358,9 @@ struct CheckpointIO {
     c.finite(e->intruder_cfx_, "intruder contact fx");
     c.finite(e->intruder_cfy_, "intruder contact fy");
     c.finite(e->intruder_ctq_, "intruder contact torque");
+    // a version 01 file has no angle: the resumed run starts it at 0 (kMagic)
+    e->s_.intruder_angle = version >= 2 ? r.pod<double>() : 0.0;
+    c.finite(e->s_.intruder_angle, "intruder angle");
     c.finite(calm, "calm time");
     for (uint8_t a : asleep)
       if (a > 1) c.fail("a sleep flag is " + std::to_string(a) + ", not 0 or 1");
@@ -410,7 +421,10 @@ Restored loadCheckpoint(const std::string& path) {
   std::string().swap(bytes);
   if (buf.size() < sizeof kMagic + 8 || std::memcmp(buf.data(), kMagic, 6) != 0)
     throw CheckpointError("'" + path + "' is not a granular_drag checkpoint");
-  if (std::memcmp(buf.data(), kMagic, sizeof kMagic) != 0)
+  int version = 2;
+  if (std::memcmp(buf.data(), kMagicV1, sizeof kMagicV1) == 0)
+    version = 1;
+  else if (std::memcmp(buf.data(), kMagic, sizeof kMagic) != 0)
     throw CheckpointError("checkpoint '" + path + "' has an unsupported version");
   uint64_t sum;
   std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
@@ -428,7 +442,7 @@ Restored loadCheckpoint(const std::string& path) {
   } catch (const SceneError& e) {
     throw CheckpointError(std::string("checkpoint scene: ") + e.what());
   }
-  out.engine = CheckpointIO::read(out.scene.scene, r);
+  out.engine = CheckpointIO::read(out.scene.scene, r, version);
   if (r.pos != body.size()) throw CheckpointError("checkpoint '" + path + "' is corrupt (trailing data)");
   return out;
 }

@@ -1,8 +1,12 @@
 // Checkpoint and restart: a resumed run continues bit-identically.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <iterator>
 
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/scene_file.h"
@@ -11,6 +15,28 @@ using namespace granular_drag;
 
 namespace {
 std::string tmpPath(const char* name) { return std::string(::testing::TempDir()) + name; }
+
+std::string readBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+void writeBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << bytes;
+}
+
+// the checkpoint's trailing checksum (FNV-1a 64 over everything before it)
+uint64_t fnv(const std::string& b) {
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : b) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 }  // namespace
 
 TEST(Checkpoint, ResumedRunIsBitIdentical) {
@@ -68,6 +94,59 @@ TEST(Checkpoint, DriveAndCommandsSurvive) {
   a.step(200);
   r.engine->step(200);
   EXPECT_EQ(r.engine->stateHash(), a.stateHash());
+  std::remove(path.c_str());
+}
+
+// The intruder's integrated rotation angle (intruder/pose, the Step and
+// Advance replies' theta) survives a save and resume bit for bit, and keeps
+// integrating exactly as in a run that never stopped.
+TEST(Checkpoint, IntruderAngleSurvivesBitForBit) {
+  SceneFile sf;
+  sf.scene.drag_force = 0.05;  // the intruder is dragged through the bed and turns
+  Engine a(sf.scene), b(sf.scene);
+  a.step(6000);
+  b.step(3000);
+  ASSERT_NE(b.intruder().angle, 0.0);
+  const std::string path = tmpPath("gd_ckpt_angle.bin");
+  saveCheckpoint(b, dumpSceneYaml(sf), path);
+  Restored r = loadCheckpoint(path);
+  EXPECT_TRUE(sameBits(r.engine->intruder().angle, b.intruder().angle))
+      << r.engine->intruder().angle << " vs " << b.intruder().angle;
+  EXPECT_EQ(r.engine->stateHash(), b.stateHash());
+  r.engine->step(3000);
+  EXPECT_TRUE(sameBits(r.engine->intruder().angle, a.intruder().angle))
+      << r.engine->intruder().angle << " vs " << a.intruder().angle;
+  EXPECT_EQ(r.engine->stateHash(), a.stateHash());
+  std::remove(path.c_str());
+}
+
+// A version 01 checkpoint (written before the angle was saved: the same
+// bytes without the trailing angle) still loads; it resumes with the angle 0
+// and the same state otherwise.
+TEST(Checkpoint, Version01FileResumesWithAngleZero) {
+  SceneFile sf;
+  sf.scene.drag_force = 0.05;
+  Engine a(sf.scene), b(sf.scene);
+  a.step(4000);
+  b.step(2000);
+  ASSERT_NE(b.intruder().angle, 0.0);
+  const std::string path = tmpPath("gd_ckpt_v01.bin");
+  saveCheckpoint(b, dumpSceneYaml(sf), path);
+  std::string bytes = readBytes(path);
+  ASSERT_EQ(bytes.substr(0, 8), "GDCKPT02");
+  std::string v1 = bytes.substr(0, bytes.size() - 8 - sizeof(double));  // no angle, no checksum
+  v1[7] = '1';
+  const uint64_t sum = fnv(v1);
+  v1.append(reinterpret_cast<const char*>(&sum), sizeof sum);
+  writeBytes(path, v1);
+  Restored r = loadCheckpoint(path);
+  EXPECT_EQ(r.engine->intruder().angle, 0.0);
+  EXPECT_EQ(r.engine->stateHash(), b.stateHash());
+  EXPECT_DOUBLE_EQ(r.engine->time(), b.time());
+  r.engine->step(2000);
+  EXPECT_EQ(r.engine->stateHash(), a.stateHash());
+  EXPECT_NEAR(r.engine->intruder().angle, a.intruder().angle - b.intruder().angle,
+              1e-12 + 1e-9 * std::fabs(a.intruder().angle));
   std::remove(path.c_str());
 }
 

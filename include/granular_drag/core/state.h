@@ -39,7 +39,7 @@ struct State {
   uint64_t step = 0;
   int64_t intruder_image = 0;
   double intruder_angle = 0;  // the intruder's rotation angle [rad], the spin w[0] summed over steps (display
-                              // only; not in checkpoints: a resumed run starts it at 0)
+                              // only: not in the state hash; kept by checkpoints from version 02 on)
 
   int size() const { return static_cast<int>(x.size()); }
   int mobileEnd() const { return n_grains + 1; }  // one past the last integrated particle

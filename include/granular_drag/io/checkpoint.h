@@ -9,12 +9,14 @@
 // tangential history, the positions of its last build, so the next rebuild
 // falls on the same step), the per-pair force buffers of the threaded and
 // sleeping kernels, the sleep state, the drive (mode, command, external
-// forces), the energy ledger, the largest overlap seen and the load-cell
-// reading.  No random numbers are drawn after packing, so there is no RNG
-// state.
+// forces), the energy ledger, the largest overlap seen, the load-cell
+// reading and the intruder's integrated rotation angle.  No random numbers
+// are drawn after packing, so there is no RNG state.
 //
 // Format: "GDCKPT" + version, then little-endian fields; the reader checks
 // magic, version, sizes and a trailing checksum and names what is wrong.
+// Version 02 is written; 01 (no rotation angle) is still read, and resumes
+// with the angle 0.
 #pragma once
 
 #include <memory>
