@@ -28,7 +28,11 @@ inline double seconds(Clock::time_point a, Clock::time_point b) {
 Engine::Engine(Scene scene) : scene_(std::move(scene)) {
   configureFromScene();
   preparePacking(scene_, scene_.seed, s_);
+  // the first list of the packed bed takes as long as several relaxation
+  // iterations: the packing's cancel point stays in it (packing.h)
+  nl_.setPoll(packingSetupPoll(scene_));
   rebuildAfterEdit();
+  nl_.setPoll({});
 }
 
 Engine::Engine(Scene scene, State state, FromState) : scene_(std::move(scene)), s_(std::move(state)) {

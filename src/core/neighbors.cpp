@@ -57,8 +57,11 @@ bool NeighborList::update(const State& s, bool force) {
 void NeighborList::binParticles(const State& s) {
   const int n = s.size();
   const int ncell = ncx_ * ncy_;
+  // a large bed's first binning allocates ~25 MB at 2e6 grains: the poll between
   cell_start_.assign(ncell + 1, 0);
+  if (poll_) poll_();
   particle_cell_.resize(n);
+  if (poll_) poll_();
   const double wx = ncx_ / s.Lx;
   for (int i = 1; i < n; ++i) {  // the intruder (0) is handled separately
     int cx = static_cast<int>((s.x[i] + 0.5 * s.Lx) * wx);
@@ -70,7 +73,9 @@ void NeighborList::binParticles(const State& s) {
     ++cell_start_[c + 1];
   }
   for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  if (poll_) poll_();
   cell_items_.resize(std::max(0, n - 1));
+  if (poll_) poll_();
   // counting sort, stable in particle index: cell_start_[c] is used as the
   // fill cursor, then shifted back by one cell.
   for (int i = 1; i < n; ++i) {
@@ -88,8 +93,13 @@ void NeighborList::build(const State& s) {
   old_nbr_.swap(nbr);
   old_history_.swap(history);
   const bool had_old = built_ && static_cast<int>(old_start_.size()) == n + 1;
+  built_ = false;  // until the end: a poll that throws leaves the list to be rebuilt
+  auto poll = [this] {
+    if (poll_) poll_();
+  };
 
   binParticles(s);
+  poll();
   start.assign(n + 1, 0);
   nbr.clear();
 
@@ -128,6 +138,7 @@ void NeighborList::build(const State& s) {
 
   // Rows of grains and walls: the 3x3 block of cells, keeping j > i.
   for (int i = 1; i < n; ++i) {
+    if (i % kPollRows == 0) poll();
     const size_t row_begin = nbr.size();
     const int c = particle_cell_[i];
     const int cx = c % ncx_, cy = c / ncx_;
@@ -154,9 +165,12 @@ void NeighborList::build(const State& s) {
   }
 
   // Carry the tangential history: merge each new row with the old one.
+  poll();
   history.assign(nbr.size(), 0.0);
+  poll();
   if (had_old) {
     for (int i = 0; i < n; ++i) {
+      if (i % kPollRows == kPollRows - 1) poll();
       int a = old_start_[i], ae = old_start_[i + 1];
       int b = start[i], be = start[i + 1];
       while (a < ae && b < be) {
@@ -173,7 +187,9 @@ void NeighborList::build(const State& s) {
     }
   }
 
+  poll();
   x_at_build_.assign(s.x.begin(), s.x.end());
+  poll();
   y_at_build_.assign(s.y.begin(), s.y.end());
   built_ = true;
   ++rebuilds_;

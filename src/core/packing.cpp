@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <numeric>
+#include <memory>
 #include <sstream>
 
 #include "granular_drag/core/neighbors.h"
@@ -12,11 +12,30 @@
 
 namespace granular_drag {
 
-void layoutParticles(const Scene& sc, State& s) {
+namespace {
+
+// Grains visited between two polls of the cancel hook in the chunked loops
+// below (a fraction of a millisecond of their work).
+constexpr int kChunk = 16384;
+
+// f(i) for i in [begin, end), with poll(visits) after every kChunk of them.
+template <class F>
+void chunked(int begin, int end, const std::function<void(long)>& poll, F f) {
+  for (int b = begin; b < end; b += kChunk) {
+    const int e = std::min(end, b + kChunk);
+    for (int i = b; i < e; ++i) f(i);
+    if (poll) poll(e - b);
+  }
+}
+
+}  // namespace
+
+void layoutParticles(const Scene& sc, State& s, const std::function<void(long)>& poll) {
   const auto& g = sc.derived;
   const int n_grains = sc.grains.n;
   const int n_walls = 2 * g.n_wall_per_side;
-  s.resize(1 + n_grains + n_walls);
+  const int n = 1 + n_grains + n_walls;
+  s.resize(n, poll ? std::function<void()>([&] { poll(n); }) : std::function<void()>());  // per array
   s.n_grains = n_grains;
   s.n_walls = n_walls;
   s.Lx = g.Lx;
@@ -38,10 +57,10 @@ void layoutParticles(const Scene& sc, State& s) {
     }
   };
   setParticle(0, sc.intruder.diameter, g.intruder_mass, kIntruder);
-  for (int k = 0; k < n_grains; ++k) {
+  chunked(0, n_grains, poll, [&](int k) {
     bool small = k < g.n_small;
     setParticle(1 + k, small ? g.d_small : g.d_large, small ? g.m_small : g.m_large, small ? kSmall : kLarge);
-  }
+  });
   for (int k = 0; k < g.n_wall_per_side; ++k) {
     double xw = -0.5 * g.Lx + (k + 0.5) * g.wall_spacing;
     int lo = 1 + n_grains + k, hi = lo + g.n_wall_per_side;
@@ -57,6 +76,47 @@ void layoutParticles(const Scene& sc, State& s) {
 }
 
 namespace {
+
+constexpr int kStages = 6;  // growth stages after the first relaxation
+
+// The packing's one cancel point: Scene::packing.progress.  Loops count
+// their particle visits with work(), which calls the hook about every
+// kPollWork of them (~1 ms of relaxation work at any N); now() calls it at
+// once, between the steps that cost time without visiting particles in a
+// loop of ours: allocating and zeroing arrays of a large bed (~0.15 s per
+// 16 MB array on a loaded 2-core machine), and inside a neighbour build
+// (every NeighborList::kPollRows rows and between its phases, ~1 ms apart at
+// 2e6 grains).  It only reads: the packing does not depend on it.
+class Poller {
+ public:
+  explicit Poller(const Scene::Packing& opt) : hook_(opt.progress) {}
+  void work(long visits) {
+    if (!hook_) return;
+    done_ += visits;
+    if (done_ >= next_) now();
+  }
+  void now() {
+    if (!hook_) return;
+    next_ = done_ + kPollWork;
+    if (!hook_(report)) throw PackingCancelled("packing cancelled");
+  }
+  // work() for the chunked loops; empty without a hook
+  std::function<void(long)> counter() {
+    if (!hook_) return {};
+    return [this](long visits) { work(visits); };
+  }
+  // now() for NeighborList::setPoll; empty without a hook
+  std::function<void()> atOnce() {
+    if (!hook_) return {};
+    return [this] { now(); };
+  }
+  PackingProgress report;
+
+ private:
+  static constexpr long kPollWork = 200000;
+  std::function<bool(const PackingProgress&)> hook_;
+  long done_ = 0, next_ = 0;
+};
 
 // Harmonic repulsion over the list; returns the largest overlap.  Intruder
 // and walls are fixed (their forces are computed and ignored).
@@ -78,10 +138,19 @@ double overlapForces(State& s, const NeighborList& nl, const std::vector<double>
 }
 
 // FIRE on the mobile grains (1..N) until max overlap < tol or budget spent.
-double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget,
-                 const Scene::Packing& opt, PackingProgress report) {
-  // The neighbour list works on s.radius: temporarily install the scaled radii.
-  std::vector<double> saved = s.radius;
+double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double tol, int budget, Poller& poll) {
+  // The neighbour list works on s.radius: temporarily install the scaled
+  // radii (the real ones come back also when the hook cancels)
+  struct Restore {
+    State& s;
+    std::vector<double> saved;
+    ~Restore() { s.radius = std::move(saved); }
+  } restore{s, s.radius};
+  PackingProgress& report = poll.report;
+  report.iteration = 0;
+  report.budget = budget;
+  report.tol = tol;
+  poll.now();  // after a copy of the radii (an allocation)
   s.radius = rad;
   nl.update(s, true);
   const int n0 = 1, n1 = s.mobileEnd();
@@ -92,19 +161,12 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
   int since_neg = 0;
   double max_ov = overlapForces(s, nl, rad);
   int it = 0;
-  // the progress hook about every 2e5 particle-iterations (~1 ms of work)
-  const int every = std::max(1, 200000 / std::max(1, n1));
-  report.budget = budget;
-  report.tol = tol;
   for (; it < budget && max_ov >= tol; ++it) {
-    if (opt.progress && it % every == 0) {
-      report.iteration = it;
-      report.max_overlap = max_ov;
-      if (!opt.progress(report)) {
-        s.radius = saved;
-        throw PackingCancelled("packing cancelled");
-      }
-    }
+    // the hook about every 2e5 particle-iterations (~1 ms of work); inside
+    // a neighbour build also every NeighborList::kPollRows rows
+    report.iteration = it;
+    report.max_overlap = max_ov;
+    poll.work(n1);
     // P = F.v over mobile grains
     double P = 0, vn = 0, fn = 0;
     for (int i = n0; i < n1; ++i) {
@@ -147,7 +209,6 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
     nl.update(s);
     max_ov = overlapForces(s, nl, rad);
   }
-  s.radius = saved;
   std::fill(s.vx.begin(), s.vx.end(), 0.0);
   std::fill(s.vy.begin(), s.vy.end(), 0.0);
   std::fill(s.fx.begin(), s.fx.end(), 0.0);
@@ -168,26 +229,34 @@ double relaxFire(State& s, NeighborList& nl, std::vector<double>& rad, double to
 // rearrange little in a dense bed, so the order stays good for the run.  It
 // also speeds up the packing's own relaxation.  The intruder (0) and the
 // walls keep their places in the index layout (state.h).
-void sortGrainsByCell(State& s, double cell) {
+//
+// The order is a stable sort by cell: a counting sort over the cells (grains
+// of one cell keep their index order), O(N) and in chunks that poll the
+// cancel hook.
+void sortGrainsByCell(State& s, double cell, const std::function<void(long)>& poll) {
   const int n1 = s.mobileEnd();
   const int ng = n1 - 1;
   if (ng < 2) return;
   const double x0 = -0.5 * s.Lx, y0 = -0.5 * s.Ly;
   const int64_t ncx = std::max<int64_t>(1, static_cast<int64_t>(s.Lx / cell));
   std::vector<int64_t> key(ng);
-  for (int k = 0; k < ng; ++k) {
+  int64_t max_key = 0;
+  chunked(0, ng, poll, [&](int k) {
     const int i = 1 + k;
     const int64_t cx =
         std::min<int64_t>(ncx - 1, std::max<int64_t>(0, static_cast<int64_t>((s.x[i] - x0) / cell)));
     const int64_t cy = std::max<int64_t>(0, static_cast<int64_t>((s.y[i] - y0) / cell));
     key[k] = cy * ncx + cx;
-  }
+    max_key = std::max(max_key, key[k]);
+  });
+  std::vector<int> first(static_cast<size_t>(max_key) + 2, 0);  // first[c]: where cell c starts in `order`
+  chunked(0, ng, poll, [&](int k) { ++first[key[k] + 1]; });
+  for (size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
   std::vector<int> order(ng);
-  std::iota(order.begin(), order.end(), 1);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return key[a - 1] < key[b - 1]; });
+  chunked(0, ng, poll, [&](int k) { order[first[key[k]]++] = 1 + k; });
   auto permute = [&](auto& v) {
     auto old = v;
-    for (int k = 0; k < ng; ++k) v[1 + k] = old[order[k]];
+    chunked(0, ng, poll, [&](int k) { v[1 + k] = old[order[k]]; });
   };
   permute(s.x);
   permute(s.y);
@@ -201,7 +270,11 @@ void sortGrainsByCell(State& s, double cell) {
 }  // namespace
 
 void preparePacking(const Scene& sc, uint64_t seed, State& s) {
-  layoutParticles(sc, s);
+  Poller poll(sc.packing);
+  poll.report.phase = "placement";
+  poll.report.stages = kStages;
+  const std::function<void(long)> visits = poll.counter();
+  layoutParticles(sc, s, visits);
   const auto& g = sc.derived;
   SplitMix64 rng(seed ^ 0x6772616e756c6172ull);  // "granular"
   const int n1 = s.mobileEnd();
@@ -209,7 +282,7 @@ void preparePacking(const Scene& sc, uint64_t seed, State& s) {
   // Random placement inside the walls, outside the intruder, radii scaled by s0.
   const double s0 = std::min(1.0, std::sqrt(0.2 / sc.phi));
   const double ylim = 0.5 * g.Ly - 0.5 * sc.walls.diameter;
-  for (int i = 1; i < n1; ++i) {
+  chunked(1, n1, visits, [&](int i) {
     const double a = s.radius[i] * s0;
     for (int attempt = 0; attempt < 1000; ++attempt) {
       double x = (rng.uniform() - 0.5) * g.Lx;
@@ -220,25 +293,26 @@ void preparePacking(const Scene& sc, uint64_t seed, State& s) {
       s.y[i] = y;
       break;
     }
-  }
+  });
   const double cell = std::max({g.d_small, g.d_large, sc.walls.diameter});
-  sortGrainsByCell(s, cell);
+  sortGrainsByCell(s, cell, visits);
 
   NeighborList nl;
   nl.configure(0.3, cell, s);
+  nl.setPoll(poll.atOnce());
   std::vector<double> rad = s.radius;
-  const int stages = 6;
+  poll.now();
+  const int stages = kStages;
   double max_ov = 0;
+  poll.report.phase = "relaxation";
   for (int k = 0; k <= stages; ++k) {
     double f = s0 + (1.0 - s0) * k / stages;
     for (int i = 1; i < n1; ++i) rad[i] = s.radius[i] * f;
     bool last = k == stages;
     double tol = last ? sc.packing.max_overlap : 0.02;
     int budget = last ? sc.packing.max_iterations : std::max(2000, sc.packing.max_iterations / 10);
-    PackingProgress report;
-    report.stage = k;
-    report.stages = stages;
-    max_ov = relaxFire(s, nl, rad, tol, budget, sc.packing, report);
+    poll.report.stage = k;
+    max_ov = relaxFire(s, nl, rad, tol, budget, poll);
   }
   if (max_ov >= sc.packing.max_overlap) {
     std::ostringstream o;
@@ -248,6 +322,14 @@ void preparePacking(const Scene& sc, uint64_t seed, State& s) {
       << "): lower phi (jamming is near 0.84; 0.835 packs with the defaults) or raise packing.max_iterations";
     throw SceneError(o.str());
   }
+}
+
+std::function<void()> packingSetupPoll(const Scene& sc) {
+  if (!sc.packing.progress) return {};
+  auto poll = std::make_shared<Poller>(sc.packing);
+  poll->report.phase = "setup";
+  poll->report.stage = poll->report.stages = kStages;
+  return [poll] { poll->now(); };
 }
 
 }  // namespace granular_drag

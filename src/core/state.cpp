@@ -2,10 +2,12 @@
 
 namespace granular_drag {
 
-void State::resize(int n) {
+void State::resize(int n, const std::function<void()>& between) {
   for (auto* v :
-       {&x, &y, &vx, &vy, &w, &fx, &fy, &tq, &vpx, &vpy, &wp, &radius, &inv_mass, &inv_inertia, &mass})
+       {&x, &y, &vx, &vy, &w, &fx, &fy, &tq, &vpx, &vpy, &wp, &radius, &inv_mass, &inv_inertia, &mass}) {
     v->assign(n, 0.0);
+    if (between) between();
+  }
   species.assign(n, kSmall);
 }
 

@@ -272,6 +272,12 @@ int run(int argc, char** argv) {
         const auto now = std::chrono::steady_clock::now();
         if (!quiet && std::chrono::duration<double>(now - last).count() >= (tty ? 0.5 : 3.0)) {
           last = now;
+          if (std::strcmp(p.phase, "relaxation") != 0) {  // placement, or the engine's setup after the stages
+            std::fprintf(stderr, "%spacking: %s, elapsed %.0f s%s", tty ? "\r" : "", p.phase,
+                         std::chrono::duration<double>(now - pack0).count(), tty ? "\033[K" : "\n");
+            std::fflush(stderr);
+            return true;
+          }
           std::fprintf(
               stderr,
               "%spacking: stage %d/%d, iteration %ld of at most %ld, largest overlap %.3g d (target %.3g), "

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
+#include <string>
 #include <tuple>
 
 #include "granular_drag/core/engine.h"
@@ -133,6 +135,36 @@ TEST(Packing, MeetsPhiAndOverlapBounds) {
         EXPECT_GT(std::hypot(s.x[i] - s.x[0], s.y[i] - s.y[0]), s.radius[0] + s.radius[i] - 1e-3);
       }
     }
+  }
+}
+
+// The packing's progress hook (the headless tool's SIGINT check) is reached
+// in every phase, inside the neighbour builds too, and cancels in each; the
+// packing is bitwise the same with and without it.  20000 grains: more than
+// one chunk of the chunked loops and NeighborList::kPollRows rows.
+TEST(Packing, ProgressHookReachesEveryPhaseAndChangesNothing) {
+  Scene sc;
+  sc.grains.n = 20000;
+  const Engine plain(sc);
+  std::map<std::string, int> calls;
+  Scene hooked = sc;
+  hooked.packing.progress = [&](const PackingProgress& p) {
+    ++calls[p.phase];
+    return true;
+  };
+  const Engine e(hooked);
+  EXPECT_GE(calls["placement"], 2);
+  EXPECT_GE(calls["relaxation"], 10);
+  EXPECT_GE(calls["setup"], 2);  // the engine's first list of the packed bed
+  EXPECT_EQ(calls.size(), 3u);
+  EXPECT_EQ(e.stateHash(), plain.stateHash());
+  EXPECT_EQ(e.state().x, plain.state().x);
+  EXPECT_EQ(e.state().y, plain.state().y);
+  EXPECT_EQ(e.state().radius, plain.state().radius);
+  for (const char* phase : {"placement", "relaxation", "setup"}) {
+    Scene stop = sc;
+    stop.packing.progress = [phase](const PackingProgress& p) { return std::string(p.phase) != phase; };
+    EXPECT_THROW(Engine{stop}, PackingCancelled) << phase;
   }
 }
 

@@ -18,6 +18,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <utility>
 #include <vector>
 
 #include "granular_drag/core/state.h"
@@ -38,6 +40,15 @@ class NeighborList {
   std::vector<double> history;  // tangential stretch of pair k [d]; 0 when not in contact
 
   int rebuilds() const { return rebuilds_; }
+  // A hook called between the phases of a build and every kPollRows rows
+  // of it (and of its history merge): the packing's cancel point
+  // (packing.h), so a stop request is seen within milliseconds while the
+  // list of a large bed is built (0.4 .. 0.7 s at 2e6 grains).  It may
+  // throw; the list is then unbuilt (the next update rebuilds it) and its
+  // tangential history is lost.  Empty (the default, and the engine's while
+  // stepping): never called.
+  static constexpr int kPollRows = 4096;
+  void setPoll(std::function<void()> poll) { poll_ = std::move(poll); }
   // Threads for the per-step displacement check (the build itself is serial).
   void setThreads(int n) { threads_ = n; }
   double skin() const { return skin_; }
@@ -57,6 +68,7 @@ class NeighborList {
   int rebuilds_ = 0;
   int threads_ = 1;
   bool built_ = false;
+  std::function<void()> poll_;
 };
 
 // Minimum-image separation in a box periodic in x.

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 
 #include "granular_drag/core/scene.h"
@@ -27,12 +28,24 @@ struct PackingCancelled : std::runtime_error {
 // Fills `s` (particles, walls, radii, masses; velocities zero).  Throws
 // SceneError if relaxation does not reach the overlap bound in the budget,
 // PackingCancelled if scene.packing.progress asked to stop.
+//
+// Cancel latency: the progress hook is polled about every 2e5 particle
+// visits of whatever loop runs (sizing the arrays, placement, renumbering,
+// each relaxation iteration, and every NeighborList::kPollRows rows of a
+// neighbour build), so a stop is seen within milliseconds at any N; the
+// polls only read, so the packing is bitwise the same with or without them.
 void preparePacking(const Scene& scene, uint64_t seed, State& s);
+
+// The same cancel point for Engine(Scene)'s first neighbour list of the
+// packed bed (phase "setup"): a hook for NeighborList::setPoll, or empty
+// when scene.packing.progress is.
+std::function<void()> packingSetupPoll(const Scene& scene);
 
 // Places the particles of the scene (radii, masses, species, walls, intruder
 // at the origin) without positions for the grains; used by tests that build
-// bespoke states.
-void layoutParticles(const Scene& scene, State& s);
+// bespoke states.  `poll` (if any) is called between its chunks of work,
+// with the particles visited since its last call.
+void layoutParticles(const Scene& scene, State& s, const std::function<void(long)>& poll = {});
 
 // splitmix64: a small, portable, seedable generator (Steele et al. 2014).
 struct SplitMix64 {

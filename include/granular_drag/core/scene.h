@@ -39,6 +39,9 @@ DriveMode driveModeFromString(const std::string& s);  // throws SceneError
 
 // What preparePacking reports to Scene::packing.progress.
 struct PackingProgress {
+  // "placement" (sizing the arrays, random placement, renumbering),
+  // "relaxation" (the stages below), "setup" (the engine's first list and forces)
+  const char* phase = "relaxation";
   int stage = 0, stages = 0;        // growth stage (0..stages; the last relaxes to packing.max_overlap)
   long iteration = 0, budget = 0;   // FIRE iterations in this stage and its budget
   double max_overlap = 0, tol = 0;  // largest overlap now, and the stage's target [d]
@@ -143,10 +146,11 @@ struct Scene {
     double max_overlap = 1.0e-4;  // target largest overlap after preparation [d]
     int max_iterations = 200000;  // relaxation iteration budget
     // Not a key (never read from or written to a file, no effect on the
-    // result): called by preparePacking about every 2e5 particle-iterations
-    // of relaxation; returning false cancels the packing (PackingCancelled,
-    // core/packing.h).  The headless tool shows progress and honours
-    // SIGINT/SIGTERM with it.
+    // result): called by preparePacking about every 2e5 particle visits of
+    // any of its loops (placement, renumbering, relaxation, the rows of a
+    // neighbour build) and by Engine(Scene) while it builds its first list;
+    // returning false cancels the packing (PackingCancelled, core/packing.h).
+    // The headless tool shows progress and honours SIGINT/SIGTERM with it.
     std::function<bool(const PackingProgress&)> progress;
   } packing;
 

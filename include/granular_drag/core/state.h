@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace granular_drag {
@@ -43,7 +44,9 @@ struct State {
 
   int size() const { return static_cast<int>(x.size()); }
   int mobileEnd() const { return n_grains + 1; }  // one past the last integrated particle
-  void resize(int n);
+  // Every array to n zeros; `between` (if any) is called after each array
+  // (the packing's cancel point: 16 arrays of a 2e6-grain bed take ~0.8 s).
+  void resize(int n, const std::function<void()>& between = {});
   double intruderXUnwrapped() const { return x[0] + Lx * static_cast<double>(intruder_image); }
 };
 
