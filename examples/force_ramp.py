@@ -19,7 +19,8 @@ def main(argv=None):
     ap.add_argument("--ns", default="")
     ap.add_argument("--f-start", type=float, default=0.0, help="first force [kn d] (default 0)")
     ap.add_argument("--f-step", type=float, default=0.001, help="force step [kn d] (default 0.001)")
-    ap.add_argument("--f-max", type=float, default=0.2, help="last force tried [kn d] (default 0.2)")
+    ap.add_argument("--f-max", type=float, default=0.1,
+                    help="last force tried [kn d] (default 0.1, the rig's ~max_drag_force)")
     ap.add_argument("--hold", type=float, default=20.0, help="hold per force [t0] (default 20)")
     ap.add_argument("--v-yield", type=float, default=0.002, help="speed that counts as flowing [d/t0] (default 0.002)")
     ap.add_argument("--seed", type=int, default=0, help="reset to this seed first (0: no reset)")

@@ -26,7 +26,8 @@ def main(argv=None):
     ap.add_argument("--period", type=float, default=0.5, help="control period [t0] (default 0.5)")
     ap.add_argument("--kp", type=float, default=2.0, help="proportional gain [kn d per d/t0] (default 2)")
     ap.add_argument("--ki", type=float, default=0.2, help="integral gain [kn d per d] (default 0.2)")
-    ap.add_argument("--f-max", type=float, default=0.5, help="force clamp [kn d] (default 0.5)")
+    ap.add_argument("--f-max", type=float, default=0.1,
+                    help="force clamp [kn d] (default 0.1, the rig's ~max_drag_force)")
     ap.add_argument("--transient", type=float, default=200.0, help="left out of the mean [t0] (default 200)")
     ap.add_argument("--seed", type=int, default=0, help="reset to this seed first (0: no reset)")
     ap.add_argument("--csv", help="write t, v (period mean), F per period")

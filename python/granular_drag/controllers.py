@@ -29,7 +29,7 @@ class PI:
         return min(self.u_max, max(self.u_min, self.i + self.kp * e))
 
 
-def pi_speed(rig, target=0.03, duration=1000.0, period=0.5, kp=0.5, ki=0.05, f0=None, f_max=0.5, log=None):
+def pi_speed(rig, target=0.03, duration=1000.0, period=0.5, kp=0.5, ki=0.05, f0=None, f_max=0.1, log=None):
     """Holds the intruder's mean speed at `target` [d/t0] with the drag force.
 
     One Step per control period (`period` t0 of sim time, a whole number of
@@ -54,7 +54,7 @@ def pi_speed(rig, target=0.03, duration=1000.0, period=0.5, kp=0.5, ki=0.05, f0=
     return rows, rig.commands_sent - sent0
 
 
-def force_ramp(rig, f_start=0.0, f_step=0.001, f_max=0.2, hold=20.0, v_yield=0.002, log=None):
+def force_ramp(rig, f_start=0.0, f_step=0.001, f_max=0.1, hold=20.0, v_yield=0.002, log=None):
     """Raises F in steps of f_step, holding each for `hold` t0; the intruder's
     mean speed over the second half of each hold is compared with v_yield
     [d/t0], starting from rest (one step held).  Returns (yield force or
@@ -63,8 +63,10 @@ def force_ramp(rig, f_start=0.0, f_step=0.001, f_max=0.2, hold=20.0, v_yield=0.0
     half = rig.steps_for(hold / 2)
     rig.step(held(), 1)  # from rest, whatever drove the intruder before
     table = []
+    n = 0
     F = f_start
     while F <= f_max + 1e-12:
+        F = min(F, f_max)  # never above the rig's bound by a rounding (~max_drag_force, 0.1 by default)
         rig.step(force(F), half)             # settle at the new force
         a = rig.step(None, 1)
         b = rig.step(None, half)             # measure
@@ -74,7 +76,8 @@ def force_ramp(rig, f_start=0.0, f_step=0.001, f_max=0.2, hold=20.0, v_yield=0.0
             log(F, v)
         if v > v_yield:
             return F, table
-        F += f_step
+        n += 1
+        F = f_start + n * f_step
     return None, table
 
 

@@ -94,10 +94,16 @@ std::vector<NodeParam> makeTable() {
       "watchdog: with no valid command for this long, the force drops to 0 (force mode, F = 0), a WARN is "
       "logged and the diagnostics show it. The next valid command re-arms it"));
   t.back().shown_default = "0 (off)";
-  t.push_back(num("max_drag_force", &NodeParams::max_drag_force, "kn d", "(0, 10]", 0, true, 10, false, false,
-                  "accepted \\|drag_force\\|"));
+  // The command bounds are the scene's own ranges (drag_force [-0.1, 0.1], the
+  // health guard's bound, docs/STABILITY.md; drive.velocity [-10, 10]): a
+  // command accepted here is one a scene file could hold; lower them to
+  // protect a run further (a unit test keeps them equal to the key table)
+  t.push_back(num("max_drag_force", &NodeParams::max_drag_force, "kn d", "(0, 0.1]", 0, true, 0.1, false,
+                  false,
+                  "accepted \\|drag_force\\|; at most the scene's `drag_force` range (the health guard's "
+                  "bound, docs/STABILITY.md)"));
   t.push_back(num("max_drag_velocity", &NodeParams::max_drag_velocity, "d/t0", "(0, 10]", 0, true, 10, false,
-                  false, "accepted \\|drag_velocity\\|"));
+                  false, "accepted \\|drag_velocity\\|; at most the scene's `drive.velocity` range"));
   {
     NodeParam k = base("start_paused", T::Bool, "-", "", "start paused (use `step` / `resume`)");
     k.b = &NodeParams::start_paused;

@@ -32,12 +32,12 @@ class HealthTest(unittest.TestCase):
         return check
 
     def stopped_by_the_guard(self):
-        """The rig stopped by its guard: already, or after a hard push (the scene's 0.5 kn d
-        against health.max_overlap 0.005) on a running rig."""
+        """The rig stopped by its guard: already, or after a hard push (0.1 kn d, the scene's
+        and the largest ~max_drag_force accepts, against health.max_overlap 0.005) on a running rig."""
         d = self.rig.diagnostics()
         if d["_level"] == 2:
             return d
-        self.force.publish(Float64(0.5))
+        self.force.publish(Float64(0.1))
         if d["paused"].lower() == "true":
             self.assertTrue(self.rig.call("resume")[0])
         return wait_until(self.level_is(2), HANG_S, "ERROR on /diagnostics")

@@ -86,7 +86,7 @@ class ReconfigureTest(unittest.TestCase):
             wait_until(lambda: int(self.rig.diagnostics()["commands rejected"]) > r0, HANG_S,
                        "0.05 rejected with max_drag_force 0.01")
         finally:
-            self.client.update_configuration({"max_drag_force": 10.0})
+            self.client.update_configuration({"max_drag_force": 0.1})
             pub.publish(Float64(0.001))
             pub.unregister()
 

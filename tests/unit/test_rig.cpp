@@ -11,9 +11,11 @@
 #include <mutex>
 #include <sstream>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "granular_drag/core/rig.h"
+#include "granular_drag/core/scene.h"
 #include "granular_drag/io/node_params.h"
 
 using namespace granular_drag;
@@ -87,11 +89,11 @@ TEST(Rig, CommandReachesTheEngineAtTheNextStepBoundary) {
   RigController rig(std::move(e), everyStep(dt), paused(), out);
   rig.start();
   EXPECT_TRUE(rig.command(DriveMode::Velocity, 0.25));
-  EXPECT_TRUE(rig.command(DriveMode::Force, 0.125));  // the latest wins
+  EXPECT_TRUE(rig.command(DriveMode::Force, 0.0625));  // the latest wins
   ASSERT_TRUE(rig.step(1).ok);
   RigStats st = rig.stats();
   EXPECT_EQ(st.mode, "force");
-  EXPECT_DOUBLE_EQ(st.command, 0.125);
+  EXPECT_DOUBLE_EQ(st.command, 0.0625);
   EXPECT_TRUE(rig.command(DriveMode::Velocity, 0.25));
   ASSERT_TRUE(rig.step(1).ok);
   st = rig.stats();
@@ -132,21 +134,21 @@ TEST(Rig, WatchdogDropsTheForceAndReArmsOnTheNextCommand) {
   s.command_timeout = 10.5 * dt;
   RigController rig(std::move(e), everyStep(dt), s, out);
   rig.start();
-  ASSERT_TRUE(rig.command(DriveMode::Force, 0.5));
+  ASSERT_TRUE(rig.command(DriveMode::Force, 0.0625));
   ASSERT_TRUE(rig.step(10).ok);
   EXPECT_FALSE(rig.stats().watchdog_tripped);  // 10 dt < timeout
-  EXPECT_DOUBLE_EQ(rig.stats().command, 0.5);
+  EXPECT_DOUBLE_EQ(rig.stats().command, 0.0625);
   ASSERT_TRUE(rig.step(1).ok);
   RigStats st = rig.stats();
   EXPECT_TRUE(st.watchdog_tripped);
   EXPECT_EQ(st.mode, "force");
   EXPECT_DOUBLE_EQ(st.command, 0.0);
   EXPECT_TRUE(out.logged(RigLog::Warn, "~command_timeout"));
-  ASSERT_TRUE(rig.command(DriveMode::Force, 0.25));
+  ASSERT_TRUE(rig.command(DriveMode::Force, 0.03125));
   ASSERT_TRUE(rig.step(1).ok);
   st = rig.stats();
   EXPECT_FALSE(st.watchdog_tripped);
-  EXPECT_DOUBLE_EQ(st.command, 0.25);
+  EXPECT_DOUBLE_EQ(st.command, 0.03125);
   EXPECT_TRUE(out.logged(RigLog::Info, "re-armed"));
 }
 
@@ -232,15 +234,16 @@ TEST(Rig, TuneChangesLimitsRatesAndTheRealTimeFactor) {
   r.velocity_rate = 1.0 / (10 * dt);  // a sample every 10 steps
   RigController rig(std::move(e), r, paused(), out);
   rig.start();
-  EXPECT_TRUE(rig.command(DriveMode::Force, 5.0));
+  EXPECT_TRUE(rig.command(DriveMode::Force, 0.08));  // the default bound: the scene's 0.1
+  EXPECT_FALSE(rig.command(DriveMode::Force, 0.2));
   RigTuning t;
   t.real_time_factor = 7;
-  t.max_drag_force = 1.0;
+  t.max_drag_force = 0.05;
   t.velocity_rate = 1.0 / (5 * dt);  // every 5 steps
   ASSERT_TRUE(rig.tune(t).ok);
-  EXPECT_FALSE(rig.command(DriveMode::Force, 5.0));
-  EXPECT_TRUE(rig.command(DriveMode::Force, 0.5));
-  EXPECT_DOUBLE_EQ(rig.maxDragForce(), 1.0);
+  EXPECT_FALSE(rig.command(DriveMode::Force, 0.08));
+  EXPECT_TRUE(rig.command(DriveMode::Force, 0.04));
+  EXPECT_DOUBLE_EQ(rig.maxDragForce(), 0.05);
   EXPECT_DOUBLE_EQ(rig.stats().real_time_factor, 7.0);
   EXPECT_NEAR(rig.stats().velocity_rate, 1.0 / (5 * dt), 1e-9);
   size_t n0 = 0;
@@ -379,6 +382,35 @@ TEST(NodeParams, DefaultsAreValidAndRangesAreChecked) {
   p = NodeParams{};
   p.max_drag_force = 10.5;
   EXPECT_NE(validateNodeParams(p).find("~max_drag_force = 10.5"), std::string::npos);
+  p.max_drag_force = 0.2;  // above the scene's drag_force range
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~max_drag_force = 0.2: valid (0, 0.1]");
+}
+
+// The node's command bounds are the scene's own ranges: a command the node
+// accepts is one a scene file could hold (drag_force [-0.1, 0.1], the health
+// guard's bound; drive.velocity [-10, 10]), and so are their defaults.
+TEST(NodeParams, CommandBoundsAreTheScenesRanges) {
+  const NodeParams defaults;
+  const RigSettings rig_defaults;
+  const RigTuning tuning_defaults;
+  for (const auto& [node, scene, value, rig, tuned] :
+       {std::make_tuple("max_drag_force", "drag_force", defaults.max_drag_force, rig_defaults.max_drag_force,
+                        tuning_defaults.max_drag_force),
+        std::make_tuple("max_drag_velocity", "drive.velocity", defaults.max_drag_velocity,
+                        rig_defaults.max_drag_velocity, tuning_defaults.max_drag_velocity)}) {
+    const NodeParam* k = findNodeParam(node);
+    const SceneParam* sp = findSceneParam(scene);
+    ASSERT_TRUE(k && sp) << node;
+    const ParamRange& r = sp->spec.range;
+    ASSERT_EQ(r.kind, ParamRange::Interval) << scene;
+    ASSERT_FALSE(r.hi.of || r.lo.of) << scene;
+    EXPECT_EQ(r.lo.value, -r.hi.value) << scene;
+    EXPECT_EQ(k->hi, r.hi.value) << node << " is not " << scene << "'s range";
+    EXPECT_FALSE(k->hi_open);
+    EXPECT_EQ(value, r.hi.value) << node << "'s default";
+    EXPECT_EQ(rig, r.hi.value) << "RigSettings' " << node;
+    EXPECT_EQ(tuned, r.hi.value) << "RigTuning's " << node;
+  }
 }
 
 TEST(NodeParams, ReadmeRowsAreTheTable) {

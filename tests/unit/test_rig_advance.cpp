@@ -78,7 +78,7 @@ TEST(RigAdvance, CommandBeforeTheFirstStepExactlyOnceAndTheStateAtTheEnd) {
   rig.start();
   const uint64_t s0 = rig.stats().step;
   // a topic command pending at the boundary: the advance's own command wins
-  EXPECT_TRUE(rig.command(DriveMode::Force, 0.3));
+  EXPECT_TRUE(rig.command(DriveMode::Force, 0.03));
   RigAdvanceResult r = rig.advance(5, velocity(0.125));
   ASSERT_TRUE(r.ok) << r.message;
   EXPECT_FALSE(r.cancelled);

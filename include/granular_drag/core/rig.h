@@ -46,7 +46,7 @@ namespace granular_drag {
 struct RigSettings {
   double real_time_factor = 1.0;        // sim t0 per wall second; 0: as fast as possible
   double command_timeout = 0.0;         // sim t0 without a valid command -> force 0; 0: off
-  double max_drag_force = 10.0;         // |force command| accepted [kn d]
+  double max_drag_force = 0.1;          // |force command| accepted [kn d] (the scene's drag_force range)
   double max_drag_velocity = 10.0;      // |velocity command| accepted [d/t0]
   double clock_rate = 10.0;             // clock ticks per t0 of sim time
   double clock_max_wall_rate = 1000.0;  // at most this many timed ticks per wall second [Hz]
@@ -102,7 +102,7 @@ class RigAdvanceHandle {
 // dynamic_reconfigure).  The caller validates the values.
 struct RigTuning {
   double real_time_factor = 1.0;
-  double max_drag_force = 10.0, max_drag_velocity = 10.0;
+  double max_drag_force = 0.1, max_drag_velocity = 10.0;
   double marker_rate = 5.0, marker_max_wall_rate = 30.0;
   bool marker_contacts = false;
   double velocity_rate = 2.0;  // intruder samples per t0 (the scheduler's stream)

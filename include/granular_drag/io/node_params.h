@@ -20,8 +20,8 @@ struct NodeParams {
   std::string marker_color = "speed";                // speed | pressure
   std::string stress_marker_component = "pressure";  // contact_xx .. kinetic_yy | pressure
   double command_timeout = 0.0;     // t0 of sim time without a valid command -> force 0; 0: off
-  double max_drag_force = 10.0;     // |drag_force| accepted [kn d]
-  double max_drag_velocity = 10.0;  // |drag_velocity| accepted [d/t0]
+  double max_drag_force = 0.1;      // |drag_force| accepted [kn d]; the scene's drag_force range
+  double max_drag_velocity = 10.0;  // |drag_velocity| accepted [d/t0]; the scene's drive.velocity range
   bool start_paused = false;
   double diagnostic_period = 1.0;  // wall seconds between /diagnostics
   int publish_queue = 2000;        // jobs buffered for the publish thread before the oldest is dropped
