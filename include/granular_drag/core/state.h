@@ -12,6 +12,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace granular_drag {
@@ -39,11 +40,13 @@ struct State {
   uint64_t step = 0;
   int64_t intruder_image = 0;
   double intruder_angle = 0;  // the intruder's rotation angle [rad], the spin w[0] summed over steps (display
-                              // only; not in checkpoints: a resumed run starts it at 0)
+                              // only: not in the state hash; kept by checkpoints from version 02 on)
 
   int size() const { return static_cast<int>(x.size()); }
   int mobileEnd() const { return n_grains + 1; }  // one past the last integrated particle
-  void resize(int n);
+  // Every array to n zeros; `between` (if any) is called after each array
+  // (the packing's cancel point: 16 arrays of a 2e6-grain bed take ~0.8 s).
+  void resize(int n, const std::function<void()>& between = {});
   double intruderXUnwrapped() const { return x[0] + Lx * static_cast<double>(intruder_image); }
 };
 
