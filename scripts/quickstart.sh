@@ -1,7 +1,9 @@
 #!/bin/bash
 # granular_drag quick start.  Run as root (or with sudo) on Debian 12:
-#   bash scripts/quickstart.sh run    install what is missing, build, run the rig on the
-#                                     paper's default scene (bag + summary in results/default)
+#   bash scripts/quickstart.sh run    install what is missing, build, run the rig (the ROS node,
+#                                     roslaunch, headless rviz) on the paper's default scene for
+#                                     2000 t0: bag, rviz screenshot, speed/force plot and summary
+#                                     in results/default ("run pi": the PI controller drives it)
 #   bash scripts/quickstart.sh test   install what is missing, build, run every test;
 #                                     exits non-zero on any failure
 # Environment: BUILD_DIR (default build), JOBS (default nproc).
@@ -66,13 +68,15 @@ source_devel() {
 case "$mode" in
   run)
     install_missing; ros_env; build; source_devel
-    mkdir -p results/default
-    "$BUILD_DIR/devel/lib/granular_drag/granular_drag_sim" --scene config/paper_phi080.yaml \
-      --bag results/default/run.bag --summary results/default/summary.json
-    echo "== bag: results/default/run.bag"
+    # the rig (the ROS node) through roslaunch, driven through its interface,
+    # recorded by rosbag, watched by headless rviz (scripts/rig_run.py);
+    # "run pi" drives it with the example PI speed controller instead
+    ctl=()
+    [ "${2:-}" = "pi" ] && ctl=(--controller pi)
+    /usr/bin/python3 scripts/rig_run.py --out results/default --scene config/paper_phi080.yaml \
+      --time 2000 "${ctl[@]}"
+    echo "== rosbag info results/default/run.bag"
     rosbag info results/default/run.bag | head -30
-    echo "== summary: results/default/summary.json"
-    cat results/default/summary.json
     ;;
   test)
     install_missing; ros_env; build; source_devel

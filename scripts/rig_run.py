@@ -1,0 +1,221 @@
+#!/usr/bin/python3
+"""The main job: the rig (the ROS node) on a scene, driven through its
+interface, recorded with rosbag, watched by headless rviz.
+
+    scripts/rig_run.py [--out results/default] [--time 2000] [--scene config/paper_phi080.yaml]
+                       [--controller pi --target 0.02]
+
+1. starts `roslaunch granular_drag drag.launch` on a free port (its own
+   master) with start_paused, record:=true (OUT/run.bag), rviz:=true
+   headless:=true and a screenshot (OUT/rviz.png);
+2. waits until rosbag listens, then lets the rig run free for --time of sim
+   time at --real-time-factor (with --controller pi: the example PI speed
+   controller in lockstep instead, python/granular_drag/controllers.py),
+   printing progress;
+3. stops the launch with SIGINT so rosbag closes the bag;
+4. reads the bag (scripts/analysis/bagio.py) and writes OUT/summary.json
+   (mean speed by the summary's one steady-state definition, last-half
+   speed, message counts and rates) and OUT/speed_force.png.
+Ctrl-C cancels the advance and still closes the bag and writes the summary.
+Needs the package built and build/devel/setup.bash sourced (the quick start
+does both).
+"""
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+def summarise(bag, out_dir, wall):
+    import numpy as np
+    from analysis import bagio, drag_law
+    d = bagio.read_bag(bag, stress_grids=False)
+    s = {"bag": bag, "wall_seconds": wall}
+    if d.vel_t.size:
+        V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, None)
+        s.update(mean_speed=V, speed_stderr=err, transient=tr, speed_samples=int(d.vel_t.size),
+                 sim_time=float(d.vel_t[-1] - d.vel_t[0]))
+        if d.pose_t.size >= 2:
+            mid = 0.5 * (d.pose_t[0] + d.pose_t[-1])
+            k = int(np.searchsorted(d.pose_t, mid))
+            if d.pose_t[-1] > d.pose_t[k]:
+                s["last_half_speed"] = float((d.pose_x[-1] - d.pose_x[k]) / (d.pose_t[-1] - d.pose_t[k]))
+            s["intruder_x"] = float(d.pose_x[-1])
+    import rosbag
+    with rosbag.Bag(bag) as b:
+        info = b.get_type_and_topic_info()
+        span = max(1e-9, b.get_end_time() - b.get_start_time())  # bag times are sim time [t0]
+        s["messages"] = {t: v.message_count for t, v in info.topics.items()}
+        s["rates_per_t0"] = {t: v.message_count / span for t, v in info.topics.items()}
+    if d.vel_t.size:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
+        ax[0].plot(d.vel_t, d.vel_x, lw=0.6)
+        ax[0].set_ylabel("v_x [d/t0]")
+        if d.wrench_t.size:
+            ax[1].plot(d.wrench_t, d.wrench_fx, lw=0.6)
+        ax[1].set_ylabel("F_x on the intruder [kn d]")
+        ax[1].set_xlabel("sim time [t0]")
+        ax[0].set_title("intruder speed and load cell (%s)" % os.path.basename(bag))
+        fig.tight_layout()
+        png = os.path.join(out_dir, "speed_force.png")
+        fig.savefig(png, dpi=90)
+        s["plot"] = png
+    return s
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=os.path.join(ROOT, "results", "default"))
+    ap.add_argument("--scene", default=os.path.join(ROOT, "config", "paper_phi080.yaml"))
+    ap.add_argument("--time", type=float, default=2000.0, help="sim time to advance [t0] (default 2000)")
+    ap.add_argument("--controller", choices=["none", "pi"], default="none",
+                    help="pi: the example PI speed controller drives the rig in lockstep")
+    ap.add_argument("--target", type=float, default=0.02, help="with --controller pi: speed [d/t0]")
+    ap.add_argument("--no-rviz", action="store_true", help="no headless rviz and screenshot")
+    ap.add_argument("--real-time-factor", type=float, default=50.0,
+                    help="t0 of sim time per wall second while the rig runs free (default 50: rosbag keeps up)")
+    a = ap.parse_args(argv)
+    out = os.path.abspath(a.out)
+    os.makedirs(out, exist_ok=True)
+    bag = os.path.join(out, "run.bag")
+    shot = os.path.join(out, "rviz.png")
+    for f in (bag, bag + ".active", shot, os.path.join(out, "summary.json")):
+        if os.path.exists(f):
+            os.remove(f)
+    # checked before the work starts: the output folder must be writable
+    probe = os.path.join(out, ".write_test")
+    with open(probe, "w"):
+        pass
+    os.remove(probe)
+
+    env = dict(os.environ)
+    port = free_port()
+    env["ROS_MASTER_URI"] = "http://localhost:%d" % port
+    env.setdefault("ROS_HOSTNAME", "localhost")
+    env.setdefault("ROS_HOME", os.path.join(out, "ros_home"))
+    env.setdefault("ROS_LOG_DIR", os.path.join(env["ROS_HOME"], "log"))
+    os.makedirs(env["ROS_LOG_DIR"], exist_ok=True)
+    os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_HOME", "ROS_LOG_DIR")})
+    args = ["roslaunch", "-p", str(port), "granular_drag", "drag.launch", "scene:=" + os.path.abspath(a.scene),
+            "start_paused:=true", "record:=true", "bag:=" + bag, "real_time_factor:=%g" % a.real_time_factor]
+    if not a.no_rviz:
+        args += ["rviz:=true", "headless:=true", "screenshot:=" + shot, "screenshot_delay:=8"]
+    log_path = os.path.join(env["ROS_LOG_DIR"], "rig_run_launch.log")
+    log = open(log_path, "w")
+    launch = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    print("== rig: roslaunch granular_drag drag.launch (log: %s)" % log_path, flush=True)
+    t0 = time.time()
+    interrupted = False
+    try:
+        import rospy
+        from granular_drag import controllers
+        from granular_drag.rig_client import RigClient
+        # the master comes up with the launch
+        for _ in range(600):
+            if launch.poll() is not None:
+                raise RuntimeError("roslaunch ended early (exit %s): see %s" % (launch.returncode, log_path))
+            try:
+                socket.create_connection(("localhost", port), timeout=0.5).close()
+                break
+            except OSError:
+                time.sleep(0.2)
+        rospy.init_node("rig_run", anonymous=True, disable_signals=True)
+        rig = RigClient("", timeout=300.0)
+        # nothing is lost at the start: the rig stays paused until rosbag listens
+        import rosgraph
+        master = rosgraph.Master("/rig_run")
+        for _ in range(600):
+            subs = dict(master.getSystemState()[1])
+            if any(n.endswith("/record") for n in subs.get("/intruder/velocity", [])):
+                break
+            time.sleep(0.1)
+        else:
+            raise RuntimeError("rosbag record never subscribed to /intruder/velocity (see %s)" % log_path)
+        try:
+            if a.controller == "pi":
+                print("== PI speed controller in lockstep, target %g d/t0, %g t0" % (a.target, a.time), flush=True)
+                res = controllers.pi_speed(rig, target=a.target, duration=a.time)
+                print("== PI controller: %s" % json.dumps(res), flush=True)
+            else:
+                from geometry_msgs.msg import TwistStamped
+                now = {"t": None, "v": 0.0}
+
+                def on_vel(m):
+                    now["t"], now["v"] = m.header.stamp.to_sec(), m.twist.linear.x
+
+                rospy.Subscriber("intruder/velocity", TwistStamped, on_vel, queue_size=10)
+                t_start = rig.state().sim_time
+                print("== running free %g t0 at %g t0 per wall second (from t = %.1f t0)" % (
+                    a.time, a.real_time_factor, t_start), flush=True)
+                rig.resume()
+                last = 0.0
+                while now["t"] is None or now["t"] < t_start + a.time:
+                    if launch.poll() is not None:
+                        raise RuntimeError("roslaunch ended early (exit %s): see %s" % (launch.returncode, log_path))
+                    if time.time() - last > 2.0 and now["t"] is not None:
+                        last = time.time()
+                        print("   %5.1f %%  t = %.0f t0  v = %.4f d/t0" % (
+                            100.0 * (now["t"] - t_start) / a.time, now["t"], now["v"]), flush=True)
+                    time.sleep(0.05)
+                rig.pause()
+                print("== done: t = %.1f t0" % now["t"], flush=True)
+        except KeyboardInterrupt:
+            interrupted = True
+            print("== interrupted: pausing the rig, closing the bag", flush=True)
+            try:
+                rig.pause()
+            except Exception:  # noqa: BLE001 - the bag is closed below in any case
+                pass
+        if not a.no_rviz:
+            for _ in range(300):  # the screenshot comes screenshot_delay s after rviz starts
+                if os.path.exists(shot) or launch.poll() is not None:
+                    break
+                time.sleep(0.2)
+    finally:
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGINT)
+            try:
+                launch.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                os.killpg(launch.pid, signal.SIGKILL)
+                launch.wait()
+        log.close()
+    wall = time.time() - t0
+    for _ in range(50):  # rosbag renames run.bag.active when it has closed it
+        if os.path.exists(bag):
+            break
+        time.sleep(0.2)
+    if not os.path.exists(bag):
+        sys.exit("rig_run: no bag at %s (see %s)" % (bag, log_path))
+    s = summarise(bag, out, wall)
+    s["interrupted"] = interrupted
+    s["screenshot"] = shot if os.path.exists(shot) else None
+    with open(os.path.join(out, "summary.json"), "w") as f:
+        json.dump(s, f, indent=1)
+    print("== bag: %s\n== screenshot: %s\n== plot: %s\n== summary: %s" % (
+        bag, s["screenshot"], s.get("plot"), os.path.join(out, "summary.json")))
+    print(json.dumps(s, indent=1))
+    return 130 if interrupted else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
