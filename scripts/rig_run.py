@@ -153,8 +153,12 @@ def main(argv=None):
         try:
             if a.controller == "pi":
                 print("== PI speed controller in lockstep, target %g d/t0, %g t0" % (a.target, a.time), flush=True)
-                res = controllers.pi_speed(rig, target=a.target, duration=a.time)
-                print("== PI controller: %s" % json.dumps(res), flush=True)
+                # the example's gains (examples/pi_speed.py)
+                rows, sent = controllers.pi_speed(rig, target=a.target, duration=a.time, kp=2.0, ki=0.2)
+                late = [v for t, v, _ in rows if t >= rows[0][0] + 0.2 * a.time]
+                print("== PI controller: %d periods, %d commands sent; mean speed %.4g d/t0 after the first "
+                      "20 %% (target %g), final force %.4g kn d" % (len(rows), sent, controllers.mean(late),
+                                                                   a.target, rows[-1][2]), flush=True)
             else:
                 from geometry_msgs.msg import TwistStamped
                 now = {"t": None, "v": 0.0}
