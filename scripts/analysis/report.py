@@ -199,7 +199,7 @@ def surface_profile(r):
 
 
 def unloaded_profiles(runs):
-    """{phi key: mean smoothed sigma_rr(theta)} and {(phi key, seed): profile} of
+    """({phi key: mean smoothed sigma_rr(theta)}, {(phi key, seed): profile}) of
     the D = 10 runs at F = 0: the bed's own stress on the resting intruder,
     which Eq. 5-7 do not contain.  A loaded run is compared with the F = 0
     run of its own seed (the same packing) when there is one, else with the
@@ -211,20 +211,18 @@ def unloaded_profiles(runs):
             if p is not None:
                 acc[_phi_key(r.phi)].append(p[1])
                 per_seed[(_phi_key(r.phi), r.seed)] = p[1]
-    means = {pk: np.mean(np.array(v), axis=0) for pk, v in acc.items()}
-    means["per_seed"] = per_seed
-    return means
+    return {pk: np.mean(np.array(v), axis=0) for pk, v in acc.items()}, per_seed
 
 
 def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
     """Gaussian fits per (phi, F) below yield (D = 10, intruder at rest).
-    unloaded: {phi key: profile} subtracted first (the load-induced stress;
-    groups whose phi has none are left out)."""
+    unloaded: unloaded_profiles()'s pair, subtracted first (the load-induced
+    stress; groups whose phi has no F = 0 run are left out)."""
     groups = defaultdict(list)
     for r in runs:
         if abs(r.D - 10.0) > 1e-9 or r.F <= 0 or not r.data.surface:
             continue
-        if unloaded is not None and _phi_key(r.phi) not in unloaded:
+        if unloaded is not None and _phi_key(r.phi) not in unloaded[0]:
             continue
         fy = drag.get(_phi_key(r.phi), {}).get("fit", {}).get("F_Y")
         below = (r.V <= v_min) and (fy is None or r.F < fy)
@@ -234,7 +232,8 @@ def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
         if prof is not None:
             theta_p, sm = prof
             if unloaded is not None:
-                sm = sm - unloaded["per_seed"].get((_phi_key(r.phi), r.seed), unloaded[_phi_key(r.phi)])
+                means, per_seed = unloaded
+                sm = sm - per_seed.get((_phi_key(r.phi), r.seed), means[_phi_key(r.phi)])
             groups[(_phi_key(r.phi), r.F)].append((theta_p, sm))
     points = []
     for (pk, F), profs in sorted(groups.items()):
@@ -564,7 +563,7 @@ def build_results(runs, args, log=print):
     # The load-induced comparison (issue 14 item 4): the bed's own stress on
     # the resting intruder (the F = 0 runs of the same phi) subtracted first.
     unloaded = unloaded_profiles(runs)
-    lpts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng, unloaded=unloaded) if len(unloaded) > 1 else []
+    lpts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng, unloaded=unloaded) if unloaded[0] else []
     lgood = [p for p in lpts if "error" not in p and math.isfinite(p["theta0"])]
     if lgood:
         lt, lte = weighted_mean([p["theta0"] for p in lgood], [p["theta0_err"] for p in lgood])

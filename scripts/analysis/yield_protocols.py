@@ -34,6 +34,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 from sweep import parse_run_name  # noqa: E402
 
+from analysis import drag_law  # noqa: E402
+
 PROTOCOLS = ("rest", "stopping", "ramp")
 
 
@@ -122,24 +124,23 @@ def analyse(runs, v_min=1e-3, D=10.0):
             out[proto][pk] = e
     # The paper's own F_Y (its Fig. 2): the intercept of F = F_Y + a V^2 over
     # the moving stopping runs (V: the last segment's late_speed), when at
-    # least two forces move.
+    # least two forces move; the fit is drag_law.fit_drag_law's.
     out["stopping_fit"] = {}
     for pk, pts in fitpts.items():
         Fs = sorted(set(F for F, _ in pts))
         if len(Fs) < 2:
             continue
-        x = [v * v for _, v in pts]
         y = [F for F, _ in pts]
+        x = [v * v for _, v in pts]
+        b, a = drag_law.fit_drag_law(y, [v for _, v in pts], v_min=-math.inf)
+        # the intercept's standard error from the residuals (ordinary least squares)
         n = len(x)
-        mx, my = sum(x) / n, sum(y) / n
-        sxx = sum((a - mx) ** 2 for a in x)
-        if sxx <= 0:
-            continue
-        a = sum((xi - mx) * (yi - my) for xi, yi in zip(x, y)) / sxx
-        b = my - a * mx
-        res = [yi - (b + a * xi) for xi, yi in zip(x, y)]
-        s2 = sum(r * r for r in res) / (n - 2) if n > 2 else math.nan
-        ub = math.sqrt(s2 * (1.0 / n + mx * mx / sxx)) if n > 2 else None
+        mx = sum(x) / n
+        sxx = sum((xi - mx) ** 2 for xi in x)
+        ub = None
+        if n > 2 and sxx > 0:
+            s2 = sum((yi - (b + a * xi)) ** 2 for xi, yi in zip(x, y)) / (n - 2)
+            ub = math.sqrt(s2 * (1.0 / n + mx * mx / sxx))
         out["stopping_fit"][pk] = dict(value=b, uncertainty=ub, a=a, n_points=n, forces=Fs)
     for pk, rows in ramps.items():
         vals = [fm for _, fm, _, _ in rows if math.isfinite(fm)]

@@ -191,6 +191,14 @@ void JsonObject::writeAtomically(const std::string& path) const {
   }
 }
 
+double lastHalfSpeed(const std::vector<double>& t, const std::vector<double>& x) {
+  if (t.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  const double mid = 0.5 * (t.front() + t.back());
+  size_t k = 0;
+  while (k + 1 < t.size() && t[k] < mid) ++k;
+  return t.back() > t[k] ? (x.back() - x[k]) / (t.back() - t[k]) : std::numeric_limits<double>::quiet_NaN();
+}
+
 std::vector<ScheduleSegment> scheduleSegments(const DriveSchedule& s, double t_end,
                                               const std::vector<double>& t, const std::vector<double>& x,
                                               const std::vector<double>& v, double move_distance) {

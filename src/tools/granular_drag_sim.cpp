@@ -414,18 +414,7 @@ int run(int argc, char** argv) {
   j.num("speed_stderr", st.stderr_);
   j.num("transient", st.transient);
   j.num("speed_samples", static_cast<double>(st.samples));
-  // Displacement over the run's second half / its duration: no transient
-  // cut to choose (docs/VALIDATION_METHODS.md, "Steady speed V of one run").
-  {
-    double late = NAN;
-    if (ts.size() >= 2) {
-      const double mid = 0.5 * (ts.front() + ts.back());
-      size_t k = 0;
-      while (k + 1 < ts.size() && ts[k] < mid) ++k;
-      if (ts.back() > ts[k]) late = (xs.back() - xs[k]) / (ts.back() - ts[k]);
-    }
-    j.num("last_half_speed", late);
-  }
+  j.num("last_half_speed", lastHalfSpeed(ts, xs));
   j.num("phi", e.achievedPhi());
   j.num("drag_force", e.dragForce());
   j.str("drive_mode", toString(e.driveMode()));

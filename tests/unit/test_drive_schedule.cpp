@@ -122,3 +122,14 @@ TEST(DriveSchedule, SegmentsFromSamples) {
   const std::string j = scheduleSegmentsJson(g);
   EXPECT_NE(j.find("\"t_move\": null"), std::string::npos) << j;
 }
+
+TEST(Summary, LastHalfSpeedIsTheSecondHalfsDisplacementOverItsTime) {
+  // x = 0 until t = 4, then 0.5 per unit time: the second half (t >= 5) moves 2.5 in 5
+  std::vector<double> t, x;
+  for (int i = 0; i <= 10; ++i) {
+    t.push_back(i);
+    x.push_back(i <= 4 ? 0.0 : 0.5 * (i - 4));
+  }
+  EXPECT_DOUBLE_EQ(lastHalfSpeed(t, x), 0.5);
+  EXPECT_TRUE(std::isnan(lastHalfSpeed({1.0}, {2.0})));
+}

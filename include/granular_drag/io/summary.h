@@ -39,6 +39,13 @@ struct SteadyStats {
 };
 SteadyStats steadyState(const std::vector<double>& t, const std::vector<double>& v, double transient);
 
+// The intruder's displacement over the second half of the samples' time
+// span divided by that time (x unwrapped): a speed with no transient cut to
+// choose (the summary's last_half_speed; docs/VALIDATION_METHODS.md).  From
+// the first sample at or after the span's midpoint to the last; NaN with
+// fewer than two samples.
+double lastHalfSpeed(const std::vector<double>& t, const std::vector<double>& x);
+
 // One segment of a drive.schedule run, from the intruder's samples (t, x
 // unwrapped, v_x): the yield protocols of docs/VALIDATION_METHODS.md
 // ("Yield force: three protocols") read these.  A segment runs from a knot
