@@ -130,7 +130,8 @@ void Engine::step(int n, bool record_last) {
     const Clock::time_point t0 = Clock::now();
     kickDrift();  // integrate.cpp
     const Clock::time_point t1 = Clock::now();
-    if (nl_.update(s_)) ++profile_.rebuilds;  // neighbors.cpp
+    // with sleeping, only the awake grains can have moved (sleep.cpp)
+    if (sleep_on_ ? nl_.update(s_, awakeGrains()) : nl_.update(s_)) ++profile_.rebuilds;  // neighbors.cpp
     // drive.schedule at the force time t + dt (drive_schedule.h); the drift
     // above booked its work with the force of the last force phase
     if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);

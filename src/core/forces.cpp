@@ -179,7 +179,10 @@ void Engine::forcesSerial() {
 // force is reused (it cannot change while both are frozen), and a sleeping
 // particle all of whose list neighbours sleep ("quiet") is skipped
 // altogether, its fx, fy, tq kept from the last evaluation.  On the step
-// after a list rebuild every pair is evaluated afresh.
+// after a list rebuild every pair is evaluated afresh.  The rows and the
+// gather visit the active list (sleep.cpp, "The active set": the particles
+// not quiet), block by block, so a quiet row costs nothing at all; the
+// block partials are those of the loop over every row.
 bool Engine::ensurePairBuffers() {
   if (pairs_for_rebuild_ == nl_.rebuilds() && pfx_.size() == nl_.nbr.size()) return false;
   pairs_for_rebuild_ = nl_.rebuilds();
@@ -197,6 +200,7 @@ bool Engine::ensurePairBuffers() {
   for (int j = n; j > 0; --j) rstart_[j] = rstart_[j - 1];
   rstart_[0] = 0;
   if (sleep_on_) {
+    active_full_ = true;  // the counts below are new: rescan the active set
     awake_nbrs_.assign(n, 0);
     forEachPair(PairView(s_, nl_), [&](const ListPair& p) {
       if (!asleep_[p.j]) ++awake_nbrs_[p.i];
@@ -211,6 +215,10 @@ void Engine::forcesBuffered(bool record) {
   const bool fresh = ensurePairBuffers();
   const bool sleep = sleep_on_;
   const bool skip = sleep && !fresh;
+  forces_fresh_ = !skip;  // wakePass: every row's force may have changed
+  if (skip) refreshActive();
+  const int32_t* __restrict act = skip ? active_.data() : nullptr;
+  const int32_t* __restrict ablk = skip ? active_blk_.data() : nullptr;
   State& s = s_;
   const int n = s.size();
   const ContactParams c = cp_;
@@ -229,7 +237,6 @@ void Engine::forcesBuffered(bool record) {
   const int32_t* __restrict rstart = rstart_.data();
   const int32_t* __restrict rpair = rpair_.data();
   const uint8_t* __restrict sl = sleep ? asleep_.data() : nullptr;
-  const int32_t* __restrict anb = sleep ? awake_nbrs_.data() : nullptr;
   const int nb = (n + kBlock - 1) / kBlock;
   if (static_cast<int>(blk_.size()) < 3 * nb) blk_.resize(3 * nb);
   double* __restrict blk = blk_.data();
@@ -241,10 +248,8 @@ void Engine::forcesBuffered(bool record) {
 #pragma omp for schedule(dynamic, 1) reduction(max : max_ov)
     for (int b = 0; b < nb; ++b) {
       double d_n = 0, d_t = 0, d_s = 0;
-      const int i0 = b * kBlock, i1 = std::min(n, i0 + kBlock);
-      for (int i = i0; i < i1; ++i) {
+      auto row = [&](int i) {
         const bool si = sleep && sl[i] != 0;
-        if (skip && si && anb[i] == 0) continue;  // quiet: fx[i] etc. stand
         const double ai = rad[i];
         const double vxi = vx[i], vyi = vy[i], wi = w[i];
         double fxi = 0, fyi = 0, tqi = 0;
@@ -282,15 +287,19 @@ void Engine::forcesBuffered(bool record) {
         fx[i] = fxi;
         fy[i] = fyi;
         tq[i] = tqi;
+      };
+      if (act) {  // the active rows (the quiet ones' fx[i] etc. stand)
+        for (int r = ablk[b], re = ablk[b + 1]; r < re; ++r) row(act[r]);
+      } else {
+        const int i0 = b * kBlock, i1 = std::min(n, i0 + kBlock);
+        for (int i = i0; i < i1; ++i) row(i);
       }
       blk[3 * b] = d_n;
       blk[3 * b + 1] = d_t;
       blk[3 * b + 2] = d_s;
     }
     // (implicit barrier) gather the reactions
-#pragma omp for schedule(static)
-    for (int j = 0; j < n; ++j) {
-      if (skip && sl[j] && anb[j] == 0) continue;
+    auto gather = [&](int j) {
       const double aj = rad[j];
       double ax = 0, ay = 0, at = 0;
       for (int r = rstart[j], re = rstart[j + 1]; r < re; ++r) {
@@ -302,6 +311,14 @@ void Engine::forcesBuffered(bool record) {
       fx[j] = ax + fx[j];
       fy[j] = ay + fy[j];
       if constexpr (Friction) tq[j] = at + tq[j];
+    };
+    if (act) {
+      const int m = static_cast<int>(active_.size());
+#pragma omp for schedule(static)
+      for (int r = 0; r < m; ++r) gather(act[r]);
+    } else {
+#pragma omp for schedule(static)
+      for (int j = 0; j < n; ++j) gather(j);
     }
   }
 

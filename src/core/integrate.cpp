@@ -23,19 +23,28 @@ namespace granular_drag {
 
 // Phase 1: remember v(t) for the prediction, half kick, then drift and
 // predict: the intruder first (it alone counts its periodic images), then
-// the grains.  Sleepers have v = vp = 0 and stay where they are.
+// the grains.  Sleepers have v = vp = 0 and stay where they are: with
+// sleeping on, the loops visit the awake grains only (sleep.cpp, "The
+// active set").
 void Engine::kickDrift() {
   State& s = s_;
   const int n1 = s.mobileEnd();
   const double dt = dt_;
   const double halfLx = 0.5 * s.Lx;
-  const uint8_t* sl = sleep_on_ ? asleep_.data() : nullptr;
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
-  for (int i = 0; i < n1; ++i) {
-    if (sl && sl[i]) continue;
+  const int32_t* aw = sleep_on_ ? awakeGrains().data() : nullptr;
+  const int m = sleep_on_ ? static_cast<int>(awake_.size()) : n1 - 1;
+  auto remember = [&](int i) {
     s.vpx[i] = s.vx[i];
     s.vpy[i] = s.vy[i];
     s.wp[i] = s.w[i];
+  };
+  remember(0);
+  if (aw) {
+#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
+    for (int r = 0; r < m; ++r) remember(aw[r]);
+  } else {
+#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
+    for (int i = 1; i < n1; ++i) remember(i);
   }
   kick();
   {
@@ -53,9 +62,7 @@ void Engine::kickDrift() {
     s.x[0] = xn;
     s.y[0] += dt * s.vy[0];
   }
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
-  for (int i = 1; i < n1; ++i) {
-    if (sl && sl[i]) continue;
+  auto drift = [&](int i) {
     s.vpx[i] = 2.0 * s.vx[i] - s.vpx[i];
     s.vpy[i] = 2.0 * s.vy[i] - s.vpy[i];
     s.wp[i] = 2.0 * s.w[i] - s.wp[i];
@@ -66,6 +73,13 @@ void Engine::kickDrift() {
       xn += s.Lx;
     s.x[i] = xn;
     s.y[i] += dt * s.vy[i];
+  };
+  if (aw) {
+#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
+    for (int r = 0; r < m; ++r) drift(aw[r]);
+  } else {
+#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
+    for (int i = 1; i < n1; ++i) drift(i);
   }
   if (mode_ != DriveMode::Force) applyDriveConstraint();
   if (ledger_on_) {
@@ -91,7 +105,8 @@ void Engine::secondKick() {
 // Half kick of the mobile grains with bottom friction; the intruder per mode.
 // The grains are taken in fixed blocks of kBlock particles; the bottom
 // dissipation is summed per block and the blocks in order, so the ledger is
-// the same for every thread count.  Sleeping grains are skipped.
+// the same for every thread count.  Sleeping grains are skipped: with
+// sleeping on, each block visits its awake grains only (awake_blk_).
 void Engine::kick() {
   State& s = s_;
   const double h = 0.5 * dt_;
@@ -136,13 +151,12 @@ void Engine::kickGrains(double h) {
   const double* __restrict im = s.inv_mass.data();
   const double* __restrict ii = s.inv_inertia.data();
   const double* __restrict ma = s.mass.data();
-  const uint8_t* sl = sleep_on_ ? asleep_.data() : nullptr;
+  const int32_t* aw = sleep_on_ ? awakeGrains().data() : nullptr;
+  const int32_t* awb = sleep_on_ ? awake_blk_.data() : nullptr;
 #pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static) reduction(+ : checksum)
   for (int b = 0; b < nb; ++b) {
-    const int i0 = 1 + b * kBlock, i1 = std::min(n1, i0 + kBlock);
     double diss = 0;
-    for (int i = i0; i < i1; ++i) {
-      if (sl && sl[i]) continue;
+    auto one = [&](int i) {
       const double v0x = vxa[i], v0y = vya[i];
       double vx = v0x + h * fxa[i] * im[i];
       double vy = v0y + h * fya[i] * im[i];
@@ -153,6 +167,12 @@ void Engine::kickGrains(double h) {
       vya[i] = vy;
       wa[i] += h * tqa[i] * ii[i];
       checksum += vx + vy + wa[i];
+    };
+    if (aw) {
+      for (int r = awb[b], re = awb[b + 1]; r < re; ++r) one(aw[r]);
+    } else {
+      const int i0 = 1 + b * kBlock, i1 = std::min(n1, i0 + kBlock);
+      for (int i = i0; i < i1; ++i) one(i);
     }
     blk[b] = diss;
   }

@@ -54,6 +54,33 @@ bool NeighborList::update(const State& s, bool force) {
   return true;
 }
 
+// A particle that has not moved since the last test cannot trigger it: it
+// passed then (or a rebuild reset its displacement), and its displacement
+// is unchanged.  So the sleepers are left out.
+bool NeighborList::update(const State& s, const std::vector<int32_t>& movers) {
+  if (!built_) return update(s, true);
+  const double lim = 0.25 * skin_ * skin_;
+  auto moved = [&](int i) {
+    const double dx = wrapDx(s.x[i] - x_at_build_[i], s.Lx);
+    const double dy = s.y[i] - y_at_build_[i];
+    return dx * dx + dy * dy > lim;
+  };
+  bool need = moved(0);
+  const int m = static_cast<int>(movers.size());
+  const int32_t* mv = movers.data();
+  if (!need && threads_ > 1) {
+    int over = 0;
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(+ : over)
+    for (int r = 0; r < m; ++r) over += moved(mv[r]);
+    need = over > 0;
+  } else {
+    for (int r = 0; r < m && !need; ++r) need = moved(mv[r]);
+  }
+  if (!need) return false;
+  build(s);
+  return true;
+}
+
 void NeighborList::binParticles(const State& s) {
   const int n = s.size();
   const int ncell = ncx_ * ncy_;

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "granular_drag/core/engine.h"
+#include "granular_drag/io/scene_file.h"
 
 using namespace granular_drag;
 
@@ -72,4 +73,49 @@ TEST(Sleep, OffByDefaultAndValidated) {
   sc = Scene{};
   sc.compute.threads = 0;
   EXPECT_THROW(sc.validate(), SceneError);
+}
+
+// The active set (sleep.cpp) only skips work whose result is known, so a
+// sleeping run is bitwise what it was when every loop visited every grain:
+// this hash was produced by d8b6992 (before the active set), as
+// `granular_drag_sim --scene config/paper_phi080.yaml --set grains.n=8000
+// --drag-force 0.05 --time 150 --set sleep.time=2 --set sleep.enabled=true`
+// (its summary's state_hash).  About 40 % of the bed is asleep by the end.
+TEST(Sleep, ActiveSetKeepsTheFullLoopsBits) {
+#ifdef __FMA__
+  GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
+#endif
+  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/paper_phi080.yaml");
+  sf.scene.grains.n = 8000;
+  sf.scene.drag_force = 0.05;
+  sf.scene.sleep.enabled = true;
+  sf.scene.sleep.time = 2.0;
+  Engine e(sf.scene);
+  e.enableLedger(sf.run.ledger);
+  e.step(static_cast<int>(std::llround(150.0 / e.dt())));
+  EXPECT_GT(e.sleepingCount(), e.state().n_grains / 4);
+  EXPECT_EQ(e.stateHash(), 0xf80c31dc28115e30ULL);
+}
+
+// The rebuild test over the awake grains only (NeighborList::update with
+// movers) gives the full test's answer whenever the others have not moved,
+// and misses a particle left out of it (so the engine must pass every grain
+// that moves).
+TEST(Sleep, RebuildTestOverMoversMatchesTheFullOne) {
+  Scene sc;
+  sc.grains.n = 500;
+  Engine e(sc);
+  State s = e.state();
+  NeighborList a = e.neighbors(), b = e.neighbors();
+  const std::vector<int32_t> movers = {3, 7};
+  EXPECT_FALSE(a.update(s));
+  EXPECT_FALSE(b.update(s, movers));
+  s.x[7] += 0.2;  // > skin/2 = 0.15
+  EXPECT_TRUE(a.update(s));
+  EXPECT_TRUE(b.update(s, movers));
+  s.x[9] += 0.2;  // not a mover: the full test sees it, the movers' test cannot
+  EXPECT_TRUE(a.update(s));
+  EXPECT_FALSE(b.update(s, movers));
+  s.y[0] += 0.2;  // the intruder is always tested
+  EXPECT_TRUE(b.update(s, movers));
 }

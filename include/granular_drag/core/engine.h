@@ -188,6 +188,8 @@ class Engine {
   void wakePass();
   void sleepPass();
   void setAsleep(int i, bool on);
+  const std::vector<int32_t>& awakeGrains();  // awake_, refreshed if stale
+  void refreshActive();                       // active_ from asleep_ and awake_nbrs_, if stale
 
   // health.cpp
   [[noreturn]] void fail(const std::string& what, std::vector<int> particles);
@@ -238,6 +240,14 @@ class Engine {
   std::vector<uint8_t> asleep_;          // 1: asleep (walls always)
   std::vector<int32_t> awake_nbrs_;      // awake list neighbours of each particle
   std::vector<double> calm_time_;        // time each grain has stayed calm [t0]
+  // The active set (sleep.cpp, "The active set"): ascending index lists,
+  // each with its offsets per fixed block (kick blocks start at grain 1,
+  // force blocks at row 0), patched from the indices touched since.
+  std::vector<int32_t> awake_, awake_blk_;    // awake grains (i >= 1)
+  std::vector<int32_t> active_, active_blk_;  // awake, or asleep with awake_nbrs_ > 0 (all particles)
+  std::vector<int32_t> touched_awake_, touched_active_, list_scratch_;
+  bool awake_full_ = true, active_full_ = true;  // stale beyond patching: rescan
+  bool forces_fresh_ = false;                    // the last force phase evaluated every row
 };
 
 }  // namespace granular_drag

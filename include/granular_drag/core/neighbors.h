@@ -33,6 +33,9 @@ class NeighborList {
   void configure(double skin, double max_small_diameter, const State& s);
   // Rebuild if needed (or always if force); returns true if rebuilt.
   bool update(const State& s, bool force = false);
+  // The same test over the intruder (0) and `movers` only: when the others
+  // have not moved since the last test (sleepers), the answer is the same.
+  bool update(const State& s, const std::vector<int32_t>& movers);
 
   // CSR rows: the neighbours j > i of i are nbr[start[i] .. start[i+1]).
   std::vector<int32_t> start;
