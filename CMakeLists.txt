@@ -68,6 +68,17 @@ if(OpenMP_CXX_FOUND)
 endif()
 set_target_properties(granular_drag_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 gd_flags(granular_drag_core)
+# Two flags that change no result and let the compiler vectorise the half
+# kick (docs/PERFORMANCE.md, "The kernel at t_c/50"):
+#   -fno-math-errno     nothing in the engine reads errno: sqrt is one
+#                       instruction, not a check and a possible library call;
+#   -fno-trapping-math  no FP trap is ever enabled (nothing calls
+#                       feenableexcept): both arms of a select may be
+#                       computed, so a loop with selects is if-converted.
+# Neither allows reassociation or contraction, so every sum keeps its order
+# and its bits (sqrt and divisions are correctly rounded in any form); the
+# golden state hashes are unchanged.
+target_compile_options(granular_drag_core PRIVATE -fno-math-errno -fno-trapping-math)
 
 # ---------------------------------------------------------------- io: files (no ROS)
 file(GLOB GD_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/io/*.cpp)

@@ -3,7 +3,8 @@
 // never asserted in a test).
 //
 //   granular_drag_bench [--n 2000,20000,200000] [--particle-steps 2e8] [--ledger]
-//                       [--threads T] [--sleep] [--sleep-velocity v] [--sleep-time t]
+//                       [--threads T] [--sleep] [--kernel auto|vector|scalar] [--sleep-velocity v]
+//                       [--sleep-time t]
 //                       [--phi p] [--drag-force F] [--dt-fraction f] [--skin s] [--seed k]
 //                       [--time T0 [--transient T1]] [--record-every K [--stress] [--surface]]
 // Each N: prepare the packing (timed apart), run 200 warm-up steps, then
@@ -31,6 +32,8 @@ int main(int argc, char** argv) {
   std::vector<int> ns = {2000, 20000, 200000};
   double budget = 2e8, sim_time = 0, transient = -1;
   bool ledger = false;
+  // --kernel auto|vector|scalar: the serial force phase's form (forces_vector.cpp)
+  Engine::Kernel kernel = Engine::Kernel::Auto;
   Scene base;
   int record_every = 0;
   bool stress = false, surface = false;
@@ -56,7 +59,19 @@ int main(int argc, char** argv) {
       ledger = true;
     else if (a == "--threads")
       base.compute.threads = std::atoi(next());
-    else if (a == "--sleep")
+    else if (a == "--kernel") {
+      const std::string k = next();
+      if (k == "auto")
+        kernel = Engine::Kernel::Auto;
+      else if (k == "vector")
+        kernel = Engine::Kernel::Vector;
+      else if (k == "scalar")
+        kernel = Engine::Kernel::Scalar;
+      else {
+        std::fprintf(stderr, "--kernel must be auto, vector or scalar, not %s\n", k.c_str());
+        return 2;
+      }
+    } else if (a == "--sleep")
       base.sleep.enabled = true;
     else if (a == "--sleep-velocity")
       base.sleep.velocity = std::atof(next());
@@ -113,6 +128,7 @@ int main(int argc, char** argv) {
     Engine e(sc);
     double pack = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     e.enableLedger(ledger);
+    e.useKernel(kernel);
     const int warm = sim_time > 0 ? 0 : 200;
     e.step(warm);
     const StepProfile p0 = e.profile();

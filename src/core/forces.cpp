@@ -65,6 +65,8 @@ void Engine::computeForces(bool record) {
       forcesBuffered<F, L>(record);
     else if (record)
       forcesSerial<F, L, true>();
+    else if (kernel_ == Kernel::Vector || (kernel_ == Kernel::Auto && s_.size() <= kVectorMaxParticles))
+      forcesVector<F, L>();  // forces_vector.cpp: the same bits, vectorised
     else
       forcesSerial<F, L, false>();
   });

@@ -15,6 +15,7 @@
 // measures the integration error alone.
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include "granular_drag/core/bottom.h"
 #include "granular_drag/core/engine.h"
@@ -24,20 +25,19 @@ namespace granular_drag {
 // Phase 1: remember v(t) for the prediction, half kick, then drift and
 // predict: the intruder first (it alone counts its periodic images), then
 // the grains.  Sleepers have v = vp = 0 and stay where they are.
+//
+// The grains' half kick, drift and prediction are one pass (kickGrains with
+// Drift): v(t) is held in registers instead of being copied to vp and read
+// back, and the arrays are streamed once instead of three times.  The
+// operations, and so the bits, are those of the three separate loops.
 void Engine::kickDrift() {
   State& s = s_;
-  const int n1 = s.mobileEnd();
   const double dt = dt_;
   const double halfLx = 0.5 * s.Lx;
-  const uint8_t* sl = sleep_on_ ? asleep_.data() : nullptr;
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
-  for (int i = 0; i < n1; ++i) {
-    if (sl && sl[i]) continue;
-    s.vpx[i] = s.vx[i];
-    s.vpy[i] = s.vy[i];
-    s.wp[i] = s.w[i];
-  }
-  kick();
+  s.vpx[0] = s.vx[0];
+  s.vpy[0] = s.vy[0];
+  s.wp[0] = s.w[0];
+  kick(true);
   {
     s.vpx[0] = 2.0 * s.vx[0] - s.vpx[0];
     s.vpy[0] = 2.0 * s.vy[0] - s.vpy[0];
@@ -52,20 +52,6 @@ void Engine::kickDrift() {
     }
     s.x[0] = xn;
     s.y[0] += dt * s.vy[0];
-  }
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static)
-  for (int i = 1; i < n1; ++i) {
-    if (sl && sl[i]) continue;
-    s.vpx[i] = 2.0 * s.vx[i] - s.vpx[i];
-    s.vpy[i] = 2.0 * s.vy[i] - s.vpy[i];
-    s.wp[i] = 2.0 * s.w[i] - s.wp[i];
-    double xn = s.x[i] + dt * s.vx[i];
-    if (xn >= halfLx)
-      xn -= s.Lx;
-    else if (xn < -halfLx)
-      xn += s.Lx;
-    s.x[i] = xn;
-    s.y[i] += dt * s.vy[i];
   }
   if (mode_ != DriveMode::Force) applyDriveConstraint();
   if (ledger_on_) {
@@ -85,14 +71,14 @@ void Engine::kickDrift() {
 // then the second half kick.
 void Engine::secondKick() {
   if (ledger_on_ && mode_ == DriveMode::Velocity) ledger_.work_in -= intruder_cfx_ * dt_ * s_.vx[0] * 0.5;
-  kick();
+  kick(false);
 }
 
 // Half kick of the mobile grains with bottom friction; the intruder per mode.
 // The grains are taken in fixed blocks of kBlock particles; the bottom
 // dissipation is summed per block and the blocks in order, so the ledger is
 // the same for every thread count.  Sleeping grains are skipped.
-void Engine::kick() {
+void Engine::kick(bool drift) {
   State& s = s_;
   const double h = 0.5 * dt_;
   if (mode_ == DriveMode::Force) {
@@ -102,66 +88,184 @@ void Engine::kick() {
   } else {
     applyDriveConstraint();
   }
+  auto grains = [&](auto law) {
+    constexpr BottomLaw L = decltype(law)::value;
+    if (drift)
+      kickGrains<L, true>(h);
+    else
+      kickGrains<L, false>(h);
+  };
   switch (scene_.bottom.law) {
     case BottomLaw::Static:
-      kickGrains<BottomLaw::Static>(h);
+      grains(std::integral_constant<BottomLaw, BottomLaw::Static>{});
       break;
     case BottomLaw::Regularised:
-      kickGrains<BottomLaw::Regularised>(h);
+      grains(std::integral_constant<BottomLaw, BottomLaw::Regularised>{});
       break;
     case BottomLaw::Kinetic:
-      kickGrains<BottomLaw::Kinetic>(h);
+      grains(std::integral_constant<BottomLaw, BottomLaw::Kinetic>{});
       break;
   }
 }
 
-template <BottomLaw Law>
-void Engine::kickGrains(double h) {
+// The grains' half kick (and with Drift their drift).  The body is one
+// function of a block of grains (kickBlock); without sleepers and
+// with the static law it has no branch (bottomFrictionKickSelect), and
+// without the ledger no ordered sum, so the compiler vectorises it (the
+// arrays are __restrict locals of that function: through a lambda's
+// captures or OpenMP's shared struct the compiler cannot tell that they do
+// not overlap).  The finiteness check is an OR of "c - c != 0" over
+// c = vx + vy + w (true for NaN and inf only), which any order gives alike.
+// The per-block dissipation sums stay in grain order (the ledger's bits do
+// not depend on the thread count).
+namespace {
+
+struct KickArrays {
+  double *vx, *vy, *w, *vpx, *vpy, *wp, *x, *y;
+  const double *fx, *fy, *tq, *inv_mass, *inv_inertia, *mass;
+  const uint8_t* asleep;  // null: nobody sleeps
+};
+
+struct KickParams {
+  double h, J, v_reg, dt, Lx;
+  bool mass_weighted;
+};
+
+// Grains [i0, i1) (Sleep: those awake): returns the plate dissipation
+// (Ledger), ORs into bad.  No lambda here: through a closure's captures the
+// __restrict of the arrays is lost.
+template <BottomLaw Law, bool Drift, bool Ledger, bool Sleep>
+__attribute__((always_inline)) inline double kickBlockOf(
+    double* __restrict vxa, double* __restrict vya, double* __restrict wa, double* __restrict vpx,
+    double* __restrict vpy, double* __restrict wp, double* __restrict xa, double* __restrict ya,
+    const double* __restrict fxa, const double* __restrict fya, const double* __restrict tqa,
+    const double* __restrict im, const double* __restrict ii, const double* __restrict ma,
+    const uint8_t* __restrict sl, const KickParams& P, int i0, int i1, int& bad) {
+  const double h = P.h, J = P.J, v_reg = P.v_reg, dt = P.dt, Lx = P.Lx, halfLx = 0.5 * P.Lx;
+  // J or J m_s/m_i without a select: mw is 1 or 0, so mw + (1 - mw) im is
+  // exactly 1 or im (a select on a loop-invariant flag is not vectorised)
+  const double mw = P.mass_weighted ? 1.0 : 0.0;
+  double diss = 0;
+  long long bad_b = 0;  // 64-bit lanes, like the comparison of doubles
+  for (int i = i0; i < i1; ++i) {
+    if constexpr (Sleep)
+      if (sl[i]) continue;
+    const double v0x = vxa[i], v0y = vya[i], w0 = wa[i];
+    double vx = v0x + h * fxa[i] * im[i];
+    double vy = v0y + h * fya[i] * im[i];
+    // mass-weighted friction removes the same speed from every grain;
+    // the per-grain force (bottom.mass_weighted = false) removes J m_s/m_i
+    const double Ji = J * (mw + (1.0 - mw) * im[i]);
+    double d;
+    if constexpr (Law == BottomLaw::Static)
+      d = bottomFrictionKickSelect<Ledger>(vx, vy, Ji, ma[i], v0x, v0y);
+    else
+      d = bottomKick<Law>(vx, vy, Ji, v_reg, ma[i], v0x, v0y);
+    if constexpr (Ledger) diss += d;
+    const double w1 = w0 + h * tqa[i] * ii[i];
+    vxa[i] = vx;
+    vya[i] = vy;
+    wa[i] = w1;
+    const double c = vx + vy + w1;
+    bad_b |= static_cast<long long>((c - c) != 0.0);
+    if constexpr (Drift) {
+      // v_pred(t + dt) = 2 v(t + dt/2) - v(t), then the drift (wrapped in x)
+      vpx[i] = 2.0 * vx - v0x;
+      vpy[i] = 2.0 * vy - v0y;
+      wp[i] = 2.0 * w1 - w0;
+      const double xn = xa[i] + dt * vx;
+      xa[i] = xn >= halfLx ? xn - Lx : xn < -halfLx ? xn + Lx : xn;
+      ya[i] += dt * vy;
+    }
+  }
+  bad |= bad_b != 0;
+  return diss;
+}
+
+// The arrays as __restrict parameters (restrict-qualified locals copied from
+// a struct do not tell the compiler that they are disjoint).
+template <BottomLaw Law, bool Drift, bool Ledger, bool Sleep>
+double kickBlock(const KickArrays& A, const KickParams& P, int i0, int i1, int& bad) {
+  return kickBlockOf<Law, Drift, Ledger, Sleep>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y, A.fx, A.fy,
+                                                A.tq, A.inv_mass, A.inv_inertia, A.mass, A.asleep, P, i0, i1,
+                                                bad);
+}
+
+// The common case (static law, no ledger, nobody asleep), with and without
+// the drift, compiled twice: for AVX2 and for baseline x86-64, chosen at
+// load time by the CPU.  Baseline SSE2 cannot vectorise the loop (no 64-bit
+// lane select for the finiteness OR); AVX2 can.  No FMA is enabled by
+// either, so both clones do the same multiplies and adds: the same bits.
+__attribute__((target_clones("avx2", "default"))) double kickBlockStatic(const KickArrays& A,
+                                                                         const KickParams& P, int i0, int i1,
+                                                                         int& bad) {
+  return kickBlockOf<BottomLaw::Static, false, false, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
+                                                             A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
+                                                             A.mass, nullptr, P, i0, i1, bad);
+}
+
+__attribute__((target_clones("avx2", "default"))) double kickBlockStaticDrift(const KickArrays& A,
+                                                                              const KickParams& P, int i0,
+                                                                              int i1, int& bad) {
+  return kickBlockOf<BottomLaw::Static, true, false, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
+                                                            A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
+                                                            A.mass, nullptr, P, i0, i1, bad);
+}
+
+template <>
+double kickBlock<BottomLaw::Static, false, false, false>(const KickArrays& A, const KickParams& P, int i0,
+                                                         int i1, int& bad) {
+  return kickBlockStatic(A, P, i0, i1, bad);
+}
+
+template <>
+double kickBlock<BottomLaw::Static, true, false, false>(const KickArrays& A, const KickParams& P, int i0,
+                                                        int i1, int& bad) {
+  return kickBlockStaticDrift(A, P, i0, i1, bad);
+}
+
+}  // namespace
+
+template <BottomLaw Law, bool Drift, bool Ledger>
+void Engine::kickGrainsAs(double h) {
   State& s = s_;
-  const double J = scene_.bottom.mu_b * scene_.bottom.g * h;
-  const double v_reg = scene_.bottom.v_reg;
-  const bool mass_weighted = scene_.bottom.mass_weighted;
   const int n1 = s.mobileEnd();
-  // NaN and inf propagate through a sum: one add per particle checks all.
-  double checksum = s.vx[0] + s.vy[0] + s.w[0];
   const int nb = (n1 - 1 + kBlock - 1) / kBlock;
   if (static_cast<int>(blk_.size()) < nb) blk_.resize(nb);
-  double* __restrict blk = blk_.data();
-  double* __restrict vxa = s.vx.data();
-  double* __restrict vya = s.vy.data();
-  double* __restrict wa = s.w.data();
-  const double* __restrict fxa = s.fx.data();
-  const double* __restrict fya = s.fy.data();
-  const double* __restrict tqa = s.tq.data();
-  const double* __restrict im = s.inv_mass.data();
-  const double* __restrict ii = s.inv_inertia.data();
-  const double* __restrict ma = s.mass.data();
-  const uint8_t* sl = sleep_on_ ? asleep_.data() : nullptr;
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static) reduction(+ : checksum)
+  double* blk = blk_.data();
+  const KickArrays A{s.vx.data(),          s.vy.data(),   s.w.data(),
+                     s.vpx.data(),         s.vpy.data(),  s.wp.data(),
+                     s.x.data(),           s.y.data(),    s.fx.data(),
+                     s.fy.data(),          s.tq.data(),   s.inv_mass.data(),
+                     s.inv_inertia.data(), s.mass.data(), sleep_on_ ? asleep_.data() : nullptr};
+  const KickParams P{h,
+                     scene_.bottom.mu_b * scene_.bottom.g * h,
+                     scene_.bottom.v_reg,
+                     dt_,
+                     s.Lx,
+                     scene_.bottom.mass_weighted};
+  int bad = 0;
+#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static) reduction(| : bad)
   for (int b = 0; b < nb; ++b) {
     const int i0 = 1 + b * kBlock, i1 = std::min(n1, i0 + kBlock);
-    double diss = 0;
-    for (int i = i0; i < i1; ++i) {
-      if (sl && sl[i]) continue;
-      const double v0x = vxa[i], v0y = vya[i];
-      double vx = v0x + h * fxa[i] * im[i];
-      double vy = v0y + h * fya[i] * im[i];
-      // mass-weighted friction removes the same speed from every grain;
-      // the per-grain force (bottom.mass_weighted = false) removes J m_s/m_i
-      diss += bottomKick<Law>(vx, vy, mass_weighted ? J : J * im[i], v_reg, ma[i], v0x, v0y);
-      vxa[i] = vx;
-      vya[i] = vy;
-      wa[i] += h * tqa[i] * ii[i];
-      checksum += vx + vy + wa[i];
-    }
-    blk[b] = diss;
+    blk[b] = A.asleep ? kickBlock<Law, Drift, Ledger, true>(A, P, i0, i1, bad)
+                      : kickBlock<Law, Drift, Ledger, false>(A, P, i0, i1, bad);
   }
-  if (ledger_on_) {
+  if constexpr (Ledger) {
     double diss = 0;
     for (int b = 0; b < nb; ++b) diss += blk[b];
     ledger_.dissipated_bottom += diss;
   }
-  if (!std::isfinite(checksum)) checkFinite();  // health.cpp
+  const double c0 = s.vx[0] + s.vy[0] + s.w[0];
+  if (bad || !std::isfinite(c0)) checkFinite();  // health.cpp
+}
+
+template <BottomLaw Law, bool Drift>
+void Engine::kickGrains(double h) {
+  if (ledger_on_)
+    kickGrainsAs<Law, Drift, true>(h);
+  else
+    kickGrainsAs<Law, Drift, false>(h);
 }
 
 // Velocity and held modes impose the intruder's velocity (and no spin).

@@ -73,6 +73,32 @@ inline double bottomFrictionKick(double& vx, double& vy, double J, double mass, 
   return d;
 }
 
+// The same cap as bottomFrictionKick, written with selects instead of
+// branches so that a loop over grains can be vectorised: the same operations
+// on the same values, so the same bits (the cases v* = 0, |v*| <= J and
+// |v*| > J are computed side by side and one is kept; a -0.0 component of a
+// grain at rest is kept as it is, as the branch does).  Ledger = false skips
+// the dissipation.
+template <bool Ledger>
+inline double bottomFrictionKickSelect(double& vx, double& vy, double J, double mass, double v0x,
+                                       double v0y) {
+  const double v2 = vx * vx + vy * vy;
+  const double v = std::sqrt(v2);
+  const bool rest = v2 == 0.0;
+  const bool stop = v <= J;
+  const double s = (v - J) / v;  // inf or NaN at rest: not kept then
+  double d = 0.0;
+  if constexpr (Ledger) {
+    const double p = vx * v0x + vy * v0y;
+    const double d_stop = 0.5 * mass * p;
+    const double d_slide = 0.5 * mass * (1.0 - s) * (p + s * v2);
+    d = rest ? 0.0 : stop ? d_stop : d_slide;
+  }
+  vx = rest ? vx : stop ? 0.0 : vx * s;
+  vy = rest ? vy : stop ? 0.0 : vy * s;
+  return d;
+}
+
 inline double regularisedFrictionKick(double& vx, double& vy, double J, double v_reg, double mass, double v0x,
                                       double v0y) {
   const double v2 = vx * vx + vy * vy;

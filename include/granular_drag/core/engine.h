@@ -122,6 +122,14 @@ class Engine {
 
   // The energy ledger costs a few flops per contact; off by default.
   void enableLedger(bool on);
+  // The serial force phase's two forms (forces_vector.cpp), the same bits
+  // either way: Auto (the default) takes the vectorised one for beds of up
+  // to kVectorMaxParticles particles, where it pays (its gathers hit the
+  // cache), and the scalar loop of forces.cpp above; the tests that compare
+  // them and the bench (--kernel) pick one.
+  enum class Kernel { Auto, Vector, Scalar };
+  void useKernel(Kernel k) { kernel_ = k; }
+  static constexpr int kVectorMaxParticles = 65536;
   bool ledgerEnabled() const { return ledger_on_; }
 
   const Scene& scene() const { return scene_; }
@@ -166,11 +174,13 @@ class Engine {
 
   // integrate.cpp: velocity Verlet with predicted velocities and the bottom
   // friction as an impulse cap inside each half kick
-  void kickDrift();   // phase 1: remember v(t), half kick, drift, predict v(t+dt), drive work
-  void secondKick();  // phase 4: the controller's work, second half kick
-  void kick();        // one half kick of every mobile particle
-  template <BottomLaw Law>
-  void kickGrains(double h);  // the grains' part of kick(), per bottom.law
+  void kickDrift();       // phase 1: remember v(t), half kick, drift, predict v(t+dt), drive work
+  void secondKick();      // phase 4: the controller's work, second half kick
+  void kick(bool drift);  // one half kick of every mobile particle; drift: the grains' drift fused in
+  template <BottomLaw Law, bool Drift>
+  void kickGrains(double h);  // the grains' part of kick(), per bottom.law; Drift: and their drift
+  template <BottomLaw Law, bool Drift, bool Ledger>
+  void kickGrainsAs(double h);
   void applyDriveConstraint();
   double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
 
@@ -181,6 +191,9 @@ class Engine {
   template <bool Friction, bool Ledger>
   void forcesBuffered(bool record);  // threads > 1 or sleep: per-pair buffer + gather
   bool ensurePairBuffers();          // true when the list was rebuilt since the last call
+  template <bool Friction, bool Ledger>
+  void forcesVector();               // forces_vector.cpp: the serial kernel's bits in a law pass + a sum pass
+  void ensureVectorBuffers();        // pair owners and per-pair buffers, after each list rebuild
   void finishForces(double max_ov);  // overlap guard, load cell, drive, external forces
 
   // sleep.cpp
@@ -238,6 +251,14 @@ class Engine {
   std::vector<uint8_t> asleep_;          // 1: asleep (walls always)
   std::vector<int32_t> awake_nbrs_;      // awake list neighbours of each particle
   std::vector<double> calm_time_;        // time each grain has stayed calm [t0]
+
+  // The vectorised kernel (forces_vector.cpp): the default serial path.
+  Kernel kernel_ = Kernel::Auto;
+  int vec_for_rebuild_ = -1;                // nl_.rebuilds() the owners belong to
+  static constexpr int kChunkPairs = 2048;  // pairs per chunk of the two passes (fits L1/L2)
+  int vchunk_ = kChunkPairs;                // kChunkPairs, or the longest row
+  std::vector<int32_t> vown_;               // owner (row) of each listed pair
+  std::vector<double> vbuf_;                // per chunk pair: Fx, Fy, F_t, overlap, d_n, d_t, d_s
 };
 
 }  // namespace granular_drag

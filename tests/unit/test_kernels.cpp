@@ -1,0 +1,66 @@
+// The serial force phase's two forms (forces_vector.cpp): the vectorised
+// law pass + ordered sum pass must give the scalar loop's state and ledger
+// bit for bit, with and without friction and the ledger, in both drive
+// modes, across list rebuilds, and on a bed that flows (pairs entering and
+// leaving contact every step).
+#include <gtest/gtest.h>
+
+#include "granular_drag/core/engine.h"
+
+using namespace granular_drag;
+
+namespace {
+struct KernelRun {
+  uint64_t hash;
+  EnergyLedger ledger;
+  int rebuilds;
+  double max_overlap;
+};
+
+KernelRun run(bool vector, double mu, bool ledger, DriveMode mode, int steps) {
+  Scene sc;
+  sc.grains.n = 800;
+  sc.drag_force = 0.08;
+  sc.contact.mu = mu;
+  Engine e(sc);
+  e.useKernel(vector ? Engine::Kernel::Vector : Engine::Kernel::Scalar);
+  e.enableLedger(ledger);
+  if (mode == DriveMode::Velocity) e.command(DriveMode::Velocity, 0.02);
+  e.step(steps);
+  return {e.stateHash(), e.energy(), e.neighbors().rebuilds(), e.maxOverlapSeen()};
+}
+
+void expectSame(const KernelRun& a, const KernelRun& b) {
+  EXPECT_EQ(a.hash, b.hash);
+  EXPECT_EQ(a.rebuilds, b.rebuilds);
+  EXPECT_EQ(a.max_overlap, b.max_overlap);
+  EXPECT_EQ(a.ledger.dissipated_normal, b.ledger.dissipated_normal);
+  EXPECT_EQ(a.ledger.dissipated_tangential, b.ledger.dissipated_tangential);
+  EXPECT_EQ(a.ledger.dissipated_sliding, b.ledger.dissipated_sliding);
+  EXPECT_EQ(a.ledger.dissipated_bottom, b.ledger.dissipated_bottom);
+  EXPECT_EQ(a.ledger.work_in, b.ledger.work_in);
+}
+}  // namespace
+
+TEST(Kernels, VectorMatchesSerialBitwise) {
+  for (bool ledger : {false, true}) {
+    const KernelRun a = run(false, 0.3, ledger, DriveMode::Force, 3000);
+    const KernelRun b = run(true, 0.3, ledger, DriveMode::Force, 3000);
+    SCOPED_TRACE(ledger ? "ledger on" : "ledger off");
+    EXPECT_GT(a.rebuilds, 2);  // the list was rebuilt: owners recomputed
+    expectSame(a, b);
+  }
+}
+
+TEST(Kernels, VectorMatchesSerialFrictionlessAndHeld) {
+  expectSame(run(false, 0.0, true, DriveMode::Force, 2000), run(true, 0.0, true, DriveMode::Force, 2000));
+  expectSame(run(false, 0.3, true, DriveMode::Velocity, 2000),
+             run(true, 0.3, true, DriveMode::Velocity, 2000));
+}
+
+TEST(Kernels, TheRunsDiffer) {
+  // the comparison above can fail: another force gives another state
+  const KernelRun a = run(true, 0.3, false, DriveMode::Force, 500);
+  const KernelRun b = run(true, 0.25, false, DriveMode::Force, 500);
+  EXPECT_NE(a.hash, b.hash);
+}
