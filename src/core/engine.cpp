@@ -57,6 +57,7 @@ void Engine::configureFromScene() {
 #endif
   sleep_on_ = scene_.sleep.enabled;
   buffered_ = nt_ > 1 || sleep_on_;
+  slabs_ = nt_ > 1 && !sleep_on_;
   nl_.setThreads(nt_);
 }
 

@@ -63,14 +63,25 @@ void NeighborList::binParticles(const State& s) {
   particle_cell_.resize(n);
   if (poll_) poll_();
   const double wx = ncx_ / s.Lx;
-  for (int i = 1; i < n; ++i) {  // the intruder (0) is handled separately
+  auto cellOf = [&](int i) {
     int cx = static_cast<int>((s.x[i] + 0.5 * s.Lx) * wx);
     cx = std::min(std::max(cx, 0), ncx_ - 1);
     int cy = static_cast<int>((s.y[i] - y0_) / cell_);
     cy = std::min(std::max(cy, 0), ncy_ - 1);
-    int c = cy * ncx_ + cx;
-    particle_cell_[i] = c;
-    ++cell_start_[c + 1];
+    return cy * ncx_ + cx;
+  };
+  if (threads_ > 1 && !poll_) {
+    // the cells in parallel, the counts (a scatter) serial
+    int32_t* pc = particle_cell_.data();
+#pragma omp parallel for num_threads(threads_) schedule(static)
+    for (int i = 1; i < n; ++i) pc[i] = cellOf(i);
+    for (int i = 1; i < n; ++i) ++cell_start_[pc[i] + 1];
+  } else {
+    for (int i = 1; i < n; ++i) {  // the intruder (0) is handled separately
+      int c = cellOf(i);
+      particle_cell_[i] = c;
+      ++cell_start_[c + 1];
+    }
   }
   for (int c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   if (poll_) poll_();
@@ -137,9 +148,8 @@ void NeighborList::build(const State& s) {
   }
 
   // Rows of grains and walls: the 3x3 block of cells, keeping j > i.
-  for (int i = 1; i < n; ++i) {
-    if (i % kPollRows == 0) poll();
-    const size_t row_begin = nbr.size();
+  auto appendRow = [&](int i, std::vector<int32_t>& out) {
+    const size_t row_begin = out.size();
     const int c = particle_cell_[i];
     const int cx = c % ncx_, cy = c / ncx_;
     const bool wi = isWall(i);
@@ -156,33 +166,83 @@ void NeighborList::build(const State& s) {
           if (wi && isWall(j)) continue;
           double dx = wrapDx(s.x[i] - s.x[j], Lx), dy = s.y[i] - s.y[j];
           double cut = s.radius[i] + s.radius[j] + skin_;
-          if (dx * dx + dy * dy < cut * cut) nbr.push_back(j);
+          if (dx * dx + dy * dy < cut * cut) out.push_back(j);
         }
       }
     }
-    std::sort(nbr.begin() + row_begin, nbr.end());
-    start[i + 1] = static_cast<int32_t>(nbr.size());
-  }
+    std::sort(out.begin() + row_begin, out.end());
+  };
+  // Carry the tangential history: merge row i of the new list with the old one.
+  auto mergeRow = [&](int i) {
+    int a = old_start_[i], ae = old_start_[i + 1];
+    int b = start[i], be = start[i + 1];
+    while (a < ae && b < be) {
+      if (old_nbr_[a] < nbr[b])
+        ++a;
+      else if (old_nbr_[a] > nbr[b])
+        ++b;
+      else {
+        history[b] = old_history_[a];
+        ++a;
+        ++b;
+      }
+    }
+  };
 
-  // Carry the tangential history: merge each new row with the old one.
-  poll();
-  history.assign(nbr.size(), 0.0);
-  poll();
-  if (had_old) {
-    for (int i = 0; i < n; ++i) {
-      if (i % kPollRows == kPollRows - 1) poll();
-      int a = old_start_[i], ae = old_start_[i + 1];
-      int b = start[i], be = start[i + 1];
-      while (a < ae && b < be) {
-        if (old_nbr_[a] < nbr[b])
-          ++a;
-        else if (old_nbr_[a] > nbr[b])
-          ++b;
-        else {
-          history[b] = old_history_[a];
-          ++a;
-          ++b;
+  const int T = (threads_ > 1 && !poll_) ? threads_ : 1;  // a poll may throw: never inside a parallel region
+  if (T == 1) {
+    for (int i = 1; i < n; ++i) {
+      if (i % kPollRows == 0) poll();
+      appendRow(i, nbr);
+      start[i + 1] = static_cast<int32_t>(nbr.size());
+    }
+    poll();
+    history.assign(nbr.size(), 0.0);
+    poll();
+    if (had_old) {
+      for (int i = 0; i < n; ++i) {
+        if (i % kPollRows == kPollRows - 1) poll();
+        mergeRow(i);
+      }
+    }
+  } else {
+    // T contiguous chunks of rows, each into its own scratch row store
+    // (start[i + 1] first holds the chunk-local end), then concatenated in
+    // chunk order: the same rows in the same order, so bitwise the serial
+    // list; the history merge is per row, rows in parallel.
+    if (static_cast<int>(scratch_.size()) < T) scratch_.resize(T);
+    if (static_cast<int>(chunk_base_.size()) < T + 1) chunk_base_.resize(T + 1);
+    const int rows = n - 1;
+    auto chunkBegin = [&](int t) { return 1 + static_cast<int>(static_cast<long long>(rows) * t / T); };
+#pragma omp parallel num_threads(T)
+    {
+#pragma omp for schedule(static, 1)
+      for (int t = 0; t < T; ++t) {
+        std::vector<int32_t>& out = scratch_[t];
+        out.clear();
+        for (int i = chunkBegin(t), ie = chunkBegin(t + 1); i < ie; ++i) {
+          appendRow(i, out);
+          start[i + 1] = static_cast<int32_t>(out.size());
         }
+      }
+#pragma omp single
+      {
+        chunk_base_[0] = static_cast<int32_t>(nbr.size());  // after the intruder's row
+        for (int t = 0; t < T; ++t)
+          chunk_base_[t + 1] = chunk_base_[t] + static_cast<int32_t>(scratch_[t].size());
+        nbr.resize(chunk_base_[T]);
+        history.resize(chunk_base_[T]);
+      }
+#pragma omp for schedule(static, 1)
+      for (int t = 0; t < T; ++t) {
+        const int32_t base = chunk_base_[t];
+        std::copy(scratch_[t].begin(), scratch_[t].end(), nbr.begin() + base);
+        for (int i = chunkBegin(t), ie = chunkBegin(t + 1); i < ie; ++i) start[i + 1] += base;
+      }
+#pragma omp for schedule(static)
+      for (int i = 0; i < n; ++i) {
+        std::fill(history.begin() + start[i], history.begin() + start[i + 1], 0.0);
+        if (had_old) mergeRow(i);
       }
     }
   }

@@ -1,6 +1,7 @@
 // compute.threads: the step on several cores gives bitwise the serial result
-// (forces.cpp, "The buffered kernel"), with and without the ledger, with
-// sleeping, and in velocity mode.
+// (forces.cpp, "The slab kernel"; "The buffered kernel" with sleeping), with
+// and without the ledger and friction, with more slabs than row blocks, in
+// velocity mode; and the parallel list build gives the serial list.
 #include <gtest/gtest.h>
 
 #include "granular_drag/core/engine.h"
@@ -13,8 +14,9 @@ struct ThreadRun {
   EnergyLedger ledger;
   size_t contacts;
 };
-ThreadRun runScene(int threads, bool ledger, bool sleep, DriveMode mode, int steps) {
+ThreadRun runScene(int threads, bool ledger, bool sleep, DriveMode mode, int steps, double mu = -1) {
   Scene sc;
+  if (mu >= 0) sc.contact.mu = mu;
   sc.grains.n = 1500;
   sc.drag_force = 0.05;
   sc.compute.threads = threads;
@@ -53,4 +55,53 @@ TEST(Threads, SleepingIndependentOfThreadCount) {
   const ThreadRun b = runScene(2, true, true, DriveMode::Force, 4000);
   EXPECT_EQ(a.hash, b.hash);
   EXPECT_EQ(a.ledger.dissipated_sleep, b.ledger.dissipated_sleep);
+}
+
+// 1500 grains are 6 blocks of 256 rows: 4 slabs have boundary rows on every
+// edge, 9 leave some slabs empty; mu = 0 runs the frictionless kernels.
+TEST(Threads, SlabKernelManySlabsAndFrictionless) {
+  const ThreadRun a = runScene(1, true, false, DriveMode::Force, 2000);
+  for (int t : {4, 9}) {
+    const ThreadRun b = runScene(t, true, false, DriveMode::Force, 2000);
+    EXPECT_EQ(a.hash, b.hash) << t << " threads";
+    EXPECT_EQ(a.ledger.dissipated_normal, b.ledger.dissipated_normal) << t << " threads";
+    EXPECT_EQ(a.ledger.dissipated_sliding, b.ledger.dissipated_sliding) << t << " threads";
+  }
+  const ThreadRun f1 = runScene(1, true, false, DriveMode::Velocity, 1500, 0.0);
+  const ThreadRun f3 = runScene(3, true, false, DriveMode::Velocity, 1500, 0.0);
+  EXPECT_EQ(f1.hash, f3.hash);
+  EXPECT_EQ(f1.ledger.dissipated_normal, f3.ledger.dissipated_normal);
+}
+
+// The parallel build (cells, rows, history merge) gives the serial list and
+// history, bit for bit, on a first build and on a rebuild that carries the
+// history of a sheared bed.
+TEST(Threads, ParallelListBuildIsTheSerialList) {
+  Scene sc;
+  sc.grains.n = 3000;
+  sc.drag_force = 0.05;
+  Engine e(sc);
+  e.step(600);
+  const State& s = e.state();
+  size_t carried = 0;
+  for (double h : e.neighbors().history) carried += h != 0.0;
+  ASSERT_GT(carried, 100u);  // there is history to carry
+  for (int t : {2, 3, 5}) {
+    NeighborList serial = e.neighbors(), parallel = e.neighbors();
+    serial.setThreads(1);
+    parallel.setThreads(t);
+    serial.update(s, true);
+    parallel.update(s, true);
+    EXPECT_EQ(serial.start, parallel.start) << t << " threads";
+    EXPECT_EQ(serial.nbr, parallel.nbr) << t << " threads";
+    EXPECT_EQ(serial.history, parallel.history) << t << " threads";
+  }
+  NeighborList fresh_serial, fresh_parallel;  // first builds, no history to carry
+  fresh_parallel.setThreads(3);
+  fresh_serial.configure(e.neighbors().skin(), 1.4, s);
+  fresh_parallel.configure(e.neighbors().skin(), 1.4, s);
+  fresh_serial.update(s, true);
+  fresh_parallel.update(s, true);
+  EXPECT_EQ(fresh_serial.start, fresh_parallel.start);
+  EXPECT_EQ(fresh_serial.nbr, fresh_parallel.nbr);
 }

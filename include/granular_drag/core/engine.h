@@ -181,6 +181,9 @@ class Engine {
   template <bool Friction, bool Ledger>
   void forcesBuffered(bool record);  // threads > 1 or sleep: per-pair buffer + gather
   bool ensurePairBuffers();          // true when the list was rebuilt since the last call
+  template <bool Friction, bool Ledger>
+  void forcesSlabs();  // threads > 1, no sleep: one slab of rows per thread, cross pairs buffered
+  void ensureSlabs();  // the slabs, boundary rows and cross lists of the current list
   void finishForces(double max_ov);  // overlap guard, load cell, drive, external forces
 
   // sleep.cpp
@@ -235,9 +238,23 @@ class Engine {
   std::vector<double> pfx_, pfy_, pft_;  // force on i (row owner) and F_t of pair k
   std::vector<int32_t> rstart_, rpair_;  // reverse index: pairs k with nbr[k] == j, in row order
   std::vector<double> blk_;              // per-block ledger partials (fixed blocks: order-independent)
-  std::vector<uint8_t> asleep_;          // 1: asleep (walls always)
-  std::vector<int32_t> awake_nbrs_;      // awake list neighbours of each particle
-  std::vector<double> calm_time_;        // time each grain has stayed calm [t0]
+  // The slab kernel (forces.cpp, "The slab kernel"), rebuilt with the list.
+  struct SlabPair {     // a pair of a boundary row, evaluated in phase A
+    double fx, fy, ft;  // force on i, F_t
+    double ln, lt, ls;  // its ledger shares (normal, sticking, sliding)
+    int32_t j;          // its neighbour (fixed with the list)
+    bool touching;
+  };
+  bool slabs_ = false;                    // nt_ > 1 && !sleep_on_: the slab kernel
+  int slabs_for_rebuild_ = -1;            // nl_.rebuilds() the slabs belong to
+  std::vector<int32_t> slab_row_;         // slab s owns rows [slab_row_[s], slab_row_[s+1])
+  std::vector<int32_t> brow_, brow_off_;  // boundary rows in row order; their first buffer slot
+  std::vector<int32_t> bslab_;            // boundary rows of slab s: brow_[bslab_[s] .. bslab_[s+1])
+  std::vector<int32_t> xstart_, xq_;      // cross pairs into slab s (buffer slots, row order)
+  std::vector<SlabPair> spair_;           // the boundary rows' pairs
+  std::vector<uint8_t> asleep_;           // 1: asleep (walls always)
+  std::vector<int32_t> awake_nbrs_;       // awake list neighbours of each particle
+  std::vector<double> calm_time_;         // time each grain has stayed calm [t0]
 };
 
 }  // namespace granular_drag

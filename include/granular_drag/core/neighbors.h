@@ -49,7 +49,9 @@ class NeighborList {
   // stepping): never called.
   static constexpr int kPollRows = 4096;
   void setPoll(std::function<void()> poll) { poll_ = std::move(poll); }
-  // Threads for the per-step displacement check (the build itself is serial).
+  // Threads for the per-step displacement check and the build (cells,
+  // rows and history merge in parallel, the list bitwise the serial one;
+  // serial while a poll hook is set, since a poll may throw).
   void setThreads(int n) { threads_ = n; }
   double skin() const { return skin_; }
 
@@ -65,6 +67,8 @@ class NeighborList {
   std::vector<double> x_at_build_, y_at_build_;
   std::vector<int32_t> old_start_, old_nbr_;
   std::vector<double> old_history_;
+  std::vector<std::vector<int32_t>> scratch_;  // per-thread rows of a parallel build
+  std::vector<int32_t> chunk_base_;            // where each thread's rows go in nbr
   int rebuilds_ = 0;
   int threads_ = 1;
   bool built_ = false;
