@@ -370,14 +370,25 @@ void Engine::ensureSlabs() {
   const int32_t* start = nl_.start.data();
   const int32_t* nbr = nl_.nbr.data();
   const int nb = (n + kBlock - 1) / kBlock;
-  // slab edges: the first block edge whose rows + pairs before reach s/T of the total
+  // slab edges: the first block edge whose cost before reaches s/T of the
+  // total; the cost of a row, in rough instructions: 20 + 15 per listed
+  // pair + 65 per touching pair (slabs of equal rows + pairs left slab 0
+  // 12 % heavier, callgrind, N = 2e4: the contacts are not spread evenly).
+  // The edges change no result, only the balance.
+  slab_cost_.assign(nb + 1, 0.0);
+  const PairView pairs(s_, nl_);
+  for (int i = 0; i < n; ++i) {
+    int touching = 0;
+    forEachPairInRow(pairs, i, [&](const ListPair& p) { touching += p.touching(); });
+    slab_cost_[i / kBlock + 1] += 20.0 + 15.0 * (start[i + 1] - start[i]) + 65.0 * touching;
+  }
+  for (int b = 0; b < nb; ++b) slab_cost_[b + 1] += slab_cost_[b];
   slab_row_.assign(T + 1, n);
   slab_row_[0] = 0;
-  const double total = static_cast<double>(start[n]) + n;
   int b = 0;
   for (int sl = 1; sl < T; ++sl) {
-    const double target = total * sl / T;
-    while (b < nb && static_cast<double>(start[b * kBlock]) + b * kBlock < target) ++b;
+    const double target = slab_cost_[nb] * sl / T;
+    while (b < nb && slab_cost_[b] < target) ++b;
     slab_row_[sl] = std::min(n, b * kBlock);
   }
   // boundary rows and their buffer slots
@@ -426,9 +437,63 @@ void Engine::ensureSlabs() {
   xstart_.pop_back();  // the fill cursors have become the starts
 }
 
+// The two phases are functions of their own, called from inside the one
+// parallel region: each sets up its __restrict locals as forcesSerial does
+// (inside an OpenMP-outlined body the compiler sees only the shared
+// pointers and must assume fx[j] may alias them; that cost the slab kernel
+// 21 % more instructions than the serial one, callgrind, N = 2e4).
 template <bool Friction, bool Ledger>
-void Engine::forcesSlabs() {
-  ensureSlabs();
+double Engine::slabBoundaryRow(int r) {
+  const State& s = s_;
+  const ContactParams c = cp_;
+  const double dt = dt_;
+  const double* __restrict vx = s.vpx.data();
+  const double* __restrict vy = s.vpy.data();
+  const double* __restrict w = s.wp.data();
+  const double* __restrict rad = s.radius.data();
+  double* __restrict hist = nl_.history.data();
+  SlabPair* __restrict sp = spair_.data();
+  const int i = brow_[r];
+  const int base = brow_off_[r] - nl_.start[i];  // slot of pair k: base + k
+  const double vxi = vx[i], vyi = vy[i], wi = w[i], ai = rad[i];
+  double max_ov = 0;
+  forEachPairInRow(PairView(s, nl_), i, [&](const ListPair& p) {
+    const int j = p.j, k = p.k;
+    SlabPair& o = sp[base + k];
+    if (!p.touching()) {
+      double ls = 0;
+      separatePair<Friction, Ledger>(c, hist[k], ls);
+      o.touching = false;
+      if constexpr (Ledger) {
+        o.ln = 0.0;
+        o.lt = 0.0;
+        o.ls = ls;
+      }
+      return;
+    }
+    const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j], ai,
+                                              rad[j], wi, w[j], Friction ? hist[k] : 0.0);
+    max_ov = std::max(max_ov, e.delta);
+    o.touching = true;
+    o.fx = e.Fx;
+    o.fy = e.Fy;
+    if constexpr (Friction) {
+      o.ft = e.pf.ft;
+      hist[k] = e.pf.xi;
+    }
+    if constexpr (Ledger) {
+      double ln = 0, lt = 0, ls = 0;
+      ledgerPair<Friction>(c, dt, e, ln, lt, ls);
+      o.ln = ln;
+      o.lt = lt;
+      o.ls = ls;
+    }
+  });
+  return max_ov;
+}
+
+template <bool Friction, bool Ledger>
+double Engine::slabRows(int sl) {
   State& s = s_;
   const int n = s.size();
   const ContactParams c = cp_;
@@ -442,150 +507,114 @@ void Engine::forcesSlabs() {
   const double* __restrict rad = s.radius.data();
   double* __restrict hist = nl_.history.data();
   const int32_t* __restrict start = nl_.start.data();
-  SlabPair* __restrict sp = spair_.data();
+  const SlabPair* __restrict sp = spair_.data();
   const int32_t* __restrict brow = brow_.data();
   const int32_t* __restrict boff = brow_off_.data();
-  const int32_t* __restrict bslab = bslab_.data();
-  const int32_t* __restrict xstart = xstart_.data();
-  const int32_t* __restrict xq = xq_.data();
-  const int32_t* __restrict srow = slab_row_.data();
+  double* __restrict blk = blk_.data();
+  const int r0 = slab_row_[sl], r1 = slab_row_[sl + 1];
+  std::fill(fx + r0, fx + r1, 0.0);
+  std::fill(fy + r0, fy + r1, 0.0);
+  std::fill(tq + r0, tq + r1, 0.0);
+  for (int x = xstart_[sl], xe = xstart_[sl + 1]; x < xe; ++x) {
+    const SlabPair& o = sp[xq_[x]];
+    if (!o.touching) continue;
+    fx[o.j] -= o.fx;
+    fy[o.j] -= o.fy;
+    if constexpr (Friction) tq[o.j] -= rad[o.j] * o.ft;
+  }
+  double max_ov = 0, d_n = 0, d_t = 0, d_s = 0;
+  int b = bslab_[sl];
+  const int be = bslab_[sl + 1];
+  const PairView pairs(s, nl_);
+  for (int i = r0; i < r1; ++i) {
+    const double vxi = vx[i], vyi = vy[i], wi = w[i], ai = rad[i];
+    double fxi = 0, fyi = 0, tqi = 0;
+    if (b < be && brow[b] == i) {
+      // a boundary row: replay its pairs from the buffer
+      const int base = boff[b] - start[i];
+      ++b;
+      for (int k = start[i], ke = start[i + 1]; k < ke; ++k) {
+        const SlabPair& o = sp[base + k];
+        if constexpr (Ledger) {
+          d_n += o.ln;
+          d_t += o.lt;
+          d_s += o.ls;
+        }
+        if (!o.touching) continue;
+        const int j = o.j;
+        const bool own = j < r1;
+        fxi += o.fx;
+        fyi += o.fy;
+        if (own) {
+          fx[j] -= o.fx;
+          fy[j] -= o.fy;
+        }
+        if constexpr (Friction) {
+          tqi -= ai * o.ft;
+          if (own) tq[j] -= rad[j] * o.ft;
+        }
+      }
+    } else {
+      // every j of this row is in this slab: the serial body
+      forEachPairInRow(pairs, i, [&](const ListPair& p) {
+        const int j = p.j, k = p.k;
+        if (!p.touching()) {
+          separatePair<Friction, Ledger>(c, hist[k], d_s);
+          return;
+        }
+        const double aj = rad[j];
+        const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j],
+                                                  ai, aj, wi, w[j], Friction ? hist[k] : 0.0);
+        max_ov = std::max(max_ov, e.delta);
+        fxi += e.Fx;
+        fyi += e.Fy;
+        fx[j] -= e.Fx;
+        fy[j] -= e.Fy;
+        if constexpr (Friction) {
+          hist[k] = e.pf.xi;
+          tqi -= ai * e.pf.ft;
+          tq[j] -= aj * e.pf.ft;
+        }
+        if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
+      });
+    }
+    fx[i] += fxi;
+    fy[i] += fyi;
+    tq[i] += tqi;
+    if constexpr (Ledger) {
+      if ((i + 1) % kBlock == 0 || i == n - 1) {
+        const int bl = i / kBlock;
+        blk[3 * bl] = d_n;
+        blk[3 * bl + 1] = d_t;
+        blk[3 * bl + 2] = d_s;
+        d_n = d_t = d_s = 0;
+      }
+    }
+  }
+  return max_ov;
+}
+
+template <bool Friction, bool Ledger>
+void Engine::forcesSlabs() {
+  ensureSlabs();
+  const int nb = (s_.size() + kBlock - 1) / kBlock;
+  if (static_cast<int>(blk_.size()) < 3 * nb) blk_.resize(3 * nb);
   const int nbrow = static_cast<int>(brow_.size());
   const int T = nt_;
-  const int nb = (n + kBlock - 1) / kBlock;
-  if (static_cast<int>(blk_.size()) < 3 * nb) blk_.resize(3 * nb);
-  double* __restrict blk = blk_.data();
   double max_ov = 0;
-  const PairView pairs(s, nl_);
-
 #pragma omp parallel num_threads(T)
   {
     // A. the boundary rows into the buffer
 #pragma omp for schedule(dynamic, 4) reduction(max : max_ov)
-    for (int r = 0; r < nbrow; ++r) {
-      const int i = brow[r];
-      const int base = boff[r] - start[i];  // slot of pair k: base + k
-      const double vxi = vx[i], vyi = vy[i], wi = w[i], ai = rad[i];
-      forEachPairInRow(pairs, i, [&](const ListPair& p) {
-        const int j = p.j, k = p.k;
-        SlabPair& o = sp[base + k];
-        if (!p.touching()) {
-          double ls = 0;
-          separatePair<Friction, Ledger>(c, hist[k], ls);
-          o.touching = false;
-          if constexpr (Ledger) {
-            o.ln = 0.0;
-            o.lt = 0.0;
-            o.ls = ls;
-          }
-          return;
-        }
-        const PairEval e = evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j],
-                                                  ai, rad[j], wi, w[j], Friction ? hist[k] : 0.0);
-        max_ov = std::max(max_ov, e.delta);
-        o.touching = true;
-        o.fx = e.Fx;
-        o.fy = e.Fy;
-        if constexpr (Friction) {
-          o.ft = e.pf.ft;
-          hist[k] = e.pf.xi;
-        }
-        if constexpr (Ledger) {
-          double ln = 0, lt = 0, ls = 0;
-          ledgerPair<Friction>(c, dt, e, ln, lt, ls);
-          o.ln = ln;
-          o.lt = lt;
-          o.ls = ls;
-        }
-      });
-    }
-    // (implicit barrier) B. one slab per thread, in the serial order
+    for (int r = 0; r < nbrow; ++r) max_ov = std::max(max_ov, slabBoundaryRow<Friction, Ledger>(r));
+      // (implicit barrier) B. one slab per thread, in the serial order
 #pragma omp for schedule(static, 1) reduction(max : max_ov)
-    for (int sl = 0; sl < T; ++sl) {
-      const int r0 = srow[sl], r1 = srow[sl + 1];
-      std::fill(fx + r0, fx + r1, 0.0);
-      std::fill(fy + r0, fy + r1, 0.0);
-      std::fill(tq + r0, tq + r1, 0.0);
-      for (int x = xstart[sl]; x < xstart[sl + 1]; ++x) {
-        const SlabPair& o = sp[xq[x]];
-        if (!o.touching) continue;
-        fx[o.j] -= o.fx;
-        fy[o.j] -= o.fy;
-        if constexpr (Friction) tq[o.j] -= rad[o.j] * o.ft;
-      }
-      double d_n = 0, d_t = 0, d_s = 0;
-      int b = bslab[sl];
-      const int be = bslab[sl + 1];
-      for (int i = r0; i < r1; ++i) {
-        const double vxi = vx[i], vyi = vy[i], wi = w[i], ai = rad[i];
-        double fxi = 0, fyi = 0, tqi = 0;
-        if (b < be && brow[b] == i) {
-          // a boundary row: replay its pairs from the buffer
-          const int base = boff[b] - start[i];
-          ++b;
-          for (int k = start[i], ke = start[i + 1]; k < ke; ++k) {
-            const SlabPair& o = sp[base + k];
-            if constexpr (Ledger) {
-              d_n += o.ln;
-              d_t += o.lt;
-              d_s += o.ls;
-            }
-            if (!o.touching) continue;
-            const int j = o.j;
-            const bool own = j < r1;
-            fxi += o.fx;
-            fyi += o.fy;
-            if (own) {
-              fx[j] -= o.fx;
-              fy[j] -= o.fy;
-            }
-            if constexpr (Friction) {
-              tqi -= ai * o.ft;
-              if (own) tq[j] -= rad[j] * o.ft;
-            }
-          }
-        } else {
-          // every j of this row is in this slab: the serial body
-          forEachPairInRow(pairs, i, [&](const ListPair& p) {
-            const int j = p.j, k = p.k;
-            if (!p.touching()) {
-              separatePair<Friction, Ledger>(c, hist[k], d_s);
-              return;
-            }
-            const double aj = rad[j];
-            const PairEval e =
-                evaluatePair<Friction>(c, dt, p.dx, p.dy, p.r2, p.cut, vxi - vx[j], vyi - vy[j], ai, aj, wi,
-                                       w[j], Friction ? hist[k] : 0.0);
-            max_ov = std::max(max_ov, e.delta);
-            fxi += e.Fx;
-            fyi += e.Fy;
-            fx[j] -= e.Fx;
-            fy[j] -= e.Fy;
-            if constexpr (Friction) {
-              hist[k] = e.pf.xi;
-              tqi -= ai * e.pf.ft;
-              tq[j] -= aj * e.pf.ft;
-            }
-            if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
-          });
-        }
-        fx[i] += fxi;
-        fy[i] += fyi;
-        tq[i] += tqi;
-        if constexpr (Ledger) {
-          if ((i + 1) % kBlock == 0 || i == n - 1) {
-            const int bl = i / kBlock;
-            blk[3 * bl] = d_n;
-            blk[3 * bl + 1] = d_t;
-            blk[3 * bl + 2] = d_s;
-            d_n = d_t = d_s = 0;
-          }
-        }
-      }
-    }
+    for (int sl = 0; sl < T; ++sl) max_ov = std::max(max_ov, slabRows<Friction, Ledger>(sl));
   }
 
   finishForces(max_ov);
   if constexpr (Ledger) {
+    const double* blk = blk_.data();
     double t_n = 0, t_t = 0, t_s = 0;
     for (int b = 0; b < nb; ++b) {
       t_n += blk[3 * b];

@@ -184,6 +184,10 @@ class Engine {
   template <bool Friction, bool Ledger>
   void forcesSlabs();  // threads > 1, no sleep: one slab of rows per thread, cross pairs buffered
   void ensureSlabs();  // the slabs, boundary rows and cross lists of the current list
+  template <bool Friction, bool Ledger>
+  double slabBoundaryRow(int r);  // phase A: boundary row r into the buffer; its largest overlap
+  template <bool Friction, bool Ledger>
+  double slabRows(int sl);           // phase B: the rows of slab sl; their largest overlap
   void finishForces(double max_ov);  // overlap guard, load cell, drive, external forces
 
   // sleep.cpp
@@ -251,6 +255,7 @@ class Engine {
   std::vector<int32_t> brow_, brow_off_;  // boundary rows in row order; their first buffer slot
   std::vector<int32_t> bslab_;            // boundary rows of slab s: brow_[bslab_[s] .. bslab_[s+1])
   std::vector<int32_t> xstart_, xq_;      // cross pairs into slab s (buffer slots, row order)
+  std::vector<double> slab_cost_;         // estimated cost of the rows before each block
   std::vector<SlabPair> spair_;           // the boundary rows' pairs
   std::vector<uint8_t> asleep_;           // 1: asleep (walls always)
   std::vector<int32_t> awake_nbrs_;       // awake list neighbours of each particle
