@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace granular_drag {
 
@@ -220,8 +221,15 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   }
   buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
   const size_t n = static_cast<size_t>(f.nfx) * f.nfy * 4;
-  f.contact.assign(n, 0.0);
-  f.kinetic.assign(n, 0.0);
+  // 8 doubles of slack: the accumulators start on a cache line, so no
+  // 32-byte row access of a deposit is split across two lines
+  f.contact.assign(n + 8, 0.0);
+  f.kinetic.assign(n + 8, 0.0);
+  auto align = [](const std::vector<double>& v) {
+    return static_cast<size_t>((64 - reinterpret_cast<uintptr_t>(v.data()) % 64) % 64) / sizeof(double);
+  };
+  f.c_off = align(f.contact);
+  f.k_off = align(f.kinetic);
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
 }
 
@@ -237,91 +245,111 @@ inline void cubicWeights(double e, double* L) {
 
 // Deposits the tensor t at fine-grid coordinates (fx, fy) (in fine nodes,
 // margins included, inside the grid's stencil range): 4 x 4 nodes, 4
-// components each, i.e. four rows of 16 contiguous doubles.
-inline void fineDeposit(int nfx, double fx, double fy, const double* t, double* __restrict acc) {
+// components each, i.e. four rows of 16 contiguous doubles.  Written with
+// GCC vector types (4 doubles: one node's tensor), which the AVX clone runs
+// as one 256-bit multiply and add a node and the baseline clone as two
+// 128-bit ones: the same products Ly (Lx t) and the same sums either way.
+// (Left to the auto-vectoriser, the products Lx t were formed one double at
+// a time and spilled: 35 more instructions a term, callgrind.)
+typedef double V4 __attribute__((vector_size(32), aligned(8)));
+inline void fineDeposit(int nfx, double fx, double fy, V4 t, double* __restrict acc) {
   const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
   double Lx[4], Ly[4];
   cubicWeights(fx - jx, Lx);
   cubicWeights(fy - jy, Ly);
-  double r16[16];  // one row of the stencil: weight x tensor
-  for (int qx = 0; qx < 4; ++qx) {
-    r16[qx * 4 + 0] = Lx[qx] * t[0];
-    r16[qx * 4 + 1] = Lx[qx] * t[1];
-    r16[qx * 4 + 2] = Lx[qx] * t[2];
-    r16[qx * 4 + 3] = Lx[qx] * t[3];
-  }
-  double* __restrict row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
+  const V4 r0 = Lx[0] * t, r1 = Lx[1] * t, r2 = Lx[2] * t, r3 = Lx[3] * t;
+  double* row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
   const size_t stride = static_cast<size_t>(nfx) * 4;
   for (int qy = 0; qy < 4; ++qy, row += stride) {
     const double ly = Ly[qy];
-    for (int k = 0; k < 16; ++k) row[k] += ly * r16[k];
+    V4* node = reinterpret_cast<V4*>(row);
+    node[0] += ly * r0;
+    node[1] += ly * r1;
+    node[2] += ly * r2;
+    node[3] += ly * r3;
   }
 }
 
 // The snapshot's pass: every contact and every moving grain onto the fine
-// grid.  The terms are first gathered (point, tensor) and bucketed by band
-// of 8 fine rows (a counting sort), then deposited band by band, so the
-// deposits sweep the fine grid once instead of jumping about it in grain
-// order (the grid, ~1 MB per part at the defaults, does not fit a core's
-// L2; in grain order most deposits missed it).  The sums are the same
-// terms in another order (round-off only).  Compiled twice (AVX and
-// baseline x86-64, chosen at load time by the CPU): the same multiplies
-// and adds in the same order, so the same sums bit for bit on either clone.
+// grid.  Three sweeps: (1) each term's fine coordinates and its source (a
+// contact record, or a grain) are gathered, 2 doubles and an int, not the
+// tensor (it is recomputed from the source in (3), 4 multiplies, cheaper
+// than storing and reloading it); (2) a counting sort by band of 8 fine
+// rows; (3) the deposits, band by band, so they sweep the fine grid once
+// instead of jumping about it in grain order (the grid, ~1 MB per part at
+// the defaults, does not fit a core's L2).  The sums are the same terms in
+// another order (round-off only).  Compiled twice (AVX and baseline x86-64,
+// chosen at load time by the CPU): the same multiplies and adds in the same
+// order, so the same sums bit for bit on either clone.
 __attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
                                                                       const StressGridSpec& g, double ox,
                                                                       double oy, double* cacc, double* kacc) {
   const State& s = e.state();
+  const std::vector<ContactRecord>& recs = e.contacts();
+  const int nc = static_cast<int>(recs.size()), ng = s.mobileEnd();
   const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta;
   const double cx0 = ox + 0.5 * g.nx * g.cell;
   const double xmax = f.nfx - 2.0, ymax = f.nfy - 2.0;
   const int nbands = (f.nfy >> 3) + 1;
-  std::vector<double>& terms = f.terms;  // 7 doubles a term: fx, fy, t[4], part
-  terms.clear();
-  auto add = [&](double px, double py, double a, double b, double c, double d, double part) {
+  if (f.terms.size() < 2 * static_cast<size_t>(nc + ng)) {
+    f.terms.resize(2 * static_cast<size_t>(nc + ng));
+    f.src.resize(nc + ng);
+  }
+  double* __restrict terms = f.terms.data();  // fx, fy per term
+  int* __restrict src = f.src.data();         // the record (< nc) or nc + the grain
+  int n = 0;
+  auto add = [&](double px, double py, int from) {
     if (f.periodic) {
       px -= lx * std::floor(px * inv_lx);  // into [0, Lx)
       if (px >= lx) px = 0.0;
     }
     const double fx = px * inv_delta + f.pad_x, fy = py * inv_delta + f.pad_y;
     if (!(fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax)) return;  // reaches no node
-    terms.insert(terms.end(), {fx, fy, a, b, c, d, part});
+    terms[2 * n] = fx;
+    terms[2 * n + 1] = fy;
+    src[n++] = from;
   };
   auto local = [&](double px) {
     // grid-local x; the grid's periodic image nearest its centre in the intruder frame
     if (!g.intruder_frame) return px - ox;
     return cx0 + wrapDx(px - cx0, s.Lx) - ox;
   };
-  for (const ContactRecord& c : e.contacts())
-    add(local(c.cx), c.cy - oy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy, 0.0);
-  for (int i = 0; i < s.mobileEnd(); ++i) {
-    const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
-    if (vx == 0.0 && vy == 0.0) continue;
-    const double mxy = m * vx * vy;
-    add(local(s.x[i]), s.y[i] - oy, m * vx * vx, mxy, mxy, m * vy * vy, 1.0);
+  for (int k = 0; k < nc; ++k) add(local(recs[k].cx), recs[k].cy - oy, k);
+  for (int i = 0; i < ng; ++i) {
+    if (s.vx[i] == 0.0 && s.vy[i] == 0.0) continue;
+    add(local(s.x[i]), s.y[i] - oy, nc + i);
   }
-  const int n = static_cast<int>(terms.size() / 7);
   f.band_start.assign(nbands + 1, 0);
-  for (int k = 0; k < n; ++k) ++f.band_start[(static_cast<int>(terms[7 * k + 1]) >> 3) + 1];
+  for (int k = 0; k < n; ++k) ++f.band_start[(static_cast<int>(terms[2 * k + 1]) >> 3) + 1];
   for (int b = 0; b < nbands; ++b) f.band_start[b + 1] += f.band_start[b];
   f.order.resize(n);
-  for (int k = 0; k < n; ++k) f.order[f.band_start[static_cast<int>(terms[7 * k + 1]) >> 3]++] = k;
+  for (int k = 0; k < n; ++k) f.order[f.band_start[static_cast<int>(terms[2 * k + 1]) >> 3]++] = k;
   for (const int k : f.order) {
-    const double* t = terms.data() + 7 * k;
-    fineDeposit(f.nfx, t[0], t[1], t + 2, t[6] == 0.0 ? cacc : kacc);
+    const int from = src[k];
+    if (from < nc) {
+      const ContactRecord& c = recs[from];
+      const V4 t = {c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy};
+      fineDeposit(f.nfx, terms[2 * k], terms[2 * k + 1], t, cacc);
+    } else {
+      const int i = from - nc;
+      const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
+      const double mxy = m * vx * vy;
+      const V4 t = {m * vx * vx, mxy, mxy, m * vy * vy};
+      fineDeposit(f.nfx, terms[2 * k], terms[2 * k + 1], t, kacc);
+    }
   }
 }
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
 // rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
 __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStressGrid& f,
-                                                                 const StressGridSpec& g,
-                                                                 const std::vector<double>& acc, double scale,
-                                                                 std::vector<double>* out[4]) {
+                                                                 const StressGridSpec& g, const double* acc,
+                                                                 double scale, std::vector<double>* out[4]) {
   const int nfx = f.nfx, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
   std::fill(f.rows.begin(), f.rows.end(), 0.0);
   for (int jy = 0; jy < f.nfy; ++jy) {
-    const double* __restrict src = acc.data() + jy * rowlen;
+    const double* __restrict src = acc + jy * rowlen;
     if (std::all_of(src, src + rowlen, [](double v) { return v == 0.0; })) continue;  // margins, empty rows
     const double* wy = f.w_y.data() + static_cast<size_t>(jy) * span;
     for (int q = 0; q < span; ++q) {
@@ -360,6 +388,20 @@ __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStres
       if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
       const double t0 = t[0] * inv_area, t1 = t[1] * inv_area, t2 = t[2] * inv_area, t3 = t[3] * inv_area;
       const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
+      const int lo = f.lo_x[jx];
+      if (lo >= 0 && lo + span <= g.nx) {
+        // the window lies inside the grid unwrapped: four unit-stride loops
+        // the compiler vectorises (each node's sum in the same order)
+        double* __restrict o0 = o[0] + lo;
+        double* __restrict o1 = o[1] + lo;
+        double* __restrict o2 = o[2] + lo;
+        double* __restrict o3 = o[3] + lo;
+        for (int q = 0; q < span; ++q) o0[q] += wx[q] * t0;
+        for (int q = 0; q < span; ++q) o1[q] += wx[q] * t1;
+        for (int q = 0; q < span; ++q) o2[q] += wx[q] * t2;
+        for (int q = 0; q < span; ++q) o3[q] += wx[q] * t3;
+        continue;
+      }
       const int* ix = f.ix_x.data() + static_cast<size_t>(jx) * span;  // wrapped or clamped (weight 0)
       for (int q = 0; q < span; ++q) {
         const double wq = wx[q];
@@ -418,7 +460,7 @@ void StressField::accumulate(const Engine& e) {
   if (fastActive()) {
     // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
     prepareFine(fine, g, periodic, s.Lx);
-    depositSnapshot(fine, e, g, ox, oy, fine.contact.data(), fine.kinetic.data());
+    depositSnapshot(fine, e, g, ox, oy, fine.contactAcc(), fine.kineticAcc());
     ++samples;
     return;
   }
@@ -450,8 +492,8 @@ void StressField::averagedInto(StressField& out) const {
   for (auto* v : oc) v->resize(n);
   for (auto* v : ok) v->resize(n);
   if (fastActive() && fine.M > 0) {
-    smoothFine(fine, spec, fine.contact, inv, oc);  // fine.rows is the scratch
-    smoothFine(fine, spec, fine.kinetic, inv, ok);
+    smoothFine(fine, spec, fine.contactAcc(), inv, oc);  // fine.rows is the scratch
+    smoothFine(fine, spec, fine.kineticAcc(), inv, ok);
     return;
   }
   const std::vector<double>* ic[4] = {&c_xx, &c_xy, &c_yx, &c_yy};

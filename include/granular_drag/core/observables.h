@@ -74,10 +74,16 @@ struct FineStressGrid {
   // accumulated raw terms, 4 interleaved components (xx, xy, yx, yy) per
   // fine node, row-major (jy * nfx + jx) * 4
   std::vector<double> contact, kinetic;
+  size_t c_off = 0, k_off = 0;  // first accumulated double of each: 64-byte aligned
+  double* contactAcc() { return contact.data() + c_off; }
+  double* kineticAcc() { return kinetic.data() + k_off; }
+  const double* contactAcc() const { return contact.data() + c_off; }
+  const double* kineticAcc() const { return kinetic.data() + k_off; }
   mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
-  // snapshot scratch (capacity kept): the terms bucketed by band of fine rows
+  // snapshot scratch (capacity kept): each term's fine coordinates and
+  // source, bucketed by band of fine rows
   std::vector<double> terms;
-  std::vector<int> band_start, order;
+  std::vector<int> src, band_start, order;
 };
 
 struct StressField {
