@@ -30,10 +30,11 @@ namespace {
 
 // The contact record of a touching pair (for the stress observables): the
 // force on i, the separation, and the contact point on i's surface, wrapped.
-inline ContactRecord contactRecord(const ListPair& p, double fx, double fy, double xi, double yi, double ai,
-                                   double Lx) {
-  const double inv_r = 1.0 / std::sqrt(p.r2);
-  const double nx = p.dx * inv_r, ny = p.dy * inv_r;
+// The unit normal (nx, ny) = (dx, dy) / r: the serial kernel passes the one
+// evaluatePair computed (the same bits: dx * (1 / sqrt(r2))), saving a sqrt
+// and a division per recorded contact; the buffered kernel computes it here.
+inline ContactRecord contactRecord(const ListPair& p, double nx, double ny, double fx, double fy, double xi,
+                                   double yi, double ai, double Lx) {
   double cx = xi - ai * nx;
   if (cx >= 0.5 * Lx) cx -= Lx;
   if (cx < -0.5 * Lx) cx += Lx;
@@ -106,7 +107,18 @@ void Engine::forcesSerial() {
   std::memset(fx, 0, sizeof(double) * n);
   std::memset(fy, 0, sizeof(double) * n);
   std::memset(tq, 0, sizeof(double) * n);
-  if constexpr (Record) contacts_.clear();
+  // Recording: the vector is sized to the list's pair count (a bound on the
+  // touching pairs) and written through a pointer, then cut to the count:
+  // a push_back in the pair loop (its capacity check and the allocation
+  // call the compiler must keep live values around) cost ~50 instructions
+  // a recorded contact (callgrind); the resize re-zeroes only the tail
+  // beyond the last step's count.
+  ContactRecord* rec = nullptr;
+  size_t nrec = 0;
+  if constexpr (Record) {
+    contacts_.resize(nl_.nbr.size());
+    rec = contacts_.data();
+  }
   double max_ov = 0, d_n = 0, d_t = 0, d_s = 0;
   double t_n = 0, t_t = 0, t_s = 0;
   const PairView pairs(s, nl_);
@@ -134,7 +146,7 @@ void Engine::forcesSerial() {
         tq[j] -= aj * e.pf.ft;
       }
       if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
-      if constexpr (Record) contacts_.push_back(contactRecord(p, e.Fx, e.Fy, s.x[i], s.y[i], ai, Lx));
+      if constexpr (Record) rec[nrec++] = contactRecord(p, e.nx, e.ny, e.Fx, e.Fy, s.x[i], s.y[i], ai, Lx);
     });
     fx[i] += fxi;
     fy[i] += fyi;
@@ -150,6 +162,7 @@ void Engine::forcesSerial() {
     }
   }
 
+  if constexpr (Record) contacts_.resize(nrec);
   finishForces(max_ov);
   if constexpr (Ledger) {
     ledger_.dissipated_normal += t_n;
@@ -321,7 +334,9 @@ void Engine::forcesBuffered(bool record) {
     // the same records, in the same order, as the serial kernel
     contacts_.clear();
     forEachContact(pairs, [&](const ListPair& p) {
-      contacts_.push_back(contactRecord(p, pfx[p.k], pfy[p.k], s.x[p.i], s.y[p.i], rad[p.i], s.Lx));
+      const double inv_r = 1.0 / std::sqrt(p.r2);
+      contacts_.push_back(contactRecord(p, p.dx * inv_r, p.dy * inv_r, pfx[p.k], pfy[p.k], s.x[p.i], s.y[p.i],
+                                        rad[p.i], s.Lx));
     });
   }
 }
