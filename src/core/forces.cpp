@@ -107,18 +107,7 @@ void Engine::forcesSerial() {
   std::memset(fx, 0, sizeof(double) * n);
   std::memset(fy, 0, sizeof(double) * n);
   std::memset(tq, 0, sizeof(double) * n);
-  // Recording: the vector is sized to the list's pair count (a bound on the
-  // touching pairs) and written through a pointer, then cut to the count:
-  // a push_back in the pair loop (its capacity check and the allocation
-  // call the compiler must keep live values around) cost ~50 instructions
-  // a recorded contact (callgrind); the resize re-zeroes only the tail
-  // beyond the last step's count.
-  ContactRecord* rec = nullptr;
-  size_t nrec = 0;
-  if constexpr (Record) {
-    contacts_.resize(nl_.nbr.size());
-    rec = contacts_.data();
-  }
+  if constexpr (Record) contacts_.clear();
   double max_ov = 0, d_n = 0, d_t = 0, d_s = 0;
   double t_n = 0, t_t = 0, t_s = 0;
   const PairView pairs(s, nl_);
@@ -146,7 +135,8 @@ void Engine::forcesSerial() {
         tq[j] -= aj * e.pf.ft;
       }
       if constexpr (Ledger) ledgerPair<Friction>(c, dt, e, d_n, d_t, d_s);
-      if constexpr (Record) rec[nrec++] = contactRecord(p, e.nx, e.ny, e.Fx, e.Fy, s.x[i], s.y[i], ai, Lx);
+      if constexpr (Record)
+        contacts_.push_back(contactRecord(p, e.nx, e.ny, e.Fx, e.Fy, s.x[i], s.y[i], ai, Lx));
     });
     fx[i] += fxi;
     fy[i] += fyi;
@@ -162,7 +152,6 @@ void Engine::forcesSerial() {
     }
   }
 
-  if constexpr (Record) contacts_.resize(nrec);
   finishForces(max_ov);
   if constexpr (Ledger) {
     ledger_.dissipated_normal += t_n;

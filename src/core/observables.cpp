@@ -231,6 +231,7 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.c_off = align(f.contact);
   f.k_off = align(f.kinetic);
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
+  f.orow.assign(static_cast<size_t>(g.nx) * 4, 0.0);
 }
 
 // Cubic Lagrange weights of the nodes -1, 0, 1, 2 at e in [0, 1): they sum to
@@ -297,16 +298,24 @@ __attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStress
   }
   double* __restrict terms = f.terms.data();  // fx, fy per term
   int* __restrict src = f.src.data();         // the record (< nc) or nc + the grain
+  if (f.order.size() < static_cast<size_t>(nc + ng)) f.order.resize(nc + ng);
+  if (f.band.size() < static_cast<size_t>(nc + ng)) f.band.resize(nc + ng);
+  int* __restrict band = f.band.data();
+  f.band_start.assign(nbands + 1, 0);
+  int* __restrict count = f.band_start.data();
   int n = 0;
   auto add = [&](double px, double py, int from) {
-    if (f.periodic) {
-      px -= lx * std::floor(px * inv_lx);  // into [0, Lx)
+    if (f.periodic && !(px >= 0.0 && px < lx)) {  // records and grains are mostly in [0, Lx) already
+      px -= lx * std::floor(px * inv_lx);         // into [0, Lx)
       if (px >= lx) px = 0.0;
     }
     const double fx = px * inv_delta + f.pad_x, fy = py * inv_delta + f.pad_y;
     if (!(fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax)) return;  // reaches no node
     terms[2 * n] = fx;
     terms[2 * n + 1] = fy;
+    const int b = static_cast<int>(fy) >> 3;  // the band
+    band[n] = b;
+    ++count[b + 1];
     src[n++] = from;
   };
   auto local = [&](double px) {
@@ -319,12 +328,11 @@ __attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStress
     if (s.vx[i] == 0.0 && s.vy[i] == 0.0) continue;
     add(local(s.x[i]), s.y[i] - oy, nc + i);
   }
-  f.band_start.assign(nbands + 1, 0);
-  for (int k = 0; k < n; ++k) ++f.band_start[(static_cast<int>(terms[2 * k + 1]) >> 3) + 1];
-  for (int b = 0; b < nbands; ++b) f.band_start[b + 1] += f.band_start[b];
-  f.order.resize(n);
-  for (int k = 0; k < n; ++k) f.order[f.band_start[static_cast<int>(terms[2 * k + 1]) >> 3]++] = k;
-  for (const int k : f.order) {
+  for (int b = 0; b < nbands; ++b) count[b + 1] += count[b];
+  int* __restrict order = f.order.data();
+  for (int k = 0; k < n; ++k) order[count[band[k]]++] = k;
+  for (int r = 0; r < n; ++r) {
+    const int k = order[r];
     const int from = src[k];
     if (from < nc) {
       const ContactRecord& c = recs[from];
@@ -357,6 +365,7 @@ __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStres
       if (iy < 0 || iy >= g.ny || wy[q] == 0.0) continue;
       const double wq = wy[q] * scale;
       double* __restrict dst = f.rows.data() + iy * rowlen;
+#pragma GCC unroll 4
       for (size_t k = 0; k < rowlen; ++k) dst[k] += wq * src[k];
     }
   }
@@ -376,41 +385,31 @@ __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStres
       }
     }
   }
+  // x pass, one coarse row at a time into an interleaved scratch row (a
+  // node's 4 components side by side: one vector multiply and add per
+  // weight, wrapped or not), then split into the four outputs.  Each node's
+  // sum is over the fine columns in the same order as a per-component loop.
   const double inv_area = 1.0 / (g.cell * g.cell);
-  for (auto* v : {out[0], out[1], out[2], out[3]}) std::fill(v->begin(), v->end(), 0.0);
+  double* orow = f.orow.data();
   for (int iy = 0; iy < g.ny; ++iy) {
+    std::fill(f.orow.begin(), f.orow.end(), 0.0);
     const double* r = f.rows.data() + iy * rowlen;
-    const size_t base = static_cast<size_t>(iy) * g.nx;
-    double* o[4] = {out[0]->data() + base, out[1]->data() + base, out[2]->data() + base,
-                    out[3]->data() + base};
     for (int jx = 0; jx < nfx; ++jx) {
       const double* t = r + jx * 4;
       if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
-      const double t0 = t[0] * inv_area, t1 = t[1] * inv_area, t2 = t[2] * inv_area, t3 = t[3] * inv_area;
+      const V4 tv = {t[0] * inv_area, t[1] * inv_area, t[2] * inv_area, t[3] * inv_area};
       const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
-      const int lo = f.lo_x[jx];
-      if (lo >= 0 && lo + span <= g.nx) {
-        // the window lies inside the grid unwrapped: four unit-stride loops
-        // the compiler vectorises (each node's sum in the same order)
-        double* __restrict o0 = o[0] + lo;
-        double* __restrict o1 = o[1] + lo;
-        double* __restrict o2 = o[2] + lo;
-        double* __restrict o3 = o[3] + lo;
-        for (int q = 0; q < span; ++q) o0[q] += wx[q] * t0;
-        for (int q = 0; q < span; ++q) o1[q] += wx[q] * t1;
-        for (int q = 0; q < span; ++q) o2[q] += wx[q] * t2;
-        for (int q = 0; q < span; ++q) o3[q] += wx[q] * t3;
-        continue;
-      }
       const int* ix = f.ix_x.data() + static_cast<size_t>(jx) * span;  // wrapped or clamped (weight 0)
-      for (int q = 0; q < span; ++q) {
-        const double wq = wx[q];
-        const int n = ix[q];
-        o[0][n] += wq * t0;
-        o[1][n] += wq * t1;
-        o[2][n] += wq * t2;
-        o[3][n] += wq * t3;
-      }
+      for (int q = 0; q < span; ++q) *reinterpret_cast<V4*>(orow + 4 * ix[q]) += wx[q] * tv;
+    }
+    const size_t base = static_cast<size_t>(iy) * g.nx;
+    double *o0 = out[0]->data() + base, *o1 = out[1]->data() + base, *o2 = out[2]->data() + base,
+           *o3 = out[3]->data() + base;
+    for (int ix = 0; ix < g.nx; ++ix) {
+      o0[ix] = orow[4 * ix];
+      o1[ix] = orow[4 * ix + 1];
+      o2[ix] = orow[4 * ix + 2];
+      o3[ix] = orow[4 * ix + 3];
     }
   }
 }

@@ -80,10 +80,11 @@ struct FineStressGrid {
   const double* contactAcc() const { return contact.data() + c_off; }
   const double* kineticAcc() const { return kinetic.data() + k_off; }
   mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
+  mutable std::vector<double> orow;  // and one coarse row, nx x 4
   // snapshot scratch (capacity kept): each term's fine coordinates and
   // source, bucketed by band of fine rows
   std::vector<double> terms;
-  std::vector<int> src, band_start, order;
+  std::vector<int> src, band, band_start, order;
 };
 
 struct StressField {
