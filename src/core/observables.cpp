@@ -163,6 +163,10 @@ bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
 }
 
 constexpr size_t kMaxFineNodes = size_t{1} << 22;
+// Snapshots batched per sweep of the fine grid (flushBatch): 8 took the
+// deposit's CPU share from 0.45 to 0.21 of the force kernel's, 4 to 0.26
+// (docs/PERFORMANCE.md, "Stress grid"); the batch is ~3 MB at the defaults.
+constexpr int kBatch = 8;
 
 // Builds the weights of one axis: fine node j (at (j - pad) delta from the
 // grid's first edge, grid-local coordinates) reaches coarse nodes lo[j] ..
@@ -271,20 +275,17 @@ inline void fineDeposit(int nfx, double fx, double fy, V4 t, double* __restrict 
   }
 }
 
-// The snapshot's pass: every contact and every moving grain onto the fine
-// grid.  Three sweeps: (1) each term's fine coordinates and its source (a
-// contact record, or a grain) are gathered, 2 doubles and an int, not the
-// tensor (it is recomputed from the source in (3), 4 multiplies, cheaper
-// than storing and reloading it); (2) a counting sort by band of 8 fine
-// rows; (3) the deposits, band by band, so they sweep the fine grid once
-// instead of jumping about it in grain order (the grid, ~1 MB per part at
-// the defaults, does not fit a core's L2).  The sums are the same terms in
-// another order (round-off only).  Compiled twice (AVX and baseline x86-64,
-// chosen at load time by the CPU): the same multiplies and adds in the same
-// order, so the same sums bit for bit on either clone.
+// The snapshot's pass: every contact and every moving grain, as a chunk of
+// the batch that flushBatch() puts on the fine grid.  (1) each term's fine
+// coordinates, source (a contact record or a grain) and band of 8 fine rows
+// are gathered; (2) a counting sort by band; (3) the chunk: the terms in
+// band order with their tensors.  The sums are the same terms in another
+// order (round-off only).  Compiled twice (AVX and baseline x86-64, chosen
+// at load time by the CPU): the same multiplies and adds in the same order,
+// so the same sums bit for bit on either clone.
 __attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
                                                                       const StressGridSpec& g, double ox,
-                                                                      double oy, double* cacc, double* kacc) {
+                                                                      double oy) {
   const State& s = e.state();
   const std::vector<ContactRecord>& recs = e.contacts();
   const int nc = static_cast<int>(recs.size()), ng = s.mobileEnd();
@@ -331,21 +332,72 @@ __attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStress
   for (int b = 0; b < nbands; ++b) count[b + 1] += count[b];
   int* __restrict order = f.order.data();
   for (int k = 0; k < n; ++k) order[count[band[k]]++] = k;
-  for (int r = 0; r < n; ++r) {
+  // (3) the chunk: the terms in band order, 8 doubles each (fx, fy, part,
+  // pad, tensor), and the chunk's band boundaries
+  const size_t at = f.batch_len;
+  f.batch_len += 8 * static_cast<size_t>(n);
+  if (f.batch.size() < f.batch_len) f.batch.resize(f.batch_len);  // grows, never shrinks (no refill)
+  double* __restrict out = f.batch.data() + at;
+  for (int r = 0; r < n; ++r, out += 8) {
     const int k = order[r];
     const int from = src[k];
+    out[0] = terms[2 * k];
+    out[1] = terms[2 * k + 1];
     if (from < nc) {
       const ContactRecord& c = recs[from];
-      const V4 t = {c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy};
-      fineDeposit(f.nfx, terms[2 * k], terms[2 * k + 1], t, cacc);
+      out[2] = 0.0;
+      out[4] = c.rx * c.fx;
+      out[5] = c.rx * c.fy;
+      out[6] = c.ry * c.fx;
+      out[7] = c.ry * c.fy;
     } else {
       const int i = from - nc;
       const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
       const double mxy = m * vx * vy;
-      const V4 t = {m * vx * vx, mxy, mxy, m * vy * vy};
-      fineDeposit(f.nfx, terms[2 * k], terms[2 * k + 1], t, kacc);
+      out[2] = 1.0;
+      out[4] = m * vx * vx;
+      out[5] = mxy;
+      out[6] = mxy;
+      out[7] = m * vy * vy;
     }
   }
+  // band b of this chunk: terms [chunk_bands[.. + b], chunk_bands[.. + b + 1])
+  const size_t first = at / 8;
+  f.chunk_bands.push_back(static_cast<int>(first));
+  for (int b = 0; b < nbands; ++b) f.chunk_bands.push_back(static_cast<int>(first) + count[b]);
+  ++f.chunks;
+}
+
+// Deposits the batched chunks: band by band, each band from every chunk in
+// turn, so the fine grid is swept once per batch of kBatch snapshots (its
+// lines are read and written back once per batch, not once per snapshot:
+// the deposits were bound by that traffic, ~4.6 MB a snapshot at the
+// defaults), while the chunks are read front to back.
+__attribute__((target_clones("avx", "default"))) void flushBatch(const FineStressGrid& f, double* cacc,
+                                                                 double* kacc) {
+  if (f.chunks == 0) return;
+  const int nbands = (f.nfy >> 3) + 1, stride = nbands + 1;
+  const double* batch = f.batch.data();
+  const int* cb = f.chunk_bands.data();
+  for (int b = 0; b < nbands; ++b) {
+    for (int c = 0; c < f.chunks; ++c) {
+      const int* bands = cb + static_cast<size_t>(c) * stride;
+      const int t0 = bands[b], t1 = bands[b + 1];
+      for (int k = t0; k < t1; ++k) {
+        const double* t = batch + 8 * static_cast<size_t>(k);
+        const V4 tv = {t[4], t[5], t[6], t[7]};
+        // two call sites, not one through a selected pointer: with one, GCC
+        // formed the products Lx t one double at a time (callgrind)
+        if (t[2] == 0.0)
+          fineDeposit(f.nfx, t[0], t[1], tv, cacc);
+        else
+          fineDeposit(f.nfx, t[0], t[1], tv, kacc);
+      }
+    }
+  }
+  f.batch_len = 0;
+  f.chunk_bands.clear();
+  f.chunks = 0;
 }
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
@@ -425,6 +477,9 @@ void StressField::reset(const StressGridSpec& sp) {
     if (fastActive() && sameSpec(fine.built, sp)) {
       std::fill(fine.contact.begin(), fine.contact.end(), 0.0);
       std::fill(fine.kinetic.begin(), fine.kinetic.end(), 0.0);
+      fine.batch_len = 0;
+      fine.chunk_bands.clear();
+      fine.chunks = 0;
     } else {
       fine = FineStressGrid{};  // rebuilt at the next accumulate()
     }
@@ -459,7 +514,8 @@ void StressField::accumulate(const Engine& e) {
   if (fastActive()) {
     // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
     prepareFine(fine, g, periodic, s.Lx);
-    depositSnapshot(fine, e, g, ox, oy, fine.contactAcc(), fine.kineticAcc());
+    depositSnapshot(fine, e, g, ox, oy);
+    if (fine.chunks >= kBatch) flushBatch(fine, fine.contactAcc(), fine.kineticAcc());
     ++samples;
     return;
   }
@@ -491,7 +547,8 @@ void StressField::averagedInto(StressField& out) const {
   for (auto* v : oc) v->resize(n);
   for (auto* v : ok) v->resize(n);
   if (fastActive() && fine.M > 0) {
-    smoothFine(fine, spec, fine.contactAcc(), inv, oc);  // fine.rows is the scratch
+    flushBatch(fine, fine.contactAcc(), fine.kineticAcc());  // the snapshots not yet on the grid
+    smoothFine(fine, spec, fine.contactAcc(), inv, oc);      // fine.rows is the scratch
     smoothFine(fine, spec, fine.kineticAcc(), inv, ok);
     return;
   }

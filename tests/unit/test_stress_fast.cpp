@@ -178,3 +178,51 @@ TEST(StressFast, SchedulerWindowsAgreeWithTheExactMethod) {
     EXPECT_LE(emax, 1e-3 * vmax);
   }
 }
+
+TEST(StressFast, BatchedDepositsAcrossFlushesMatchTheExactField) {
+  // 19 snapshots: two full batches of 8 put on the grid by accumulate(), 3
+  // still batched when averaged() smooths; all must be on the grid
+  Engine e(smallBed());
+  e.step(2000);
+  const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
+  std::array<double, 4> cv, kv;
+  const Pair p = window(e, g, 19, 7, cv, kv);
+  double worst = 0;
+  for (int k = 0; k < 8; ++k) {
+    worst = std::max(worst, relError(p, k));
+    EXPECT_LE(relError(p, k), 1e-3) << k;
+  }
+  std::printf("[ measured ] 19 snapshots (batches of 8 and a remainder): worst component %.2e\n", worst);
+  for (int a = 0; a < 4; ++a) {
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 19,
+                1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])) / 19)
+        << a;
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, 4 + a)), kv[a] / 19,
+                1e-11 * (std::fabs(kv[0]) + std::fabs(kv[3])) / 19)
+        << a;
+  }
+}
+
+TEST(StressFast, ResetDiscardsTheSnapshotsStillBatched) {
+  // 3 snapshots batched (not yet on the grid), reset, 2 more: the field is
+  // that of the 2 alone, bit for bit that of a fresh field given the same 2
+  Engine e(smallBed());
+  e.step(2000, true);
+  const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
+  StressField a, b;
+  a.reset(g, StressMethod::kFast);
+  for (int k = 0; k < 3; ++k) {
+    e.step(5, true);
+    a.accumulate(e);
+  }
+  a.reset(g);
+  b.reset(g, StressMethod::kFast);
+  for (int k = 0; k < 2; ++k) {
+    e.step(5, true);
+    a.accumulate(e);
+    b.accumulate(e);
+  }
+  const StressField fa = a.averaged(), fb = b.averaged();
+  ASSERT_EQ(fa.samples, fb.samples);
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(comp(fa, k), comp(fb, k)) << k;
+}

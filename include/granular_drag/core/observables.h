@@ -51,7 +51,10 @@ struct StressGridSpec {
 //           peak (2.2e-4 at the defaults; measured 1e-4 of the field's
 //           largest value on a bed, tests/unit/test_stress_fast.cpp), the
 //           integral still exact (the
-//           Lagrange weights sum to one).  Kernels under half a cell (w < h/2) and
+//           Lagrange weights sum to one).  The deposits are batched: each
+//           snapshot's terms, band-sorted, are put on the grid 8 snapshots
+//           at a time (and before smoothing), one sweep of the grid per
+//           batch.  Kernels under half a cell (w < h/2) and
 //           fine grids above 2^22 nodes fall back to kExact (fastActive()).
 enum class StressMethod { kExact, kFast };
 
@@ -73,18 +76,23 @@ struct FineStressGrid {
   std::vector<int> ix_x;  // coarse column of each x weight (wrapped; 0 where the weight is 0)
   // accumulated raw terms, 4 interleaved components (xx, xy, yx, yy) per
   // fine node, row-major (jy * nfx + jx) * 4
-  std::vector<double> contact, kinetic;
+  // (mutable: averagedInto() deposits the snapshots still batched first)
+  mutable std::vector<double> contact, kinetic;
   size_t c_off = 0, k_off = 0;  // first accumulated double of each: 64-byte aligned
-  double* contactAcc() { return contact.data() + c_off; }
-  double* kineticAcc() { return kinetic.data() + k_off; }
-  const double* contactAcc() const { return contact.data() + c_off; }
-  const double* kineticAcc() const { return kinetic.data() + k_off; }
+  double* contactAcc() const { return contact.data() + c_off; }
+  double* kineticAcc() const { return kinetic.data() + k_off; }
   mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
   mutable std::vector<double> orow;  // and one coarse row, nx x 4
   // snapshot scratch (capacity kept): each term's fine coordinates and
   // source, bucketed by band of fine rows
   std::vector<double> terms;
   std::vector<int> src, band, band_start, order;
+  // snapshots whose terms are not yet on the grid: per term fx, fy, part
+  // (0 contact, 1 kinetic), pad, tensor; band-sorted chunks, one a snapshot
+  mutable std::vector<double> batch;
+  mutable std::vector<int> chunk_bands;  // per chunk: nbands + 1 term offsets
+  mutable size_t batch_len = 0;          // doubles of batch in use (its size only grows)
+  mutable int chunks = 0;
 };
 
 struct StressField {
