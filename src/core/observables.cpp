@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace granular_drag {
 
@@ -162,6 +163,10 @@ bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
 }
 
 constexpr size_t kMaxFineNodes = size_t{1} << 22;
+// Snapshots batched per sweep of the fine grid (flushBatch): 8 took the
+// deposit's CPU share from 0.45 to 0.21 of the force kernel's, 4 to 0.26
+// (docs/PERFORMANCE.md, "Stress grid"); the batch is ~3 MB at the defaults.
+constexpr int kBatch = 8;
 
 // Builds the weights of one axis: fine node j (at (j - pad) delta from the
 // grid's first edge, grid-local coordinates) reaches coarse nodes lo[j] ..
@@ -220,9 +225,17 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   }
   buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
   const size_t n = static_cast<size_t>(f.nfx) * f.nfy * 4;
-  f.contact.assign(n, 0.0);
-  f.kinetic.assign(n, 0.0);
+  // 8 doubles of slack: the accumulators start on a cache line, so no
+  // 32-byte row access of a deposit is split across two lines
+  f.contact.assign(n + 8, 0.0);
+  f.kinetic.assign(n + 8, 0.0);
+  auto align = [](const std::vector<double>& v) {
+    return static_cast<size_t>((64 - reinterpret_cast<uintptr_t>(v.data()) % 64) % 64) / sizeof(double);
+  };
+  f.c_off = align(f.contact);
+  f.k_off = align(f.kinetic);
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
+  f.orow.assign(static_cast<size_t>(g.nx) * 4, 0.0);
 }
 
 // Cubic Lagrange weights of the nodes -1, 0, 1, 2 at e in [0, 1): they sum to
@@ -237,91 +250,166 @@ inline void cubicWeights(double e, double* L) {
 
 // Deposits the tensor t at fine-grid coordinates (fx, fy) (in fine nodes,
 // margins included, inside the grid's stencil range): 4 x 4 nodes, 4
-// components each, i.e. four rows of 16 contiguous doubles.
-inline void fineDeposit(int nfx, double fx, double fy, const double* t, double* __restrict acc) {
+// components each, i.e. four rows of 16 contiguous doubles.  Written with
+// GCC vector types (4 doubles: one node's tensor), which the AVX clone runs
+// as one 256-bit multiply and add a node and the baseline clone as two
+// 128-bit ones: the same products Ly (Lx t) and the same sums either way.
+// (Left to the auto-vectoriser, the products Lx t were formed one double at
+// a time and spilled: 35 more instructions a term, callgrind.)
+typedef double V4 __attribute__((vector_size(32), aligned(8)));
+inline void fineDeposit(int nfx, double fx, double fy, V4 t, double* __restrict acc) {
   const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
   double Lx[4], Ly[4];
   cubicWeights(fx - jx, Lx);
   cubicWeights(fy - jy, Ly);
-  double r16[16];  // one row of the stencil: weight x tensor
-  for (int qx = 0; qx < 4; ++qx) {
-    r16[qx * 4 + 0] = Lx[qx] * t[0];
-    r16[qx * 4 + 1] = Lx[qx] * t[1];
-    r16[qx * 4 + 2] = Lx[qx] * t[2];
-    r16[qx * 4 + 3] = Lx[qx] * t[3];
-  }
-  double* __restrict row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
+  const V4 r0 = Lx[0] * t, r1 = Lx[1] * t, r2 = Lx[2] * t, r3 = Lx[3] * t;
+  double* row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
   const size_t stride = static_cast<size_t>(nfx) * 4;
   for (int qy = 0; qy < 4; ++qy, row += stride) {
     const double ly = Ly[qy];
-    for (int k = 0; k < 16; ++k) row[k] += ly * r16[k];
+    V4* node = reinterpret_cast<V4*>(row);
+    node[0] += ly * r0;
+    node[1] += ly * r1;
+    node[2] += ly * r2;
+    node[3] += ly * r3;
   }
 }
 
-// The snapshot's pass: every contact and every moving grain onto the fine
-// grid.  The terms are first gathered (point, tensor) and bucketed by band
-// of 8 fine rows (a counting sort), then deposited band by band, so the
-// deposits sweep the fine grid once instead of jumping about it in grain
-// order (the grid, ~1 MB per part at the defaults, does not fit a core's
-// L2; in grain order most deposits missed it).  The sums are the same
-// terms in another order (round-off only).  Compiled twice (AVX and
-// baseline x86-64, chosen at load time by the CPU): the same multiplies
-// and adds in the same order, so the same sums bit for bit on either clone.
+// The snapshot's pass: every contact and every moving grain, as a chunk of
+// the batch that flushBatch() puts on the fine grid.  (1) each term's fine
+// coordinates, source (a contact record or a grain) and band of 8 fine rows
+// are gathered; (2) a counting sort by band; (3) the chunk: the terms in
+// band order with their tensors.  The sums are the same terms in another
+// order (round-off only).  Compiled twice (AVX and baseline x86-64, chosen
+// at load time by the CPU): the same multiplies and adds in the same order,
+// so the same sums bit for bit on either clone.
 __attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
                                                                       const StressGridSpec& g, double ox,
-                                                                      double oy, double* cacc, double* kacc) {
+                                                                      double oy) {
   const State& s = e.state();
+  const std::vector<ContactRecord>& recs = e.contacts();
+  const int nc = static_cast<int>(recs.size()), ng = s.mobileEnd();
   const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta;
   const double cx0 = ox + 0.5 * g.nx * g.cell;
   const double xmax = f.nfx - 2.0, ymax = f.nfy - 2.0;
   const int nbands = (f.nfy >> 3) + 1;
-  std::vector<double>& terms = f.terms;  // 7 doubles a term: fx, fy, t[4], part
-  terms.clear();
-  auto add = [&](double px, double py, double a, double b, double c, double d, double part) {
-    if (f.periodic) {
-      px -= lx * std::floor(px * inv_lx);  // into [0, Lx)
+  if (f.terms.size() < 2 * static_cast<size_t>(nc + ng)) {
+    f.terms.resize(2 * static_cast<size_t>(nc + ng));
+    f.src.resize(nc + ng);
+  }
+  double* __restrict terms = f.terms.data();  // fx, fy per term
+  int* __restrict src = f.src.data();         // the record (< nc) or nc + the grain
+  if (f.order.size() < static_cast<size_t>(nc + ng)) f.order.resize(nc + ng);
+  if (f.band.size() < static_cast<size_t>(nc + ng)) f.band.resize(nc + ng);
+  int* __restrict band = f.band.data();
+  f.band_start.assign(nbands + 1, 0);
+  int* __restrict count = f.band_start.data();
+  int n = 0;
+  auto add = [&](double px, double py, int from) {
+    if (f.periodic && !(px >= 0.0 && px < lx)) {  // records and grains are mostly in [0, Lx) already
+      px -= lx * std::floor(px * inv_lx);         // into [0, Lx)
       if (px >= lx) px = 0.0;
     }
     const double fx = px * inv_delta + f.pad_x, fy = py * inv_delta + f.pad_y;
     if (!(fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax)) return;  // reaches no node
-    terms.insert(terms.end(), {fx, fy, a, b, c, d, part});
+    terms[2 * n] = fx;
+    terms[2 * n + 1] = fy;
+    const int b = static_cast<int>(fy) >> 3;  // the band
+    band[n] = b;
+    ++count[b + 1];
+    src[n++] = from;
   };
   auto local = [&](double px) {
     // grid-local x; the grid's periodic image nearest its centre in the intruder frame
     if (!g.intruder_frame) return px - ox;
     return cx0 + wrapDx(px - cx0, s.Lx) - ox;
   };
-  for (const ContactRecord& c : e.contacts())
-    add(local(c.cx), c.cy - oy, c.rx * c.fx, c.rx * c.fy, c.ry * c.fx, c.ry * c.fy, 0.0);
-  for (int i = 0; i < s.mobileEnd(); ++i) {
-    const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
-    if (vx == 0.0 && vy == 0.0) continue;
-    const double mxy = m * vx * vy;
-    add(local(s.x[i]), s.y[i] - oy, m * vx * vx, mxy, mxy, m * vy * vy, 1.0);
+  for (int k = 0; k < nc; ++k) add(local(recs[k].cx), recs[k].cy - oy, k);
+  for (int i = 0; i < ng; ++i) {
+    if (s.vx[i] == 0.0 && s.vy[i] == 0.0) continue;
+    add(local(s.x[i]), s.y[i] - oy, nc + i);
   }
-  const int n = static_cast<int>(terms.size() / 7);
-  f.band_start.assign(nbands + 1, 0);
-  for (int k = 0; k < n; ++k) ++f.band_start[(static_cast<int>(terms[7 * k + 1]) >> 3) + 1];
-  for (int b = 0; b < nbands; ++b) f.band_start[b + 1] += f.band_start[b];
-  f.order.resize(n);
-  for (int k = 0; k < n; ++k) f.order[f.band_start[static_cast<int>(terms[7 * k + 1]) >> 3]++] = k;
-  for (const int k : f.order) {
-    const double* t = terms.data() + 7 * k;
-    fineDeposit(f.nfx, t[0], t[1], t + 2, t[6] == 0.0 ? cacc : kacc);
+  for (int b = 0; b < nbands; ++b) count[b + 1] += count[b];
+  int* __restrict order = f.order.data();
+  for (int k = 0; k < n; ++k) order[count[band[k]]++] = k;
+  // (3) the chunk: the terms in band order, 8 doubles each (fx, fy, part,
+  // pad, tensor), and the chunk's band boundaries
+  const size_t at = f.batch_len;
+  f.batch_len += 8 * static_cast<size_t>(n);
+  if (f.batch.size() < f.batch_len) f.batch.resize(f.batch_len);  // grows, never shrinks (no refill)
+  double* __restrict out = f.batch.data() + at;
+  for (int r = 0; r < n; ++r, out += 8) {
+    const int k = order[r];
+    const int from = src[k];
+    out[0] = terms[2 * k];
+    out[1] = terms[2 * k + 1];
+    if (from < nc) {
+      const ContactRecord& c = recs[from];
+      out[2] = 0.0;
+      out[4] = c.rx * c.fx;
+      out[5] = c.rx * c.fy;
+      out[6] = c.ry * c.fx;
+      out[7] = c.ry * c.fy;
+    } else {
+      const int i = from - nc;
+      const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
+      const double mxy = m * vx * vy;
+      out[2] = 1.0;
+      out[4] = m * vx * vx;
+      out[5] = mxy;
+      out[6] = mxy;
+      out[7] = m * vy * vy;
+    }
   }
+  // band b of this chunk: terms [chunk_bands[.. + b], chunk_bands[.. + b + 1])
+  const size_t first = at / 8;
+  f.chunk_bands.push_back(static_cast<int>(first));
+  for (int b = 0; b < nbands; ++b) f.chunk_bands.push_back(static_cast<int>(first) + count[b]);
+  ++f.chunks;
+}
+
+// Deposits the batched chunks: band by band, each band from every chunk in
+// turn, so the fine grid is swept once per batch of kBatch snapshots (its
+// lines are read and written back once per batch, not once per snapshot:
+// the deposits were bound by that traffic, ~4.6 MB a snapshot at the
+// defaults), while the chunks are read front to back.
+__attribute__((target_clones("avx", "default"))) void flushBatch(const FineStressGrid& f, double* cacc,
+                                                                 double* kacc) {
+  if (f.chunks == 0) return;
+  const int nbands = (f.nfy >> 3) + 1, stride = nbands + 1;
+  const double* batch = f.batch.data();
+  const int* cb = f.chunk_bands.data();
+  for (int b = 0; b < nbands; ++b) {
+    for (int c = 0; c < f.chunks; ++c) {
+      const int* bands = cb + static_cast<size_t>(c) * stride;
+      const int t0 = bands[b], t1 = bands[b + 1];
+      for (int k = t0; k < t1; ++k) {
+        const double* t = batch + 8 * static_cast<size_t>(k);
+        const V4 tv = {t[4], t[5], t[6], t[7]};
+        // two call sites, not one through a selected pointer: with one, GCC
+        // formed the products Lx t one double at a time (callgrind)
+        if (t[2] == 0.0)
+          fineDeposit(f.nfx, t[0], t[1], tv, cacc);
+        else
+          fineDeposit(f.nfx, t[0], t[1], tv, kacc);
+      }
+    }
+  }
+  f.batch_len = 0;
+  f.chunk_bands.clear();
+  f.chunks = 0;
 }
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
 // rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
 __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStressGrid& f,
-                                                                 const StressGridSpec& g,
-                                                                 const std::vector<double>& acc, double scale,
-                                                                 std::vector<double>* out[4]) {
+                                                                 const StressGridSpec& g, const double* acc,
+                                                                 double scale, std::vector<double>* out[4]) {
   const int nfx = f.nfx, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
   std::fill(f.rows.begin(), f.rows.end(), 0.0);
   for (int jy = 0; jy < f.nfy; ++jy) {
-    const double* __restrict src = acc.data() + jy * rowlen;
+    const double* __restrict src = acc + jy * rowlen;
     if (std::all_of(src, src + rowlen, [](double v) { return v == 0.0; })) continue;  // margins, empty rows
     const double* wy = f.w_y.data() + static_cast<size_t>(jy) * span;
     for (int q = 0; q < span; ++q) {
@@ -329,6 +417,7 @@ __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStres
       if (iy < 0 || iy >= g.ny || wy[q] == 0.0) continue;
       const double wq = wy[q] * scale;
       double* __restrict dst = f.rows.data() + iy * rowlen;
+#pragma GCC unroll 4
       for (size_t k = 0; k < rowlen; ++k) dst[k] += wq * src[k];
     }
   }
@@ -348,27 +437,31 @@ __attribute__((target_clones("avx", "default"))) void smoothFine(const FineStres
       }
     }
   }
+  // x pass, one coarse row at a time into an interleaved scratch row (a
+  // node's 4 components side by side: one vector multiply and add per
+  // weight, wrapped or not), then split into the four outputs.  Each node's
+  // sum is over the fine columns in the same order as a per-component loop.
   const double inv_area = 1.0 / (g.cell * g.cell);
-  for (auto* v : {out[0], out[1], out[2], out[3]}) std::fill(v->begin(), v->end(), 0.0);
+  double* orow = f.orow.data();
   for (int iy = 0; iy < g.ny; ++iy) {
+    std::fill(f.orow.begin(), f.orow.end(), 0.0);
     const double* r = f.rows.data() + iy * rowlen;
-    const size_t base = static_cast<size_t>(iy) * g.nx;
-    double* o[4] = {out[0]->data() + base, out[1]->data() + base, out[2]->data() + base,
-                    out[3]->data() + base};
     for (int jx = 0; jx < nfx; ++jx) {
       const double* t = r + jx * 4;
       if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
-      const double t0 = t[0] * inv_area, t1 = t[1] * inv_area, t2 = t[2] * inv_area, t3 = t[3] * inv_area;
+      const V4 tv = {t[0] * inv_area, t[1] * inv_area, t[2] * inv_area, t[3] * inv_area};
       const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
       const int* ix = f.ix_x.data() + static_cast<size_t>(jx) * span;  // wrapped or clamped (weight 0)
-      for (int q = 0; q < span; ++q) {
-        const double wq = wx[q];
-        const int n = ix[q];
-        o[0][n] += wq * t0;
-        o[1][n] += wq * t1;
-        o[2][n] += wq * t2;
-        o[3][n] += wq * t3;
-      }
+      for (int q = 0; q < span; ++q) *reinterpret_cast<V4*>(orow + 4 * ix[q]) += wx[q] * tv;
+    }
+    const size_t base = static_cast<size_t>(iy) * g.nx;
+    double *o0 = out[0]->data() + base, *o1 = out[1]->data() + base, *o2 = out[2]->data() + base,
+           *o3 = out[3]->data() + base;
+    for (int ix = 0; ix < g.nx; ++ix) {
+      o0[ix] = orow[4 * ix];
+      o1[ix] = orow[4 * ix + 1];
+      o2[ix] = orow[4 * ix + 2];
+      o3[ix] = orow[4 * ix + 3];
     }
   }
 }
@@ -384,6 +477,9 @@ void StressField::reset(const StressGridSpec& sp) {
     if (fastActive() && sameSpec(fine.built, sp)) {
       std::fill(fine.contact.begin(), fine.contact.end(), 0.0);
       std::fill(fine.kinetic.begin(), fine.kinetic.end(), 0.0);
+      fine.batch_len = 0;
+      fine.chunk_bands.clear();
+      fine.chunks = 0;
     } else {
       fine = FineStressGrid{};  // rebuilt at the next accumulate()
     }
@@ -418,7 +514,8 @@ void StressField::accumulate(const Engine& e) {
   if (fastActive()) {
     // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
     prepareFine(fine, g, periodic, s.Lx);
-    depositSnapshot(fine, e, g, ox, oy, fine.contact.data(), fine.kinetic.data());
+    depositSnapshot(fine, e, g, ox, oy);
+    if (fine.chunks >= kBatch) flushBatch(fine, fine.contactAcc(), fine.kineticAcc());
     ++samples;
     return;
   }
@@ -450,8 +547,9 @@ void StressField::averagedInto(StressField& out) const {
   for (auto* v : oc) v->resize(n);
   for (auto* v : ok) v->resize(n);
   if (fastActive() && fine.M > 0) {
-    smoothFine(fine, spec, fine.contact, inv, oc);  // fine.rows is the scratch
-    smoothFine(fine, spec, fine.kinetic, inv, ok);
+    flushBatch(fine, fine.contactAcc(), fine.kineticAcc());  // the snapshots not yet on the grid
+    smoothFine(fine, spec, fine.contactAcc(), inv, oc);      // fine.rows is the scratch
+    smoothFine(fine, spec, fine.kineticAcc(), inv, ok);
     return;
   }
   const std::vector<double>* ic[4] = {&c_xx, &c_xy, &c_yx, &c_yy};
