@@ -7,6 +7,32 @@
 
 namespace granular_drag {
 
+namespace {
+
+// Has any particle in [i0, i1) moved more than sqrt(lim) since the build?
+// Branch-free over the block (the minimum image as a select, an OR of the
+// comparisons in 64-bit lanes), so it vectorises: compiled for AVX2 and
+// baseline x86-64, chosen at load time.  The serial test calls it per block
+// of 512 and stops at the first block that says yes: the same answer as a
+// particle-by-particle scan.
+__attribute__((target_clones("avx2", "default"))) bool movedBeyond(const double* __restrict x,
+                                                                   const double* __restrict y,
+                                                                   const double* __restrict x0,
+                                                                   const double* __restrict y0, int i0,
+                                                                   int i1, double Lx, double lim) {
+  const double half = 0.5 * Lx;
+  long long over = 0;
+  for (int i = i0; i < i1; ++i) {
+    const double d = x[i] - x0[i];
+    const double dx = d > half ? d - Lx : d < -half ? d + Lx : d;
+    const double dy = y[i] - y0[i];
+    over |= static_cast<long long>(dx * dx + dy * dy > lim);
+  }
+  return over != 0;
+}
+
+}  // namespace
+
 void NeighborList::configure(double skin, double max_small_diameter, const State& s) {
   skin_ = skin;
   // Cell edge: the largest grain/wall contact distance plus the skin, so
@@ -39,14 +65,10 @@ bool NeighborList::update(const State& s, bool force) {
       }
       need = over > 0;
     } else {
-      for (int i = 0; i < n; ++i) {
-        double dx = wrapDx(s.x[i] - x_at_build_[i], s.Lx);
-        double dy = s.y[i] - y_at_build_[i];
-        if (dx * dx + dy * dy > lim) {
-          need = true;
-          break;
-        }
-      }
+      constexpr int kScan = 512;
+      for (int i0 = 0; i0 < n && !need; i0 += kScan)
+        need = movedBeyond(s.x.data(), s.y.data(), x_at_build_.data(), y_at_build_.data(), i0,
+                           std::min(n, i0 + kScan), s.Lx, lim);
     }
     if (!need) return false;
   }
