@@ -79,9 +79,11 @@ def node_row(a):
     secs = 5 if a.quick else 20
     out = sh(["/usr/bin/python3", "bench/node_overhead.py", "--build", a.build, "--reps", str(a.reps), "--seconds",
               str(secs), "--time", "300" if a.quick else "2000", "--idle", "--bag"])
-    sub = re.search(r"^node/tool median (\S+)", out, re.M)
-    idle = re.search(r"^without subscribers: node/tool median (\S+)", out, re.M)
-    bag = re.search(r"^against the tool writing a bag: node/tool median (\S+)", out, re.M)
+    num = r"([0-9][0-9.eE+-]*[0-9])"
+    sub = re.search(r"^node/tool median " + num, out, re.M)
+    idle = re.search(r"^without subscribers: node/tool median " + num, out, re.M)
+    bag = re.search(r"^against the tool writing a bag: node/tool median " + num, out, re.M)
+    sys.stderr.write(out)  # the per-rep lines, for the record
     if not (sub and idle and bag):
         sys.exit("user_costs: node_overhead.py printed no medians:\n" + out[-2000:])
     s, i, b = float(sub.group(1)), float(idle.group(1)), float(bag.group(1))

@@ -24,25 +24,13 @@
 #include <cstring>
 #include <type_traits>
 
+#include "granular_drag/core/contact_record.h"
 #include "granular_drag/core/engine.h"
 #include "granular_drag/core/pairs.h"
 
 namespace granular_drag {
 
 namespace {
-
-// The contact record of a touching pair (for the stress observables): the
-// force on i, the separation, and the contact point on i's surface, wrapped.
-// The unit normal (nx, ny) = (dx, dy) / r: the serial kernel passes the one
-// evaluatePair computed (the same bits: dx * (1 / sqrt(r2))), saving a sqrt
-// and a division per recorded contact; the buffered kernel computes it here.
-inline ContactRecord contactRecord(const ListPair& p, double nx, double ny, double fx, double fy, double xi,
-                                   double yi, double ai, double Lx) {
-  double cx = xi - ai * nx;
-  if (cx >= 0.5 * Lx) cx -= Lx;
-  if (cx < -0.5 * Lx) cx += Lx;
-  return {p.i, p.j, fx, fy, p.dx, p.dy, cx, yi - ai * ny};
-}
 
 // Calls f(std::integral_constant<bool, a>, std::integral_constant<bool, b>):
 // two run-time switches to one of four template instantiations.
@@ -71,10 +59,10 @@ void Engine::computeForces(bool record) {
       forcesSlabs<F, L>();
     else if (buffered_)
       forcesBuffered<F, L>(record);
+    else if (kernel_ == Kernel::Vector || (kernel_ == Kernel::Auto && s_.size() <= kVectorMaxParticles))
+      record ? forcesVector<F, L, true>() : forcesVector<F, L, false>();  // forces_vector.cpp: the same bits
     else if (record)
       forcesSerial<F, L, true>();
-    else if (kernel_ == Kernel::Vector || (kernel_ == Kernel::Auto && s_.size() <= kVectorMaxParticles))
-      forcesVector<F, L>();  // forces_vector.cpp: the same bits, vectorised
     else
       forcesSerial<F, L, false>();
   });

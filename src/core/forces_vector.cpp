@@ -25,8 +25,9 @@
 // only lets both arms of a select be computed), and the sums are the serial
 // ones in the serial order, so the state and the ledger are bitwise those of
 // forcesSerial (test Kernels.VectorMatchesSerialBitwise and the golden
-// hashes).  Used for the serial, non-recording steps (the default); the
-// recorded steps, sleeping and threads > 1 keep their kernels.
+// hashes).  Used for the serial steps (the default), recording ones too
+// (Record: the contact records of the serial kernel, in its order, for the
+// stress observables); sleeping and threads > 1 keep their kernels.
 //
 // The two passes run chunk by chunk (whole rows, at most kChunkPairs = 2048
 // pairs, about 110 kB of buffers), so what the law pass writes is still in
@@ -35,8 +36,10 @@
 // pair owners are recomputed after each list rebuild; the buffers grow only
 // if a row outgrows a chunk (nothing allocated per step).
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
+#include "granular_drag/core/contact_record.h"
 #include "granular_drag/core/engine.h"
 
 namespace granular_drag {
@@ -131,9 +134,10 @@ void Engine::ensureVectorBuffers() {
   if (vbuf_.size() < 7 * static_cast<size_t>(vchunk_)) vbuf_.resize(7 * static_cast<size_t>(vchunk_));
 }
 
-template <bool Friction, bool Ledger>
+template <bool Friction, bool Ledger, bool Record>
 void Engine::forcesVector() {
   ensureVectorBuffers();
+  if constexpr (Record) contacts_.clear();
   State& s = s_;
   const int n = s.size();
   double* b = vbuf_.data();
@@ -175,6 +179,23 @@ void Engine::forcesVector() {
       for (int k = start[i], ke = start[i + 1]; k < ke; ++k) {
         const int j = nbr[k], q = k - k0;
         const double Fx = pfx[q], Fy = pfy[q];
+        if constexpr (Record) {
+          // the serial kernel's record, in its order: the geometry again
+          // (pairs.h's preamble), the unit normal as evaluatePair has it
+          if (pov[q] >= 0.0) {
+            ListPair p;
+            p.i = i;
+            p.j = j;
+            p.k = k;
+            p.dx = wrapDx(s.x[i] - s.x[j], s.Lx);
+            p.dy = s.y[i] - s.y[j];
+            p.r2 = p.dx * p.dx + p.dy * p.dy;
+            p.cut = ai + rad[j];
+            const double inv_r = 1.0 / std::sqrt(p.r2);
+            contacts_.push_back(
+                contactRecord(p, p.dx * inv_r, p.dy * inv_r, Fx, Fy, s.x[i], s.y[i], ai, s.Lx));
+          }
+        }
         max_ov = std::max(max_ov, pov[q]);
         fxi += Fx;
         fyi += Fy;
@@ -213,9 +234,13 @@ void Engine::forcesVector() {
   }
 }
 
-template void Engine::forcesVector<true, true>();
-template void Engine::forcesVector<true, false>();
-template void Engine::forcesVector<false, true>();
-template void Engine::forcesVector<false, false>();
+template void Engine::forcesVector<true, true, false>();
+template void Engine::forcesVector<true, false, false>();
+template void Engine::forcesVector<false, true, false>();
+template void Engine::forcesVector<false, false, false>();
+template void Engine::forcesVector<true, true, true>();
+template void Engine::forcesVector<true, false, true>();
+template void Engine::forcesVector<false, true, true>();
+template void Engine::forcesVector<false, false, true>();
 
 }  // namespace granular_drag

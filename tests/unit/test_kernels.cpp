@@ -2,7 +2,7 @@
 // law pass + ordered sum pass must give the scalar loop's state and ledger
 // bit for bit, with and without friction and the ledger, in both drive
 // modes, across list rebuilds, and on a bed that flows (pairs entering and
-// leaving contact every step).
+// leaving contact every step), and the contact records of a recording step.
 #include <gtest/gtest.h>
 
 #include "granular_drag/core/engine.h"
@@ -63,4 +63,33 @@ TEST(Kernels, TheRunsDiffer) {
   const KernelRun a = run(true, 0.3, false, DriveMode::Force, 500);
   const KernelRun b = run(true, 0.25, false, DriveMode::Force, 500);
   EXPECT_NE(a.hash, b.hash);
+}
+
+TEST(Kernels, VectorRecordsTheSerialContacts) {
+  // the stress observables' input: the same records, in the same order
+  auto records = [](bool vector) {
+    Scene sc;
+    sc.grains.n = 800;
+    sc.drag_force = 0.08;
+    Engine e(sc);
+    e.useKernel(vector ? Engine::Kernel::Vector : Engine::Kernel::Scalar);
+    e.enableLedger(true);
+    e.step(700, true);
+    return std::make_pair(e.stateHash(), e.contacts());
+  };
+  const auto a = records(false), b = records(true);
+  EXPECT_EQ(a.first, b.first);
+  ASSERT_EQ(a.second.size(), b.second.size());
+  ASSERT_GT(a.second.size(), 500u);
+  for (size_t k = 0; k < a.second.size(); ++k) {
+    const ContactRecord &p = a.second[k], &q = b.second[k];
+    ASSERT_EQ(p.i, q.i) << k;
+    ASSERT_EQ(p.j, q.j) << k;
+    EXPECT_EQ(p.fx, q.fx) << k;
+    EXPECT_EQ(p.fy, q.fy) << k;
+    EXPECT_EQ(p.rx, q.rx) << k;
+    EXPECT_EQ(p.ry, q.ry) << k;
+    EXPECT_EQ(p.cx, q.cx) << k;
+    EXPECT_EQ(p.cy, q.cy) << k;
+  }
 }

@@ -191,7 +191,7 @@ class Engine {
   template <bool Friction, bool Ledger>
   void forcesBuffered(bool record);  // threads > 1 or sleep: per-pair buffer + gather
   bool ensurePairBuffers();          // true when the list was rebuilt since the last call
-  template <bool Friction, bool Ledger>
+  template <bool Friction, bool Ledger, bool Record>
   void forcesVector();         // forces_vector.cpp: the serial kernel's bits in a law pass + a sum pass
   void ensureVectorBuffers();  // pair owners and per-pair buffers, after each list rebuild
   template <bool Friction, bool Ledger>

@@ -1,0 +1,23 @@
+// The contact record of a touching pair (for the stress observables): the
+// force on i, the separation, and the contact point on i's surface, wrapped.
+// One function for every force kernel (forces.cpp, forces_vector.cpp), so a
+// record is the same bits whichever kernel took it.
+// The unit normal (nx, ny) = (dx, dy) / r: the serial kernel passes the one
+// evaluatePair computed (the same bits: dx * (1 / sqrt(r2))), saving a sqrt
+// and a division per recorded contact; the other kernels compute it.
+#pragma once
+
+#include "granular_drag/core/engine.h"
+#include "granular_drag/core/pairs.h"
+
+namespace granular_drag {
+
+inline ContactRecord contactRecord(const ListPair& p, double nx, double ny, double fx, double fy, double xi,
+                                   double yi, double ai, double Lx) {
+  double cx = xi - ai * nx;
+  if (cx >= 0.5 * Lx) cx -= Lx;
+  if (cx < -0.5 * Lx) cx += Lx;
+  return {p.i, p.j, fx, fy, p.dx, p.dy, cx, yi - ai * ny};
+}
+
+}  // namespace granular_drag
