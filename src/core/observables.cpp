@@ -257,7 +257,7 @@ inline void cubicWeights(double e, double* L) {
 // (Left to the auto-vectoriser, the products Lx t were formed one double at
 // a time and spilled: 35 more instructions a term, callgrind.)
 typedef double V4 __attribute__((vector_size(32), aligned(8)));
-inline void fineDeposit(int nfx, double fx, double fy, V4 t, double* __restrict acc) {
+inline void fineDeposit(int nfx, double fx, double fy, const V4& t, double* __restrict acc) {
   const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
   double Lx[4], Ly[4];
   cubicWeights(fx - jx, Lx);
