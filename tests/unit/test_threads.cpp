@@ -1,5 +1,5 @@
 // compute.threads: the step on several cores gives bitwise the serial result
-// (forces.cpp, "The slab kernel"; "The buffered kernel" with sleeping), with
+// (forces_slabs.cpp; "The buffered kernel" with sleeping), with
 // and without the ledger and friction, with more slabs than row blocks, in
 // velocity mode; and the parallel list build gives the serial list.
 #include <gtest/gtest.h>

@@ -257,7 +257,7 @@ class Engine {
   std::vector<double> pfx_, pfy_, pft_;  // force on i (row owner) and F_t of pair k
   std::vector<int32_t> rstart_, rpair_;  // reverse index: pairs k with nbr[k] == j, in row order
   std::vector<double> blk_;              // per-block ledger partials (fixed blocks: order-independent)
-  // The slab kernel (forces.cpp, "The slab kernel"), rebuilt with the list.
+  // The slab kernel (forces_slabs.cpp), rebuilt with the list.
   struct SlabPair {     // a pair of a boundary row, evaluated in phase A
     double fx, fy, ft;  // force on i, F_t
     double ln, lt, ls;  // its ledger shares (normal, sticking, sliding)
