@@ -56,6 +56,7 @@ void Engine::configureFromScene() {
   nt_ = 1;  // built without OpenMP: the serial loops (same results)
 #endif
   sleep_on_ = scene_.sleep.enabled;
+  nl_.setIncremental(sleep_on_);  // sleepers stay put: rebuild around the movers (neighbors.h)
   buffered_ = nt_ > 1 || sleep_on_;
   slabs_ = nt_ > 1 && !sleep_on_;
   nl_.setThreads(nt_);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace granular_drag {
 
@@ -46,6 +47,7 @@ void NeighborList::configure(double skin, double max_small_diameter, const State
   y0_ = ymin;
   ncy_ = std::max(1, static_cast<int>(std::floor((ymax - ymin) / cell_)));
   built_ = false;
+  own_build_ = false;
 }
 
 bool NeighborList::update(const State& s, bool force) {
@@ -146,6 +148,86 @@ void NeighborList::binParticles(const State& s) {
   cell_start_[0] = 0;
 }
 
+// Row of the intruder: scan the block of cells its cut-off covers.
+void NeighborList::appendIntruderRow(const State& s, std::vector<int32_t>& out) const {
+  const double Lx = s.Lx;
+  const double reach = s.radius[0] + 0.5 * (cell_ - skin_) + skin_;
+  const double wx = ncx_ / Lx;
+  int cx0 = static_cast<int>(std::floor((s.x[0] - reach + 0.5 * Lx) * wx));
+  int cx1 = static_cast<int>(std::floor((s.x[0] + reach + 0.5 * Lx) * wx));
+  int cy0 = std::max(0, static_cast<int>(std::floor((s.y[0] - reach - y0_) / cell_)));
+  int cy1 = std::min(ncy_ - 1, static_cast<int>(std::floor((s.y[0] + reach - y0_) / cell_)));
+  if (cx1 - cx0 + 1 >= ncx_) {
+    cx0 = 0;
+    cx1 = ncx_ - 1;
+  }
+  const size_t row_begin = out.size();
+  for (int cy = cy0; cy <= cy1; ++cy) {
+    for (int cxr = cx0; cxr <= cx1; ++cxr) {
+      int cx = ((cxr % ncx_) + ncx_) % ncx_;
+      int c = cy * ncx_ + cx;
+      for (int k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+        int j = cell_items_[k];
+        if (withinCut(s, 0, j)) out.push_back(j);
+      }
+    }
+  }
+  std::sort(out.begin() + row_begin, out.end());
+}
+
+// Every particle in the 3x3 block of cells around particle i's.
+template <typename F>
+void NeighborList::forNeighbourCells(int i, F&& f) const {
+  const int c = particle_cell_[i];
+  const int cx = c % ncx_, cy = c / ncx_;
+  for (int oy = -1; oy <= 1; ++oy) {
+    int y = cy + oy;
+    if (y < 0 || y >= ncy_) continue;
+    for (int ox = -1; ox <= 1; ++ox) {
+      if (ncx_ == 1 && ox != 0) continue;
+      int xx = (cx + ox + ncx_) % ncx_;
+      int cc = y * ncx_ + xx;
+      for (int k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) f(cell_items_[k]);
+    }
+  }
+}
+
+// Row of a grain or wall: the 3x3 block of cells, keeping j > i (and no
+// wall-wall pair).
+void NeighborList::appendRow(const State& s, int i, std::vector<int32_t>& out) const {
+  const size_t row_begin = out.size();
+  const int mobile_end = s.mobileEnd();
+  const bool wi = i >= mobile_end;
+  forNeighbourCells(i, [&](int j) {
+    if (j <= i || (wi && j >= mobile_end)) return;
+    if (withinCut(s, i, j)) out.push_back(j);
+  });
+  std::sort(out.begin() + row_begin, out.end());
+}
+
+// Carry the tangential history (and, tracking, the old index) into row i
+// of the new list: a merge of the new and old sorted rows.
+void NeighborList::carryRow(int i) {
+  const int b0 = start[i], be = start[i + 1];
+  std::fill(history.begin() + b0, history.begin() + be, 0.0);
+  if (track_carry_) std::fill(from_old_.begin() + b0, from_old_.begin() + be, -1);
+  if (static_cast<int>(old_start_.size()) <= i + 1) return;
+  int a = old_start_[i], ae = old_start_[i + 1];
+  int b = b0;
+  while (a < ae && b < be) {
+    if (old_nbr_[a] < nbr[b])
+      ++a;
+    else if (old_nbr_[a] > nbr[b])
+      ++b;
+    else {
+      history[b] = old_history_[a];
+      if (track_carry_) from_old_[b] = a;
+      ++a;
+      ++b;
+    }
+  }
+}
+
 void NeighborList::build(const State& s) {
   const int n = s.size();
   // keep the old list for the history merge
@@ -153,7 +235,106 @@ void NeighborList::build(const State& s) {
   old_nbr_.swap(nbr);
   old_history_.swap(history);
   const bool had_old = built_ && static_cast<int>(old_start_.size()) == n + 1;
+  const bool trusted = had_old && own_build_ && incremental_ && !poll_ &&
+                       static_cast<int>(x_at_build_.size()) == n && static_cast<int>(y_at_build_.size()) == n;
   built_ = false;  // until the end: a poll that throws leaves the list to be rebuilt
+  last_incremental_ = false;
+  if (!had_old) old_start_.clear();
+  if (trusted) {
+    // Who moved since the last build: an exact comparison (a sleeper's
+    // position is bitwise unchanged).  The intruder counts as moved always:
+    // it is not in the cells, so its row is searched from its side only.
+    moved_.clear();
+    moved_.push_back(0);
+    for (int i = 1, me = s.mobileEnd(); i < me; ++i)
+      if (s.x[i] != x_at_build_[i] || s.y[i] != y_at_build_[i]) moved_.push_back(i);
+    last_incremental_ = static_cast<int64_t>(moved_.size()) * kIncrementalShare <= n;
+  }
+  if (last_incremental_)
+    buildIncremental(s);
+  else
+    buildFull(s, had_old);
+  if (poll_) poll_();
+  x_at_build_.assign(s.x.begin(), s.x.end());
+  if (poll_) poll_();
+  y_at_build_.assign(s.y.begin(), s.y.end());
+  built_ = true;
+  own_build_ = true;
+  ++rebuilds_;
+}
+
+// The incremental build (design note in neighbors.h).  Three parts: the
+// pairs (p, m) of a mover m with a particle p < m that stayed put, found
+// from m's cells; the rows of the movers, searched in full; the rows of
+// the others, their old entries that stayed put merged with their new
+// pairs from the first part, in ascending j as a full build writes them.
+void NeighborList::buildIncremental(const State& s) {
+  const int n = s.size();
+  binParticles(s);
+  is_moved_.assign(n, 0);
+  for (int32_t m : moved_) is_moved_[m] = 1;
+  extra_.clear();
+  for (int32_t m : moved_) {
+    if (m == 0) continue;
+    forNeighbourCells(m, [&](int p) {
+      if (p < m && !is_moved_[p] && withinCut(s, p, m))
+        extra_.push_back(static_cast<uint64_t>(p) << 32 | static_cast<uint32_t>(m));
+    });
+  }
+  std::sort(extra_.begin(), extra_.end());
+
+  start.assign(n + 1, 0);
+  nbr.clear();
+  history.clear();
+  from_old_.clear();
+  auto finishMovedRow = [&](int i) {
+    start[i + 1] = static_cast<int32_t>(nbr.size());
+    history.resize(nbr.size());
+    if (track_carry_) from_old_.resize(nbr.size());
+    carryRow(i);
+  };
+  appendIntruderRow(s, nbr);
+  finishMovedRow(0);
+  size_t e = 0;
+  const size_t ne = extra_.size();
+  for (int i = 1; i < n; ++i) {
+    if (is_moved_[i]) {
+      appendRow(s, i, nbr);
+      finishMovedRow(i);
+      continue;
+    }
+    int a = old_start_[i];
+    const int ae = old_start_[i + 1];
+    auto keep = [&](int32_t j, double h, int32_t from) {
+      nbr.push_back(j);
+      history.push_back(h);
+      if (track_carry_) from_old_.push_back(from);
+    };
+    while (true) {
+      const bool more_old = a < ae;
+      const bool more_new = e < ne && static_cast<int>(extra_[e] >> 32) == i;
+      if (!more_old && !more_new) break;
+      const int32_t jo = more_old ? old_nbr_[a] : INT32_MAX;
+      const int32_t jn = more_new ? static_cast<int32_t>(extra_[e] & 0xffffffffu) : INT32_MAX;
+      if (jo == jn) {  // a mover still in reach: its history carries
+        keep(jo, old_history_[a], a);
+        ++a;
+        ++e;
+      } else if (jo < jn) {  // an old pair: kept if j stayed put, gone if j moved out of reach
+        if (!is_moved_[jo]) keep(jo, old_history_[a], a);
+        ++a;
+      } else {  // a mover come into reach
+        keep(jn, 0.0, -1);
+        ++e;
+      }
+    }
+    start[i + 1] = static_cast<int32_t>(nbr.size());
+  }
+}
+
+// The full build: every row searched, serial or in parallel chunks.
+void NeighborList::buildFull(const State& s, bool had_old) {
+  const int n = s.size();
   auto poll = [this] {
     if (poll_) poll_();
   };
@@ -162,97 +343,27 @@ void NeighborList::build(const State& s) {
   poll();
   start.assign(n + 1, 0);
   nbr.clear();
-
-  const int mobile_end = s.mobileEnd();
-  auto isWall = [&](int i) { return i >= mobile_end; };
-  const double Lx = s.Lx;
-
-  // Row of the intruder: scan the block of cells its cut-off covers.
-  {
-    const double reach = s.radius[0] + 0.5 * (cell_ - skin_) + skin_;
-    const double wx = ncx_ / Lx;
-    int cx0 = static_cast<int>(std::floor((s.x[0] - reach + 0.5 * Lx) * wx));
-    int cx1 = static_cast<int>(std::floor((s.x[0] + reach + 0.5 * Lx) * wx));
-    int cy0 = std::max(0, static_cast<int>(std::floor((s.y[0] - reach - y0_) / cell_)));
-    int cy1 = std::min(ncy_ - 1, static_cast<int>(std::floor((s.y[0] + reach - y0_) / cell_)));
-    if (cx1 - cx0 + 1 >= ncx_) {
-      cx0 = 0;
-      cx1 = ncx_ - 1;
-    }
-    const size_t row_begin = nbr.size();
-    for (int cy = cy0; cy <= cy1; ++cy) {
-      for (int cxr = cx0; cxr <= cx1; ++cxr) {
-        int cx = ((cxr % ncx_) + ncx_) % ncx_;
-        int c = cy * ncx_ + cx;
-        for (int k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-          int j = cell_items_[k];
-          double dx = wrapDx(s.x[0] - s.x[j], Lx), dy = s.y[0] - s.y[j];
-          double cut = s.radius[0] + s.radius[j] + skin_;
-          if (dx * dx + dy * dy < cut * cut) nbr.push_back(j);
-        }
-      }
-    }
-    std::sort(nbr.begin() + row_begin, nbr.end());
-    start[1] = static_cast<int32_t>(nbr.size());
-  }
-
-  // Rows of grains and walls: the 3x3 block of cells, keeping j > i.
-  auto appendRow = [&](int i, std::vector<int32_t>& out) {
-    const size_t row_begin = out.size();
-    const int c = particle_cell_[i];
-    const int cx = c % ncx_, cy = c / ncx_;
-    const bool wi = isWall(i);
-    for (int oy = -1; oy <= 1; ++oy) {
-      int y = cy + oy;
-      if (y < 0 || y >= ncy_) continue;
-      for (int ox = -1; ox <= 1; ++ox) {
-        if (ncx_ == 1 && ox != 0) continue;
-        int xx = (cx + ox + ncx_) % ncx_;
-        int cc = y * ncx_ + xx;
-        for (int k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
-          int j = cell_items_[k];
-          if (j <= i) continue;
-          if (wi && isWall(j)) continue;
-          double dx = wrapDx(s.x[i] - s.x[j], Lx), dy = s.y[i] - s.y[j];
-          double cut = s.radius[i] + s.radius[j] + skin_;
-          if (dx * dx + dy * dy < cut * cut) out.push_back(j);
-        }
-      }
-    }
-    std::sort(out.begin() + row_begin, out.end());
-  };
-  // Carry the tangential history: merge row i of the new list with the old one.
-  auto mergeRow = [&](int i) {
-    int a = old_start_[i], ae = old_start_[i + 1];
-    int b = start[i], be = start[i + 1];
-    while (a < ae && b < be) {
-      if (old_nbr_[a] < nbr[b])
-        ++a;
-      else if (old_nbr_[a] > nbr[b])
-        ++b;
-      else {
-        history[b] = old_history_[a];
-        ++a;
-        ++b;
-      }
-    }
-  };
+  appendIntruderRow(s, nbr);
+  start[1] = static_cast<int32_t>(nbr.size());
 
   const int T = (threads_ > 1 && !poll_) ? threads_ : 1;  // a poll may throw: never inside a parallel region
   if (T == 1) {
     for (int i = 1; i < n; ++i) {
       if (i % kPollRows == 0) poll();
-      appendRow(i, nbr);
+      appendRow(s, i, nbr);
       start[i + 1] = static_cast<int32_t>(nbr.size());
     }
     poll();
-    history.assign(nbr.size(), 0.0);
+    history.resize(nbr.size());
+    if (track_carry_) from_old_.resize(had_old ? nbr.size() : 0);
     poll();
     if (had_old) {
       for (int i = 0; i < n; ++i) {
         if (i % kPollRows == kPollRows - 1) poll();
-        mergeRow(i);
+        carryRow(i);
       }
+    } else {
+      std::fill(history.begin(), history.end(), 0.0);
     }
   } else {
     // T contiguous chunks of rows, each into its own scratch row store
@@ -270,7 +381,7 @@ void NeighborList::build(const State& s) {
         std::vector<int32_t>& out = scratch_[t];
         out.clear();
         for (int i = chunkBegin(t), ie = chunkBegin(t + 1); i < ie; ++i) {
-          appendRow(i, out);
+          appendRow(s, i, out);
           start[i + 1] = static_cast<int32_t>(out.size());
         }
       }
@@ -281,6 +392,7 @@ void NeighborList::build(const State& s) {
           chunk_base_[t + 1] = chunk_base_[t] + static_cast<int32_t>(scratch_[t].size());
         nbr.resize(chunk_base_[T]);
         history.resize(chunk_base_[T]);
+        if (track_carry_) from_old_.resize(had_old ? chunk_base_[T] : 0);
       }
 #pragma omp for schedule(static, 1)
       for (int t = 0; t < T; ++t) {
@@ -290,18 +402,13 @@ void NeighborList::build(const State& s) {
       }
 #pragma omp for schedule(static)
       for (int i = 0; i < n; ++i) {
-        std::fill(history.begin() + start[i], history.begin() + start[i + 1], 0.0);
-        if (had_old) mergeRow(i);
+        if (had_old)
+          carryRow(i);
+        else
+          std::fill(history.begin() + start[i], history.begin() + start[i + 1], 0.0);
       }
     }
   }
-
-  poll();
-  x_at_build_.assign(s.x.begin(), s.x.end());
-  poll();
-  y_at_build_.assign(s.y.begin(), s.y.end());
-  built_ = true;
-  ++rebuilds_;
 }
 
 }  // namespace granular_drag

@@ -119,3 +119,58 @@ TEST(Sleep, RebuildTestOverMoversMatchesTheFullOne) {
   s.y[0] += 0.2;  // the intruder is always tested
   EXPECT_TRUE(b.update(s, movers));
 }
+
+// The incremental rebuild (neighbors.h), which a sleeping bed's list takes
+// when few particles moved, is the full build bit for bit: the same rows,
+// the same carried history, the same old indices.  A share of movers above
+// 1 / kIncrementalShare falls back to the full build.
+TEST(NeighborList, IncrementalIsTheFullBuild) {
+  Scene sc;
+  sc.grains.n = 3000;
+  Engine e(sc);
+  State s = e.state();
+  NeighborList full = e.neighbors(), inc = e.neighbors();
+  full.setIncremental(false);
+  inc.setIncremental(true);
+  for (NeighborList* l : {&full, &inc}) {
+    l->setTrackCarry(true);
+    for (size_t k = 0; k < l->history.size(); ++k) l->history[k] = 1e-3 * static_cast<double>(k % 97 + 1);
+  }
+  uint64_t rng = 12345;
+  auto uniform = [&] {
+    rng = rng * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(rng >> 11) * 0x1.0p-53;
+  };
+  for (const double share : {0.05, 0.02, 0.6}) {
+    for (int i = 1; i < s.mobileEnd(); ++i)
+      if (uniform() < share) {
+        s.x[i] += 0.8 * (uniform() - 0.5);  // up to 0.4 d: pairs are made and lost
+        s.y[i] += 0.8 * (uniform() - 0.5);
+        if (s.x[i] > 0.5 * s.Lx) s.x[i] -= s.Lx;
+        if (s.x[i] < -0.5 * s.Lx) s.x[i] += s.Lx;
+      }
+    s.x[0] += 0.1;
+    ASSERT_TRUE(full.update(s, true));
+    ASSERT_TRUE(inc.update(s, true));
+    EXPECT_FALSE(full.lastBuildIncremental());
+    EXPECT_EQ(inc.lastBuildIncremental(), share < 0.25) << share;
+    EXPECT_EQ(full.start, inc.start) << share;
+    EXPECT_EQ(full.nbr, inc.nbr) << share;
+    EXPECT_EQ(full.history, inc.history) << share;
+    EXPECT_EQ(full.carriedFrom(), inc.carriedFrom()) << share;
+    // the list is right, not only equal: every pair within reach is listed
+    int within = 0;
+    for (int i = 1; i < s.size(); ++i)
+      for (int j = i + 1; j < s.size(); ++j) {
+        if (i >= s.mobileEnd() && j >= s.mobileEnd()) continue;
+        const double dx = wrapDx(s.x[i] - s.x[j], s.Lx), dy = s.y[i] - s.y[j];
+        const double cut = s.radius[i] + s.radius[j] + full.skin();
+        within += dx * dx + dy * dy < cut * cut;
+      }
+    EXPECT_EQ(static_cast<int>(full.nbr.size()) - (full.start[1] - full.start[0]), within) << share;
+    int carried = 0;
+    for (int32_t k : inc.carriedFrom()) carried += k >= 0;
+    EXPECT_GT(carried, 0);
+    EXPECT_LT(carried, static_cast<int>(inc.nbr.size()));
+  }
+}

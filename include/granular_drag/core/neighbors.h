@@ -15,6 +15,13 @@
 //   carried across rebuilds by a merge of the old and new sorted rows: O(N),
 //   no hashing.  All buffers are reused; a rebuild allocates only when the
 //   list outgrows its capacity.
+// - Incremental rebuilds (setIncremental, the engine's sleeping beds): a
+//   pair of two particles that have not moved since the last build is in
+//   the new list iff it was in the old one (membership depends on the two
+//   positions only).  When few particles moved, the build re-bins the bed,
+//   searches the cells around the movers only, and keeps the old rows'
+//   entries between two particles that stayed put: the same list, bit for
+//   bit, as a full build (test NeighborList.IncrementalIsTheFullBuild).
 #pragma once
 
 #include <cstdint>
@@ -25,6 +32,13 @@
 #include "granular_drag/core/state.h"
 
 namespace granular_drag {
+
+// Minimum-image separation in a box periodic in x.
+inline double wrapDx(double dx, double Lx) {
+  if (dx > 0.5 * Lx) return dx - Lx;
+  if (dx < -0.5 * Lx) return dx + Lx;
+  return dx;
+}
 
 class NeighborList {
  public:
@@ -57,10 +71,39 @@ class NeighborList {
   // serial while a poll hook is set, since a poll may throw).
   void setThreads(int n) { threads_ = n; }
   double skin() const { return skin_; }
+  // Rebuilds may search around the particles that moved since the last
+  // build only (see the design note): valid while radii and walls do not
+  // change between builds (the engine; not the packing, whose grains grow).
+  void setIncremental(bool on) { incremental_ = on; }
+  // With tracking on, every build also says where each new pair was in the
+  // old list (carriedFrom()[k]: its old index, or -1 for a new pair), so
+  // that a caller's per-pair buffers can follow the list as the history
+  // does.  Empty after a build without an old list.
+  void setTrackCarry(bool on) { track_carry_ = on; }
+  const std::vector<int32_t>& carriedFrom() const { return from_old_; }
+  // The last build's kind and how many particles it searched around (all
+  // for a full build): for the benchmarks and tests.
+  bool lastBuildIncremental() const { return last_incremental_; }
 
  private:
   void build(const State& s);
+  void buildFull(const State& s, bool had_old);
+  void buildIncremental(const State& s);
   void binParticles(const State& s);
+  void appendIntruderRow(const State& s, std::vector<int32_t>& out) const;
+  void appendRow(const State& s, int i, std::vector<int32_t>& out) const;
+  void carryRow(int i);  // history (and from_old_) of row i from the old list
+  template <typename F>
+  void forNeighbourCells(int i, F&& f) const;  // f(j) for every j in the 3x3 cells around i's
+  // An incremental build when at most 1 / kIncrementalShare of the
+  // particles moved (its fixed costs, binning and copying the rows, are
+  // those of a full build's cheap parts).
+  static constexpr int kIncrementalShare = 4;
+  bool withinCut(const State& s, int i, int j) const {
+    const double dx = wrapDx(s.x[i] - s.x[j], s.Lx), dy = s.y[i] - s.y[j];
+    const double cut = s.radius[i] + s.radius[j] + skin_;
+    return dx * dx + dy * dy < cut * cut;
+  }
 
   double skin_ = 0.3;
   double cell_ = 1.0;
@@ -72,17 +115,16 @@ class NeighborList {
   std::vector<double> old_history_;
   std::vector<std::vector<int32_t>> scratch_;  // per-thread rows of a parallel build
   std::vector<int32_t> chunk_base_;            // where each thread's rows go in nbr
+  std::vector<int32_t> from_old_;              // carriedFrom()
+  std::vector<int32_t> moved_;                 // incremental build: the particles that moved
+  std::vector<uint8_t> is_moved_;
+  std::vector<uint64_t> extra_;  // incremental build: pairs (p << 32 | m), m moved, p < m stayed
   int rebuilds_ = 0;
+  bool incremental_ = false, track_carry_ = false, last_incremental_ = false;
+  bool own_build_ = false;  // the old list was built here (not restored): an incremental build may trust it
   int threads_ = 1;
   bool built_ = false;
   std::function<void()> poll_;
 };
-
-// Minimum-image separation in a box periodic in x.
-inline double wrapDx(double dx, double Lx) {
-  if (dx > 0.5 * Lx) return dx - Lx;
-  if (dx < -0.5 * Lx) return dx + Lx;
-  return dx;
-}
 
 }  // namespace granular_drag
