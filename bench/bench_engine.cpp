@@ -4,7 +4,7 @@
 //
 //   granular_drag_bench [--n 2000,20000,200000] [--particle-steps 2e8] [--ledger]
 //                       [--threads T] [--sleep] [--kernel auto|vector|scalar] [--sleep-velocity v]
-//                       [--sleep-time t]
+//                       [--sleep-time t] [--sleep-awake-start]
 //                       [--phi p] [--drag-force F] [--dt-fraction f] [--skin s] [--seed k]
 //                       [--time T0 [--transient T1]] [--record-every K [--stress] [--surface]]
 // Each N: prepare the packing (timed apart), run 200 warm-up steps, then
@@ -77,6 +77,8 @@ int main(int argc, char** argv) {
       base.sleep.velocity = std::atof(next());
     else if (a == "--sleep-time")
       base.sleep.time = std::atof(next());
+    else if (a == "--sleep-awake-start")
+      base.sleep.start_asleep = false;
     else if (a == "--phi")
       base.phi = std::atof(next());
     else if (a == "--dt-fraction")
@@ -106,12 +108,12 @@ int main(int argc, char** argv) {
     else if (a == "--surface")
       surface = true;  // with --record-every: sigma_rr(theta), 36 bins
     else {
-      std::fprintf(
-          stderr,
-          "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
-          "[--sleep] [--sleep-velocity v] [--sleep-time t] [--phi p] [--dt-fraction f] [--skin s] [--seed k] "
-          "[--time T0] [--transient T1] [--record-every K]\n",
-          argv[0]);
+      std::fprintf(stderr,
+                   "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
+                   "[--sleep] [--sleep-velocity v] [--sleep-time t] [--sleep-awake-start] [--phi p] "
+                   "[--dt-fraction f] [--skin s] [--seed k] "
+                   "[--time T0] [--transient T1] [--record-every K]\n",
+                   argv[0]);
       return 2;
     }
   }

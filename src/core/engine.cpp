@@ -57,6 +57,7 @@ void Engine::configureFromScene() {
 #endif
   sleep_on_ = scene_.sleep.enabled;
   nl_.setIncremental(sleep_on_);  // sleepers stay put: rebuild around the movers (neighbors.h)
+  nl_.setTrackCarry(sleep_on_);   // and their pairs' stored forces follow the list (forces.cpp)
   buffered_ = nt_ > 1 || sleep_on_;
   slabs_ = nt_ > 1 && !sleep_on_;
   nl_.setThreads(nt_);

@@ -179,19 +179,43 @@ void Engine::forcesSerial() {
 // sleeping particles (walls count as asleep) is not evaluated, its stored
 // force is reused (it cannot change while both are frozen), and a sleeping
 // particle all of whose list neighbours sleep ("quiet") is skipped
-// altogether, its fx, fy, tq kept from the last evaluation.  On the step
-// after a list rebuild every pair is evaluated afresh.  The rows and the
+// altogether, its fx, fy, tq kept from the last evaluation.  A list
+// rebuild moves the stored forces to the new pair indices
+// (NeighborList::carriedFrom, as the history moves), so a frozen pair keeps
+// its force through it; on the step after a rebuild every row is visited
+// and every pair evaluated except the frozen ones carried over (a frozen
+// pair new to the list, of a grain that moved in and fell asleep since the
+// rebuild before, is evaluated).  Before issue 12 a rebuild re-evaluated every frozen pair,
+// which dropped their dashpot parts at times the skin chose.  The rows and the
 // gather visit the active list (sleep.cpp, "The active set": the particles
 // not quiet), block by block, so a quiet row costs nothing at all; the
 // block partials are those of the loop over every row.
 bool Engine::ensurePairBuffers() {
   if (pairs_for_rebuild_ == nl_.rebuilds() && pfx_.size() == nl_.nbr.size()) return false;
+  // Sleeping: a frozen pair's stored force stands across list rebuilds
+  // (sleep.cpp), so the buffers follow the list as the history does, from
+  // the old list's buffers when they are this list's predecessor's.
+  const std::vector<int32_t>& from = nl_.carriedFrom();
+  const size_t np = nl_.nbr.size();
+  carried_ = sleep_on_ && pairs_for_rebuild_ == nl_.rebuilds() - 1 && from.size() == np;
   pairs_for_rebuild_ = nl_.rebuilds();
   const int n = s_.size();
-  const size_t np = nl_.nbr.size();
-  pfx_.resize(np);
-  pfy_.resize(np);
-  pft_.resize(np);
+  if (carried_) {
+    const size_t np_old = pfx_.size();
+    for (std::vector<double>* v : {&pfx_, &pfy_, &pft_}) {
+      carry_scratch_.resize(np);
+      const double* old = v->data();
+      for (size_t k = 0; k < np; ++k) {
+        const int32_t a = from[k];
+        carry_scratch_[k] = a >= 0 && static_cast<size_t>(a) < np_old ? old[a] : 0.0;
+      }
+      v->swap(carry_scratch_);
+    }
+  } else {
+    pfx_.resize(np);
+    pfy_.resize(np);
+    pft_.resize(np);
+  }
   rstart_.assign(n + 1, 0);
   const int32_t* nbr = nl_.nbr.data();
   for (size_t k = 0; k < np; ++k) ++rstart_[nbr[k] + 1];
@@ -218,6 +242,9 @@ void Engine::forcesBuffered(bool record) {
   const bool skip = sleep && !fresh;
   forces_fresh_ = !skip;  // wakePass: every row's force may have changed
   if (skip) refreshActive();
+  // after a rebuild that carried the stored forces: a frozen pair that was
+  // listed before keeps its stored force, a new one is evaluated
+  const int32_t* __restrict carried = fresh && carried_ ? nl_.carriedFrom().data() : nullptr;
   const int32_t* __restrict act = skip ? active_.data() : nullptr;
   const int32_t* __restrict ablk = skip ? active_blk_.data() : nullptr;
   State& s = s_;
@@ -256,7 +283,7 @@ void Engine::forcesBuffered(bool record) {
         double fxi = 0, fyi = 0, tqi = 0;
         // both frozen: the stored force stands, no geometry needed
         auto frozen = [&](int j, int k) {
-          if (!(skip && si && sl[j])) return false;
+          if (!(si && sl[j] && (skip || (carried && carried[k] >= 0)))) return false;
           fxi += pfx[k];
           fyi += pfy[k];
           if constexpr (Friction) tqi -= ai * pft[k];

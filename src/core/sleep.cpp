@@ -16,7 +16,13 @@
 // torque exceeds a mu_b m g.  What sleeping leaves out is the slow spin of
 // resting grains under torques below a mu_b m g, the sub-threshold velocity
 // zeroed on falling asleep, and the dashpot part of a frozen pair's stored
-// force.
+// force, which stands (through list rebuilds too: forces.cpp carries the
+// pair buffers with the list) until one of its grains wakes.
+//
+// sleep.start_asleep (default on): a packed bed is at rest, so each grain
+// starts as if calm for sleep.time already, and the calm ones sleep after
+// the first step instead of after sleep.time (Box2D's bodyDef.isAwake).  At
+// N = 2e5 the all-awake first 10 t0 were half of a 200 t0 sleeping run.
 //
 // The active set.  With most of the bed asleep, the step must not visit
 // every grain.  Two ascending (so deterministic, cell-ordered) index lists:
@@ -82,7 +88,9 @@ void Engine::initSleep() {
   const int n = s_.size();
   asleep_.assign(n, 0);
   for (int i = s_.mobileEnd(); i < n; ++i) asleep_[i] = 1;  // walls never move
-  calm_time_.assign(n, 0.0);
+  // sleep.start_asleep (header note): a grain the packing left under a
+  // force above mu_b m g is not calm and stays awake
+  calm_time_.assign(n, scene_.sleep.start_asleep ? scene_.sleep.time : 0.0);
   pairs_for_rebuild_ = -1;  // recount awake neighbours
   awake_full_ = active_full_ = true;
   touched_awake_.clear();

@@ -75,13 +75,17 @@ TEST(Sleep, OffByDefaultAndValidated) {
   EXPECT_THROW(sc.validate(), SceneError);
 }
 
-// The active set (sleep.cpp) only skips work whose result is known, so a
-// sleeping run is bitwise what it was when every loop visited every grain:
-// this hash was produced by d8b6992 (before the active set), as
-// `granular_drag_sim --scene config/paper_phi080.yaml --set grains.n=8000
-// --drag-force 0.05 --time 150 --set sleep.time=2 --set sleep.enabled=true`
-// (its summary's state_hash).  About 40 % of the bed is asleep by the end.
-TEST(Sleep, ActiveSetKeepsTheFullLoopsBits) {
+// A pinned state hash of a sleeping run, so that no change to the sleeping
+// paths goes unnoticed: `granular_drag_sim --scene config/paper_phi080.yaml
+// --set grains.n=8000 --drag-force 0.05 --time 150 --set sleep.time=2
+// --set sleep.enabled=true` with the scene file's ledger setting.  History:
+// 0xf80c31dc28115e30 was d8b6992's (before the active set, which only
+// skips work whose result is known and kept it bit for bit, as did the
+// incremental list build); the value below came with the two changes to
+// the model of issue 12 item 3: frozen pair forces carried through list
+// rebuilds (no longer re-evaluated) and sleep.start_asleep (docs/PERFORMANCE.md,
+// "Sleeping grains").  About 40 % of the bed is asleep by the end.
+TEST(Sleep, PinnedStateHash) {
 #ifdef __FMA__
   GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
 #endif
@@ -94,7 +98,65 @@ TEST(Sleep, ActiveSetKeepsTheFullLoopsBits) {
   e.enableLedger(sf.run.ledger);
   e.step(static_cast<int>(std::llround(150.0 / e.dt())));
   EXPECT_GT(e.sleepingCount(), e.state().n_grains / 4);
-  EXPECT_EQ(e.stateHash(), 0xf80c31dc28115e30ULL);
+  EXPECT_EQ(e.stateHash(), 0x9d361dc5b8a49193ULL) << std::hex << e.stateHash();
+}
+
+// sleep.start_asleep: the packed bed counts as calm already, so its calm
+// grains sleep after the first step; without it none can before sleep.time.
+TEST(Sleep, PackedBedStartsAsleep) {
+  for (const bool start : {true, false}) {
+    Scene sc = bed(true);
+    sc.sleep.start_asleep = start;
+    Engine e(sc);
+    e.step(1);
+    if (start)
+      EXPECT_GT(e.sleepingCount(), e.state().n_grains / 2);
+    else
+      EXPECT_EQ(e.sleepingCount(), 0);
+  }
+}
+
+// A frozen pair's stored force stands across list rebuilds: a sleeper whose
+// list neighbours (before and after) slept throughout keeps its force bit
+// for bit, however often the list was rebuilt around the movers.
+TEST(Sleep, FrozenForcesStandAcrossRebuilds) {
+  Scene sc = bed(true);
+  sc.sleep.start_asleep = false;  // grains fall asleep from motion, with a stored dashpot part
+  Engine e(sc);
+  e.step(static_cast<int>(3.0 / e.dt()));  // just after the first grains fell asleep
+  const State& s = e.state();
+  const int n = s.size();
+  const std::vector<double> fx0 = s.fx, fy0 = s.fy, tq0 = s.tq;
+  std::vector<uint8_t> always(e.asleep().begin(), e.asleep().end());
+  auto neighbours = [&](std::vector<std::vector<int>>& nb) {
+    const NeighborList& nl = e.neighbors();
+    for (int i = 0; i < n; ++i)
+      for (int k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        nb[i].push_back(nl.nbr[k]);
+        nb[nl.nbr[k]].push_back(i);
+      }
+  };
+  std::vector<std::vector<int>> nb(n);
+  neighbours(nb);
+  const int r0 = e.profile().rebuilds;
+  for (int k = 0; k < static_cast<int>(60.0 / e.dt()); ++k) {
+    e.step(1);
+    for (int i = 0; i < n; ++i) always[i] &= e.asleep()[i];
+  }
+  ASSERT_GE(e.profile().rebuilds - r0, 2);
+  neighbours(nb);
+  int checked = 0;
+  for (int i = 1; i < s.mobileEnd(); ++i) {
+    if (!always[i]) continue;
+    bool quiet = true;
+    for (int j : nb[i]) quiet &= always[j] != 0;
+    if (!quiet) continue;
+    ++checked;
+    ASSERT_EQ(s.fx[i], fx0[i]) << i;
+    ASSERT_EQ(s.fy[i], fy0[i]) << i;
+    ASSERT_EQ(s.tq[i], tq0[i]) << i;
+  }
+  EXPECT_GT(checked, 100);
 }
 
 // The rebuild test over the awake grains only (NeighborList::update with

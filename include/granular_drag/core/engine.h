@@ -250,10 +250,12 @@ class Engine {
   std::shared_ptr<HealthError> failure_;
 
   // Multi-core and sleeping (forces.cpp, "The buffered kernel"; sleep.cpp).
-  int nt_ = 1;                           // scene.compute.threads
-  bool sleep_on_ = false;                // scene.sleep.enabled
-  bool buffered_ = false;                // nt_ > 1 || sleep_on_: per-pair force buffer + gather
-  int pairs_for_rebuild_ = -1;           // nl_.rebuilds() the pair buffers belong to
+  int nt_ = 1;                  // scene.compute.threads
+  bool sleep_on_ = false;       // scene.sleep.enabled
+  bool buffered_ = false;       // nt_ > 1 || sleep_on_: per-pair force buffer + gather
+  int pairs_for_rebuild_ = -1;  // nl_.rebuilds() the pair buffers belong to
+  bool carried_ = false;        // sleeping: the buffers were carried through the last rebuild
+  std::vector<double> carry_scratch_;
   std::vector<double> pfx_, pfy_, pft_;  // force on i (row owner) and F_t of pair k
   std::vector<int32_t> rstart_, rpair_;  // reverse index: pairs k with nbr[k] == j, in row order
   std::vector<double> blk_;              // per-block ledger partials (fixed blocks: order-independent)

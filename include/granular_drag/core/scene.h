@@ -131,6 +131,7 @@ struct Scene {
     bool enabled = false;
     double velocity = 1.0e-4;  // [d/t0]
     double time = 10.0;        // [t0]
+    bool start_asleep = true;  // the packed bed counts as calm for `time` already
   } sleep;
 
   struct Drive {
