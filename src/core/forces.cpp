@@ -185,7 +185,8 @@ void Engine::forcesSerial() {
 // its force through it; on the step after a rebuild every row is visited
 // and every pair evaluated except the frozen ones carried over (a frozen
 // pair new to the list, of a grain that moved in and fell asleep since the
-// rebuild before, is evaluated).  Before issue 12 a rebuild re-evaluated every frozen pair,
+// rebuild before, is evaluated), over the active rows and the new frozen
+// pairs' ends only.  Before issue 12 a rebuild re-evaluated every frozen pair,
 // which dropped their dashpot parts at times the skin chose.  The rows and the
 // gather visit the active list (sleep.cpp, "The active set": the particles
 // not quiet), block by block, so a quiet row costs nothing at all; the
@@ -227,10 +228,15 @@ bool Engine::ensurePairBuffers() {
   if (sleep_on_) {
     active_full_ = true;  // the counts below are new: rescan the active set
     awake_nbrs_.assign(n, 0);
-    forEachPair(PairView(s_, nl_), [&](const ListPair& p) {
-      if (!asleep_[p.j]) ++awake_nbrs_[p.i];
-      if (!asleep_[p.i]) ++awake_nbrs_[p.j];
-    });
+    const int32_t* st = nl_.start.data();
+    const uint8_t* sl = asleep_.data();
+    int32_t* an = awake_nbrs_.data();
+    for (int i = 0; i < n; ++i)
+      for (int k = st[i], ke = st[i + 1]; k < ke; ++k) {
+        const int j = nbr[k];
+        an[i] += sl[j] == 0;
+        an[j] += sl[i] == 0;
+      }
   }
   return true;
 }
@@ -239,12 +245,15 @@ template <bool Friction, bool Ledger>
 void Engine::forcesBuffered(bool record) {
   const bool fresh = ensurePairBuffers();
   const bool sleep = sleep_on_;
-  const bool skip = sleep && !fresh;
+  // After a rebuild that carried the stored forces, a frozen pair listed
+  // before keeps its force and a new one is evaluated: the rows that can
+  // change are the active ones and the two ends of each new frozen pair
+  // (a row that only lost pairs lost pairs out of reach, whose force was 0).
+  const int32_t* __restrict carried = fresh && carried_ ? nl_.carriedFrom().data() : nullptr;
+  const bool skip = sleep && (!fresh || carried);
   forces_fresh_ = !skip;  // wakePass: every row's force may have changed
   if (skip) refreshActive();
-  // after a rebuild that carried the stored forces: a frozen pair that was
-  // listed before keeps its stored force, a new one is evaluated
-  const int32_t* __restrict carried = fresh && carried_ ? nl_.carriedFrom().data() : nullptr;
+  if (carried) activateNewFrozenPairs();  // sleep.cpp
   const int32_t* __restrict act = skip ? active_.data() : nullptr;
   const int32_t* __restrict ablk = skip ? active_blk_.data() : nullptr;
   State& s = s_;
@@ -283,7 +292,7 @@ void Engine::forcesBuffered(bool record) {
         double fxi = 0, fyi = 0, tqi = 0;
         // both frozen: the stored force stands, no geometry needed
         auto frozen = [&](int j, int k) {
-          if (!(si && sl[j] && (skip || (carried && carried[k] >= 0)))) return false;
+          if (!(skip && si && sl[j] && (!carried || carried[k] >= 0))) return false;
           fxi += pfx[k];
           fyi += pfy[k];
           if constexpr (Friction) tqi -= ai * pft[k];

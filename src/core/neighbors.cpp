@@ -250,10 +250,17 @@ void NeighborList::build(const State& s) {
       if (s.x[i] != x_at_build_[i] || s.y[i] != y_at_build_[i]) moved_.push_back(i);
     last_incremental_ = static_cast<int64_t>(moved_.size()) * kIncrementalShare <= n;
   }
-  if (last_incremental_)
+  new_pairs_.clear();
+  if (last_incremental_) {
     buildIncremental(s);
-  else
+  } else {
     buildFull(s, had_old);
+    if (track_carry_ && !from_old_.empty())
+      for (int i = 0; i < n; ++i)
+        for (int k = start[i]; k < start[i + 1]; ++k)
+          if (from_old_[k] < 0)
+            new_pairs_.push_back(static_cast<uint64_t>(i) << 32 | static_cast<uint32_t>(k));
+  }
   if (poll_) poll_();
   x_at_build_.assign(s.x.begin(), s.x.end());
   if (poll_) poll_();
@@ -287,11 +294,17 @@ void NeighborList::buildIncremental(const State& s) {
   nbr.clear();
   history.clear();
   from_old_.clear();
+  auto newPair = [&](int i, size_t k) {
+    if (track_carry_) new_pairs_.push_back(static_cast<uint64_t>(i) << 32 | static_cast<uint32_t>(k));
+  };
   auto finishMovedRow = [&](int i) {
     start[i + 1] = static_cast<int32_t>(nbr.size());
     history.resize(nbr.size());
     if (track_carry_) from_old_.resize(nbr.size());
     carryRow(i);
+    if (track_carry_)
+      for (int k = start[i]; k < start[i + 1]; ++k)
+        if (from_old_[k] < 0) newPair(i, k);
   };
   appendIntruderRow(s, nbr);
   finishMovedRow(0);
@@ -324,6 +337,7 @@ void NeighborList::buildIncremental(const State& s) {
         if (!is_moved_[jo]) keep(jo, old_history_[a], a);
         ++a;
       } else {  // a mover come into reach
+        newPair(i, nbr.size());
         keep(jn, 0.0, -1);
         ++e;
       }

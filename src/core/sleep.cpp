@@ -39,6 +39,7 @@
 // them (O(list + touched)) when next used, and rescanned (O(N)) only after
 // initSleep or a list rebuild (awake_nbrs_ recounted).
 #include <algorithm>
+#include <iterator>
 
 #include "granular_drag/core/engine.h"
 #include "granular_drag/core/pairs.h"
@@ -131,6 +132,33 @@ void Engine::refreshActive() {
     return;
   }
   blockOffsets(active_, 0, kBlock, (n + kBlock - 1) / kBlock, active_blk_);  // the force kernel's blocks
+}
+
+// After a rebuild that carried the pair forces (forces.cpp): a pair new to
+// the list whose two ends sleep has no stored force, so both ends join the
+// active set for this one force phase (and wakePass tests them); the next
+// refresh rescans.
+void Engine::activateNewFrozenPairs() {
+  const int n = s_.size();
+  const int32_t* nbr = nl_.nbr.data();
+  touched_active_.clear();
+  for (const uint64_t ik : nl_.newPairs()) {
+    const int i = static_cast<int>(ik >> 32), j = nbr[ik & 0xffffffffu];
+    if (asleep_[i] && asleep_[j]) {
+      touched_active_.push_back(i);
+      touched_active_.push_back(j);
+    }
+  }
+  if (touched_active_.empty()) return;
+  std::sort(touched_active_.begin(), touched_active_.end());
+  touched_active_.erase(std::unique(touched_active_.begin(), touched_active_.end()), touched_active_.end());
+  list_scratch_.clear();
+  std::set_union(active_.begin(), active_.end(), touched_active_.begin(), touched_active_.end(),
+                 std::back_inserter(list_scratch_));
+  active_.swap(list_scratch_);
+  touched_active_.clear();
+  active_full_ = true;  // the extra ends stay only for this step
+  blockOffsets(active_, 0, kBlock, (n + kBlock - 1) / kBlock, active_blk_);
 }
 
 int Engine::sleepingCount() const {

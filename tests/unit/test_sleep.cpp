@@ -220,6 +220,10 @@ TEST(NeighborList, IncrementalIsTheFullBuild) {
     EXPECT_EQ(full.nbr, inc.nbr) << share;
     EXPECT_EQ(full.history, inc.history) << share;
     EXPECT_EQ(full.carriedFrom(), inc.carriedFrom()) << share;
+    EXPECT_EQ(full.newPairs(), inc.newPairs()) << share;
+    size_t fresh = 0;
+    for (int32_t k : full.carriedFrom()) fresh += k < 0;
+    EXPECT_EQ(full.newPairs().size(), fresh) << share;
     // the list is right, not only equal: every pair within reach is listed
     int within = 0;
     for (int i = 1; i < s.size(); ++i)

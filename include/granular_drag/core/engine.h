@@ -210,6 +210,7 @@ class Engine {
   void setAsleep(int i, bool on);
   const std::vector<int32_t>& awakeGrains();  // awake_, refreshed if stale
   void refreshActive();                       // active_ from asleep_ and awake_nbrs_, if stale
+  void activateNewFrozenPairs();              // after a carried rebuild: + the ends of new frozen pairs
 
   // health.cpp
   [[noreturn]] void fail(const std::string& what, std::vector<int> particles);

@@ -81,6 +81,9 @@ class NeighborList {
   // does.  Empty after a build without an old list.
   void setTrackCarry(bool on) { track_carry_ = on; }
   const std::vector<int32_t>& carriedFrom() const { return from_old_; }
+  // With tracking on: the pairs of the last build that are new to the list
+  // (carriedFrom()[k] == -1), as (row << 32 | k), in list order.
+  const std::vector<uint64_t>& newPairs() const { return new_pairs_; }
   // The last build's kind and how many particles it searched around (all
   // for a full build): for the benchmarks and tests.
   bool lastBuildIncremental() const { return last_incremental_; }
@@ -116,6 +119,7 @@ class NeighborList {
   std::vector<std::vector<int32_t>> scratch_;  // per-thread rows of a parallel build
   std::vector<int32_t> chunk_base_;            // where each thread's rows go in nbr
   std::vector<int32_t> from_old_;              // carriedFrom()
+  std::vector<uint64_t> new_pairs_;            // newPairs()
   std::vector<int32_t> moved_;                 // incremental build: the particles that moved
   std::vector<uint8_t> is_moved_;
   std::vector<uint64_t> extra_;  // incremental build: pairs (p << 32 | m), m moved, p < m stayed
