@@ -13,6 +13,7 @@ struct ThreadRun {
   uint64_t hash;
   EnergyLedger ledger;
   size_t contacts;
+  int rebuilds;
 };
 ThreadRun runScene(int threads, bool ledger, bool sleep, DriveMode mode, int steps, double mu = -1) {
   Scene sc;
@@ -26,7 +27,7 @@ ThreadRun runScene(int threads, bool ledger, bool sleep, DriveMode mode, int ste
   e.enableLedger(ledger);
   if (mode == DriveMode::Velocity) e.command(DriveMode::Velocity, 0.02);
   e.step(steps, true);
-  return {e.stateHash(), e.energy(), e.contacts().size()};
+  return {e.stateHash(), e.energy(), e.contacts().size(), e.profile().rebuilds};
 }
 }  // namespace
 
@@ -36,6 +37,8 @@ TEST(Threads, StateHashIndependentOfThreadCount) {
     const ThreadRun b = runScene(t, false, false, DriveMode::Force, 4000);
     EXPECT_EQ(a.hash, b.hash) << t << " threads";
     EXPECT_EQ(a.contacts, b.contacts);
+    EXPECT_EQ(a.rebuilds, b.rebuilds) << t << " threads";  // the parallel rebuild test's answer
+    EXPECT_GT(a.rebuilds, 5);
   }
 }
 
