@@ -234,177 +234,218 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   };
   f.c_off = align(f.contact);
   f.k_off = align(f.kinetic);
+  f.buckets.clear();  // terms batched for another grid: dropped with the accumulators
+  f.bucket_len.clear();
+  f.chunks = 0;
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
   f.orow.assign(static_cast<size_t>(g.nx) * 4, 0.0);
 }
 
+// GCC vector types: 4 doubles (one node's tensor, or one axis's 4 weights)
+// and the lane indices of a shuffle.
+typedef double V4 __attribute__((vector_size(32), aligned(8)));
+typedef long long V4i __attribute__((vector_size(32)));
+
 // Cubic Lagrange weights of the nodes -1, 0, 1, 2 at e in [0, 1): they sum to
-// one and reproduce cubics exactly.
-inline void cubicWeights(double e, double* L) {
-  const double em1 = e - 1.0, em2 = e - 2.0, ep1 = e + 1.0;
-  L[0] = -e * em1 * em2 * (1.0 / 6.0);
-  L[1] = ep1 * em1 * em2 * 0.5;
-  L[2] = -ep1 * e * em2 * 0.5;
-  L[3] = ep1 * e * em1 * (1.0 / 6.0);
+// one and reproduce cubics exactly,
+//   L = (-e (e-1)(e-2)/6, (e+1)(e-1)(e-2)/2, -(e+1) e (e-2)/2, (e+1) e (e-1)/6),
+// as one vector product A B C K, lane by lane the same roundings as the
+// scalar ((a b) c) k (each factor e + const is the same addition; -e and
+// -(e+1) are exact sign changes; -0.0, not 0.0, added where a lane is to stay
+// e or -e, so that e = 0 keeps its sign), i.e. the same bits, in 6 vector
+// operations instead of ~20 scalar ones.
+// (Out through a reference: a V4 returned or passed by value changes the ABI
+// where AVX is off, -Werror=psabi.)
+__attribute__((always_inline)) inline void cubicWeights(double e, V4& L) {
+  const V4 E = {e, e, e, e};
+  const V4 A = E * (V4){-1.0, 1.0, -1.0, 1.0} + (V4){-0.0, 1.0, -1.0, 1.0};  // -e, e+1, -(e+1), e+1
+  const V4 B = E + (V4){-1.0, -1.0, -0.0, -0.0};                             // e-1, e-1, e, e
+  const V4 C = E + (V4){-2.0, -2.0, -2.0, -1.0};                             // e-2, e-2, e-2, e-1
+  L = A * B * C * (V4){1.0 / 6.0, 0.5, 0.5, 1.0 / 6.0};
 }
 
 // Deposits the tensor t at fine-grid coordinates (fx, fy) (in fine nodes,
 // margins included, inside the grid's stencil range): 4 x 4 nodes, 4
 // components each, i.e. four rows of 16 contiguous doubles.  Written with
-// GCC vector types (4 doubles: one node's tensor), which the AVX clone runs
-// as one 256-bit multiply and add a node and the baseline clone as two
-// 128-bit ones: the same products Ly (Lx t) and the same sums either way.
-// (Left to the auto-vectoriser, the products Lx t were formed one double at
-// a time and spilled: 35 more instructions a term, callgrind.)
-typedef double V4 __attribute__((vector_size(32), aligned(8)));
-inline void fineDeposit(int nfx, double fx, double fy, const V4& t, double* __restrict acc) {
+// GCC vector types, which the AVX2 clone runs as one 256-bit multiply and
+// add a node and the baseline clone as two 128-bit ones: the same products
+// Ly (Lx t) and the same sums either way.  (Left to the auto-vectoriser, the
+// products Lx t were formed one double at a time and spilled: 35 more
+// instructions a term, callgrind.)
+__attribute__((always_inline)) inline void fineDeposit(int nfx, double fx, double fy, const V4& t,
+                                                       double* __restrict acc) {
   const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
-  double Lx[4], Ly[4];
+  V4 Lx, Ly;
   cubicWeights(fx - jx, Lx);
   cubicWeights(fy - jy, Ly);
-  const V4 r0 = Lx[0] * t, r1 = Lx[1] * t, r2 = Lx[2] * t, r3 = Lx[3] * t;
+  // each weight in every lane (a shuffle)
+  const V4i k0 = {0, 0, 0, 0}, k1 = {1, 1, 1, 1}, k2 = {2, 2, 2, 2}, k3 = {3, 3, 3, 3};
+  const V4 r0 = __builtin_shuffle(Lx, k0) * t, r1 = __builtin_shuffle(Lx, k1) * t,
+           r2 = __builtin_shuffle(Lx, k2) * t, r3 = __builtin_shuffle(Lx, k3) * t;
+  const V4 ly[4] = {__builtin_shuffle(Ly, k0), __builtin_shuffle(Ly, k1), __builtin_shuffle(Ly, k2),
+                    __builtin_shuffle(Ly, k3)};
   double* row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
   const size_t stride = static_cast<size_t>(nfx) * 4;
   for (int qy = 0; qy < 4; ++qy, row += stride) {
-    const double ly = Ly[qy];
     V4* node = reinterpret_cast<V4*>(row);
-    node[0] += ly * r0;
-    node[1] += ly * r1;
-    node[2] += ly * r2;
-    node[3] += ly * r3;
+    node[0] += ly[qy] * r0;
+    node[1] += ly[qy] * r1;
+    node[2] += ly[qy] * r2;
+    node[3] += ly[qy] * r3;
   }
 }
 
-// The snapshot's pass: every contact and every moving grain, as a chunk of
-// the batch that flushBatch() puts on the fine grid.  (1) each term's fine
-// coordinates, source (a contact record or a grain) and band of 8 fine rows
-// are gathered; (2) a counting sort by band; (3) the chunk: the terms in
-// band order with their tensors.  The sums are the same terms in another
-// order (round-off only).  Compiled twice (AVX and baseline x86-64, chosen
-// at load time by the CPU): the same multiplies and adds in the same order,
-// so the same sums bit for bit on either clone.
-__attribute__((target_clones("avx", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
-                                                                      const StressGridSpec& g, double ox,
-                                                                      double oy) {
+// The batch: one bucket per key = 2 band + part (band: 8 fine rows of the
+// grid; part: 0 contact, 1 kinetic), each a run of terms (fx, fy, tensor: 6
+// doubles) appended snapshot after snapshot, so a bucket holds its terms in
+// snapshot order with no sort and no chunk bookkeeping.  The buckets only
+// grow (never shrink, never refilled).
+constexpr int kTermLen = 6;  // fx, fy, xx, xy, yx, yy
+
+int bucketCount(const FineStressGrid& f) { return 2 * ((f.nfy >> 3) + 1); }
+
+// Bucket q is full: doubles it (at least 256 more terms).
+void growBucket(FineStressGrid& f, int q) {
+  std::vector<double>& v = f.buckets[q];
+  v.resize(std::max(2 * v.size(), v.size() + kTermLen * 256));
+}
+
+// The snapshot's pass: every contact and every moving grain appended to
+// its bucket, in one pass (fine coordinates, range check, key, tensor).
+// (The earlier pass gathered the terms, counting-sorted them by band and
+// copied them into a chunk: 83 instructions a contact, callgrind.)  Each
+// accumulator receives, per band, every snapshot's terms in turn, each
+// snapshot's in source order, as before: the same sums, bit for bit.
+// Compiled twice (AVX2 and baseline x86-64, chosen at load time by the CPU):
+// the same multiplies and adds in the same order, no FMA, so the same sums
+// bit for bit on either clone.
+enum class GridKind { kPeriodic, kPlain, kFrame };  // whole box / cut at the edges / in the intruder frame
+
+template <GridKind kKind>
+__attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const Engine& e,
+                                                       const StressGridSpec& g, double ox, double oy) {
   const State& s = e.state();
   const std::vector<ContactRecord>& recs = e.contacts();
+  const ContactRecord* __restrict rec = recs.data();
   const int nc = static_cast<int>(recs.size()), ng = s.mobileEnd();
-  const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta;
+  const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta, box = s.Lx;
   const double cx0 = ox + 0.5 * g.nx * g.cell;
   const double xmax = f.nfx - 2.0, ymax = f.nfy - 2.0;
-  const int nbands = (f.nfy >> 3) + 1;
-  if (f.terms.size() < 2 * static_cast<size_t>(nc + ng)) {
-    f.terms.resize(2 * static_cast<size_t>(nc + ng));
-    f.src.resize(nc + ng);
+  const double padx = f.pad_x, pady = f.pad_y;
+  const int nkeys = bucketCount(f);
+  if (f.buckets.size() != static_cast<size_t>(nkeys)) {
+    f.buckets.assign(nkeys, {});
+    f.bucket_len.assign(nkeys, 0);
   }
-  double* __restrict terms = f.terms.data();  // fx, fy per term
-  int* __restrict src = f.src.data();         // the record (< nc) or nc + the grain
-  if (f.order.size() < static_cast<size_t>(nc + ng)) f.order.resize(nc + ng);
-  if (f.band.size() < static_cast<size_t>(nc + ng)) f.band.resize(nc + ng);
-  int* __restrict band = f.band.data();
-  f.band_start.assign(nbands + 1, 0);
-  int* __restrict count = f.band_start.data();
-  int n = 0;
-  auto add = [&](double px, double py, int from) {
-    if (f.periodic && !(px >= 0.0 && px < lx)) {  // records and grains are mostly in [0, Lx) already
-      px -= lx * std::floor(px * inv_lx);         // into [0, Lx)
-      if (px >= lx) px = 0.0;
+  // each bucket's next free slot and end, as raw pointers (re-read after a growth)
+  f.bucket_ptr.resize(2 * static_cast<size_t>(nkeys));
+  double** __restrict cur = f.bucket_ptr.data();
+  double** __restrict lim = cur + nkeys;
+  for (int q = 0; q < nkeys; ++q) {
+    cur[q] = f.buckets[q].data() + f.bucket_len[q];
+    lim[q] = f.buckets[q].data() + f.buckets[q].size();
+  }
+  auto slot = [&](int q) {
+    if (cur[q] == lim[q]) {
+      const size_t used = static_cast<size_t>(cur[q] - f.buckets[q].data());
+      growBucket(f, q);
+      cur[q] = f.buckets[q].data() + used;
+      lim[q] = f.buckets[q].data() + f.buckets[q].size();
     }
-    const double fx = px * inv_delta + f.pad_x, fy = py * inv_delta + f.pad_y;
-    if (!(fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax)) return;  // reaches no node
-    terms[2 * n] = fx;
-    terms[2 * n + 1] = fy;
-    const int b = static_cast<int>(fy) >> 3;  // the band
-    band[n] = b;
-    ++count[b + 1];
-    src[n++] = from;
+    double* out = cur[q];
+    cur[q] += kTermLen;
+    return out;
   };
-  auto local = [&](double px) {
-    // grid-local x; the grid's periodic image nearest its centre in the intruder frame
-    if (!g.intruder_frame) return px - ox;
-    return cx0 + wrapDx(px - cx0, s.Lx) - ox;
-  };
-  for (int k = 0; k < nc; ++k) add(local(recs[k].cx), recs[k].cy - oy, k);
-  for (int i = 0; i < ng; ++i) {
-    if (s.vx[i] == 0.0 && s.vy[i] == 0.0) continue;
-    add(local(s.x[i]), s.y[i] - oy, nc + i);
-  }
-  for (int b = 0; b < nbands; ++b) count[b + 1] += count[b];
-  int* __restrict order = f.order.data();
-  for (int k = 0; k < n; ++k) order[count[band[k]]++] = k;
-  // (3) the chunk: the terms in band order, 8 doubles each (fx, fy, part,
-  // pad, tensor), and the chunk's band boundaries
-  const size_t at = f.batch_len;
-  f.batch_len += 8 * static_cast<size_t>(n);
-  if (f.batch.size() < f.batch_len) f.batch.resize(f.batch_len);  // grows, never shrinks (no refill)
-  double* __restrict out = f.batch.data() + at;
-  for (int r = 0; r < n; ++r, out += 8) {
-    const int k = order[r];
-    const int from = src[k];
-    out[0] = terms[2 * k];
-    out[1] = terms[2 * k + 1];
-    if (from < nc) {
-      const ContactRecord& c = recs[from];
-      out[2] = 0.0;
-      out[4] = c.rx * c.fx;
-      out[5] = c.rx * c.fy;
-      out[6] = c.ry * c.fx;
-      out[7] = c.ry * c.fy;
+  // the term's fine coordinates; false where it reaches no node
+  auto fine = [&](double px, double py, double& fx, double& fy) {
+    if (kKind == GridKind::kFrame) {
+      px = cx0 + wrapDx(px - cx0, box) - ox;  // the periodic image nearest the grid's centre
     } else {
-      const int i = from - nc;
-      const double m = s.mass[i], vx = s.vx[i], vy = s.vy[i];
-      const double mxy = m * vx * vy;
-      out[2] = 1.0;
-      out[4] = m * vx * vx;
-      out[5] = mxy;
-      out[6] = mxy;
-      out[7] = m * vy * vy;
+      px -= ox;
+      if (kKind == GridKind::kPeriodic && !(px >= 0.0 && px < lx)) {  // mostly in [0, Lx) already
+        px -= lx * std::floor(px * inv_lx);                           // into [0, Lx)
+        if (px >= lx) px = 0.0;
+      }
     }
+    fx = px * inv_delta + padx;
+    fy = (py - oy) * inv_delta + pady;
+    return fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax;
+  };
+  for (int k = 0; k < nc; ++k) {
+    const double cx = rec[k].cx, cy = rec[k].cy, rx = rec[k].rx, ry = rec[k].ry, gx = rec[k].fx,
+                 gy = rec[k].fy;
+    double fx, fy;
+    if (!fine(cx, cy, fx, fy)) continue;  // reaches no node
+    double* __restrict out = slot(2 * (static_cast<int>(fy) >> 3));
+    out[0] = fx;
+    out[1] = fy;
+    out[2] = rx * gx;
+    out[3] = rx * gy;
+    out[4] = ry * gx;
+    out[5] = ry * gy;
   }
-  // band b of this chunk: terms [chunk_bands[.. + b], chunk_bands[.. + b + 1])
-  const size_t first = at / 8;
-  f.chunk_bands.push_back(static_cast<int>(first));
-  for (int b = 0; b < nbands; ++b) f.chunk_bands.push_back(static_cast<int>(first) + count[b]);
+  const double *__restrict x = s.x.data(), *__restrict y = s.y.data(), *__restrict vxs = s.vx.data(),
+                           *__restrict vys = s.vy.data(), *__restrict mass = s.mass.data();
+  for (int i = 0; i < ng; ++i) {
+    const double vx = vxs[i], vy = vys[i];
+    double fx, fy;
+    if ((vx == 0.0 && vy == 0.0) || !fine(x[i], y[i], fx, fy)) continue;  // at rest: nothing to deposit
+    double* __restrict out = slot(2 * (static_cast<int>(fy) >> 3) + 1);
+    const double m = mass[i];
+    const double mxy = m * vx * vy;
+    out[0] = fx;
+    out[1] = fy;
+    out[2] = m * vx * vx;
+    out[3] = mxy;
+    out[4] = mxy;
+    out[5] = m * vy * vy;
+  }
+  for (int q = 0; q < nkeys; ++q) f.bucket_len[q] = static_cast<size_t>(cur[q] - f.buckets[q].data());
   ++f.chunks;
 }
 
-// Deposits the batched chunks: band by band, each band from every chunk in
-// turn, so the fine grid is swept once per batch of kBatch snapshots (its
-// lines are read and written back once per batch, not once per snapshot:
-// the deposits were bound by that traffic, ~4.6 MB a snapshot at the
-// defaults), while the chunks are read front to back.
-__attribute__((target_clones("avx", "default"))) void flushBatch(const FineStressGrid& f, double* cacc,
-                                                                 double* kacc) {
+__attribute__((target_clones("avx2", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
+                                                                       const StressGridSpec& g, double ox,
+                                                                       double oy) {
+  if (g.intruder_frame)
+    appendTerms<GridKind::kFrame>(f, e, g, ox, oy);
+  else if (f.periodic)
+    appendTerms<GridKind::kPeriodic>(f, e, g, ox, oy);
+  else
+    appendTerms<GridKind::kPlain>(f, e, g, ox, oy);
+}
+
+// Deposits the batched snapshots: band by band (its contacts, then its
+// grains), so the fine grid is swept once per batch of kBatch snapshots
+// (its lines are read and written back once per batch, not once per
+// snapshot: the deposits were bound by that traffic, ~4.6 MB a snapshot at
+// the defaults), while each bucket is read front to back.
+__attribute__((target_clones("avx2", "default"))) void flushBatch(const FineStressGrid& f, double* cacc,
+                                                                  double* kacc) {
   if (f.chunks == 0) return;
-  const int nbands = (f.nfy >> 3) + 1, stride = nbands + 1;
-  const double* batch = f.batch.data();
-  const int* cb = f.chunk_bands.data();
-  for (int b = 0; b < nbands; ++b) {
-    for (int c = 0; c < f.chunks; ++c) {
-      const int* bands = cb + static_cast<size_t>(c) * stride;
-      const int t0 = bands[b], t1 = bands[b + 1];
-      for (int k = t0; k < t1; ++k) {
-        const double* t = batch + 8 * static_cast<size_t>(k);
-        const V4 tv = {t[4], t[5], t[6], t[7]};
-        // two call sites, not one through a selected pointer: with one, GCC
-        // formed the products Lx t one double at a time (callgrind)
-        if (t[2] == 0.0)
-          fineDeposit(f.nfx, t[0], t[1], tv, cacc);
-        else
-          fineDeposit(f.nfx, t[0], t[1], tv, kacc);
-      }
+  const int nkeys = static_cast<int>(f.buckets.size());
+  for (int q = 0; q < nkeys; ++q) {
+    // two call sites, not one through a selected pointer: with one, GCC
+    // formed the products Lx t one double at a time (callgrind)
+    const double* t = f.buckets[q].data();
+    const double* end = t + f.bucket_len[q];
+    if (q % 2 == 0) {
+      for (; t < end; t += kTermLen)
+        fineDeposit(f.nfx, t[0], t[1], *reinterpret_cast<const V4*>(t + 2), cacc);
+    } else {
+      for (; t < end; t += kTermLen)
+        fineDeposit(f.nfx, t[0], t[1], *reinterpret_cast<const V4*>(t + 2), kacc);
     }
+    f.bucket_len[q] = 0;
   }
-  f.batch_len = 0;
-  f.chunk_bands.clear();
   f.chunks = 0;
 }
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
 // rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
-__attribute__((target_clones("avx", "default"))) void smoothFine(const FineStressGrid& f,
-                                                                 const StressGridSpec& g, const double* acc,
-                                                                 double scale, std::vector<double>* out[4]) {
+__attribute__((target_clones("avx2", "default"))) void smoothFine(const FineStressGrid& f,
+                                                                  const StressGridSpec& g, const double* acc,
+                                                                  double scale, std::vector<double>* out[4]) {
   const int nfx = f.nfx, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
   std::fill(f.rows.begin(), f.rows.end(), 0.0);
@@ -477,8 +518,7 @@ void StressField::reset(const StressGridSpec& sp) {
     if (fastActive() && sameSpec(fine.built, sp)) {
       std::fill(fine.contact.begin(), fine.contact.end(), 0.0);
       std::fill(fine.kinetic.begin(), fine.kinetic.end(), 0.0);
-      fine.batch_len = 0;
-      fine.chunk_bands.clear();
+      std::fill(fine.bucket_len.begin(), fine.bucket_len.end(), size_t{0});
       fine.chunks = 0;
     } else {
       fine = FineStressGrid{};  // rebuilt at the next accumulate()

@@ -83,16 +83,14 @@ struct FineStressGrid {
   double* kineticAcc() const { return kinetic.data() + k_off; }
   mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
   mutable std::vector<double> orow;  // and one coarse row, nx x 4
-  // snapshot scratch (capacity kept): each term's fine coordinates and
-  // source, bucketed by band of fine rows
-  std::vector<double> terms;
-  std::vector<int> src, band, band_start, order;
-  // snapshots whose terms are not yet on the grid: per term fx, fy, part
-  // (0 contact, 1 kinetic), pad, tensor; band-sorted chunks, one a snapshot
-  mutable std::vector<double> batch;
-  mutable std::vector<int> chunk_bands;  // per chunk: nbands + 1 term offsets
-  mutable size_t batch_len = 0;          // doubles of batch in use (its size only grows)
-  mutable int chunks = 0;
+  // snapshots whose terms are not yet on the grid: one bucket per key =
+  // 2 band + part (band: 8 fine rows; part 0 contact, 1 kinetic), each term
+  // fx, fy, tensor (6 doubles), appended in snapshot order; `bucket_len`
+  // doubles of each in use (the buckets only grow)
+  mutable std::vector<std::vector<double>> buckets;
+  mutable std::vector<size_t> bucket_len;
+  std::vector<double*> bucket_ptr;  // scratch of a snapshot's pass: each bucket's next slot and end
+  mutable int chunks = 0;           // snapshots in the buckets
 };
 
 struct StressField {
