@@ -446,20 +446,49 @@ __attribute__((target_clones("avx2", "default"))) void flushBatch(const FineStre
 __attribute__((target_clones("avx2", "default"))) void smoothFine(const FineStressGrid& f,
                                                                   const StressGridSpec& g, const double* acc,
                                                                   double scale, std::vector<double>* out[4]) {
-  const int nfx = f.nfx, span = f.span;
+  const int nfx = f.nfx, nfy = f.nfy, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
-  std::fill(f.rows.begin(), f.rows.end(), 0.0);
-  for (int jy = 0; jy < f.nfy; ++jy) {
-    const double* __restrict src = acc + jy * rowlen;
-    if (std::all_of(src, src + rowlen, [](double v) { return v == 0.0; })) continue;  // margins, empty rows
-    const double* wy = f.w_y.data() + static_cast<size_t>(jy) * span;
-    for (int q = 0; q < span; ++q) {
-      const int iy = f.lo_y[jy] + q;
-      if (iy < 0 || iy >= g.ny || wy[q] == 0.0) continue;
-      const double wq = wy[q] * scale;
-      double* __restrict dst = f.rows.data() + iy * rowlen;
-#pragma GCC unroll 4
-      for (size_t k = 0; k < rowlen; ++k) dst[k] += wq * src[k];
+  // y pass, gathered: each coarse row's sum over the fine rows that reach
+  // it, 32 doubles at a time in registers (one store per 32 doubles instead
+  // of a read and a write per fine row: ~30 % fewer instructions), the
+  // fine rows in ascending order from +0, as the scattered pass added them
+  // (the same bits).  Empty fine rows (margins) are skipped.
+  f.y_nonzero.resize(nfy);
+  f.y_src.resize(nfy);
+  f.y_w.resize(nfy);
+  for (int jy = 0; jy < nfy; ++jy) {
+    const double* src = acc + jy * rowlen;
+    f.y_nonzero[jy] = !std::all_of(src, src + rowlen, [](double v) { return v == 0.0; });
+  }
+  int j0 = 0;  // the first fine row that can reach the coarse row (lo_y is nondecreasing)
+  for (int iy = 0; iy < g.ny; ++iy) {
+    while (j0 < nfy && f.lo_y[j0] + span <= iy) ++j0;
+    int n = 0;
+    for (int jy = j0; jy < nfy && f.lo_y[jy] <= iy; ++jy) {
+      const double w = f.w_y[static_cast<size_t>(jy) * span + (iy - f.lo_y[jy])];
+      if (!f.y_nonzero[jy] || w == 0.0) continue;
+      f.y_src[n] = acc + jy * rowlen;
+      f.y_w[n++] = w * scale;
+    }
+    const double* const* __restrict ys = f.y_src.data();
+    const double* __restrict yw = f.y_w.data();
+    double* __restrict dst = f.rows.data() + iy * rowlen;
+    size_t k = 0;
+    for (; k + 32 <= rowlen; k += 32) {
+      V4 a[8];
+      for (V4& v : a) v = (V4){0.0, 0.0, 0.0, 0.0};
+      for (int m = 0; m < n; ++m) {
+        const V4* src = reinterpret_cast<const V4*>(ys[m] + k);
+        const double w = yw[m];
+        for (int c = 0; c < 8; ++c) a[c] += w * src[c];
+      }
+      V4* o = reinterpret_cast<V4*>(dst + k);
+      for (int c = 0; c < 8; ++c) o[c] = a[c];
+    }
+    for (; k < rowlen; k += 4) {
+      V4 a = {0.0, 0.0, 0.0, 0.0};
+      for (int m = 0; m < n; ++m) a += yw[m] * *reinterpret_cast<const V4*>(ys[m] + k);
+      *reinterpret_cast<V4*>(dst + k) = a;
     }
   }
   if (f.periodic) {
@@ -492,6 +521,12 @@ __attribute__((target_clones("avx2", "default"))) void smoothFine(const FineStre
       if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
       const V4 tv = {t[0] * inv_area, t[1] * inv_area, t[2] * inv_area, t[3] * inv_area};
       const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
+      const int lo = f.lo_x[jx];
+      if (lo >= 0 && lo + span <= g.nx) {  // the window inside the row, unwrapped: contiguous
+        V4* o = reinterpret_cast<V4*>(orow + 4 * lo);
+        for (int q = 0; q < span; ++q) o[q] += wx[q] * tv;
+        continue;
+      }
       const int* ix = f.ix_x.data() + static_cast<size_t>(jx) * span;  // wrapped or clamped (weight 0)
       for (int q = 0; q < span; ++q) *reinterpret_cast<V4*>(orow + 4 * ix[q]) += wx[q] * tv;
     }

@@ -52,10 +52,11 @@ struct StressGridSpec {
 //           largest value on a bed, tests/unit/test_stress_fast.cpp), the
 //           integral still exact (the
 //           Lagrange weights sum to one).  The deposits are batched: each
-//           snapshot's terms, band-sorted, are put on the grid 8 snapshots
-//           at a time (and before smoothing), one sweep of the grid per
-//           batch.  Kernels under half a cell (w < h/2) and
-//           fine grids above 2^22 nodes fall back to kExact (fastActive()).
+//           snapshot's terms are appended to buckets by band of fine rows
+//           and put on the grid 8 snapshots at a time (and before
+//           smoothing), one sweep of the grid per batch.  Kernels under
+//           half a cell (w < h/2) and fine grids above 2^22 nodes fall
+//           back to kExact (fastActive()).
 enum class StressMethod { kExact, kFast };
 
 // The fine grid of kFast (see above); an implementation detail of
@@ -81,7 +82,10 @@ struct FineStressGrid {
   size_t c_off = 0, k_off = 0;  // first accumulated double of each: 64-byte aligned
   double* contactAcc() const { return contact.data() + c_off; }
   double* kineticAcc() const { return kinetic.data() + k_off; }
-  mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
+  mutable std::vector<double> rows;          // smoothing scratch: ny x nfx x 4
+  mutable std::vector<char> y_nonzero;       // and per fine row: holds a nonzero value
+  mutable std::vector<const double*> y_src;  // and one coarse row's fine rows and their weights
+  mutable std::vector<double> y_w;
   mutable std::vector<double> orow;  // and one coarse row, nx x 4
   // snapshots whose terms are not yet on the grid: one bucket per key =
   // 2 band + part (band: 8 fine rows; part 0 contact, 1 kinetic), each term
