@@ -7,6 +7,7 @@ scene, alternating, several times.
 
     bench/node_overhead.py [--build build] [--reps 3] [--seconds 30] [--time 3000]
                            [--marker-rate 5] [--no-pin] [--echo] [--idle] [--bag]
+                           [--topics all|stress]
 
 Needs a built tree (--build DIR, default build/: the tool in
 DIR/devel/lib/granular_drag, the node found by roslaunch, so source
@@ -45,6 +46,11 @@ What is compared, and why:
   The counts of messages received per topic are printed, so one can see
   that the node really did the publishing work.
 
+* --topics stress subscribes only `stress_grid`, `surface_stress` and
+  `stress_markers` (the topics that make the node compute the stress grid);
+  with --idle the script then prints the time per step subscribed / none,
+  i.e. what the stress topics cost the node.
+
 * Markers: `particles` goes out at most every 1/marker_rate t0 of sim time
   and a snapshot is skipped while the previous one is still being sent.  At
   real_time_factor 0 the default 5/t0 asks for ~1000 MarkerArrays a wall
@@ -67,6 +73,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SCENE = os.path.join(ROOT, "config", "paper_phi080.yaml")
 TOPICS = ("particles", "stress_grid", "stress_markers", "intruder/velocity")
+# --topics stress: only the topics that make the node compute the stress grid
+# (issue 12: the node with the stress topics subscribed against none)
+STRESS_TOPICS = ("stress_grid", "surface_stress", "stress_markers")
 
 # The light subscriber: counts messages and bytes, reads the step counter
 # from /diagnostics.  argv: seconds warmup
@@ -183,9 +192,9 @@ def node_rate(a, subscribed=True):
         if a.pin:  # every thread of the node (sim, publish, spinner, roscpp) on CPU 0
             subprocess.run(["taskset", "-a", "-p", "-c", "0", str(pid)], check=True, stdout=subprocess.DEVNULL)
         time.sleep(6)  # master, packing
-        topics = list(TOPICS) if subscribed else []
+        topics = list(a.topic_list) if subscribed else []
         if a.echo and subscribed:
-            for topic in TOPICS:
+            for topic in a.topic_list:
                 subs.append(subprocess.Popen(pin1 + ["rostopic", "echo", "--noarr", topic], env=env,
                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             topics = []
@@ -224,11 +233,15 @@ def main():
     ap.add_argument("--idle", action="store_true", help="also measure the node with no subscribers")
     ap.add_argument("--bag", action="store_true",
                     help="also measure the tool writing a bag with the intruder topics and stress grids")
+    ap.add_argument("--topics", choices=("all", "stress"), default="all",
+                    help="subscribe the four default topics (all) or only stress_grid, surface_stress, stress_markers")
     a = ap.parse_args()
+    a.topic_list = STRESS_TOPICS if a.topics == "stress" else TOPICS
     a.particles = 2001  # n_grains + intruder, as the tool's particle_steps_per_second counts
     sim = os.path.join(os.path.abspath(a.build), "devel", "lib", "granular_drag", "granular_drag_sim")
-    print("tool %s; pin %s; subscribers %s; marker_rate %g/t0" %
-          (sim, a.pin, "rostopic echo" if a.echo else "AnyMsg counter", a.marker_rate), flush=True)
+    print("tool %s; pin %s; subscribers %s on %s; marker_rate %g/t0" %
+          (sim, a.pin, "rostopic echo" if a.echo else "AnyMsg counter", ", ".join(a.topic_list), a.marker_rate),
+          flush=True)
     ratios, idles, cratios, bags = [], [], [], []
     for k in range(a.reps):
         t, tc = tool_rate(sim, a.time, a.pin, a.particles)
@@ -266,6 +279,10 @@ def main():
     if idles:
         print("without subscribers: node/tool median %.3f, per CPU second %.3f" % (
             statistics.median([x[0] for x in idles]), statistics.median([x[1] for x in idles])))
+        # time per step subscribed / none = rate none / rate subscribed, rep by rep
+        sub_none = [i[0] / r for i, r in zip(idles, ratios)]
+        print("time per step, subscribed (%s) / none: median %.3f (range %.3f-%.3f)" % (
+            a.topics, statistics.median(sub_none), min(sub_none), max(sub_none)))
     return 0
 
 
