@@ -16,8 +16,11 @@ Rows (each one ratio; the variants of a row alternate, rep by rep):
            against the same node with no subscribers, and against the pure
            headless tool (bench/node_overhead.py, which this calls; needs
            `source build/devel/setup.bash`).
-  threads  `granular_drag_bench --n N --threads 2` against `--threads 1`
-           (OMP_WAIT_POLICY=passive), N = 2e4 and 2e5: particle-steps/s.
+  threads  `granular_drag_bench --n N --threads 2` against `--threads 1`,
+           N = 2e4 and 2e5: particle-steps/s, with OMP_WAIT_POLICY=passive
+           (idle threads sleep at once) and with libgomp's default policy.
+  node     also: only the stress topics subscribed against none
+           (`bench/node_overhead.py --topics stress`).
   sleep    `granular_drag_bench --n N --drag-force 0.05 --time T --sleep`
            against the same without --sleep (N = 2e4: 400 t0; 2e5: 200 t0):
            run seconds off / on, the fraction asleep and both V.
@@ -88,10 +91,22 @@ def node_row(a):
         sys.exit("user_costs: node_overhead.py printed no medians:\n" + out[-2000:])
     s, i, b = float(sub.group(1)), float(idle.group(1)), float(bag.group(1))
     cmd = f"bench/node_overhead.py --reps {a.reps} --seconds {secs} --idle --bag"
-    return [("node, every topic subscribed / no subscribers (time per step)", f"{i / s:.3f}",
+    rows = [("node, every topic subscribed / no subscribers (time per step)", f"{i / s:.3f}",
              f"node rate subscribed {s:.3f}, idle {i:.3f} of the pure tool", cmd),
             ("node subscribed / the tool writing a bag with the same observables (time per step)", f"{1 / b:.3f}",
              "publishing's own cost", cmd)]
+    # the issue's own row: only the topics that make the node compute the stress grid
+    out = sh(["/usr/bin/python3", "bench/node_overhead.py", "--build", a.build, "--reps", str(a.reps), "--seconds",
+              str(secs), "--time", "300" if a.quick else "2000", "--idle", "--topics", "stress"])
+    sys.stderr.write(out)
+    m = re.search(r"^time per step, subscribed \(stress\) / none: median " + num + r" \(range " + num + "-" + num,
+                  out, re.M)
+    if not m:
+        sys.exit("user_costs: node_overhead.py --topics stress printed no median:\n" + out[-2000:])
+    rows.append(("node, stress topics (stress_grid, surface_stress, stress_markers) subscribed / none (time per step)",
+                 f"{float(m.group(1)):.3f}", f"range {m.group(2)}-{m.group(3)}",
+                 f"bench/node_overhead.py --reps {a.reps} --seconds {secs} --idle --topics stress"))
+    return rows
 
 
 def bench(a, args, env=None):
@@ -100,7 +115,19 @@ def bench(a, args, env=None):
 
 def threads_row(a):
     rows = []
-    env = dict(os.environ, OMP_WAIT_POLICY="passive")
+    for policy in ("passive", "default"):
+        rows += threads_rows(a, policy)
+    return rows
+
+
+def threads_rows(a, policy):
+    # passive: idle threads sleep at once (the measurement); default:
+    # libgomp's own wait policy (spin a while, then sleep), what a user gets
+    rows = []
+    env = dict(os.environ)
+    env.pop("OMP_WAIT_POLICY", None)
+    if policy == "passive":
+        env["OMP_WAIT_POLICY"] = "passive"
     for n in (20000, 200000):
         budget = "2e7" if a.quick else "1e8"
         r1, r2 = [], []
@@ -108,10 +135,12 @@ def threads_row(a):
             r1.append(float(bench(a, ["--n", str(n), "--particle-steps", budget, "--threads", "1"], env)["pstep_per_s"]))
             r2.append(float(bench(a, ["--n", str(n), "--particle-steps", budget, "--threads", "2"], env)["pstep_per_s"]))
         ratios = [y / x for x, y in zip(r1, r2)]
-        rows.append((f"threads 2 / 1 at N = {n:g} (particle-steps/s)", f"{statistics.median(ratios):.2f}",
+        pre = "OMP_WAIT_POLICY=passive " if policy == "passive" else ""
+        rows.append((f"threads 2 / 1 at N = {n:g}, {policy} wait policy (particle-steps/s)",
+                     f"{statistics.median(ratios):.2f}",
                      f"1 thread {statistics.median(r1):.3g}, 2 threads {statistics.median(r2):.3g}; "
                      f"range {min(ratios):.2f}-{max(ratios):.2f}",
-                     f"OMP_WAIT_POLICY=passive granular_drag_bench --n {n} --particle-steps {budget} --threads T"))
+                     f"{pre}granular_drag_bench --n {n} --particle-steps {budget} --threads T"))
     return rows
 
 
