@@ -182,12 +182,12 @@ void Engine::forcesSerial() {
 // altogether, its fx, fy, tq kept from the last evaluation.  A list
 // rebuild moves the stored forces to the new pair indices
 // (NeighborList::carriedFrom, as the history moves), so a frozen pair keeps
-// its force through it; on the step after a rebuild every row is visited
-// and every pair evaluated except the frozen ones carried over (a frozen
-// pair new to the list, of a grain that moved in and fell asleep since the
-// rebuild before, is evaluated), over the active rows and the new frozen
-// pairs' ends only.  Before issue 12 a rebuild re-evaluated every frozen pair,
-// which dropped their dashpot parts at times the skin chose.  The rows and the
+// its force through it.  On the step after a rebuild the active rows are
+// visited as on any step, and so are both ends of each frozen pair new to
+// the list (a grain that moved in and fell asleep since the rebuild
+// before), whose force is evaluated.  Before issue 12 a rebuild
+// re-evaluated every frozen pair, which dropped their dashpot parts at
+// times the skin chose.  The rows and the
 // gather visit the active list (sleep.cpp, "The active set": the particles
 // not quiet), block by block, so a quiet row costs nothing at all; the
 // block partials are those of the loop over every row.
