@@ -1,0 +1,408 @@
+// The stress grid's fast method (StressMethod::kFast, the scheduler's
+// default): each snapshot's terms onto a fine grid, smoothed once per
+// published window.  The design and its measured error and cost are in
+// observables.h and docs/PERFORMANCE.md ("Stress grid"); the window
+// arithmetic it shares with the exact deposit is declared in stress_fine.h.
+#include "stress_fine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "granular_drag/core/engine.h"
+
+namespace granular_drag {
+namespace stress_detail {
+
+// Fine nodes per cell for a kernel of width w on cells h: the cubic
+// interpolation error of one kernel is <= 0.28 (delta/w)^4 of its peak per
+// axis, delta = h/M; delta <= w/6 gives <= 2.2e-4 (measured on a bed: 1e-4,
+// StressFast tests; delta <= w/8 gave 3.4e-5 for a third more smoothing).  0: a kernel narrower than
+// half a cell (M would pass 12; the exact deposit is cheap there: <= 6 x 6
+// nodes): use kExact.
+int fineFactor(const StressGridSpec& g) {
+  if (!(g.kernel_width >= 0.5 * g.cell)) return 0;
+  return std::max(1, static_cast<int>(std::ceil(6.0 * g.cell / g.kernel_width - 1e-9)));
+}
+
+bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
+  return a.origin_x == b.origin_x && a.origin_y == b.origin_y && a.cell == b.cell && a.nx == b.nx &&
+         a.ny == b.ny && a.kernel_width == b.kernel_width && a.intruder_frame == b.intruder_frame;
+}
+
+// Builds the weights of one axis: fine node j (at (j - pad) delta from the
+// grid's first edge, grid-local coordinates) reaches coarse nodes lo[j] ..
+// lo[j] + span - 1 with the exact deposit's weights (axisWeights, the same
+// window), cut to the grid unless periodic, normalised over what they reach.
+void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double h, double inv_w2,
+               double step2, int rc, std::vector<int>& lo, std::vector<double>& w) {
+  const int span = 2 * rc + 2;
+  lo.assign(nf, 0);
+  w.assign(static_cast<size_t>(nf) * span, 0.0);
+  for (int j = 0; j < nf; ++j) {
+    double* g = w.data() + static_cast<size_t>(j) * span;
+    const double p = (j - pad) * delta;
+    const int l = axisWeights(p, 0.0, h, inv_w2, step2, rc, g);
+    double sum = 0;
+    for (int q = 0; q < span; ++q) {
+      const int n = l + q;
+      if (!periodic && (n < 0 || n >= ncoarse)) g[q] = 0.0;
+      sum += g[q];
+    }
+    const double inv = sum > 0 ? 1.0 / sum : 0.0;  // reaches nothing: the exact deposit drops it too
+    for (int q = 0; q < span; ++q) g[q] *= inv;
+    lo[j] = l;
+  }
+}
+
+// (Re)builds the fine grid for spec g when it or the box changed; else zeroes
+// the accumulators.  Allocates only when the spec or the box changes.
+void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, double lx) {
+  if (f.M > 0 && sameSpec(f.built, g) && f.periodic == periodic && f.built_lx == lx) return;
+  const int M = fineFactor(g);
+  const double h = g.cell, w = g.kernel_width;
+  const int rc = std::min(kMaxHalf, static_cast<int>(std::ceil(3.0 * w / h)));
+  f.M = M;
+  f.delta = h / M;
+  f.periodic = periodic;
+  f.span = 2 * rc + 2;
+  f.built = g;
+  f.built_lx = lx;
+  // margins: a point reaches the grid from up to (rc + 1) h outside it, and
+  // its cubic stencil takes one fine node below and two above
+  const int margin = (rc + 1) * M + 3;
+  f.pad_x = periodic ? 2 : margin;
+  f.nfx = periodic ? g.nx * M + 4 : g.nx * M + 2 * margin + 1;
+  f.pad_y = margin;
+  f.nfy = g.ny * M + 2 * margin + 1;
+  const double inv_w2 = 1.0 / (w * w), step2 = std::exp(-2.0 * h * h * inv_w2);
+  buildAxis(f.nfx, f.pad_x, f.delta, g.nx, periodic, h, inv_w2, step2, rc, f.lo_x, f.w_x);
+  f.ix_x.assign(f.w_x.size(), 0);  // the coarse column of each x weight: wrapped, or 0 where the weight is 0
+  for (int j = 0; j < f.nfx; ++j) {
+    for (int q = 0; q < f.span; ++q) {
+      const int n = f.lo_x[j] + q;
+      f.ix_x[static_cast<size_t>(j) * f.span + q] =
+          periodic ? ((n % g.nx) + g.nx) % g.nx : (n >= 0 && n < g.nx ? n : 0);
+    }
+  }
+  buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
+  const size_t n = static_cast<size_t>(f.nfx) * f.nfy * 4;
+  // 8 doubles of slack: the accumulators start on a cache line, so no
+  // 32-byte row access of a deposit is split across two lines
+  f.contact.assign(n + 8, 0.0);
+  f.kinetic.assign(n + 8, 0.0);
+  auto align = [](const std::vector<double>& v) {
+    return static_cast<size_t>((64 - reinterpret_cast<uintptr_t>(v.data()) % 64) % 64) / sizeof(double);
+  };
+  f.c_off = align(f.contact);
+  f.k_off = align(f.kinetic);
+  f.buckets.clear();  // terms batched for another grid: dropped with the accumulators
+  f.bucket_len.clear();
+  f.chunks = 0;
+  f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
+  f.orow.assign(static_cast<size_t>(g.nx) * 4, 0.0);
+}
+
+// GCC vector types: 4 doubles (one node's tensor, or one axis's 4 weights)
+// and the lane indices of a shuffle.
+typedef double V4 __attribute__((vector_size(32), aligned(8)));
+typedef long long V4i __attribute__((vector_size(32)));
+
+// Cubic Lagrange weights of the nodes -1, 0, 1, 2 at e in [0, 1): they sum to
+// one and reproduce cubics exactly,
+//   L = (-e (e-1)(e-2)/6, (e+1)(e-1)(e-2)/2, -(e+1) e (e-2)/2, (e+1) e (e-1)/6),
+// as one vector product A B C K, lane by lane the same roundings as the
+// scalar ((a b) c) k (each factor e + const is the same addition; -e and
+// -(e+1) are exact sign changes; -0.0, not 0.0, added where a lane is to stay
+// e or -e, so that e = 0 keeps its sign), i.e. the same bits, in 6 vector
+// operations instead of ~20 scalar ones.
+// (Out through a reference: a V4 returned or passed by value changes the ABI
+// where AVX is off, -Werror=psabi.)
+__attribute__((always_inline)) inline void cubicWeights(double e, V4& L) {
+  const V4 E = {e, e, e, e};
+  const V4 A = E * (V4){-1.0, 1.0, -1.0, 1.0} + (V4){-0.0, 1.0, -1.0, 1.0};  // -e, e+1, -(e+1), e+1
+  const V4 B = E + (V4){-1.0, -1.0, -0.0, -0.0};                             // e-1, e-1, e, e
+  const V4 C = E + (V4){-2.0, -2.0, -2.0, -1.0};                             // e-2, e-2, e-2, e-1
+  L = A * B * C * (V4){1.0 / 6.0, 0.5, 0.5, 1.0 / 6.0};
+}
+
+// Deposits the tensor t at fine-grid coordinates (fx, fy) (in fine nodes,
+// margins included, inside the grid's stencil range): 4 x 4 nodes, 4
+// components each, i.e. four rows of 16 contiguous doubles.  Written with
+// GCC vector types, which the AVX2 clone runs as one 256-bit multiply and
+// add a node and the baseline clone as two 128-bit ones: the same products
+// Ly (Lx t) and the same sums either way.  (Left to the auto-vectoriser, the
+// products Lx t were formed one double at a time and spilled: 35 more
+// instructions a term, callgrind.)
+__attribute__((always_inline)) inline void fineDeposit(int nfx, double fx, double fy, const V4& t,
+                                                       double* __restrict acc) {
+  const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
+  V4 Lx, Ly;
+  cubicWeights(fx - jx, Lx);
+  cubicWeights(fy - jy, Ly);
+  // each weight in every lane (a shuffle)
+  const V4i k0 = {0, 0, 0, 0}, k1 = {1, 1, 1, 1}, k2 = {2, 2, 2, 2}, k3 = {3, 3, 3, 3};
+  const V4 r0 = __builtin_shuffle(Lx, k0) * t, r1 = __builtin_shuffle(Lx, k1) * t,
+           r2 = __builtin_shuffle(Lx, k2) * t, r3 = __builtin_shuffle(Lx, k3) * t;
+  const V4 ly[4] = {__builtin_shuffle(Ly, k0), __builtin_shuffle(Ly, k1), __builtin_shuffle(Ly, k2),
+                    __builtin_shuffle(Ly, k3)};
+  double* row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
+  const size_t stride = static_cast<size_t>(nfx) * 4;
+  for (int qy = 0; qy < 4; ++qy, row += stride) {
+    V4* node = reinterpret_cast<V4*>(row);
+    node[0] += ly[qy] * r0;
+    node[1] += ly[qy] * r1;
+    node[2] += ly[qy] * r2;
+    node[3] += ly[qy] * r3;
+  }
+}
+
+// The batch: one bucket per key = 2 band + part (band: 8 fine rows of the
+// grid; part: 0 contact, 1 kinetic), each a run of terms (fx, fy, tensor: 6
+// doubles) appended snapshot after snapshot, so a bucket holds its terms in
+// snapshot order with no sort and no chunk bookkeeping.  The buckets only
+// grow (never shrink, never refilled).
+constexpr int kTermLen = 6;  // fx, fy, xx, xy, yx, yy
+
+int bucketCount(const FineStressGrid& f) { return 2 * ((f.nfy >> 3) + 1); }
+
+// Bucket q is full: doubles it (at least 256 more terms).
+void growBucket(FineStressGrid& f, int q) {
+  std::vector<double>& v = f.buckets[q];
+  v.resize(std::max(2 * v.size(), v.size() + kTermLen * 256));
+}
+
+// The snapshot's pass: every contact and every moving grain appended to
+// its bucket, in one pass (fine coordinates, range check, key, tensor).
+// (The earlier pass gathered the terms, counting-sorted them by band and
+// copied them into a chunk: 83 instructions a contact, callgrind.)  Each
+// accumulator receives, per band, every snapshot's terms in turn, each
+// snapshot's in source order, as before: the same sums, bit for bit.
+// Compiled twice (AVX2 and baseline x86-64, chosen at load time by the CPU):
+// the same multiplies and adds in the same order, no FMA, so the same sums
+// bit for bit on either clone.
+enum class GridKind { kPeriodic, kPlain, kFrame };  // whole box / cut at the edges / in the intruder frame
+
+template <GridKind kKind>
+__attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const Engine& e,
+                                                       const StressGridSpec& g, double ox, double oy) {
+  const State& s = e.state();
+  const std::vector<ContactRecord>& recs = e.contacts();
+  const ContactRecord* __restrict rec = recs.data();
+  const int nc = static_cast<int>(recs.size()), ng = s.mobileEnd();
+  const double lx = g.nx * g.cell, inv_lx = 1.0 / lx, inv_delta = 1.0 / f.delta, box = s.Lx;
+  const double cx0 = ox + 0.5 * g.nx * g.cell;
+  const double xmax = f.nfx - 2.0, ymax = f.nfy - 2.0;
+  const double padx = f.pad_x, pady = f.pad_y;
+  const int nkeys = bucketCount(f);
+  if (f.buckets.size() != static_cast<size_t>(nkeys)) {
+    f.buckets.assign(nkeys, {});
+    f.bucket_len.assign(nkeys, 0);
+  }
+  // each bucket's next free slot and end, as raw pointers (re-read after a growth)
+  f.bucket_ptr.resize(2 * static_cast<size_t>(nkeys));
+  double** __restrict cur = f.bucket_ptr.data();
+  double** __restrict lim = cur + nkeys;
+  for (int q = 0; q < nkeys; ++q) {
+    cur[q] = f.buckets[q].data() + f.bucket_len[q];
+    lim[q] = f.buckets[q].data() + f.buckets[q].size();
+  }
+  auto slot = [&](int q) {
+    if (cur[q] == lim[q]) {
+      const size_t used = static_cast<size_t>(cur[q] - f.buckets[q].data());
+      growBucket(f, q);
+      cur[q] = f.buckets[q].data() + used;
+      lim[q] = f.buckets[q].data() + f.buckets[q].size();
+    }
+    double* out = cur[q];
+    cur[q] += kTermLen;
+    return out;
+  };
+  // the term's fine coordinates; false where it reaches no node
+  auto fine = [&](double px, double py, double& fx, double& fy) {
+    if (kKind == GridKind::kFrame) {
+      px = cx0 + wrapDx(px - cx0, box) - ox;  // the periodic image nearest the grid's centre
+    } else {
+      px -= ox;
+      if (kKind == GridKind::kPeriodic && !(px >= 0.0 && px < lx)) {  // mostly in [0, Lx) already
+        px -= lx * std::floor(px * inv_lx);                           // into [0, Lx)
+        if (px >= lx) px = 0.0;
+      }
+    }
+    fx = px * inv_delta + padx;
+    fy = (py - oy) * inv_delta + pady;
+    return fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax;
+  };
+  for (int k = 0; k < nc; ++k) {
+    const double cx = rec[k].cx, cy = rec[k].cy, rx = rec[k].rx, ry = rec[k].ry, gx = rec[k].fx,
+                 gy = rec[k].fy;
+    double fx, fy;
+    if (!fine(cx, cy, fx, fy)) continue;  // reaches no node
+    double* __restrict out = slot(2 * (static_cast<int>(fy) >> 3));
+    out[0] = fx;
+    out[1] = fy;
+    out[2] = rx * gx;
+    out[3] = rx * gy;
+    out[4] = ry * gx;
+    out[5] = ry * gy;
+  }
+  const double *__restrict x = s.x.data(), *__restrict y = s.y.data(), *__restrict vxs = s.vx.data(),
+                           *__restrict vys = s.vy.data(), *__restrict mass = s.mass.data();
+  for (int i = 0; i < ng; ++i) {
+    const double vx = vxs[i], vy = vys[i];
+    double fx, fy;
+    if ((vx == 0.0 && vy == 0.0) || !fine(x[i], y[i], fx, fy)) continue;  // at rest: nothing to deposit
+    double* __restrict out = slot(2 * (static_cast<int>(fy) >> 3) + 1);
+    const double m = mass[i];
+    const double mxy = m * vx * vy;
+    out[0] = fx;
+    out[1] = fy;
+    out[2] = m * vx * vx;
+    out[3] = mxy;
+    out[4] = mxy;
+    out[5] = m * vy * vy;
+  }
+  for (int q = 0; q < nkeys; ++q) f.bucket_len[q] = static_cast<size_t>(cur[q] - f.buckets[q].data());
+  ++f.chunks;
+}
+
+__attribute__((target_clones("avx2", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
+                                                                       const StressGridSpec& g, double ox,
+                                                                       double oy) {
+  if (g.intruder_frame)
+    appendTerms<GridKind::kFrame>(f, e, g, ox, oy);
+  else if (f.periodic)
+    appendTerms<GridKind::kPeriodic>(f, e, g, ox, oy);
+  else
+    appendTerms<GridKind::kPlain>(f, e, g, ox, oy);
+}
+
+// Deposits the batched snapshots: band by band (its contacts, then its
+// grains), so the fine grid is swept once per batch of kBatch snapshots
+// (its lines are read and written back once per batch, not once per
+// snapshot: the deposits were bound by that traffic, ~4.6 MB a snapshot at
+// the defaults), while each bucket is read front to back.
+__attribute__((target_clones("avx2", "default"))) void flushBatch(const FineStressGrid& f, double* cacc,
+                                                                  double* kacc) {
+  if (f.chunks == 0) return;
+  const int nkeys = static_cast<int>(f.buckets.size());
+  for (int q = 0; q < nkeys; ++q) {
+    // two call sites, not one through a selected pointer: with one, GCC
+    // formed the products Lx t one double at a time (callgrind)
+    const double* t = f.buckets[q].data();
+    const double* end = t + f.bucket_len[q];
+    if (q % 2 == 0) {
+      for (; t < end; t += kTermLen)
+        fineDeposit(f.nfx, t[0], t[1], *reinterpret_cast<const V4*>(t + 2), cacc);
+    } else {
+      for (; t < end; t += kTermLen)
+        fineDeposit(f.nfx, t[0], t[1], *reinterpret_cast<const V4*>(t + 2), kacc);
+    }
+    f.bucket_len[q] = 0;
+  }
+  f.chunks = 0;
+}
+
+// Smooths one fine accumulator into four coarse arrays, times `scale`:
+// rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
+__attribute__((target_clones("avx2", "default"))) void smoothFine(const FineStressGrid& f,
+                                                                  const StressGridSpec& g, const double* acc,
+                                                                  double scale, std::vector<double>* out[4]) {
+  const int nfx = f.nfx, nfy = f.nfy, span = f.span;
+  const size_t rowlen = static_cast<size_t>(nfx) * 4;
+  // y pass, gathered: each coarse row's sum over the fine rows that reach
+  // it, 32 doubles at a time in registers (one store per 32 doubles instead
+  // of a read and a write per fine row: ~30 % fewer instructions), the
+  // fine rows in ascending order from +0, as the scattered pass added them
+  // (the same bits).  Empty fine rows (margins) are skipped.
+  f.y_nonzero.resize(nfy);
+  f.y_src.resize(nfy);
+  f.y_w.resize(nfy);
+  for (int jy = 0; jy < nfy; ++jy) {
+    const double* src = acc + jy * rowlen;
+    f.y_nonzero[jy] = !std::all_of(src, src + rowlen, [](double v) { return v == 0.0; });
+  }
+  int j0 = 0;  // the first fine row that can reach the coarse row (lo_y is nondecreasing)
+  for (int iy = 0; iy < g.ny; ++iy) {
+    while (j0 < nfy && f.lo_y[j0] + span <= iy) ++j0;
+    int n = 0;
+    for (int jy = j0; jy < nfy && f.lo_y[jy] <= iy; ++jy) {
+      const double w = f.w_y[static_cast<size_t>(jy) * span + (iy - f.lo_y[jy])];
+      if (!f.y_nonzero[jy] || w == 0.0) continue;
+      f.y_src[n] = acc + jy * rowlen;
+      f.y_w[n++] = w * scale;
+    }
+    const double* const* __restrict ys = f.y_src.data();
+    const double* __restrict yw = f.y_w.data();
+    double* __restrict dst = f.rows.data() + iy * rowlen;
+    size_t k = 0;
+    for (; k + 32 <= rowlen; k += 32) {
+      V4 a[8];
+      for (V4& v : a) v = (V4){0.0, 0.0, 0.0, 0.0};
+      for (int m = 0; m < n; ++m) {
+        const V4* src = reinterpret_cast<const V4*>(ys[m] + k);
+        const double w = yw[m];
+        for (int c = 0; c < 8; ++c) a[c] += w * src[c];
+      }
+      V4* o = reinterpret_cast<V4*>(dst + k);
+      for (int c = 0; c < 8; ++c) o[c] = a[c];
+    }
+    for (; k < rowlen; k += 4) {
+      V4 a = {0.0, 0.0, 0.0, 0.0};
+      for (int m = 0; m < n; ++m) a += yw[m] * *reinterpret_cast<const V4*>(ys[m] + k);
+      *reinterpret_cast<V4*>(dst + k) = a;
+    }
+  }
+  if (f.periodic) {
+    // fold the ghost columns onto their periodic partners
+    const int period = g.nx * f.M;
+    for (int iy = 0; iy < g.ny; ++iy) {
+      double* r = f.rows.data() + iy * rowlen;
+      for (int jx = 0; jx < nfx; ++jx) {
+        const int p = jx - f.pad_x;
+        if (p >= 0 && p < period) continue;
+        const int to = ((p % period) + period) % period + f.pad_x;
+        for (int k = 0; k < 4; ++k) {
+          r[to * 4 + k] += r[jx * 4 + k];
+          r[jx * 4 + k] = 0.0;
+        }
+      }
+    }
+  }
+  // x pass, one coarse row at a time into an interleaved scratch row (a
+  // node's 4 components side by side: one vector multiply and add per
+  // weight, wrapped or not), then split into the four outputs.  Each node's
+  // sum is over the fine columns in the same order as a per-component loop.
+  const double inv_area = 1.0 / (g.cell * g.cell);
+  double* orow = f.orow.data();
+  for (int iy = 0; iy < g.ny; ++iy) {
+    std::fill(f.orow.begin(), f.orow.end(), 0.0);
+    const double* r = f.rows.data() + iy * rowlen;
+    for (int jx = 0; jx < nfx; ++jx) {
+      const double* t = r + jx * 4;
+      if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
+      const V4 tv = {t[0] * inv_area, t[1] * inv_area, t[2] * inv_area, t[3] * inv_area};
+      const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
+      const int lo = f.lo_x[jx];
+      if (lo >= 0 && lo + span <= g.nx) {  // the window inside the row, unwrapped: contiguous
+        V4* o = reinterpret_cast<V4*>(orow + 4 * lo);
+        for (int q = 0; q < span; ++q) o[q] += wx[q] * tv;
+        continue;
+      }
+      const int* ix = f.ix_x.data() + static_cast<size_t>(jx) * span;  // wrapped or clamped (weight 0)
+      for (int q = 0; q < span; ++q) *reinterpret_cast<V4*>(orow + 4 * ix[q]) += wx[q] * tv;
+    }
+    const size_t base = static_cast<size_t>(iy) * g.nx;
+    double *o0 = out[0]->data() + base, *o1 = out[1]->data() + base, *o2 = out[2]->data() + base,
+           *o3 = out[3]->data() + base;
+    for (int ix = 0; ix < g.nx; ++ix) {
+      o0[ix] = orow[4 * ix];
+      o1[ix] = orow[4 * ix + 1];
+      o2[ix] = orow[4 * ix + 2];
+      o3[ix] = orow[4 * ix + 3];
+    }
+  }
+}
+
+}  // namespace stress_detail
+}  // namespace granular_drag
