@@ -77,8 +77,12 @@ gd_flags(granular_drag_core)
 #                       computed, so a loop with selects is if-converted.
 # Neither allows reassociation or contraction, so every sum keeps its order
 # and its bits (sqrt and divisions are correctly rounded in any form); the
-# golden state hashes are unchanged.
-target_compile_options(granular_drag_core PRIVATE -fno-math-errno -fno-trapping-math)
+# golden state hashes are unchanged.  And one that keeps it so:
+#   -ffp-contract=off   no a * b + c fused into one FMA (GNU C++ contracts by
+#                       default wherever the target has FMA, as the AVX-512
+#                       clone does), so every function clone computes the
+#                       baseline's bits.
+target_compile_options(granular_drag_core PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)
 
 # ---------------------------------------------------------------- io: files (no ROS)
 file(GLOB GD_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/io/*.cpp)

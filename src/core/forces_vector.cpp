@@ -53,16 +53,23 @@ struct LawArrays {
   double* hist;
   double *fx, *fy, *ft, *ov;  // per pair: force on i, F_t, overlap (-1: apart)
   double *dn, *dt, *ds;       // per pair ledger shares (Ledger only)
+  double *rx, *ry, *cx, *cy;  // per pair r_i - r_j and the contact point (Record only)
 };
 
-template <bool Friction, bool Ledger>
+template <bool Friction, bool Ledger, bool Record>
 __attribute__((always_inline)) inline void lawPassOf(
     int k0, int k1, const int32_t* __restrict own, const int32_t* __restrict nbr, const double* __restrict x,
     const double* __restrict y, const double* __restrict rad, const double* __restrict vx,
     const double* __restrict vy, const double* __restrict w, double* __restrict hist, double* __restrict pfx,
     double* __restrict pfy, double* __restrict pft, double* __restrict pov, double* __restrict pdn,
-    double* __restrict pdt, double* __restrict pds, const ContactParams& c, double dt, double Lx) {
+    double* __restrict pdt, double* __restrict pds, double* __restrict prx, double* __restrict pry,
+    double* __restrict pcx, double* __restrict pcy, const ContactParams& c, double dt, double Lx) {
   const double halfLx = 0.5 * Lx;
+  // the output arrays are the chunk's own buffers and the history, none
+  // aliasing the particle data: without the pragma, GCC versions the loop
+  // with a runtime alias check per pair of arrays and gives up on the
+  // recording variant (more arrays than its limit of checks)
+#pragma GCC ivdep
   for (int k = k0; k < k1; ++k) {
     const int i = own[k], j = nbr[k];
     const int b = k - k0;  // the chunk's buffers
@@ -93,27 +100,45 @@ __attribute__((always_inline)) inline void lawPassOf(
       pdt[b] = touching && !e.pf.sliding ? lost : 0.0;
       pds[b] = touching ? (e.pf.sliding ? lost : 0.0) : sep;
     }
+    if constexpr (Record) {
+      // the record's geometry (contact_record.h) per lane, from the law's
+      // own unit normal; read by the sum pass for the pairs in contact only
+      prx[b] = dx;
+      pry[b] = dy;
+      contactPoint(x[i], y[i], ai, e.nx, e.ny, Lx, pcx[b], pcy[b]);
+    }
   }
 }
 
-#define GD_LAW_PASS(F, L)                                                                                   \
-  __attribute__((target_clones("avx2", "default"))) void lawPass_##F##_##L(                                 \
-      int k0, int k1, const LawArrays& a, const ContactParams& c, double dt, double Lx) {                   \
-    lawPassOf<F, L>(k0, k1, a.own, a.nbr, a.x, a.y, a.rad, a.vx, a.vy, a.w, a.hist, a.fx, a.fy, a.ft, a.ov, \
-                    a.dn, a.dt, a.ds, c, dt, Lx);                                                           \
+#define GD_LAW_PASS(F, L, R)                                                                             \
+  __attribute__((target_clones("avx2", "default"))) void lawPass_##F##_##L##_##R(                        \
+      int k0, int k1, const LawArrays& a, const ContactParams& c, double dt, double Lx) {                \
+    lawPassOf<F, L, R>(k0, k1, a.own, a.nbr, a.x, a.y, a.rad, a.vx, a.vy, a.w, a.hist, a.fx, a.fy, a.ft, \
+                       a.ov, a.dn, a.dt, a.ds, a.rx, a.ry, a.cx, a.cy, c, dt, Lx);                       \
   }
-GD_LAW_PASS(true, true)
-GD_LAW_PASS(true, false)
-GD_LAW_PASS(false, true)
-GD_LAW_PASS(false, false)
+GD_LAW_PASS(true, true, false)
+GD_LAW_PASS(true, false, false)
+GD_LAW_PASS(false, true, false)
+GD_LAW_PASS(false, false, false)
+GD_LAW_PASS(true, true, true)
+GD_LAW_PASS(true, false, true)
+GD_LAW_PASS(false, true, true)
+GD_LAW_PASS(false, false, true)
 #undef GD_LAW_PASS
 
-template <bool Friction, bool Ledger>
+template <bool Friction, bool Ledger, bool Record>
 void lawPass(int k0, int k1, const LawArrays& a, const ContactParams& c, double dt, double Lx) {
-  if constexpr (Friction && Ledger) lawPass_true_true(k0, k1, a, c, dt, Lx);
-  if constexpr (Friction && !Ledger) lawPass_true_false(k0, k1, a, c, dt, Lx);
-  if constexpr (!Friction && Ledger) lawPass_false_true(k0, k1, a, c, dt, Lx);
-  if constexpr (!Friction && !Ledger) lawPass_false_false(k0, k1, a, c, dt, Lx);
+#define GD_PICK(F, L, R) \
+  if constexpr (Friction == F && Ledger == L && Record == R) lawPass_##F##_##L##_##R(k0, k1, a, c, dt, Lx);
+  GD_PICK(true, true, false)
+  GD_PICK(true, false, false)
+  GD_PICK(false, true, false)
+  GD_PICK(false, false, false)
+  GD_PICK(true, true, true)
+  GD_PICK(true, false, true)
+  GD_PICK(false, true, true)
+  GD_PICK(false, false, true)
+#undef GD_PICK
 }
 
 }  // namespace
@@ -131,13 +156,18 @@ void Engine::ensureVectorBuffers() {
   int longest = 0;
   for (int i = 0; i < n; ++i) longest = std::max(longest, nl_.start[i + 1] - nl_.start[i]);
   vchunk_ = std::max(kChunkPairs, longest);
-  if (vbuf_.size() < 7 * static_cast<size_t>(vchunk_)) vbuf_.resize(7 * static_cast<size_t>(vchunk_));
+  if (vbuf_.size() < 11 * static_cast<size_t>(vchunk_)) vbuf_.resize(11 * static_cast<size_t>(vchunk_));
 }
 
 template <bool Friction, bool Ledger, bool Record>
 void Engine::forcesVector() {
   ensureVectorBuffers();
-  if constexpr (Record) contacts_.clear();
+  // recording: room for every listed pair and one more (each pair's record
+  // is written before the count says whether it stays); cut to the
+  // contacts at the end (no reallocation once it has grown to the list)
+  if constexpr (Record) contacts_.resize(nl_.nbr.size() + 1);
+  ContactRecord* __restrict rec = Record ? contacts_.data() : nullptr;
+  size_t nrec = 0;
   State& s = s_;
   const int n = s.size();
   double* b = vbuf_.data();
@@ -145,7 +175,7 @@ void Engine::forcesVector() {
   const LawArrays a{vown_.data(), nl_.nbr.data(), s.x.data(),  s.y.data(),         s.radius.data(),
                     s.vpx.data(), s.vpy.data(),   s.wp.data(), nl_.history.data(), b,
                     b + C,        b + 2 * C,      b + 3 * C,   b + 4 * C,          b + 5 * C,
-                    b + 6 * C};
+                    b + 6 * C,    b + 7 * C,      b + 8 * C,   b + 9 * C,          b + 10 * C};
   double* __restrict fx = s.fx.data();
   double* __restrict fy = s.fy.data();
   double* __restrict tq = s.tq.data();
@@ -159,6 +189,10 @@ void Engine::forcesVector() {
   const double* __restrict pdn = a.dn;
   const double* __restrict pdt = a.dt;
   const double* __restrict pds = a.ds;
+  const double* __restrict prx = a.rx;
+  const double* __restrict pry = a.ry;
+  const double* __restrict pcx = a.cx;
+  const double* __restrict pcy = a.cy;
   std::memset(fx, 0, sizeof(double) * n);
   std::memset(fy, 0, sizeof(double) * n);
   std::memset(tq, 0, sizeof(double) * n);
@@ -172,7 +206,7 @@ void Engine::forcesVector() {
     int r1 = r0 + 1;
     while (r1 < n && start[r1 + 1] - k0 <= C) ++r1;
     const int k1 = start[r1];
-    lawPass<Friction, Ledger>(k0, k1, a, cp_, dt_, s.Lx);
+    lawPass<Friction, Ledger, Record>(k0, k1, a, cp_, dt_, s.Lx);
     for (int i = r0; i < r1; ++i) {
       const double ai = rad[i];
       double fxi = 0, fyi = 0, tqi = 0;
@@ -180,21 +214,12 @@ void Engine::forcesVector() {
         const int j = nbr[k], q = k - k0;
         const double Fx = pfx[q], Fy = pfy[q];
         if constexpr (Record) {
-          // the serial kernel's record, in its order: the geometry again
-          // (pairs.h's preamble), the unit normal as evaluatePair has it
-          if (pov[q] >= 0.0) {
-            ListPair p;
-            p.i = i;
-            p.j = j;
-            p.k = k;
-            p.dx = wrapDx(s.x[i] - s.x[j], s.Lx);
-            p.dy = s.y[i] - s.y[j];
-            p.r2 = p.dx * p.dx + p.dy * p.dy;
-            p.cut = ai + rad[j];
-            const double inv_r = 1.0 / std::sqrt(p.r2);
-            contacts_.push_back(
-                contactRecord(p, p.dx * inv_r, p.dy * inv_r, Fx, Fy, s.x[i], s.y[i], ai, s.Lx));
-          }
+          // the serial kernel's record, in its order, its geometry from the
+          // law pass (contactPoint, as contactRecord has it): written for
+          // every pair and kept (the count advanced) for those in contact,
+          // with no branch (in contact or not is a coin toss per pair)
+          rec[nrec] = {i, j, Fx, Fy, prx[q], pry[q], pcx[q], pcy[q]};
+          nrec += pov[q] >= 0.0;
         }
         max_ov = std::max(max_ov, pov[q]);
         fxi += Fx;
@@ -226,6 +251,7 @@ void Engine::forcesVector() {
     }
     r0 = r1;
   }
+  if constexpr (Record) contacts_.resize(nrec);
   finishForces(max_ov);
   if constexpr (Ledger) {
     ledger_.dissipated_normal += t_n;

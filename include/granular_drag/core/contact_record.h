@@ -12,12 +12,21 @@
 
 namespace granular_drag {
 
+// The contact point on i's surface, x wrapped into [-Lx/2, Lx/2), as
+// selects (the vectorised kernel's record pass computes it per lane).
+inline void contactPoint(double xi, double yi, double ai, double nx, double ny, double Lx, double& cx,
+                         double& cy) {
+  const double c = xi - ai * nx;
+  const double c1 = c >= 0.5 * Lx ? c - Lx : c;
+  cx = c1 < -0.5 * Lx ? c1 + Lx : c1;
+  cy = yi - ai * ny;
+}
+
 inline ContactRecord contactRecord(const ListPair& p, double nx, double ny, double fx, double fy, double xi,
                                    double yi, double ai, double Lx) {
-  double cx = xi - ai * nx;
-  if (cx >= 0.5 * Lx) cx -= Lx;
-  if (cx < -0.5 * Lx) cx += Lx;
-  return {p.i, p.j, fx, fy, p.dx, p.dy, cx, yi - ai * ny};
+  double cx, cy;
+  contactPoint(xi, yi, ai, nx, ny, Lx, cx, cy);
+  return {p.i, p.j, fx, fy, p.dx, p.dy, cx, cy};
 }
 
 }  // namespace granular_drag

@@ -293,7 +293,8 @@ class Engine {
   static constexpr int kChunkPairs = 2048;  // pairs per chunk of the two passes (fits L1/L2)
   int vchunk_ = kChunkPairs;                // kChunkPairs, or the longest row
   std::vector<int32_t> vown_;               // owner (row) of each listed pair
-  std::vector<double> vbuf_;                // per chunk pair: Fx, Fy, F_t, overlap, d_n, d_t, d_s
+  std::vector<double>
+      vbuf_;  // per chunk pair: Fx, Fy, F_t, overlap, d_n, d_t, d_s; recording: r_ij, contact point
 };
 
 }  // namespace granular_drag
