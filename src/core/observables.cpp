@@ -186,7 +186,7 @@ void StressField::accumulate(const Engine& e) {
     // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
     prepareFine(fine, g, periodic, s.Lx);
     depositSnapshot(fine, e, g, ox, oy);
-    if (fine.chunks >= kBatch) flushBatch(fine, fine.contactAcc(), fine.kineticAcc());
+    if (batchFull(fine)) flushBatch(fine, fine.contactAcc(), fine.kineticAcc());
     ++samples;
     return;
   }

@@ -277,8 +277,17 @@ __attribute__((target_clones("avx2", "default"))) void depositSnapshot(FineStres
     appendTerms<GridKind::kPlain>(f, e, g, ox, oy);
 }
 
+bool batchFull(const FineStressGrid& f) {
+  if (f.chunks >= kMaxBatch) return true;
+  size_t batched = 0;
+  for (size_t len : f.bucket_len) batched += len;
+  const size_t grids = f.contact.size() + f.kinetic.size();
+  return batched * sizeof(double) >= std::max(kMinBatchBytes, grids * sizeof(double));
+}
+
 // Deposits the batched snapshots: band by band (its contacts, then its
-// grains), so the fine grid is swept once per batch of kBatch snapshots
+// grains), so the fine grid is swept once per batch (batchFull: up to
+// kMaxBatch snapshots)
 // (its lines are read and written back once per batch, not once per
 // snapshot: the deposits were bound by that traffic, ~4.6 MB a snapshot at
 // the defaults), while each bucket is read front to back.

@@ -37,10 +37,17 @@ int fineFactor(const StressGridSpec& g);
 bool sameSpec(const StressGridSpec& a, const StressGridSpec& b);
 // The largest fine grid the fast method builds (else: the exact deposit).
 constexpr size_t kMaxFineNodes = size_t{1} << 22;
-// Snapshots batched per sweep of the fine grid (flushBatch): 8 took the
-// deposit's CPU share from 0.45 to 0.21 of the force kernel's, 4 to 0.26
-// (docs/PERFORMANCE.md, "Stress grid"); the batch is ~3 MB at the defaults.
-constexpr int kBatch = 8;
+// Snapshots batched per sweep of the fine grid (flushBatch): at most
+// kMaxBatch, and fewer where the batched terms would pass
+// max(kMinBatchBytes, the two fine grids' bytes), so the batch never holds
+// more than the grids themselves on a large bed (2e5 grains: ~8 snapshots,
+// as before).  Measured at the defaults (perf share of the deposit, paper
+// scene): 8 snapshots 5.8 %, 16 5.1 %, 32 4.5 % of the run (the grid's
+// lines are fetched once per batch, docs/PERFORMANCE.md, "Stress grid");
+// 32 is ~7 MB of terms at 2000 grains.
+constexpr int kMaxBatch = 32;
+constexpr size_t kMinBatchBytes = size_t{8} << 20;
+bool batchFull(const FineStressGrid& f);
 
 // (Re)builds the fine grid for spec g when it or the box changed.
 void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, double lx);

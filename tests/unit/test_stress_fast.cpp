@@ -38,7 +38,7 @@ struct Pair {
 // Accumulates `snaps` snapshots, `every` steps apart, into both methods; the
 // virials of all snapshots summed into cv/kv.
 Pair window(Engine& e, const StressGridSpec& g, int snaps, int every, std::array<double, 4>& cv,
-            std::array<double, 4>& kv) {
+            std::array<double, 4>& kv, int* most_batched = nullptr) {
   StressField ex, fa;
   ex.reset(g, StressMethod::kExact);
   fa.reset(g, StressMethod::kFast);
@@ -48,6 +48,7 @@ Pair window(Engine& e, const StressGridSpec& g, int snaps, int every, std::array
     e.step(every, true);
     ex.accumulate(e);
     fa.accumulate(e);
+    if (most_batched) *most_batched = std::max(*most_batched, fa.fine.chunks);
     const auto c = totalContactVirial(e), v = totalKineticVirial(e);
     for (int a = 0; a < 4; ++a) {
       cv[a] += c[a];
@@ -180,25 +181,32 @@ TEST(StressFast, SchedulerWindowsAgreeWithTheExactMethod) {
 }
 
 TEST(StressFast, BatchedDepositsAcrossFlushesMatchTheExactField) {
-  // 19 snapshots: two full batches of 8 put on the grid by accumulate(), 3
-  // still batched when averaged() smooths; all must be on the grid
+  // 70 snapshots: two full batches of 32 (kMaxBatch, stress_fine.h) put on
+  // the grid by accumulate(), 6 still batched when averaged() smooths; all
+  // must be on the grid
   Engine e(smallBed());
   e.step(2000);
   const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
   std::array<double, 4> cv, kv;
-  const Pair p = window(e, g, 19, 7, cv, kv);
+  int most_batched = 0;
+  const int snaps = 70;
+  const Pair p = window(e, g, snaps, 7, cv, kv, &most_batched);
+  EXPECT_GT(most_batched, 1);      // batched ...
+  EXPECT_LT(most_batched, snaps);  // ... and flushed before the end
   double worst = 0;
   for (int k = 0; k < 8; ++k) {
     worst = std::max(worst, relError(p, k));
     EXPECT_LE(relError(p, k), 1e-3) << k;
   }
-  std::printf("[ measured ] 19 snapshots (batches of 8 and a remainder): worst component %.2e\n", worst);
+  std::printf(
+      "[ measured ] %d snapshots (at most %d batched, flushed and a remainder): worst component %.2e\n",
+      snaps, most_batched, worst);
   for (int a = 0; a < 4; ++a) {
-    EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 19,
-                1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])) / 19)
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / snaps,
+                1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])) / snaps)
         << a;
-    EXPECT_NEAR(p.fast.integral(comp(p.fast, 4 + a)), kv[a] / 19,
-                1e-11 * (std::fabs(kv[0]) + std::fabs(kv[3])) / 19)
+    EXPECT_NEAR(p.fast.integral(comp(p.fast, 4 + a)), kv[a] / snaps,
+                1e-11 * (std::fabs(kv[0]) + std::fabs(kv[3])) / snaps)
         << a;
   }
 }
