@@ -56,6 +56,15 @@ struct ContactRecord {
   double fx, fy;  // force on i from j [kn d]
   double rx, ry;  // r_i - r_j, minimum image [d]
   double cx, cy;  // contact point (on i's surface, wrapped) [d]
+  // Default construction leaves the fields unset (no zero fill): the
+  // vectorised kernel sizes the record vector to the whole list at each
+  // recording step and writes every slot it keeps (forces_vector.cpp); a
+  // zero fill of the ~60 % of slots it then cuts off cost 9 M Ir per 300
+  // recording steps (callgrind).
+  ContactRecord() {}
+  ContactRecord(int32_t i_, int32_t j_, double fx_, double fy_, double rx_, double ry_, double cx_,
+                double cy_)
+      : i(i_), j(j_), fx(fx_), fy(fy_), rx(rx_), ry(ry_), cx(cx_), cy(cy_) {}
 };
 
 // Energy ledger, all in kn d^2.  Balance:
