@@ -11,8 +11,9 @@
 //      computed and one kept by a select.  No branch, so the compiler
 //      vectorises it (4 pairs per AVX2 instruction; gathers for the
 //      particle data).  It writes each pair's force on i, F_t and overlap
-//      (and, with the ledger, its three ledger shares) to per-pair buffers,
-//      and the new tangential stretch to the history.  A pair out of contact
+//      (and, with the ledger, its three ledger shares; on a recording step,
+//      r_ij and the contact point) to per-pair buffers, and the new
+//      tangential stretch to the history.  A pair out of contact
 //      gets force 0 and overlap -1.
 //   2. sum pass, the serial loop's own order (rows in order, pairs in row
 //      order): fxi += F, fx[j] -= F, the row's sum to fx[i], the ledger's
