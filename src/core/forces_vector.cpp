@@ -111,36 +111,36 @@ __attribute__((always_inline)) inline void lawPassOf(
   }
 }
 
+// The eight variants (friction, ledger, recording), each compiled twice
+// (target_clones does not apply to templates, hence one named function a
+// variant); one list for the definitions and the dispatch.
+#define GD_LAW_VARIANTS(X) \
+  X(true, true, false)     \
+  X(true, false, false)    \
+  X(false, true, false)    \
+  X(false, false, false)   \
+  X(true, true, true)      \
+  X(true, false, true)     \
+  X(false, true, true)     \
+  X(false, false, true)
+
 #define GD_LAW_PASS(F, L, R)                                                                             \
   __attribute__((target_clones("avx2", "default"))) void lawPass_##F##_##L##_##R(                        \
       int k0, int k1, const LawArrays& a, const ContactParams& c, double dt, double Lx) {                \
     lawPassOf<F, L, R>(k0, k1, a.own, a.nbr, a.x, a.y, a.rad, a.vx, a.vy, a.w, a.hist, a.fx, a.fy, a.ft, \
                        a.ov, a.dn, a.dt, a.ds, a.rx, a.ry, a.cx, a.cy, c, dt, Lx);                       \
   }
-GD_LAW_PASS(true, true, false)
-GD_LAW_PASS(true, false, false)
-GD_LAW_PASS(false, true, false)
-GD_LAW_PASS(false, false, false)
-GD_LAW_PASS(true, true, true)
-GD_LAW_PASS(true, false, true)
-GD_LAW_PASS(false, true, true)
-GD_LAW_PASS(false, false, true)
+GD_LAW_VARIANTS(GD_LAW_PASS)
 #undef GD_LAW_PASS
 
 template <bool Friction, bool Ledger, bool Record>
 void lawPass(int k0, int k1, const LawArrays& a, const ContactParams& c, double dt, double Lx) {
 #define GD_PICK(F, L, R) \
   if constexpr (Friction == F && Ledger == L && Record == R) lawPass_##F##_##L##_##R(k0, k1, a, c, dt, Lx);
-  GD_PICK(true, true, false)
-  GD_PICK(true, false, false)
-  GD_PICK(false, true, false)
-  GD_PICK(false, false, false)
-  GD_PICK(true, true, true)
-  GD_PICK(true, false, true)
-  GD_PICK(false, true, true)
-  GD_PICK(false, false, true)
+  GD_LAW_VARIANTS(GD_PICK)
 #undef GD_PICK
 }
+#undef GD_LAW_VARIANTS
 
 }  // namespace
 
