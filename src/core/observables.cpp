@@ -150,7 +150,7 @@ void StressField::reset(const StressGridSpec& sp) {
       std::fill(fine.contact.begin(), fine.contact.end(), 0.0);
       std::fill(fine.kinetic.begin(), fine.kinetic.end(), 0.0);
       std::fill(fine.bucket_len.begin(), fine.bucket_len.end(), size_t{0});
-      fine.chunks = 0;
+      fine.batched = 0;
     } else {
       fine = FineStressGrid{};  // rebuilt at the next accumulate()
     }

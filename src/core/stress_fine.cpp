@@ -55,8 +55,9 @@ void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double
   }
 }
 
-// (Re)builds the fine grid for spec g when it or the box changed; else zeroes
-// the accumulators.  Allocates only when the spec or the box changes.
+// (Re)builds the fine grid for spec g when it or the box changed, else
+// leaves it as it is (StressField::reset zeroes the accumulators for a new
+// window).  Allocates only when the spec or the box changes.
 void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, double lx) {
   if (f.M > 0 && sameSpec(f.built, g) && f.periodic == periodic && f.built_lx == lx) return;
   const int M = fineFactor(g);
@@ -98,7 +99,7 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.k_off = align(f.kinetic);
   f.buckets.clear();  // terms batched for another grid: dropped with the accumulators
   f.bucket_len.clear();
-  f.chunks = 0;
+  f.batched = 0;
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
   f.orow.assign(static_cast<size_t>(g.nx) * 4, 0.0);
 }
@@ -263,7 +264,7 @@ __attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const 
     out[5] = m * vy * vy;
   }
   for (int q = 0; q < nkeys; ++q) f.bucket_len[q] = static_cast<size_t>(cur[q] - f.buckets[q].data());
-  ++f.chunks;
+  ++f.batched;
 }
 
 __attribute__((target_clones("avx2", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
@@ -278,7 +279,7 @@ __attribute__((target_clones("avx2", "default"))) void depositSnapshot(FineStres
 }
 
 bool batchFull(const FineStressGrid& f) {
-  if (f.chunks >= kMaxBatch) return true;
+  if (f.batched >= kMaxBatch) return true;
   size_t batched = 0;
   for (size_t len : f.bucket_len) batched += len;
   const size_t grids = f.contact.size() + f.kinetic.size();
@@ -293,7 +294,7 @@ bool batchFull(const FineStressGrid& f) {
 // the defaults), while each bucket is read front to back.
 __attribute__((target_clones("avx2", "default"))) void flushBatch(const FineStressGrid& f, double* cacc,
                                                                   double* kacc) {
-  if (f.chunks == 0) return;
+  if (f.batched == 0) return;
   const int nkeys = static_cast<int>(f.buckets.size());
   for (int q = 0; q < nkeys; ++q) {
     // two call sites, not one through a selected pointer: with one, GCC
@@ -309,7 +310,7 @@ __attribute__((target_clones("avx2", "default"))) void flushBatch(const FineStre
     }
     f.bucket_len[q] = 0;
   }
-  f.chunks = 0;
+  f.batched = 0;
 }
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:

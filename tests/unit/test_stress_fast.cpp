@@ -48,7 +48,7 @@ Pair window(Engine& e, const StressGridSpec& g, int snaps, int every, std::array
     e.step(every, true);
     ex.accumulate(e);
     fa.accumulate(e);
-    if (most_batched) *most_batched = std::max(*most_batched, fa.fine.chunks);
+    if (most_batched) *most_batched = std::max(*most_batched, fa.fine.batched);
     const auto c = totalContactVirial(e), v = totalKineticVirial(e);
     for (int a = 0; a < 4; ++a) {
       cv[a] += c[a];

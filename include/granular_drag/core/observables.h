@@ -95,7 +95,7 @@ struct FineStressGrid {
   mutable std::vector<std::vector<double>> buckets;
   mutable std::vector<size_t> bucket_len;
   std::vector<double*> bucket_ptr;  // scratch of a snapshot's pass: each bucket's next slot and end
-  mutable int chunks = 0;           // snapshots in the buckets
+  mutable int batched = 0;          // snapshots in the buckets, not yet on the grid
 };
 
 struct StressField {
