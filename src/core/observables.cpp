@@ -183,7 +183,7 @@ void StressField::accumulate(const Engine& e) {
   }
   const bool periodic = !g.intruder_frame && std::fabs(g.nx * g.cell - s.Lx) < 1e-9 * s.Lx;
   if (fastActive()) {
-    // one pass: each term onto 4 x 4 fine nodes, in grid-local coordinates
+    // one pass: each term onto 3 x 3 fine nodes, in grid-local coordinates
     prepareFine(fine, g, periodic, s.Lx);
     depositSnapshot(fine, e, g, ox, oy);
     if (batchFull(fine)) flushBatch(fine, fine.contactAcc(), fine.kineticAcc());

@@ -14,12 +14,15 @@
 namespace granular_drag {
 namespace stress_detail {
 
-// Fine nodes per cell for a kernel of width w on cells h: the cubic
-// interpolation error of one kernel is <= 0.28 (delta/w)^4 of its peak per
-// axis, delta = h/M; delta <= w/6 gives <= 2.2e-4 (measured on a bed: 1e-4,
-// StressFast tests; delta <= w/8 gave 3.4e-5 for a third more smoothing).  0: a kernel narrower than
-// half a cell (M would pass 12; the exact deposit is cheap there: <= 6 x 6
-// nodes): use kExact.
+// Fine nodes per cell for a kernel of width w on cells h: the spline
+// interpolation error of one kernel is ~0.033 (delta/w)^3 of its peak per
+// axis, delta = h/M (1.6e-4 at delta = w/6; the prefilter's note below);
+// delta <= w/6 gives, measured on a bed, 7e-5 of the
+// field's largest value at the defaults and <= 2.3e-4 at the other tested
+// settings (StressFast tests; delta <= w/4, M = 2 at the defaults: 1.4e-4,
+// but 8.7e-4 at cell 0.5 / w 1, too near the 1e-3 bound).  0: a kernel
+// narrower than half a cell (M would pass 12; the exact deposit is cheap
+// there: <= 6 x 6 nodes): use kExact.
 int fineFactor(const StressGridSpec& g) {
   if (!(g.kernel_width >= 0.5 * g.cell)) return 0;
   return std::max(1, static_cast<int>(std::ceil(6.0 * g.cell / g.kernel_width - 1e-9)));
@@ -30,27 +33,89 @@ bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
          a.ny == b.ny && a.kernel_width == b.kernel_width && a.intruder_frame == b.intruder_frame;
 }
 
-// Builds the weights of one axis: fine node j (at (j - pad) delta from the
-// grid's first edge, grid-local coordinates) reaches coarse nodes lo[j] ..
-// lo[j] + span - 1 with the exact deposit's weights (axisWeights, the same
-// window), cut to the grid unless periodic, normalised over what they reach.
+// The exact deposit's weights for a point at fine node j of one axis (at
+// (j - pad) delta from the grid's first edge, grid-local coordinates, any
+// j, margins and beyond): coarse nodes lo .. lo + span - 1 (axisWeights, the
+// same window), cut to the grid unless periodic, normalised over what they
+// reach (all zero where they reach nothing: the exact deposit drops it too).
+int sampleNode(int j, int pad, double delta, int ncoarse, bool periodic, double h, double inv_w2,
+               double step2, int rc, double* g) {
+  const int span = 2 * rc + 2;
+  const int l = axisWeights((j - pad) * delta, 0.0, h, inv_w2, step2, rc, g);
+  double sum = 0;
+  for (int q = 0; q < span; ++q) {
+    const int n = l + q;
+    if (!periodic && (n < 0 || n >= ncoarse)) g[q] = 0.0;
+    sum += g[q];
+  }
+  const double inv = sum > 0 ? 1.0 / sum : 0.0;
+  for (int q = 0; q < span; ++q) g[q] *= inv;
+  return l;
+}
+
+// The quadratic B-spline's prefilter: the deposit spreads a term over three
+// fine nodes with B-spline weights (fineDeposit), so the smoothing needs,
+// for each coarse node X, the spline coefficients c_j(X) whose spline
+//   sum_j c_j(X) B(u - j) = W(u -> X)
+// interpolates the exact deposit's weight at the fine nodes, i.e.
+// (c_{j-1} + 6 c_j + c_{j+1}) / 8 = W(j -> X).  Its inverse is the
+// symmetric filter a_k = sqrt(2) z^|k|, z = 2 sqrt(2) - 3 (Unser, Aldroubi
+// and Eden, "B-spline signal processing I", IEEE Trans. Signal Process. 41
+// (1993) 821; the taps sum to 1),
+// cut at |k| <= kPrefilterHalf, where |a_k| < 1e-18.
+// Why a spline: interpolating the Gaussian between fine nodes, the
+// prefiltered quadratic spline is more accurate than local cubic Lagrange
+// weights at the same spacing (max error / peak of one kernel at
+// delta = w/6: 1.6e-4 against 2.1e-4; a 1D model of the whole method:
+// 8.2e-5 against 1.1e-4) with 3 x 3 fine nodes a term instead of 4 x 4
+// (docs/PERFORMANCE.md, "Stress grid", fifth pass).
+constexpr int kPrefilterHalf = 24;
+
+// Builds the smoothing weights of one axis: fine node j reaches coarse
+// nodes lo[j] .. lo[j] + span - 1 with c_j(X), the prefiltered exact
+// weights, kept where the exact deposit's own weight is nonzero (a term
+// never reaches a coarse node the exact deposit leaves out; the dropped
+// tail is < 1e-6 of the peak at nodes inside the grid) and renormalised to
+// the exact weights' sum (1, or 0 where nothing is reached), so that every
+// term's weights still sum to one and the integral stays the virial to
+// round-off.  (In the margins of a cut grid the exact weights jump where a
+// point stops reaching the grid; next to the jump the spline, like the
+// cubic stencil before it, is not exact: measured in the intruder-frame
+// test, 5.7e-5 of the field's largest value.)
 void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double h, double inv_w2,
                double step2, int rc, std::vector<int>& lo, std::vector<double>& w) {
-  const int span = 2 * rc + 2;
+  const int span = 2 * rc + 2, K = kPrefilterHalf, ns = nf + 2 * K;
+  // samples of nodes -K .. nf + K - 1 (beyond the margins a cut axis
+  // reaches nothing; a periodic one keeps its unwrapped coarse indices)
+  std::vector<int> slo(ns);
+  std::vector<double> sw(static_cast<size_t>(ns) * span);
+  for (int j = -K; j < nf + K; ++j)
+    slo[j + K] = sampleNode(j, pad, delta, ncoarse, periodic, h, inv_w2, step2, rc,
+                            sw.data() + static_cast<size_t>(j + K) * span);
+  double a[kPrefilterHalf + 1];
+  const double z = 2.0 * std::sqrt(2.0) - 3.0;
+  a[0] = std::sqrt(2.0);
+  for (int k = 1; k <= K; ++k) a[k] = a[k - 1] * z;
   lo.assign(nf, 0);
   w.assign(static_cast<size_t>(nf) * span, 0.0);
   for (int j = 0; j < nf; ++j) {
-    double* g = w.data() + static_cast<size_t>(j) * span;
-    const double p = (j - pad) * delta;
-    const int l = axisWeights(p, 0.0, h, inv_w2, step2, rc, g);
-    double sum = 0;
+    const int l = slo[j + K];
+    const double* own = sw.data() + static_cast<size_t>(j + K) * span;
+    double* c = w.data() + static_cast<size_t>(j) * span;
+    double target = 0, sum = 0;
     for (int q = 0; q < span; ++q) {
-      const int n = l + q;
-      if (!periodic && (n < 0 || n >= ncoarse)) g[q] = 0.0;
-      sum += g[q];
+      target += own[q];
+      if (own[q] == 0.0) continue;
+      double v = 0;
+      for (int k = -K; k <= K; ++k) {
+        const int n = j + k + K, qq = l + q - slo[n];
+        if (qq >= 0 && qq < span) v += a[k < 0 ? -k : k] * sw[static_cast<size_t>(n) * span + qq];
+      }
+      c[q] = v;
+      sum += v;
     }
-    const double inv = sum > 0 ? 1.0 / sum : 0.0;  // reaches nothing: the exact deposit drops it too
-    for (int q = 0; q < span; ++q) g[q] *= inv;
+    const double scale = sum != 0.0 ? target / sum : 0.0;
+    for (int q = 0; q < span; ++q) c[q] *= scale;
     lo[j] = l;
   }
 }
@@ -70,7 +135,8 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.built = g;
   f.built_lx = lx;
   // margins: a point reaches the grid from up to (rc + 1) h outside it, and
-  // its cubic stencil takes one fine node below and two above
+  // its stencil takes one fine node either side of the nearest (3 kept
+  // from the cubic stencil before it)
   const int margin = (rc + 1) * M + 3;
   f.pad_x = periodic ? 2 : margin;
   f.nfx = periodic ? g.nx * M + 4 : g.nx * M + 2 * margin + 1;
@@ -109,52 +175,48 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
 typedef double V4 __attribute__((vector_size(32), aligned(8)));
 typedef long long V4i __attribute__((vector_size(32)));
 
-// Cubic Lagrange weights of the nodes -1, 0, 1, 2 at e in [0, 1): they sum to
-// one and reproduce cubics exactly,
-//   L = (-e (e-1)(e-2)/6, (e+1)(e-1)(e-2)/2, -(e+1) e (e-2)/2, (e+1) e (e-1)/6),
-// as one vector product A B C K, lane by lane the same roundings as the
-// scalar ((a b) c) k (each factor e + const is the same addition; -e and
-// -(e+1) are exact sign changes; -0.0, not 0.0, added where a lane is to stay
-// e or -e, so that e = 0 keeps its sign), i.e. the same bits, in 6 vector
-// operations instead of ~20 scalar ones.
+// Quadratic B-spline weights of the nodes -1, 0, 1 around the nearest
+// node, at e in [-1/2, 1/2):
+//   B = ((1/2 - e)^2 / 2, 3/4 - e^2, (1/2 + e)^2 / 2, 0),
+// which sum to one (to round-off), as one vector expression (a lane's
+// roundings are the same in the AVX2 and baseline clones: no FMA), the
+// fourth lane 0.  The smoothing's weights are the matching spline
+// coefficients (buildAxis's prefilter).
 // (Out through a reference: a V4 returned or passed by value changes the ABI
 // where AVX is off, -Werror=psabi.)
-__attribute__((always_inline)) inline void cubicWeights(double e, V4& L) {
+__attribute__((always_inline)) inline void splineWeights(double e, V4& B) {
   const V4 E = {e, e, e, e};
-  const V4 A = E * (V4){-1.0, 1.0, -1.0, 1.0} + (V4){-0.0, 1.0, -1.0, 1.0};  // -e, e+1, -(e+1), e+1
-  const V4 B = E + (V4){-1.0, -1.0, -0.0, -0.0};                             // e-1, e-1, e, e
-  const V4 C = E + (V4){-2.0, -2.0, -2.0, -1.0};                             // e-2, e-2, e-2, e-1
-  L = A * B * C * (V4){1.0 / 6.0, 0.5, 0.5, 1.0 / 6.0};
+  const V4 u = E * (V4){-1.0, 1.0, 1.0, 0.0} + (V4){0.5, 0.0, 0.5, 0.0};  // 1/2 - e, e, 1/2 + e, 0
+  B = u * u * (V4){0.5, -1.0, 0.5, 0.0} + (V4){0.0, 0.75, 0.0, 0.0};
 }
 
 // Deposits the tensor t at fine-grid coordinates (fx, fy) (in fine nodes,
-// margins included, inside the grid's stencil range): 4 x 4 nodes, 4
-// components each, i.e. four rows of 16 contiguous doubles.  Written with
-// GCC vector types, which the AVX2 clone runs as one 256-bit multiply and
-// add a node and the baseline clone as two 128-bit ones: the same products
-// Ly (Lx t) and the same sums either way.  (Left to the auto-vectoriser, the
-// products Lx t were formed one double at a time and spilled: 35 more
-// instructions a term, callgrind.)
+// margins included, inside the grid's stencil range): 3 x 3 nodes around
+// the nearest one, 4 components each, i.e. three rows of 12 contiguous
+// doubles.  Written with GCC vector types, which the AVX2 clone runs as one
+// 256-bit multiply and add a node and the baseline clone as two 128-bit
+// ones: the same products By (Bx t) and the same sums either way.  (Left
+// to the auto-vectoriser, the products were formed one double at a time
+// and spilled: 35 more instructions a term, callgrind, with the 4 x 4
+// stencil this replaced.)
 __attribute__((always_inline)) inline void fineDeposit(int nfx, double fx, double fy, const V4& t,
                                                        double* __restrict acc) {
-  const int jx = static_cast<int>(fx), jy = static_cast<int>(fy);
-  V4 Lx, Ly;
-  cubicWeights(fx - jx, Lx);
-  cubicWeights(fy - jy, Ly);
+  const int jx = static_cast<int>(fx + 0.5), jy = static_cast<int>(fy + 0.5);  // the nearest node
+  V4 Bx, By;
+  splineWeights(fx - jx, Bx);
+  splineWeights(fy - jy, By);
   // each weight in every lane (a shuffle)
-  const V4i k0 = {0, 0, 0, 0}, k1 = {1, 1, 1, 1}, k2 = {2, 2, 2, 2}, k3 = {3, 3, 3, 3};
-  const V4 r0 = __builtin_shuffle(Lx, k0) * t, r1 = __builtin_shuffle(Lx, k1) * t,
-           r2 = __builtin_shuffle(Lx, k2) * t, r3 = __builtin_shuffle(Lx, k3) * t;
-  const V4 ly[4] = {__builtin_shuffle(Ly, k0), __builtin_shuffle(Ly, k1), __builtin_shuffle(Ly, k2),
-                    __builtin_shuffle(Ly, k3)};
+  const V4i k0 = {0, 0, 0, 0}, k1 = {1, 1, 1, 1}, k2 = {2, 2, 2, 2};
+  const V4 r0 = __builtin_shuffle(Bx, k0) * t, r1 = __builtin_shuffle(Bx, k1) * t,
+           r2 = __builtin_shuffle(Bx, k2) * t;
+  const V4 by[3] = {__builtin_shuffle(By, k0), __builtin_shuffle(By, k1), __builtin_shuffle(By, k2)};
   double* row = acc + (static_cast<size_t>(jy - 1) * nfx + (jx - 1)) * 4;
   const size_t stride = static_cast<size_t>(nfx) * 4;
-  for (int qy = 0; qy < 4; ++qy, row += stride) {
+  for (int qy = 0; qy < 3; ++qy, row += stride) {
     V4* node = reinterpret_cast<V4*>(row);
-    node[0] += ly[qy] * r0;
-    node[1] += ly[qy] * r1;
-    node[2] += ly[qy] * r2;
-    node[3] += ly[qy] * r3;
+    node[0] += by[qy] * r0;
+    node[1] += by[qy] * r1;
+    node[2] += by[qy] * r2;
   }
 }
 
