@@ -17,12 +17,10 @@ namespace stress_detail {
 // Fine nodes per cell for a kernel of width w on cells h: the spline
 // interpolation error of one kernel is ~0.033 (delta/w)^3 of its peak per
 // axis, delta = h/M (1.6e-4 at delta = w/6; the prefilter's note below);
-// delta <= w/6 gives, measured on a bed, 7e-5 of the
-// field's largest value at the defaults and <= 2.3e-4 at the other tested
-// settings (StressFast tests; delta <= w/4, M = 2 at the defaults: 1.4e-4,
-// but 8.7e-4 at cell 0.5 / w 1, too near the 1e-3 bound).  0: a kernel
-// narrower than half a cell (M would pass 12; the exact deposit is cheap
-// there: <= 6 x 6 nodes): use kExact.
+// delta <= w/6 gives, measured on a bed, 7e-5 of the field's largest value
+// at the defaults and <= 2.3e-4 at the other tested settings (StressFast tests; delta <= w/4, M = 2 at the
+// defaults: 1.4e-4, but 8.7e-4 at cell 0.5 / w 1, too near the 1e-3 bound).  0: a kernel narrower than half a
+// cell (M would pass 12; the exact deposit is cheap there: <= 6 x 6 nodes): use kExact.
 int fineFactor(const StressGridSpec& g) {
   if (!(g.kernel_width >= 0.5 * g.cell)) return 0;
   return std::max(1, static_cast<int>(std::ceil(6.0 * g.cell / g.kernel_width - 1e-9)));
@@ -61,8 +59,8 @@ int sampleNode(int j, int pad, double delta, int ncoarse, bool periodic, double 
 // (c_{j-1} + 6 c_j + c_{j+1}) / 8 = W(j -> X).  Its inverse is the
 // symmetric filter a_k = sqrt(2) z^|k|, z = 2 sqrt(2) - 3 (Unser, Aldroubi
 // and Eden, "B-spline signal processing I", IEEE Trans. Signal Process. 41
-// (1993) 821; the taps sum to 1),
-// cut at |k| <= kPrefilterHalf, where |a_k| < 1e-18.
+// (1993) 821; the taps sum to 1), cut at |k| <= kPrefilterHalf, where
+// |a_k| < 1e-18.
 // Why a spline: interpolating the Gaussian between fine nodes, the
 // prefiltered quadratic spline is more accurate than local cubic Lagrange
 // weights at the same spacing (max error / peak of one kernel at
@@ -135,8 +133,8 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.built = g;
   f.built_lx = lx;
   // margins: a point reaches the grid from up to (rc + 1) h outside it, and
-  // its stencil takes one fine node either side of the nearest (3 kept
-  // from the cubic stencil before it)
+  // its stencil takes one fine node either side of the nearest (3 fine
+  // nodes of slack)
   const int margin = (rc + 1) * M + 3;
   f.pad_x = periodic ? 2 : margin;
   f.nfx = periodic ? g.nx * M + 4 : g.nx * M + 2 * margin + 1;

@@ -56,9 +56,8 @@ struct StressGridSpec {
 //           buckets by band of fine rows and put on the grid 32 snapshots
 //           at a time (fewer where the batch would outgrow 8 MB and the
 //           fine grids' size; and before smoothing), one sweep of the grid
-//           per batch.  Kernels under
-//           half a cell (w < h/2) and fine grids above 2^22 nodes fall
-//           back to kExact (fastActive()).
+//           per batch.  Kernels under half a cell (w < h/2) and fine grids
+//           above 2^22 nodes fall back to kExact (fastActive()).
 enum class StressMethod { kExact, kFast };
 
 // The fine grid of kFast (see above); an implementation detail of
