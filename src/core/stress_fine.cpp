@@ -16,14 +16,21 @@ namespace stress_detail {
 
 // Fine nodes per cell for a kernel of width w on cells h: the spline
 // interpolation error of one kernel is ~0.033 (delta/w)^3 of its peak per
-// axis, delta = h/M (1.6e-4 at delta = w/6; the prefilter's note below);
-// delta <= w/6 gives, measured on a bed, 7e-5 of the field's largest value
-// at the defaults and <= 2.3e-4 at the other tested settings (StressFast tests; delta <= w/4, M = 2 at the
-// defaults: 1.4e-4, but 8.7e-4 at cell 0.5 / w 1, too near the 1e-3 bound).  0: a kernel narrower than half a
-// cell (M would pass 12; the exact deposit is cheap there: <= 6 x 6 nodes): use kExact.
+// axis, delta = h/M (1.6e-4 at delta = w/6; the prefilter's note below).
+// The rule: delta <= w/6, within 5 %.  The slack is for the cell's fit to
+// the box (StressGridSpec::wholeBox: h = Lx/nx, 1.0037 d for the requested
+// 1 d in the paper scene), which under a strict delta <= w/6 made M = 4
+// there instead of 3 (16/9 the fine nodes, for an error that the fit moves
+// by 1 %); at the edge of the slack the error is (1.05)^3 = 1.16x that of
+// w/6.  Measured on a bed (StressFast tests, docs/PERFORMANCE.md, "Stress
+// grid"): <= 2.3e-4 of the field's largest value at every tested setting,
+// the 1e-3 bound (delta <= w/4, M = 2 at the defaults: 1.4e-4 there, but
+// 8.7e-4 at cell 0.5 / w 1, too near the bound).  0: a kernel narrower than
+// half a cell (M would pass 12; the exact deposit is cheap there: <= 6 x 6
+// nodes): use kExact.
 int fineFactor(const StressGridSpec& g) {
   if (!(g.kernel_width >= 0.5 * g.cell)) return 0;
-  return std::max(1, static_cast<int>(std::ceil(6.0 * g.cell / g.kernel_width - 1e-9)));
+  return std::max(1, static_cast<int>(std::ceil(6.0 * g.cell / (1.05 * g.kernel_width))));
 }
 
 bool sameSpec(const StressGridSpec& a, const StressGridSpec& b) {
@@ -79,7 +86,7 @@ constexpr int kPrefilterHalf = 24;
 // round-off.  (In the margins of a cut grid the exact weights jump where a
 // point stops reaching the grid; next to the jump the spline, like the
 // cubic stencil before it, is not exact: measured in the intruder-frame
-// test, 5.7e-5 of the field's largest value.)
+// test, 1.9e-4 of the field's largest value at M = 3, 5.7e-5 at M = 4.)
 void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double h, double inv_w2,
                double step2, int rc, std::vector<int>& lo, std::vector<double>& w) {
   const int span = 2 * rc + 2, K = kPrefilterHalf, ns = nf + 2 * K;
@@ -343,7 +350,8 @@ bool batchFull(const FineStressGrid& f) {
   size_t batched = 0;
   for (size_t len : f.bucket_len) batched += len;
   const size_t grids = f.contact.size() + f.kinetic.size();
-  return batched * sizeof(double) >= std::max(kMinBatchBytes, grids * sizeof(double));
+  const size_t cap = grids * sizeof(double) <= kCachedGridBytes ? kMinBatchBytes : grids * sizeof(double);
+  return batched * sizeof(double) >= cap;
 }
 
 // Deposits the batched snapshots: band by band (its contacts, then its

@@ -38,15 +38,22 @@ bool sameSpec(const StressGridSpec& a, const StressGridSpec& b);
 // The largest fine grid the fast method builds (else: the exact deposit).
 constexpr size_t kMaxFineNodes = size_t{1} << 22;
 // Snapshots batched per sweep of the fine grid (flushBatch): at most
-// kMaxBatch, and fewer where the batched terms would pass
-// max(kMinBatchBytes, the two fine grids' bytes), so the batch never holds
-// more than the grids themselves on a large bed (2e5 grains: ~8 snapshots,
-// as before).  Measured at the defaults (perf share of the deposit, paper
-// scene): 8 snapshots 5.8 %, 16 5.1 %, 32 4.5 % of the run (the grid's
-// lines are fetched once per batch, docs/PERFORMANCE.md, "Stress grid");
-// 32 is ~7 MB of terms at 2000 grains.
+// kMaxBatch, and fewer where the batched terms pass kMinBatchBytes, or,
+// where the two fine grids outgrow kCachedGridBytes, the grids' own size.
+// A flush sweeps the whole grid, and a batch spreads that sweep over its
+// snapshots; but the batch is also memory the terms pass through.  A grid
+// that stays in the last-level cache is cheap to sweep, so there a small
+// batch, which stays in the L2 cache between the append and the flush,
+// pays; a grid in DRAM is not, so there the batch grows to the grid's size.
+// Measured (user CPU, alternating; docs/PERFORMANCE.md, "Stress grid",
+// sixth pass): the paper scene (grids 2.3 MB), on/off over 12 rounds: an
+// 8 MB cap (32 snapshots) 1.121, 1 MB (~5 snapshots) 1.108, 256 kB 1.112;
+// 2e5 grains (grids 174 MB, 21 MB of terms a snapshot), the stress part of
+// 40 snapshots over 3 rounds: a cap of the grids' size (8 snapshots) 0.52 s,
+// half of it 0.73 s.
 constexpr int kMaxBatch = 32;
-constexpr size_t kMinBatchBytes = size_t{8} << 20;
+constexpr size_t kMinBatchBytes = size_t{1} << 20;
+constexpr size_t kCachedGridBytes = size_t{8} << 20;
 bool batchFull(const FineStressGrid& f);
 
 // (Re)builds the fine grid for spec g when it or the box changed.

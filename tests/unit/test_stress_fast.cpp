@@ -3,8 +3,8 @@
 // deposit (kExact, the reference), on a real bed: a packed scene dragged
 // past yield, several snapshots averaged.
 //
-// Targets (issue 12, item 1): at the defaults (cell 1 d, w = 2 d) the fast
-// field differs from the exact one by at most 1e-3 of the field's largest
+// Targets (issue 12, item 1): at the defaults (the paper scene's bed, cell
+// 1 d, w = 2 d) the fast field differs from the exact one by at most 1e-3 of the field's largest
 // |value| (per component, contact and kinetic parts), and its integral
 // equals the virial to round-off.  The figures are printed (the measured
 // error quoted in docs/PERFORMANCE.md).
@@ -29,6 +29,22 @@ Scene smallBed() {
   sc.grains.n = 400;
   sc.drag_force = 0.05;
   return sc;
+}
+
+// The default scene's bed (2000 grains, as config/paper_phi080.yaml): its
+// grid is the one the default run builds (cell fitted to the box: 1.0037 d)
+Scene defaultBed() {
+  Scene sc;
+  sc.drag_force = 0.05;
+  return sc;
+}
+
+// The fine nodes per cell the fast method builds for spec g
+int fineNodesPerCell(const Engine& e, const StressGridSpec& g) {
+  StressField f;
+  f.reset(g, StressMethod::kFast);
+  f.accumulate(e);
+  return f.fine.M;
 }
 
 struct Pair {
@@ -77,9 +93,15 @@ double relError(const Pair& p, int k) {
 }  // namespace
 
 TEST(StressFast, MatchesTheExactFieldAtTheDefaults) {
-  Engine e(smallBed());
+  Engine e(defaultBed());
   e.step(2000);  // moving
   const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
+  // the cell is fitted to the box, a hair above 1 d; the rule delta <= w/6
+  // within 5 % (stress_fine.cpp) keeps M = 3 for it
+  EXPECT_GT(g.cell, 1.0);
+  EXPECT_EQ(fineNodesPerCell(e, g), 3);
+  std::printf("[ measured ] default grid: %d x %d cells of %.5f d, M = %d\n", g.nx, g.ny, g.cell,
+              fineNodesPerCell(e, g));
   std::array<double, 4> cv, kv;
   const Pair p = window(e, g, 6, 37, cv, kv);
   ASSERT_TRUE(p.fast.fastActive());
@@ -122,13 +144,21 @@ TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
   struct Case {
     double cell, width;
     bool frame;
+    bool cut = false;  // a 20 d grid inside the box, cut at its edges, of exactly this cell
   };
+  // (cut, cell 1.049 / w 2: delta = w/5.72, at the edge of the rule's 5 %
+  // slack, stress_fine.cpp)
   for (const Case c : {Case{0.5, 1.0, false}, Case{1.0, 1.0, false}, Case{1.0, 0.6, false},
-                       Case{2.0, 5.0, false}, Case{1.0, 2.0, true}}) {
+                       Case{2.0, 5.0, false}, Case{1.049, 2.0, false, true}, Case{1.0, 2.0, true}}) {
     StressGridSpec g = StressGridSpec::wholeBox(e.state(), c.cell, c.width);
     if (c.frame) {
       g.intruder_frame = true;
       g.nx = g.ny = static_cast<int>(30 / c.cell);
+      g.origin_x = g.origin_y = -0.5 * g.nx * g.cell;
+    }
+    if (c.cut) {
+      g.cell = c.cell;
+      g.nx = g.ny = static_cast<int>(20 / c.cell);
       g.origin_x = g.origin_y = -0.5 * g.nx * g.cell;
     }
     std::array<double, 4> cv, kv;
@@ -136,12 +166,16 @@ TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
     EXPECT_TRUE(p.fast.fastActive());
     double worst = 0;
     for (int k = 0; k < 8; ++k) worst = std::max(worst, relError(p, k));
-    std::printf("[ measured ] cell %.1f width %.1f%s: worst component %.2e\n", c.cell, c.width,
-                c.frame ? " (intruder frame)" : "", worst);
+    std::printf("[ measured ] cell %.3f width %.1f%s (M = %d, delta = w/%.2f): worst component %.2e\n",
+                g.cell, c.width,
+                c.frame ? " (intruder frame)"
+                : c.cut ? " (cut)"
+                        : "",
+                fineNodesPerCell(e, g), c.width * fineNodesPerCell(e, g) / g.cell, worst);
     for (int k = 0; k < 8; ++k)
       EXPECT_LE(relError(p, k), 1e-3)
           << "cell " << c.cell << " width " << c.width << " frame " << c.frame << " comp " << k;
-    if (!c.frame) {
+    if (!c.frame && !c.cut) {
       for (int a = 0; a < 4; ++a)
         EXPECT_NEAR(p.fast.integral(comp(p.fast, a)), cv[a] / 3,
                     1e-11 * (std::fabs(cv[0]) + std::fabs(cv[3])))
@@ -181,9 +215,9 @@ TEST(StressFast, SchedulerWindowsAgreeWithTheExactMethod) {
 }
 
 TEST(StressFast, BatchedDepositsAcrossFlushesMatchTheExactField) {
-  // 70 snapshots: two full batches of 32 (kMaxBatch, stress_fine.h) put on
-  // the grid by accumulate(), 6 still batched when averaged() smooths; all
-  // must be on the grid
+  // 70 snapshots: full batches (batchFull, stress_fine.h: ~24 snapshots of
+  // this bed's terms a batch) put on the grid by accumulate(), the rest
+  // still batched when averaged() smooths; all must be on the grid
   Engine e(smallBed());
   e.step(2000);
   const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);

@@ -40,7 +40,7 @@ struct StressGridSpec {
 //           Gaussian at every snapshot (14 x 14 nodes at the defaults); the
 //           reference, and what the coarse arrays hold right after accumulate().
 //   kFast   every snapshot deposits each term on a fine grid (spacing
-//           h/M, M = ceil(6 h / w): 3 at the defaults) with quadratic
+//           h/M, delta = h/M <= w/6 within 5 %: M = 3 at the defaults) with quadratic
 //           B-spline weights (3 x 3 fine nodes), and the window is smoothed
 //           once, in averaged()/averagedInto(), by a separable convolution
 //           whose 1D weights are the spline coefficients of the exact
@@ -49,15 +49,17 @@ struct StressGridSpec {
 //           Smoothing is linear, so this is the exact field with each
 //           term's kernel interpolated by a quadratic spline between fine
 //           nodes: relative error ~0.033 (h / (M w))^3 per axis of one
-//           kernel's peak (1.6e-4 at the defaults; measured 7e-5 of the
-//           field's largest value on a bed, tests/unit/test_stress_fast.cpp),
+//           kernel's peak (1.6e-4 at delta = w/6; measured 1.3e-4 of the
+//           field's largest value on the paper scene's bed,
+//           tests/unit/test_stress_fast.cpp),
 //           the integral still exact (each term's weights sum to one).
 //           The deposits are batched: each snapshot's terms are appended to
-//           buckets by band of fine rows and put on the grid 32 snapshots
-//           at a time (fewer where the batch would outgrow 8 MB and the
-//           fine grids' size; and before smoothing), one sweep of the grid
-//           per batch.  Kernels under half a cell (w < h/2) and fine grids
-//           above 2^22 nodes fall back to kExact (fastActive()).
+//           buckets by band of fine rows and put on the grid up to 32
+//           snapshots at a time (fewer where the batch passes 1 MB, or,
+//           for fine grids over 8 MB, the grids' size; and before
+//           smoothing), one sweep of the grid per batch (stress_fine.h).
+//           Kernels under half a cell (w < h/2) and fine grids above 2^22
+//           nodes fall back to kExact (fastActive()).
 enum class StressMethod { kExact, kFast };
 
 // The fine grid of kFast (see above); an implementation detail of
