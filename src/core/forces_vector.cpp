@@ -32,8 +32,8 @@
 //
 // The two passes run chunk by chunk (whole rows, at most kChunkPairs = 2048
 // pairs, about 110 kB of buffers), so what the law pass writes is still in
-// cache when the sum pass reads it.  The law pass is compiled twice
-// (target_clones: AVX2 and baseline x86-64, chosen at load time).  The
+// cache when the sum pass reads it.  The law pass is compiled for
+// AVX-512, AVX2 and baseline x86-64 (simd_clones.h, chosen at load time).  The
 // pair owners are recomputed after each list rebuild; the buffers grow only
 // if a row outgrows a chunk (nothing allocated per step).
 #include <algorithm>
@@ -42,6 +42,7 @@
 
 #include "granular_drag/core/contact_record.h"
 #include "granular_drag/core/engine.h"
+#include "simd_clones.h"
 
 namespace granular_drag {
 
@@ -111,8 +112,8 @@ __attribute__((always_inline)) inline void lawPassOf(
   }
 }
 
-// The eight variants (friction, ledger, recording), each compiled twice
-// (target_clones does not apply to templates, hence one named function a
+// The eight variants (friction, ledger, recording), each compiled three
+// times (simd_clones.h; target_clones does not apply to templates, hence one named function a
 // variant); one list for the definitions and the dispatch.
 #define GD_LAW_VARIANTS(X) \
   X(true, true, false)     \
@@ -124,11 +125,11 @@ __attribute__((always_inline)) inline void lawPassOf(
   X(false, true, true)     \
   X(false, false, true)
 
-#define GD_LAW_PASS(F, L, R)                                                                             \
-  __attribute__((target_clones("avx2", "default"))) void lawPass_##F##_##L##_##R(                        \
-      int k0, int k1, const LawArrays& a, const ContactParams& c, double dt, double Lx) {                \
-    lawPassOf<F, L, R>(k0, k1, a.own, a.nbr, a.x, a.y, a.rad, a.vx, a.vy, a.w, a.hist, a.fx, a.fy, a.ft, \
-                       a.ov, a.dn, a.dt, a.ds, a.rx, a.ry, a.cx, a.cy, c, dt, Lx);                       \
+#define GD_LAW_PASS(F, L, R)                                                                              \
+  GD_SIMD_CLONES void lawPass_##F##_##L##_##R(int k0, int k1, const LawArrays& a, const ContactParams& c, \
+                                              double dt, double Lx) {                                     \
+    lawPassOf<F, L, R>(k0, k1, a.own, a.nbr, a.x, a.y, a.rad, a.vx, a.vy, a.w, a.hist, a.fx, a.fy, a.ft,  \
+                       a.ov, a.dn, a.dt, a.ds, a.rx, a.ry, a.cx, a.cy, c, dt, Lx);                        \
   }
 GD_LAW_VARIANTS(GD_LAW_PASS)
 #undef GD_LAW_PASS

@@ -19,6 +19,7 @@
 
 #include "granular_drag/core/bottom.h"
 #include "granular_drag/core/engine.h"
+#include "simd_clones.h"
 
 namespace granular_drag {
 
@@ -194,21 +195,19 @@ double kickBlock(const KickArrays& A, const KickParams& P, int i0, int i1, int& 
 }
 
 // The common case (static law, no ledger, nobody asleep), with and without
-// the drift, compiled twice: for AVX2 and for baseline x86-64, chosen at
-// load time by the CPU.  Baseline SSE2 cannot vectorise the loop (no 64-bit
-// lane select for the finiteness OR); AVX2 can.  No FMA is enabled by
-// either, so both clones do the same multiplies and adds: the same bits.
-__attribute__((target_clones("avx2", "default"))) double kickBlockStatic(const KickArrays& A,
-                                                                         const KickParams& P, int i0, int i1,
-                                                                         int& bad) {
+// the drift, compiled for AVX-512, AVX2 and baseline x86-64 (simd_clones.h),
+// chosen at load time by the CPU.  Baseline SSE2 cannot vectorise the loop
+// (no 64-bit lane select for the finiteness OR); AVX2 can.  No FMA is
+// enabled in any, so every clone does the same multiplies and adds: the
+// same bits.
+GD_SIMD_CLONES double kickBlockStatic(const KickArrays& A, const KickParams& P, int i0, int i1, int& bad) {
   return kickBlockOf<BottomLaw::Static, false, false, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
                                                              A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
                                                              A.mass, nullptr, P, i0, i1, bad);
 }
 
-__attribute__((target_clones("avx2", "default"))) double kickBlockStaticDrift(const KickArrays& A,
-                                                                              const KickParams& P, int i0,
-                                                                              int i1, int& bad) {
+GD_SIMD_CLONES double kickBlockStaticDrift(const KickArrays& A, const KickParams& P, int i0, int i1,
+                                           int& bad) {
   return kickBlockOf<BottomLaw::Static, true, false, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
                                                             A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
                                                             A.mass, nullptr, P, i0, i1, bad);

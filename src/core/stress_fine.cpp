@@ -10,6 +10,7 @@
 #include <cstdint>
 
 #include "granular_drag/core/engine.h"
+#include "simd_clones.h"
 
 namespace granular_drag {
 namespace stress_detail {
@@ -184,7 +185,7 @@ typedef long long V4i __attribute__((vector_size(32)));
 // node, at e in [-1/2, 1/2):
 //   B = ((1/2 - e)^2 / 2, 3/4 - e^2, (1/2 + e)^2 / 2, 0),
 // which sum to one (to round-off), as one vector expression (a lane's
-// roundings are the same in the AVX2 and baseline clones: no FMA), the
+// roundings are the same in every clone: no FMA), the
 // fourth lane 0.  The smoothing's weights are the matching spline
 // coefficients (buildAxis's prefilter).
 // (Out through a reference: a V4 returned or passed by value changes the ABI
@@ -198,9 +199,9 @@ __attribute__((always_inline)) inline void splineWeights(double e, V4& B) {
 // Deposits the tensor t at fine-grid coordinates (fx, fy) (in fine nodes,
 // margins included, inside the grid's stencil range): 3 x 3 nodes around
 // the nearest one, 4 components each, i.e. three rows of 12 contiguous
-// doubles.  Written with GCC vector types, which the AVX2 clone runs as one
-// 256-bit multiply and add a node and the baseline clone as two 128-bit
-// ones: the same products By (Bx t) and the same sums either way.  (Left
+// doubles.  Written with GCC vector types, which the AVX-512 and AVX2
+// clones run as one 256-bit multiply and add a node and the baseline clone
+// as two 128-bit ones: the same products By (Bx t) and the same sums.  (Left
 // to the auto-vectoriser, the products were formed one double at a time
 // and spilled: 35 more instructions a term, callgrind, with the 4 x 4
 // stencil this replaced.)
@@ -246,9 +247,9 @@ void growBucket(FineStressGrid& f, int q) {
 // copied them into a chunk: 83 instructions a contact, callgrind.)  Each
 // accumulator receives, per band, every snapshot's terms in turn, each
 // snapshot's in source order, as before: the same sums, bit for bit.
-// Compiled twice (AVX2 and baseline x86-64, chosen at load time by the CPU):
-// the same multiplies and adds in the same order, no FMA, so the same sums
-// bit for bit on either clone.
+// Compiled for AVX-512, AVX2 and baseline x86-64 (simd_clones.h, chosen at
+// load time by the CPU): the same multiplies and adds in the same order, no
+// FMA, so the same sums bit for bit on every clone.
 enum class GridKind { kPeriodic, kPlain, kFrame };  // whole box / cut at the edges / in the intruder frame
 
 template <GridKind kKind>
@@ -334,9 +335,8 @@ __attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const 
   ++f.batched;
 }
 
-__attribute__((target_clones("avx2", "default"))) void depositSnapshot(FineStressGrid& f, const Engine& e,
-                                                                       const StressGridSpec& g, double ox,
-                                                                       double oy) {
+GD_SIMD_CLONES void depositSnapshot(FineStressGrid& f, const Engine& e, const StressGridSpec& g, double ox,
+                                    double oy) {
   if (g.intruder_frame)
     appendTerms<GridKind::kFrame>(f, e, g, ox, oy);
   else if (f.periodic)
@@ -360,8 +360,7 @@ bool batchFull(const FineStressGrid& f) {
 // (its lines are read and written back once per batch, not once per
 // snapshot: the deposits were bound by that traffic, ~4.6 MB a snapshot at
 // the defaults), while each bucket is read front to back.
-__attribute__((target_clones("avx2", "default"))) void flushBatch(const FineStressGrid& f, double* cacc,
-                                                                  double* kacc) {
+GD_SIMD_CLONES void flushBatch(const FineStressGrid& f, double* cacc, double* kacc) {
   if (f.batched == 0) return;
   const int nkeys = static_cast<int>(f.buckets.size());
   for (int q = 0; q < nkeys; ++q) {
@@ -383,9 +382,8 @@ __attribute__((target_clones("avx2", "default"))) void flushBatch(const FineStre
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
 // rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
-__attribute__((target_clones("avx2", "default"))) void smoothFine(const FineStressGrid& f,
-                                                                  const StressGridSpec& g, const double* acc,
-                                                                  double scale, std::vector<double>* out[4]) {
+GD_SIMD_CLONES void smoothFine(const FineStressGrid& f, const StressGridSpec& g, const double* acc,
+                               double scale, std::vector<double>* out[4]) {
   const int nfx = f.nfx, nfy = f.nfy, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
   // y pass, gathered: each coarse row's sum over the fine rows that reach

@@ -7,8 +7,11 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
+#include <vector>
 
 #include "granular_drag/core/engine.h"
+#include "granular_drag/core/observables.h"
 #include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {
@@ -38,6 +41,42 @@ TEST(Golden, PaperSceneStateHashAfter1e4Steps) {
   GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
 #endif
   EXPECT_EQ(hashAfter1e4Steps("paper_phi080.yaml"), 0x86177ee3de13d0a6ULL);
+}
+
+// The fast stress window (fine-grid deposit, batches, smoothing; kFast, the
+// default) of the paper scene, pinned bit for bit: its loops are compiled
+// once per instruction set (src/core/simd_clones.h), and every clone must
+// give these bits, as the kernel's must give the state hashes above.
+TEST(Golden, PaperSceneStressWindowHash) {
+#ifdef __FMA__
+  GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
+#endif
+  SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/paper_phi080.yaml");
+  sf.scene.drag_force = 0.05;  // moving
+  Engine e(sf.scene);
+  e.step(2000);
+  StressField f;
+  f.reset(StressGridSpec::wholeBox(e.state(), 1.0, 2.0), StressMethod::kFast);
+  for (int k = 0; k < 12; ++k) {  // two full batches and a remainder
+    e.step(34, true);
+    f.accumulate(e);
+  }
+  const StressField a = f.averaged();
+  uint64_t h = 1469598103934665603ULL;  // FNV-1a over the eight arrays' bits
+  for (const std::vector<double>* v :
+       {&a.c_xx, &a.c_xy, &a.c_yx, &a.c_yy, &a.k_xx, &a.k_xy, &a.k_yx, &a.k_yy}) {
+    for (double x : *v) {
+      uint64_t b;
+      std::memcpy(&b, &x, sizeof b);
+      for (int i = 0; i < 8; ++i) {
+        h ^= (b >> (8 * i)) & 0xff;
+        h *= 1099511628211ULL;
+      }
+    }
+  }
+  std::printf("paper_phi080.yaml, stress window of 12 snapshots: hash 0x%016llx\n",
+              static_cast<unsigned long long>(h));
+  EXPECT_EQ(h, 0x1fe86d6d6333b668ULL);
 }
 
 }  // namespace granular_drag
