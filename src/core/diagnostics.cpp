@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "granular_drag/core/engine.h"
+#include "granular_drag/core/hash.h"
 #include "granular_drag/core/pairs.h"
 
 namespace granular_drag {
@@ -64,14 +65,8 @@ double Engine::achievedPhi() const {
 // FNV-1a over positions, velocities, spins, the history of the pairs in
 // contact (with their indices), the time and the intruder's image.
 uint64_t Engine::stateHash() const {
-  uint64_t h = 1469598103934665603ull;
-  auto mix = [&](const void* p, size_t bytes) {
-    const unsigned char* c = static_cast<const unsigned char*>(p);
-    for (size_t b = 0; b < bytes; ++b) {
-      h ^= c[b];
-      h *= 1099511628211ull;
-    }
-  };
+  uint64_t h = kFnvOffset;
+  auto mix = [&](const void* p, size_t bytes) { h = fnv1a(p, bytes, h); };
   for (const auto* v : {&s_.x, &s_.y, &s_.vx, &s_.vy, &s_.w}) mix(v->data(), v->size() * sizeof(double));
   // the tangential history of the pairs in contact, with their indices: the
   // list's other (zero) entries depend on when it was last rebuilt, which

@@ -32,10 +32,10 @@
 //
 // The two passes run chunk by chunk (whole rows, at most kChunkPairs = 2048
 // pairs, about 110 kB of buffers), so what the law pass writes is still in
-// cache when the sum pass reads it.  The law pass is compiled for
-// AVX-512, AVX2 and baseline x86-64 (simd_clones.h, chosen at load time).  The
-// pair owners are recomputed after each list rebuild; the buffers grow only
-// if a row outgrows a chunk (nothing allocated per step).
+// cache when the sum pass reads it.  The law pass is compiled for AVX-512,
+// AVX2 and baseline x86-64 (simd_clones.h, chosen at load time).  The pair
+// owners are recomputed after each list rebuild; the buffers grow only if a
+// row outgrows a chunk (nothing allocated per step).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -113,8 +113,9 @@ __attribute__((always_inline)) inline void lawPassOf(
 }
 
 // The eight variants (friction, ledger, recording), each compiled three
-// times (simd_clones.h; target_clones does not apply to templates, hence one named function a
-// variant); one list for the definitions and the dispatch.
+// times (simd_clones.h; target_clones does not apply to templates, hence
+// one named function a variant); one list for the definitions and the
+// dispatch.
 #define GD_LAW_VARIANTS(X) \
   X(true, true, false)     \
   X(true, false, false)    \

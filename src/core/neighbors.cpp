@@ -15,9 +15,9 @@ namespace {
 // Has any particle in [i0, i1) moved more than sqrt(lim) since the build?
 // Branch-free over the block (the minimum image as a select, an OR of the
 // comparisons in 64-bit lanes), so it vectorises: compiled for AVX-512, AVX2
-// and baseline x86-64 (simd_clones.h), chosen at load time.  The serial test calls it per block
-// of 512 and stops at the first block that says yes: the same answer as a
-// particle-by-particle scan.
+// and baseline x86-64 (simd_clones.h), chosen at load time.  The serial
+// test calls it per block of 512 and stops at the first block that says
+// yes: the same answer as a particle-by-particle scan.
 GD_SIMD_CLONES bool movedBeyond(const double* __restrict x, const double* __restrict y,
                                 const double* __restrict x0, const double* __restrict y0, int i0, int i1,
                                 double Lx, double lim) {

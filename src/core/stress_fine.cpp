@@ -349,8 +349,8 @@ bool batchFull(const FineStressGrid& f) {
   if (f.batched >= kMaxBatch) return true;
   size_t batched = 0;
   for (size_t len : f.bucket_len) batched += len;
-  const size_t grids = f.contact.size() + f.kinetic.size();
-  const size_t cap = grids * sizeof(double) <= kCachedGridBytes ? kMinBatchBytes : grids * sizeof(double);
+  const size_t grid_bytes = (f.contact.size() + f.kinetic.size()) * sizeof(double);
+  const size_t cap = grid_bytes <= kCachedGridBytes ? kMinBatchBytes : grid_bytes;
   return batched * sizeof(double) >= cap;
 }
 

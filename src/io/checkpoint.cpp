@@ -12,6 +12,7 @@
 #include <sstream>
 #include <vector>
 
+#include "granular_drag/core/hash.h"
 #include "granular_drag/core/packing.h"
 #include "granular_drag/io/file_checks.h"
 #include "granular_drag/io/scene_file.h"
@@ -174,15 +175,6 @@ void validateState(const Scene& sc, const State& s, const Check& c) {
       c.fail(at + " at (" + Check::num(s.x[i]) + ", " + Check::num(s.y[i]) + ") is outside the box " +
              Check::num(s.Lx) + " x " + Check::num(s.Ly));
   }
-}
-
-uint64_t fnv(const char* p, size_t n) {
-  uint64_t h = 1469598103934665603ull;
-  for (size_t i = 0; i < n; ++i) {
-    h ^= static_cast<unsigned char>(p[i]);
-    h *= 1099511628211ull;
-  }
-  return h;
 }
 
 }  // namespace
@@ -389,7 +381,7 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
   w.raw(kMagic, sizeof kMagic);
   w.str(scene_yaml);
   CheckpointIO::write(e, w);
-  const uint64_t sum = fnv(w.buf.data(), w.buf.size());
+  const uint64_t sum = fnv1a(w.buf.data(), w.buf.size());
   w.pod(sum);
   const std::string tmp = path + ".tmp";
   {
@@ -428,7 +420,7 @@ Restored loadCheckpoint(const std::string& path) {
     throw CheckpointError("checkpoint '" + path + "' has an unsupported version");
   uint64_t sum;
   std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
-  if (fnv(buf.data(), buf.size() - 8) != sum)
+  if (fnv1a(buf.data(), buf.size() - 8) != sum)
     throw CheckpointError("checkpoint '" + path + "' is corrupt (checksum)");
   std::vector<char> body(buf.begin(), buf.end() - 8);
   Reader r(body, path);

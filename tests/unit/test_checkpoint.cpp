@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "granular_drag/core/hash.h"
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/scene_file.h"
 
@@ -27,14 +28,7 @@ void writeBytes(const std::string& path, const std::string& bytes) {
 }
 
 // the checkpoint's trailing checksum (FNV-1a 64 over everything before it)
-uint64_t fnv(const std::string& b) {
-  uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : b) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
+uint64_t fnv(const std::string& b) { return fnv1a(b.data(), b.size()); }
 
 bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 }  // namespace

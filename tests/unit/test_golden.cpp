@@ -7,10 +7,10 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <cstring>
 #include <vector>
 
 #include "granular_drag/core/engine.h"
+#include "granular_drag/core/hash.h"
 #include "granular_drag/core/observables.h"
 #include "granular_drag/io/scene_file.h"
 
@@ -62,18 +62,10 @@ TEST(Golden, PaperSceneStressWindowHash) {
     f.accumulate(e);
   }
   const StressField a = f.averaged();
-  uint64_t h = 1469598103934665603ULL;  // FNV-1a over the eight arrays' bits
+  uint64_t h = kFnvOffset;  // over the eight arrays' bits
   for (const std::vector<double>* v :
-       {&a.c_xx, &a.c_xy, &a.c_yx, &a.c_yy, &a.k_xx, &a.k_xy, &a.k_yx, &a.k_yy}) {
-    for (double x : *v) {
-      uint64_t b;
-      std::memcpy(&b, &x, sizeof b);
-      for (int i = 0; i < 8; ++i) {
-        h ^= (b >> (8 * i)) & 0xff;
-        h *= 1099511628211ULL;
-      }
-    }
-  }
+       {&a.c_xx, &a.c_xy, &a.c_yx, &a.c_yy, &a.k_xx, &a.k_xy, &a.k_yx, &a.k_yy})
+    h = fnv1a(v->data(), v->size() * sizeof(double), h);
   std::printf("paper_phi080.yaml, stress window of 12 snapshots: hash 0x%016llx\n",
               static_cast<unsigned long long>(h));
   EXPECT_EQ(h, 0x1fe86d6d6333b668ULL);

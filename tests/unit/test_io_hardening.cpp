@@ -11,6 +11,7 @@
 #include <fstream>
 #include <functional>
 
+#include "granular_drag/core/hash.h"
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/file_checks.h"
 #include "granular_drag/io/scene_file.h"
@@ -41,18 +42,9 @@ std::string readFile(const std::string& path) {
   return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
 }
 
-uint64_t fnv(const char* p, size_t n) {
-  uint64_t h = 1469598103934665603ull;
-  for (size_t i = 0; i < n; ++i) {
-    h ^= static_cast<unsigned char>(p[i]);
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
 // the checksum of an edited checkpoint, recomputed as an attacker would
 void resum(std::string& b) {
-  const uint64_t s = fnv(b.data(), b.size() - 8);
+  const uint64_t s = fnv1a(b.data(), b.size() - 8);
   std::memcpy(&b[b.size() - 8], &s, 8);
 }
 }  // namespace

@@ -4,8 +4,9 @@
 // past yield, several snapshots averaged.
 //
 // Targets (issue 12, item 1): at the defaults (the paper scene's bed, cell
-// 1 d, w = 2 d) the fast field differs from the exact one by at most 1e-3 of the field's largest
-// |value| (per component, contact and kinetic parts), and its integral
+// 1 d, w = 2 d) the fast field differs from the exact one by at most 1e-3
+// of the field's largest |value| (per component, contact and kinetic
+// parts), and its integral
 // equals the virial to round-off.  The figures are printed (the measured
 // error quoted in docs/PERFORMANCE.md).
 #include <gtest/gtest.h>
@@ -98,10 +99,10 @@ TEST(StressFast, MatchesTheExactFieldAtTheDefaults) {
   const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
   // the cell is fitted to the box, a hair above 1 d; the rule delta <= w/6
   // within 5 % (stress_fine.cpp) keeps M = 3 for it
+  const int M = fineNodesPerCell(e, g);
   EXPECT_GT(g.cell, 1.0);
-  EXPECT_EQ(fineNodesPerCell(e, g), 3);
-  std::printf("[ measured ] default grid: %d x %d cells of %.5f d, M = %d\n", g.nx, g.ny, g.cell,
-              fineNodesPerCell(e, g));
+  EXPECT_EQ(M, 3);
+  std::printf("[ measured ] default grid: %d x %d cells of %.5f d, M = %d\n", g.nx, g.ny, g.cell, M);
   std::array<double, 4> cv, kv;
   const Pair p = window(e, g, 6, 37, cv, kv);
   ASSERT_TRUE(p.fast.fastActive());
@@ -161,6 +162,7 @@ TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
       g.nx = g.ny = static_cast<int>(20 / c.cell);
       g.origin_x = g.origin_y = -0.5 * g.nx * g.cell;
     }
+    const int M = fineNodesPerCell(e, g);
     std::array<double, 4> cv, kv;
     const Pair p = window(e, g, 3, 29, cv, kv);
     EXPECT_TRUE(p.fast.fastActive());
@@ -171,7 +173,7 @@ TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
                 c.frame ? " (intruder frame)"
                 : c.cut ? " (cut)"
                         : "",
-                fineNodesPerCell(e, g), c.width * fineNodesPerCell(e, g) / g.cell, worst);
+                M, c.width * M / g.cell, worst);
     for (int k = 0; k < 8; ++k)
       EXPECT_LE(relError(p, k), 1e-3)
           << "cell " << c.cell << " width " << c.width << " frame " << c.frame << " comp " << k;

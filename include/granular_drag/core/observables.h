@@ -40,8 +40,8 @@ struct StressGridSpec {
 //           Gaussian at every snapshot (14 x 14 nodes at the defaults); the
 //           reference, and what the coarse arrays hold right after accumulate().
 //   kFast   every snapshot deposits each term on a fine grid (spacing
-//           h/M, delta = h/M <= w/6 within 5 %: M = 3 at the defaults) with quadratic
-//           B-spline weights (3 x 3 fine nodes), and the window is smoothed
+//           delta = h/M <= w/6 within 5 %: M = 3 at the defaults) with
+//           quadratic B-spline weights (3 x 3 fine nodes), and the window is smoothed
 //           once, in averaged()/averagedInto(), by a separable convolution
 //           whose 1D weights are the spline coefficients of the exact
 //           deposit's own weights (same truncation, same normalisation over
