@@ -164,12 +164,14 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   // 32-byte row access of a deposit is split across two lines
   f.contact.assign(n + 8, 0.0);
   f.kinetic.assign(n + 8, 0.0);
-  auto align = [](const std::vector<double>& v) {
+  auto align = [](const auto& v) {
     return static_cast<size_t>((64 - reinterpret_cast<uintptr_t>(v.data()) % 64) % 64) / sizeof(double);
   };
   f.c_off = align(f.contact);
   f.k_off = align(f.kinetic);
-  f.buckets.clear();  // terms batched for another grid: dropped with the accumulators
+  f.arena.clear();  // terms batched for another grid: dropped with the accumulators
+  f.bucket_off.clear();
+  f.bucket_cap.clear();
   f.bucket_len.clear();
   f.batched = 0;
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
@@ -229,16 +231,62 @@ __attribute__((always_inline)) inline void fineDeposit(int nfx, double fx, doubl
 // The batch: one bucket per key = 2 band + part (band: 8 fine rows of the
 // grid; part: 0 contact, 1 kinetic), each a run of terms (fx, fy, tensor: 6
 // doubles) appended snapshot after snapshot, so a bucket holds its terms in
-// snapshot order with no sort and no chunk bookkeeping.  The buckets only
-// grow (never shrink, never refilled).
+// snapshot order with no sort and no chunk bookkeeping.  The buckets are
+// regions of one arena, sized once from the first snapshot for a whole
+// batch (sizeBuckets), and never shrink.  (Grown from empty by doubling,
+// 54 separate buckets faulted in ~4 MB of fresh 4 kB pages for ~1.2 MB of
+// terms in the paper scene; one arena in huge pages is one or two faults:
+// huge_pages.h.)
 constexpr int kTermLen = 6;  // fx, fy, xx, xy, yx, yy
 
 int bucketCount(const FineStressGrid& f) { return 2 * ((f.nfy >> 3) + 1); }
 
-// Bucket q is full: doubles it (at least 256 more terms).
+// The terms batched before a flush (batchFull): kMinBatchBytes where the
+// two grids fit in kCachedGridBytes, else the grids' own size.
+size_t batchCapBytes(const FineStressGrid& f) {
+  const size_t grid_bytes = (f.contact.size() + f.kinetic.size()) * sizeof(double);
+  return grid_bytes <= kCachedGridBytes ? kMinBatchBytes : grid_bytes;
+}
+
+// Lays the buckets out in the arena with capacities `cap` (whole terms),
+// keeping the terms they hold (bucket_len of each).
+void layBuckets(FineStressGrid& f, const std::vector<size_t>& cap) {
+  const size_t nk = cap.size();
+  std::vector<size_t> off(nk);
+  size_t total = 0;
+  for (size_t q = 0; q < nk; ++q) {
+    off[q] = total;
+    total += cap[q];
+  }
+  std::vector<double, HugePageAllocator<double>> arena(total);
+  if (f.bucket_off.size() == nk)
+    for (size_t q = 0; q < nk; ++q)
+      std::copy_n(f.arena.data() + f.bucket_off[q], f.bucket_len[q], arena.data() + off[q]);
+  f.arena.swap(arena);
+  f.bucket_off = std::move(off);
+  f.bucket_cap = cap;
+}
+
+// New buckets, from one snapshot's count of terms per bucket (doubles): room
+// for the snapshots a batch holds at that rate, and a quarter more
+// (snapshots differ; a bucket that still fills up grows: growBucket).
+void sizeBuckets(FineStressGrid& f, const std::vector<size_t>& count) {
+  size_t per_snapshot = 0;
+  for (size_t c : count) per_snapshot += c;
+  const size_t cap = batchCapBytes(f) / sizeof(double);
+  const size_t batch =
+      per_snapshot == 0 ? 1 : std::min<size_t>(kMaxBatch, (cap + per_snapshot - 1) / per_snapshot);
+  std::vector<size_t> caps(count.size());
+  for (size_t q = 0; q < count.size(); ++q) caps[q] = (count[q] / kTermLen * batch * 5 / 4 + 64) * kTermLen;
+  f.bucket_len.assign(count.size(), 0);
+  layBuckets(f, caps);
+}
+
+// Bucket q is full: doubles it (at least 256 more terms), moving the arena.
 void growBucket(FineStressGrid& f, int q) {
-  std::vector<double>& v = f.buckets[q];
-  v.resize(std::max(2 * v.size(), v.size() + kTermLen * 256));
+  std::vector<size_t> caps = f.bucket_cap;
+  caps[q] = std::max(2 * caps[q], caps[q] + kTermLen * 256);
+  layBuckets(f, caps);
 }
 
 // The snapshot's pass: every contact and every moving grain appended to
@@ -264,24 +312,24 @@ __attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const 
   const double xmax = f.nfx - 2.0, ymax = f.nfy - 2.0;
   const double padx = f.pad_x, pady = f.pad_y;
   const int nkeys = bucketCount(f);
-  if (f.buckets.size() != static_cast<size_t>(nkeys)) {
-    f.buckets.assign(nkeys, {});
-    f.bucket_len.assign(nkeys, 0);
-  }
-  // each bucket's next free slot and end, as raw pointers (re-read after a growth)
+  const bool fresh = f.bucket_off.size() != static_cast<size_t>(nkeys);
+  // each bucket's next free slot and end, as raw pointers (all re-read when
+  // a growth moves the arena)
   f.bucket_ptr.resize(2 * static_cast<size_t>(nkeys));
   double** __restrict cur = f.bucket_ptr.data();
   double** __restrict lim = cur + nkeys;
-  for (int q = 0; q < nkeys; ++q) {
-    cur[q] = f.buckets[q].data() + f.bucket_len[q];
-    lim[q] = f.buckets[q].data() + f.buckets[q].size();
-  }
+  auto point = [&]() {
+    for (int q = 0; q < nkeys; ++q) {
+      cur[q] = f.arena.data() + f.bucket_off[q] + f.bucket_len[q];
+      lim[q] = f.arena.data() + f.bucket_off[q] + f.bucket_cap[q];
+    }
+  };
   auto slot = [&](int q) {
     if (cur[q] == lim[q]) {
-      const size_t used = static_cast<size_t>(cur[q] - f.buckets[q].data());
+      for (int k = 0; k < nkeys; ++k)
+        f.bucket_len[k] = static_cast<size_t>(cur[k] - (f.arena.data() + f.bucket_off[k]));
       growBucket(f, q);
-      cur[q] = f.buckets[q].data() + used;
-      lim[q] = f.buckets[q].data() + f.buckets[q].size();
+      point();
     }
     double* out = cur[q];
     cur[q] += kTermLen;
@@ -302,6 +350,23 @@ __attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const 
     fy = (py - oy) * inv_delta + pady;
     return fx >= 1.0 && fy >= 1.0 && fx < xmax && fy < ymax;
   };
+  const double *__restrict x = s.x.data(), *__restrict y = s.y.data(), *__restrict vxs = s.vx.data(),
+                           *__restrict vys = s.vy.data(), *__restrict mass = s.mass.data();
+  if (fresh) {
+    // new buckets, sized from this snapshot's terms (every grain counted,
+    // moving or not: the first snapshot may find the bed at rest)
+    std::vector<size_t> count(nkeys, 0);
+    for (int k = 0; k < nc; ++k) {
+      double fx, fy;
+      if (fine(rec[k].cx, rec[k].cy, fx, fy)) count[2 * (static_cast<int>(fy) >> 3)] += kTermLen;
+    }
+    for (int i = 0; i < ng; ++i) {
+      double fx, fy;
+      if (fine(x[i], y[i], fx, fy)) count[2 * (static_cast<int>(fy) >> 3) + 1] += kTermLen;
+    }
+    sizeBuckets(f, count);
+  }
+  point();
   for (int k = 0; k < nc; ++k) {
     const double cx = rec[k].cx, cy = rec[k].cy, rx = rec[k].rx, ry = rec[k].ry, gx = rec[k].fx,
                  gy = rec[k].fy;
@@ -315,8 +380,6 @@ __attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const 
     out[4] = ry * gx;
     out[5] = ry * gy;
   }
-  const double *__restrict x = s.x.data(), *__restrict y = s.y.data(), *__restrict vxs = s.vx.data(),
-                           *__restrict vys = s.vy.data(), *__restrict mass = s.mass.data();
   for (int i = 0; i < ng; ++i) {
     const double vx = vxs[i], vy = vys[i];
     double fx, fy;
@@ -331,7 +394,8 @@ __attribute__((always_inline)) inline void appendTerms(FineStressGrid& f, const 
     out[4] = mxy;
     out[5] = m * vy * vy;
   }
-  for (int q = 0; q < nkeys; ++q) f.bucket_len[q] = static_cast<size_t>(cur[q] - f.buckets[q].data());
+  for (int q = 0; q < nkeys; ++q)
+    f.bucket_len[q] = static_cast<size_t>(cur[q] - (f.arena.data() + f.bucket_off[q]));
   ++f.batched;
 }
 
@@ -349,9 +413,7 @@ bool batchFull(const FineStressGrid& f) {
   if (f.batched >= kMaxBatch) return true;
   size_t batched = 0;
   for (size_t len : f.bucket_len) batched += len;
-  const size_t grid_bytes = (f.contact.size() + f.kinetic.size()) * sizeof(double);
-  const size_t cap = grid_bytes <= kCachedGridBytes ? kMinBatchBytes : grid_bytes;
-  return batched * sizeof(double) >= cap;
+  return batched * sizeof(double) >= batchCapBytes(f);
 }
 
 // Deposits the batched snapshots: band by band (its contacts, then its
@@ -362,11 +424,11 @@ bool batchFull(const FineStressGrid& f) {
 // the defaults), while each bucket is read front to back.
 GD_SIMD_CLONES void flushBatch(const FineStressGrid& f, double* cacc, double* kacc) {
   if (f.batched == 0) return;
-  const int nkeys = static_cast<int>(f.buckets.size());
+  const int nkeys = static_cast<int>(f.bucket_off.size());
   for (int q = 0; q < nkeys; ++q) {
     // two call sites, not one through a selected pointer: with one, GCC
     // formed the products Lx t one double at a time (callgrind)
-    const double* t = f.buckets[q].data();
+    const double* t = f.arena.data() + f.bucket_off[q];
     const double* end = t + f.bucket_len[q];
     if (q % 2 == 0) {
       for (; t < end; t += kTermLen)

@@ -270,3 +270,40 @@ TEST(StressFast, ResetDiscardsTheSnapshotsStillBatched) {
   ASSERT_EQ(fa.samples, fb.samples);
   for (int k = 0; k < 8; ++k) EXPECT_EQ(comp(fa, k), comp(fb, k)) << k;
 }
+
+TEST(StressFast, BucketsThatOutgrowTheirFirstSizeKeepEveryTerm) {
+  // The buckets are sized from the first snapshot (stress_fine.cpp,
+  // sizeBuckets); here that snapshot has no contacts (nothing recorded yet),
+  // so the contact buckets fill up and grow, moving the arena, while terms
+  // are batched.  The field must be bit for bit that of buckets sized from
+  // a snapshot with contacts (the same bed, recorded), which did not grow.
+  Engine e(smallBed()), twin(smallBed());
+  e.step(2000);  // unrecorded: no contacts
+  ASSERT_TRUE(e.contacts().empty());
+  twin.step(2000, true);
+  ASSERT_FALSE(twin.contacts().empty());
+  const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
+  StressField a, b;
+  a.reset(g, StressMethod::kFast);
+  b.reset(g, StressMethod::kFast);
+  b.accumulate(twin);  // b's buckets sized from the twin's contacts ...
+  b.reset(g);          // ... and kept, empty, for the window below
+  const size_t b_size = b.fine.arena.size();
+  a.accumulate(e);
+  b.accumulate(e);
+  const size_t a_size = a.fine.arena.size();
+  ASSERT_LT(a_size, b_size);
+  for (int k = 0; k < 30; ++k) {
+    e.step(5, true);
+    a.accumulate(e);
+    b.accumulate(e);
+  }
+  EXPECT_GT(a.fine.arena.size(), a_size);  // a's buckets grew
+  EXPECT_EQ(b.fine.arena.size(), b_size);  // b's did not
+  const StressField fa = a.averaged(), fb = b.averaged();
+  ASSERT_EQ(a.samples, 31);
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(comp(fa, k), comp(fb, k)) << k;
+  double peak = 0;
+  for (double v : fa.c_xx) peak = std::max(peak, std::fabs(v));
+  EXPECT_GT(peak, 0.0);  // the contacts are on the grid
+}

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "granular_drag/core/engine.h"
+#include "granular_drag/core/huge_pages.h"
 
 namespace granular_drag {
 
@@ -81,7 +82,8 @@ struct FineStressGrid {
   // accumulated raw terms, 4 interleaved components (xx, xy, yx, yy) per
   // fine node, row-major (jy * nfx + jx) * 4
   // (mutable: averagedInto() deposits the snapshots still batched first)
-  mutable std::vector<double> contact, kinetic;
+  // (huge pages where the kernel gives them: huge_pages.h)
+  mutable std::vector<double, HugePageAllocator<double>> contact, kinetic;
   size_t c_off = 0, k_off = 0;  // first accumulated double of each: 64-byte aligned
   double* contactAcc() const { return contact.data() + c_off; }
   double* kineticAcc() const { return kinetic.data() + k_off; }
@@ -92,9 +94,12 @@ struct FineStressGrid {
   mutable std::vector<double> orow;  // and one coarse row, nx x 4
   // snapshots whose terms are not yet on the grid: one bucket per key =
   // 2 band + part (band: 8 fine rows; part 0 contact, 1 kinetic), each term
-  // fx, fy, tensor (6 doubles), appended in snapshot order; `bucket_len`
-  // doubles of each in use (the buckets only grow)
-  mutable std::vector<std::vector<double>> buckets;
+  // fx, fy, tensor (6 doubles), appended in snapshot order.  The buckets
+  // are regions of one arena (huge pages where given): bucket q starts at
+  // bucket_off[q] and holds bucket_cap[q] doubles, bucket_len[q] of them in
+  // use (sized once for a batch, grown only if a bucket fills up)
+  mutable std::vector<double, HugePageAllocator<double>> arena;
+  std::vector<size_t> bucket_off, bucket_cap;
   mutable std::vector<size_t> bucket_len;
   std::vector<double*> bucket_ptr;  // scratch of a snapshot's pass: each bucket's next slot and end
   mutable int batched = 0;          // snapshots in the buckets, not yet on the grid
