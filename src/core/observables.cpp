@@ -147,8 +147,7 @@ void StressField::reset(const StressGridSpec& sp) {
   samples = 0;
   if (fine.M > 0) {
     if (fastActive() && sameSpec(fine.built, sp)) {
-      std::fill(fine.contact.begin(), fine.contact.end(), 0.0);
-      std::fill(fine.kinetic.begin(), fine.kinetic.end(), 0.0);
+      clearFine(fine);  // the rows written since the grid was last zero
       std::fill(fine.bucket_len.begin(), fine.bucket_len.end(), size_t{0});
       fine.batched = 0;
     } else {
@@ -206,7 +205,14 @@ void StressField::accumulate(const Engine& e) {
   ++samples;
 }
 
-void StressField::averagedInto(StressField& out) const {
+void StressField::averagedInto(StressField& out) const { averageInto(out, false); }
+
+void StressField::closeWindowInto(StressField& out) {
+  averageInto(out, true);
+  reset(spec);
+}
+
+void StressField::averageInto(StressField& out, bool consume) const {
   out.spec = spec;
   out.method = method;
   out.samples = 1;
@@ -219,8 +225,8 @@ void StressField::averagedInto(StressField& out) const {
   for (auto* v : ok) v->resize(n);
   if (fastActive() && fine.M > 0) {
     flushBatch(fine, fine.contactAcc(), fine.kineticAcc());  // the snapshots not yet on the grid
-    smoothFine(fine, spec, fine.contactAcc(), inv, oc);      // fine.rows is the scratch
-    smoothFine(fine, spec, fine.kineticAcc(), inv, ok);
+    smoothFine(fine, spec, fine.contactAcc(), fine.used_c, inv, oc, consume);  // fine.rows is the scratch
+    smoothFine(fine, spec, fine.kineticAcc(), fine.used_k, inv, ok, consume);
     return;
   }
   const std::vector<double>* ic[4] = {&c_xx, &c_xy, &c_yx, &c_yy};
@@ -274,8 +280,11 @@ void SurfaceStressAccumulator::reset(int nbins) {
 
 void SurfaceStressAccumulator::accumulate(const Engine& e) {
   const State& s = e.state();
+  // The intruder is particle 0, always i in its pairs, and every kernel
+  // records in row order (test Kernels.EveryKernelRecordsInRowOrder...):
+  // its contacts are the records' prefix; the scan stops after it.
   for (const ContactRecord& c : e.contacts()) {
-    if (c.i != 0) continue;  // the intruder is always i = 0 in its pairs
+    if (c.i != 0) break;
     // outward normal of the intruder at the contact: n = (r_0 - r_j)/|.| points
     // into the intruder, so -n is outward; the grain pushes along +n.
     const double r = std::sqrt(c.rx * c.rx + c.ry * c.ry);

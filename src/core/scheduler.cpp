@@ -124,12 +124,13 @@ StopEvents Scheduler::advance(Engine& e, const Wants& wants, uint64_t max_steps)
         // some were skipped (nobody subscribed for part of it)
         window_.length = static_cast<double>(covered_steps_) * dt_;
         window_.samples = field_.samples;
-        field_.averagedInto(window_.grid);  // reuses the window's buffers
+        field_.closeWindowInto(window_.grid);  // reuses the window's buffers; resets the field
         window_.surface = surface_;
         ev.stress = true;
         ++stress_windows_;
+      } else {
+        field_.reset(field_.spec);
       }
-      field_.reset(field_.spec);
       surface_.reset(rates_.surface_bins);
       window_start_ = s;
       covered_steps_ = 0;

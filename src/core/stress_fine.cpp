@@ -174,6 +174,8 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.bucket_cap.clear();
   f.bucket_len.clear();
   f.batched = 0;
+  f.used_c.assign(f.nfy, 0);
+  f.used_k.assign(f.nfy, 0);
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
   f.orow.assign(static_cast<size_t>(g.nx) * 4, 0.0);
 }
@@ -430,6 +432,13 @@ GD_SIMD_CLONES void flushBatch(const FineStressGrid& f, double* cacc, double* ka
     // formed the products Lx t one double at a time (callgrind)
     const double* t = f.arena.data() + f.bucket_off[q];
     const double* end = t + f.bucket_len[q];
+    if (t < end) {
+      // the rows its terms reach: band q / 2 holds nearest rows 8 b .. 8 b + 8
+      // (fy in [8 b, 8 b + 8), rounded), each stencil one row either side
+      std::vector<char>& used = q % 2 == 0 ? f.used_c : f.used_k;
+      const int b = q / 2, r0 = std::max(0, 8 * b - 1), r1 = std::min(f.nfy - 1, 8 * b + 9);
+      std::fill(used.begin() + r0, used.begin() + r1 + 1, char{1});
+    }
     if (q % 2 == 0) {
       for (; t < end; t += kTermLen)
         fineDeposit(f.nfx, t[0], t[1], *reinterpret_cast<const V4*>(t + 2), cacc);
@@ -444,29 +453,35 @@ GD_SIMD_CLONES void flushBatch(const FineStressGrid& f, double* cacc, double* ka
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
 // rows = W_y F (fine rows -> coarse rows), then out = rows W_x^T.
-GD_SIMD_CLONES void smoothFine(const FineStressGrid& f, const StressGridSpec& g, const double* acc,
-                               double scale, std::vector<double>* out[4]) {
+GD_SIMD_CLONES void smoothFine(const FineStressGrid& f, const StressGridSpec& g, double* acc,
+                               std::vector<char>& used, double scale, std::vector<double>* out[4],
+                               bool consume) {
   const int nfx = f.nfx, nfy = f.nfy, span = f.span;
   const size_t rowlen = static_cast<size_t>(nfx) * 4;
   // y pass, gathered: each coarse row's sum over the fine rows that reach
   // it, 32 doubles at a time in registers (one store per 32 doubles instead
   // of a read and a write per fine row: ~30 % fewer instructions), the
   // fine rows in ascending order from +0, as the scattered pass added them
-  // (the same bits).  Empty fine rows (margins) are skipped.
-  f.y_nonzero.resize(nfy);
+  // (the same bits).  Fine rows never written (the margins) are skipped; a
+  // written row that sums to zero adds w * 0 = +-0 to a sum that started
+  // at +0, which changes no bit.
   f.y_src.resize(nfy);
   f.y_w.resize(nfy);
-  for (int jy = 0; jy < nfy; ++jy) {
-    const double* src = acc + jy * rowlen;
-    f.y_nonzero[jy] = !std::all_of(src, src + rowlen, [](double v) { return v == 0.0; });
-  }
   int j0 = 0;  // the first fine row that can reach the coarse row (lo_y is nondecreasing)
+  int z = 0;   // consume: the fine rows before z are done with, zeroed
+  auto zeroRow = [&](int jy) {
+    if (!used[jy]) return;
+    std::fill(acc + jy * rowlen, acc + (jy + 1) * rowlen, 0.0);
+    used[jy] = 0;
+  };
   for (int iy = 0; iy < g.ny; ++iy) {
     while (j0 < nfy && f.lo_y[j0] + span <= iy) ++j0;
+    if (consume)
+      for (; z < j0; ++z) zeroRow(z);  // read by no coarse row from iy on
     int n = 0;
     for (int jy = j0; jy < nfy && f.lo_y[jy] <= iy; ++jy) {
       const double w = f.w_y[static_cast<size_t>(jy) * span + (iy - f.lo_y[jy])];
-      if (!f.y_nonzero[jy] || w == 0.0) continue;
+      if (!used[jy] || w == 0.0) continue;
       f.y_src[n] = acc + jy * rowlen;
       f.y_w[n++] = w * scale;
     }
@@ -491,6 +506,8 @@ GD_SIMD_CLONES void smoothFine(const FineStressGrid& f, const StressGridSpec& g,
       *reinterpret_cast<V4*>(dst + k) = a;
     }
   }
+  if (consume)
+    for (; z < nfy; ++z) zeroRow(z);
   if (f.periodic) {
     // fold the ghost columns onto their periodic partners
     const int period = g.nx * f.M;
@@ -538,6 +555,19 @@ GD_SIMD_CLONES void smoothFine(const FineStressGrid& f, const StressGridSpec& g,
       o1[ix] = orow[4 * ix + 1];
       o2[ix] = orow[4 * ix + 2];
       o3[ix] = orow[4 * ix + 3];
+    }
+  }
+}
+
+void clearFine(const FineStressGrid& f) {
+  const size_t rowlen = static_cast<size_t>(f.nfx) * 4;
+  for (int part = 0; part < 2; ++part) {
+    double* acc = part == 0 ? f.contactAcc() : f.kineticAcc();
+    std::vector<char>& used = part == 0 ? f.used_c : f.used_k;
+    for (int jy = 0; jy < f.nfy; ++jy) {
+      if (!used[jy]) continue;
+      std::fill(acc + jy * rowlen, acc + (jy + 1) * rowlen, 0.0);
+      used[jy] = 0;
     }
   }
 }

@@ -62,9 +62,13 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
 void depositSnapshot(FineStressGrid& f, const Engine& e, const StressGridSpec& g, double ox, double oy);
 // The batched snapshots onto the fine accumulators.
 void flushBatch(const FineStressGrid& f, double* cacc, double* kacc);
-// One fine accumulator smoothed into four coarse arrays, times scale.
-void smoothFine(const FineStressGrid& f, const StressGridSpec& g, const double* acc, double scale,
-                std::vector<double>* out[4]);
+// One fine accumulator (its used rows `used`) smoothed into four coarse
+// arrays, times scale; with consume, its used rows are zeroed (and unmarked)
+// once the smoothing is done with them.
+void smoothFine(const FineStressGrid& f, const StressGridSpec& g, double* acc, std::vector<char>& used,
+                double scale, std::vector<double>* out[4], bool consume);
+// Zeroes the used rows of both accumulators (and unmarks them).
+void clearFine(const FineStressGrid& f);
 
 }  // namespace stress_detail
 }  // namespace granular_drag

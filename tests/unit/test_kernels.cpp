@@ -93,3 +93,31 @@ TEST(Kernels, VectorRecordsTheSerialContacts) {
     EXPECT_EQ(p.cy, q.cy) << k;
   }
 }
+
+TEST(Kernels, EveryKernelRecordsInRowOrderWithTheIntruderFirst) {
+  // SurfaceStressAccumulator stops at the first record past the intruder's
+  // row: the records' owners ascend, whichever kernel took them
+  struct Case {
+    const char* name;
+    Engine::Kernel kernel;
+    int threads;
+    bool sleep;
+  };
+  for (const Case& k :
+       {Case{"scalar", Engine::Kernel::Scalar, 1, false}, Case{"vector", Engine::Kernel::Vector, 1, false},
+        Case{"slabs", Engine::Kernel::Auto, 2, false}, Case{"sleeping", Engine::Kernel::Auto, 1, true}}) {
+    Scene sc;
+    sc.grains.n = 800;
+    sc.drag_force = 0.08;
+    sc.compute.threads = k.threads;
+    sc.sleep.enabled = k.sleep;
+    sc.sleep.time = 2.0;
+    Engine e(sc);
+    e.useKernel(k.kernel);
+    e.step(700, true);
+    const std::vector<ContactRecord>& r = e.contacts();
+    ASSERT_GT(r.size(), 300u) << k.name;
+    ASSERT_EQ(r.front().i, 0) << k.name << ": the intruder touches grains after 700 steps at F = 0.08";
+    for (size_t c = 1; c < r.size(); ++c) ASSERT_LE(r[c - 1].i, r[c].i) << k.name << " record " << c;
+  }
+}

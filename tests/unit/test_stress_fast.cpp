@@ -307,3 +307,31 @@ TEST(StressFast, BucketsThatOutgrowTheirFirstSizeKeepEveryTerm) {
   for (double v : fa.c_xx) peak = std::max(peak, std::fabs(v));
   EXPECT_GT(peak, 0.0);  // the contacts are on the grid
 }
+
+TEST(StressFast, ClosingAWindowMatchesAveragingThenResetting) {
+  // closeWindowInto zeroes the fine rows as the smoothing finishes with them
+  // (the scheduler's path); averagedInto + reset zeroes them afterwards.
+  // Two windows each way: the same fields, bit for bit, so the first
+  // window's close left nothing behind in the second.
+  Engine e(smallBed());
+  e.step(2000, true);
+  const StressGridSpec g = StressGridSpec::wholeBox(e.state(), 1.0, 2.0);
+  StressField closing, plain, out_c, out_p;
+  closing.reset(g, StressMethod::kFast);
+  plain.reset(g, StressMethod::kFast);
+  for (int w = 0; w < 2; ++w) {
+    for (int k = 0; k < 12; ++k) {
+      e.step(7, true);
+      closing.accumulate(e);
+      plain.accumulate(e);
+    }
+    closing.closeWindowInto(out_c);
+    plain.averagedInto(out_p);
+    plain.reset(g);
+    EXPECT_EQ(closing.samples, 0);
+    for (int k = 0; k < 8; ++k)
+      EXPECT_EQ(comp(out_c, k), comp(out_p, k)) << "window " << w << ", component " << k;
+  }
+  for (double v : closing.fine.contact) ASSERT_EQ(v, 0.0);  // the accumulators are zero again
+  for (double v : closing.fine.kinetic) ASSERT_EQ(v, 0.0);
+}

@@ -87,8 +87,11 @@ struct FineStressGrid {
   size_t c_off = 0, k_off = 0;  // first accumulated double of each: 64-byte aligned
   double* contactAcc() const { return contact.data() + c_off; }
   double* kineticAcc() const { return kinetic.data() + k_off; }
-  mutable std::vector<double> rows;          // smoothing scratch: ny x nfx x 4
-  mutable std::vector<char> y_nonzero;       // and per fine row: holds a nonzero value
+  mutable std::vector<double> rows;  // smoothing scratch: ny x nfx x 4
+  // per fine row of each accumulator: written since it was last all zero
+  // (flushBatch marks a band's rows; the smoothing reads only these, and
+  // zeroing the accumulator for a new window clears only these)
+  mutable std::vector<char> used_c, used_k;
   mutable std::vector<const double*> y_src;  // and one coarse row's fine rows and their weights
   mutable std::vector<double> y_w;
   mutable std::vector<double> orow;  // and one coarse row, nx x 4
@@ -125,9 +128,16 @@ struct StressField {
   StressField averaged() const;
   // The same into `out`, reusing its buffers (out.fine is left empty).
   void averagedInto(StressField& out) const;
+  // averagedInto(out), then reset(spec) for the next window: the same
+  // result, with kFast's fine rows zeroed as the smoothing finishes with
+  // them (in cache) instead of in a sweep of the whole grid.
+  void closeWindowInto(StressField& out);
   // Whether kFast is in effect (method kFast and the kernel resolved).
   bool fastActive() const;
   double integral(const std::vector<double>& f) const;  // sum * cell^2
+
+ private:
+  void averageInto(StressField& out, bool consume) const;
 };
 
 // The total virial of one snapshot: sum over contacts of r_a F_b and over
