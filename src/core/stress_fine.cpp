@@ -260,7 +260,7 @@ void layBuckets(FineStressGrid& f, const std::vector<size_t>& cap) {
     off[q] = total;
     total += cap[q];
   }
-  std::vector<double, HugePageAllocator<double>> arena(total);
+  std::vector<double, HugePageAllocator<double>> arena(total);  // not zeroed: terms are written before read
   if (f.bucket_off.size() == nk)
     for (size_t q = 0; q < nk; ++q)
       std::copy_n(f.arena.data() + f.bucket_off[q], f.bucket_len[q], arena.data() + off[q]);
@@ -284,10 +284,16 @@ void sizeBuckets(FineStressGrid& f, const std::vector<size_t>& count) {
   layBuckets(f, caps);
 }
 
-// Bucket q is full: doubles it (at least 256 more terms), moving the arena.
+// Bucket q is full: doubles it and every bucket at least half full (at
+// least 256 more terms each), moving the arena.  (Doubling q alone, the
+// paper scene's contact buckets, sized from a first snapshot with fewer
+// contacts than later ones, grew one after another: 32 moves of the whole
+// arena in 300 t0; now 7 in 1000 t0.)
 void growBucket(FineStressGrid& f, int q) {
   std::vector<size_t> caps = f.bucket_cap;
-  caps[q] = std::max(2 * caps[q], caps[q] + kTermLen * 256);
+  for (size_t k = 0; k < caps.size(); ++k)
+    if (static_cast<int>(k) == q || 2 * f.bucket_len[k] >= caps[k])
+      caps[k] = std::max(2 * caps[k], caps[k] + kTermLen * 256);
   layBuckets(f, caps);
 }
 

@@ -32,6 +32,17 @@ struct HugePageAllocator {
   HugePageAllocator(const HugePageAllocator<U>&) {}
   T* allocate(std::size_t n) { return static_cast<T*>(hugeAllocate(n * sizeof(T))); }
   void deallocate(T* p, std::size_t n) noexcept { hugeDeallocate(p, n * sizeof(T)); }
+  // Elements made with no value are default-initialised (left as they are
+  // for a double: a vector(n) or resize(n) touches no page), with a value
+  // as usual (assign(n, 0.0) zeroes).
+  template <class U>
+  void construct(U* p) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(static_cast<A&&>(a)...);
+  }
   template <class U>
   bool operator==(const HugePageAllocator<U>&) const {
     return true;
