@@ -47,13 +47,19 @@ BagRecorder::~BagRecorder() {
 
 uint64_t BagRecorder::headroom() const {
   // one chunk (written when it closes) + the index: one 12-byte entry per
-  // message, connection and chunk records; generous factors
-  return 2ull * bag_->getChunkThreshold() + 32ull * messages_ + (256u << 10);
+  // message, connection and chunk records; generous factors; + what may be
+  // written before the next check
+  return 2ull * bag_->getChunkThreshold() + 32ull * messages_ + (256u << 10) + kRoomCheckBytes;
 }
 
-// Throws (after closing the bag) when the room left is below the headroom.
-void BagRecorder::checkRoom() {
+// Throws (after closing the bag) when the room left is below the headroom;
+// checks only when the next write takes the bag kRoomCheckBytes past the
+// size at the last check.
+void BagRecorder::checkRoom(uint64_t next_bytes) {
   const uint64_t size = bag_->getSize();
+  if (room_checked_ && size + next_bytes <= room_checked_at_ + kRoomCheckBytes) return;
+  room_checked_ = true;
+  room_checked_at_ = size;
   uint64_t room = UINT64_MAX;
   struct statvfs fs;
   if (statvfs(dirOf(path_).c_str(), &fs) == 0) room = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
@@ -87,7 +93,7 @@ void BagRecorder::failWrite(const std::string& why) {
 template <class M>
 void BagRecorder::write(const char* topic, const ros::Time& stamp, const M& m) {
   if (!open_) return;
-  checkRoom();
+  checkRoom(ros::serialization::serializationLength(m));
   // A chunk is written when it passes the threshold; a threshold of 0 for one
   // message closes the open chunk after it, so at least every kChunkSeconds.
   const auto now = std::chrono::steady_clock::now();

@@ -3,9 +3,12 @@
 // types the node publishes.  close() (also from the destructor) writes the
 // index, so a run stopped by Ctrl-C leaves a bag `rosbag info` reads as is.
 //
-// Full disk: before each write the recorder checks the room left for the bag
-// (free space of its file system, and RLIMIT_FSIZE).  When less than the
-// headroom for one chunk and the index is left, it stops: the bag is closed
+// Full disk: the recorder checks the room left for the bag (free space of
+// its file system, and RLIMIT_FSIZE) before the first write and before any
+// write that would take the bag kRoomCheckBytes past the size at the last
+// check (a statvfs per message was ~1 % of a bag run's CPU: 6000 messages
+// in the default 1000 t0 run).  When less than the headroom for one chunk,
+// the index and one check interval is left, it stops: the bag is closed
 // (indexed, readable as is) and write() throws std::runtime_error saying so.
 // A write that fails anyway (the disk filled between two checks) is reported
 // the same way, with the bag closed if the index still fits.
@@ -33,6 +36,7 @@ class BagRecorder {
  public:
   static constexpr uint32_t kChunkBytes = 64u << 10;  // rosbag's default is 768 KiB
   static constexpr double kChunkSeconds = 2.0;
+  static constexpr uint64_t kRoomCheckBytes = 64u << 10;  // bytes written between two room checks, at most
 
   // Opens `path` for writing (throws std::runtime_error naming the path).
   BagRecorder(const std::string& path, const std::string& scene_yaml, bool compress = false);
@@ -49,7 +53,7 @@ class BagRecorder {
  private:
   template <class M>
   void write(const char* topic, const ros::Time& stamp, const M& m);
-  void checkRoom();
+  void checkRoom(uint64_t next_bytes);
   [[noreturn]] void failWrite(const std::string& why);
   // unique_ptr: after a close that failed (no room for the index) the Bag is
   // released, not destroyed, because its destructor would retry and throw.
@@ -58,6 +62,8 @@ class BagRecorder {
   bool open_ = false;
   std::chrono::steady_clock::time_point last_chunk_;
   size_t messages_ = 0;
+  bool room_checked_ = false;
+  uint64_t room_checked_at_ = 0;  // the bag's size at the last room check
 };
 
 }  // namespace granular_drag
