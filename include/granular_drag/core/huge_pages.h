@@ -9,7 +9,7 @@
 // every such page is a TLB entry of its own.  Used for the stress grid's
 // fine accumulators and its batch of terms (observables.h), the memory only
 // a run with stress adds: in the paper scene's bag run they were ~1200 of
-// its ~1600 extra faults (3270 against 1680 with stress off; 2040 with
+// its ~1600 extra faults (3270 against 1680 with stress off; ~2010 with
 // them madvised), and the stress-on run's user CPU fell 0.6 %
 // (docs/PERFORMANCE.md, "Stress grid", eighth pass).  With THP "never"
 // they are ordinary pages; a 2 MB page is backed whole, so a 1.1 MB block
