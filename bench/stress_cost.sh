@@ -1,16 +1,22 @@
 #!/bin/bash
 # What the stress grid costs a user: the default bag run with stress on
 # against the same run with output.stress_rate=0, alternating, user CPU time
-# (/usr/bin/time -f %U) of each, and the ratio on / off per round and its
+# of each (bash's time, TIMEFORMAT=%3U: to the millisecond; /usr/bin/time's
+# %U gave 10 ms, 1 % of a run), and the ratio on / off per round and its
 # median.
 #
-#   bench/stress_cost.sh [--sim PATH] [--reps 3] [--time 1000] [--callgrind T]
+#   bench/stress_cost.sh [--sim PATH] [--reps 3] [--time 1000] [--callgrind T] [--no-pin]
 #
 #   --sim PATH     the tool (default build/devel/lib/granular_drag/granular_drag_sim)
 #   --reps N       rounds (each: on, off; default 3)
 #   --time T       simulated time [t0] (default 1000, the run)
 #   --callgrind T  also count instructions (valgrind --tool=callgrind, load
 #                  independent) of both runs at T t0 and print their ratio
+#   --no-pin       leave the runs to the scheduler; by default, on a machine
+#                  with more than one CPU, every run is pinned to the last
+#                  one (taskset), so that both variants run on the same core
+#                  with the same caches (unpinned rounds scatter more: at
+#                  18:19 on 2026-12-18, 1.129 unpinned against 1.119 pinned)
 #
 # The run: granular_drag_sim --scene config/paper_phi080.yaml --drag-force 0.05
 # --time T --bag B (stress windows every 50 t0, 1 snapshot per t0, cell 1 d,
@@ -22,17 +28,24 @@ SIM=build/devel/lib/granular_drag/granular_drag_sim
 REPS=3
 TIME=1000
 CG=""
+PIN=1
 while [ $# -gt 0 ]; do
   case "$1" in
+    --no-pin) PIN=0; shift ;;
     --sim) SIM="$2"; shift 2 ;;
     --reps) REPS="$2"; shift 2 ;;
     --time) TIME="$2"; shift 2 ;;
     --callgrind) CG="$2"; shift 2 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
     *) echo "unknown argument $1" >&2; exit 2 ;;
   esac
 done
 [ -x "$SIM" ] || { echo "no tool at $SIM (build first, or --sim)" >&2; exit 2; }
+TASKSET=()
+NCPU=$(nproc 2>/dev/null || echo 1)
+if [ "$PIN" = 1 ] && [ "$NCPU" -gt 1 ] && command -v taskset >/dev/null; then
+  TASKSET=(taskset -c "$((NCPU - 1))")
+fi
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 ARGS=(--scene config/paper_phi080.yaml --drag-force 0.05 --quiet)
@@ -40,12 +53,13 @@ ARGS=(--scene config/paper_phi080.yaml --drag-force 0.05 --quiet)
 run() {  # $1 = on|off, $2 = time; prints user CPU seconds
   local extra=()
   [ "$1" = off ] && extra=(--set output.stress_rate=0)
-  /usr/bin/time -f %U -o "$TMP/t" "$SIM" "${ARGS[@]}" --time "$2" --bag "$TMP/b.bag" "${extra[@]}" >/dev/null
+  local TIMEFORMAT=%3U
+  { time "${TASKSET[@]}" "$SIM" "${ARGS[@]}" --time "$2" --bag "$TMP/b.bag" "${extra[@]}" >/dev/null 2>&3; } 3>&2 2>"$TMP/t"
   rm -f "$TMP/b.bag"
   cat "$TMP/t"
 }
 
-echo "# $SIM, --time $TIME, $REPS rounds (on, off alternating), user CPU [s]"
+echo "# $SIM, --time $TIME, $REPS rounds (on, off alternating), user CPU [s]${TASKSET[*]:+, pinned: ${TASKSET[*]}}"
 ratios=()
 for r in $(seq 1 "$REPS"); do
   on=$(run on "$TIME")
