@@ -18,6 +18,7 @@ std::size_t roundUp(std::size_t bytes) { return (bytes + kHugePage - 1) / kHugeP
 void* hugeAllocate(std::size_t bytes) {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
   if (bytes >= kHugeMin) {
+    if (bytes > SIZE_MAX - 2 * kHugePage) throw std::bad_alloc();  // roundUp and the slack would wrap
     const std::size_t len = roundUp(bytes);
     // map one huge page more than needed, then unmap the ends that keep the
     // block from starting on a 2 MB boundary

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <new>
 #include <vector>
 
 #include "granular_drag/core/huge_pages.h"
@@ -35,4 +36,9 @@ TEST(HugePages, SmallBlocksAndAVectorGrowingAcrossTheThreshold) {
   std::vector<double, HugePageAllocator<double>> w(v);  // a copy: its own block
   v.assign(10, 1.0);
   EXPECT_EQ(w[399999], 399999.0);
+}
+
+TEST(HugePages, AnImpossibleSizeIsBadAllocNotAWrappedSmallBlock) {
+  EXPECT_THROW(hugeAllocate(SIZE_MAX - 10), std::bad_alloc);
+  EXPECT_THROW(hugeAllocate(SIZE_MAX / 2), std::bad_alloc);  // mmap refuses it
 }
