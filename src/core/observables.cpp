@@ -3,7 +3,7 @@
 // Here: the exact per-term Gaussian deposit (the reference) with the window
 // arithmetic axisWeights that the fast method shares (stress_fine.h),
 // StressField's life cycle, the virials and sigma_rr(theta).  The fast
-// method's fine grid is in stress_fine.cpp.
+// method's fine grid is in stress_fine.cpp, its batch in stress_batch.cpp.
 #include "granular_drag/core/observables.h"
 
 #include <algorithm>

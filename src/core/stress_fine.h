@@ -1,7 +1,8 @@
 // The stress grid's window arithmetic and its fast method (a fine grid
 // smoothed once per window, StressMethod::kFast): internal to the core,
 // shared by observables.cpp (the exact deposit, the reference, and
-// StressField) and stress_fine.cpp (the fine grid).  The fast method is
+// StressField), stress_fine.cpp (the fine grid and its smoothing) and
+// stress_batch.cpp (the snapshots' terms onto it).  The fast method is
 // exact-equivalent because its weights come from the very same
 // axisWeights as the exact deposit (observables.h, docs/PERFORMANCE.md,
 // "Stress grid").
@@ -14,6 +15,11 @@
 
 namespace granular_drag {
 namespace stress_detail {
+
+// GCC vector types: 4 doubles (one node's tensor, or one axis's 4 weights)
+// and the lane indices of a shuffle.
+typedef double V4 __attribute__((vector_size(32), aligned(8)));
+typedef long long V4i __attribute__((vector_size(32)));
 
 // The deposit window of one axis: the two nodes that bracket the point and
 // rc = ceil(3w/h) more on each side (2 rc + 2 nodes, reaching >= 3w either

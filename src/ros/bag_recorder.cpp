@@ -57,8 +57,8 @@ uint64_t BagRecorder::headroom() const {
 // size at the last check.
 void BagRecorder::checkRoom(uint64_t next_bytes) {
   const uint64_t size = bag_->getSize();
-  if (room_checked_ && size + next_bytes <= room_checked_at_ + kRoomCheckBytes) return;
-  room_checked_ = true;
+  if (messages_ > 0 && size + next_bytes <= room_checked_at_ + kRoomCheckBytes)
+    return;  // the first always checks
   room_checked_at_ = size;
   uint64_t room = UINT64_MAX;
   struct statvfs fs;

@@ -62,7 +62,6 @@ class BagRecorder {
   bool open_ = false;
   std::chrono::steady_clock::time_point last_chunk_;
   size_t messages_ = 0;
-  bool room_checked_ = false;
   uint64_t room_checked_at_ = 0;  // the bag's size at the last room check
 };
 
