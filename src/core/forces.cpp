@@ -280,8 +280,11 @@ void Engine::forcesBuffered(bool record) {
   double max_ov = 0;
   const PairView pairs(s, nl_);
 
-#pragma omp parallel num_threads(nt_) if (nt_ > 1)
-  {
+  // the region's body, its worksharing loops orphaned: with one thread it
+  // runs outside any parallel region, so no team is started and left (a
+  // futex wake each time: integrate.cpp's kick), only libgomp's loop
+  // scheduler is called
+  auto region = [&]() {
 #pragma omp for schedule(dynamic, 1) reduction(max : max_ov)
     for (int b = 0; b < nb; ++b) {
       double d_n = 0, d_t = 0, d_s = 0;
@@ -357,6 +360,12 @@ void Engine::forcesBuffered(bool record) {
 #pragma omp for schedule(static)
       for (int j = 0; j < n; ++j) gather(j);
     }
+  };
+  if (nt_ > 1) {
+#pragma omp parallel num_threads(nt_)
+    region();
+  } else {
+    region();
   }
 
   finishForces(max_ov);

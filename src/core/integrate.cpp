@@ -250,11 +250,20 @@ void Engine::kickGrainsAs(double h) {
                      s.Lx,
                      scene_.bottom.mass_weighted};
   int bad = 0;
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static) reduction(| : bad)
-  for (int b = 0; b < nb; ++b) {
+  auto block = [&](int b, int& bad_b) {
     const int i0 = 1 + b * kBlock, i1 = std::min(n1, i0 + kBlock);
-    blk[b] = A.awake ? kickBlock<Law, Drift, Ledger, true>(A, P, A.awake_blk[b], A.awake_blk[b + 1], bad)
-                     : kickBlock<Law, Drift, Ledger, false>(A, P, i0, i1, bad);
+    blk[b] = A.awake ? kickBlock<Law, Drift, Ledger, true>(A, P, A.awake_blk[b], A.awake_blk[b + 1], bad_b)
+                     : kickBlock<Law, Drift, Ledger, false>(A, P, i0, i1, bad_b);
+  };
+  // One thread: a plain loop, not a region with if (false), which libgomp
+  // still runs as a team of one and leaves with a futex wake: a system call
+  // a region, two a step (25,000 in the default 1000 t0 run), and 2.6 % of
+  // that run's user CPU at N = 2000 (docs/PERFORMANCE.md, "Multi-core").
+  if (nt_ > 1) {
+#pragma omp parallel for num_threads(nt_) schedule(static) reduction(| : bad)
+    for (int b = 0; b < nb; ++b) block(b, bad);
+  } else {
+    for (int b = 0; b < nb; ++b) block(b, bad);
   }
   if constexpr (Ledger) {
     double diss = 0;

@@ -213,9 +213,11 @@ void Engine::wakePass() {
   const int m = all ? n1 : static_cast<int>(active_.size());
   const int32_t* act = active_.data();
   int wake = 0;
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static) reduction(+ : wake)
-  for (int r = 0; r < m; ++r) {
-    if (wakes(all ? r : act[r])) ++wake;
+  if (nt_ > 1) {  // (one thread: no OpenMP region at all, integrate.cpp's kick says why)
+#pragma omp parallel for num_threads(nt_) schedule(static) reduction(+ : wake)
+    for (int r = 0; r < m; ++r) wake += wakes(all ? r : act[r]);
+  } else {
+    for (int r = 0; r < m; ++r) wake += wakes(all ? r : act[r]);
   }
   if (wake > 0) {
     for (int r = 0; r < m; ++r) {
@@ -235,15 +237,21 @@ void Engine::sleepPass() {
   const int m = static_cast<int>(aw.size());
   const double vs2 = scene_.sleep.velocity * scene_.sleep.velocity;
   const double T = scene_.sleep.time, dt = dt_;
-  int fall = 0;
-#pragma omp parallel for num_threads(nt_) if (nt_ > 1) schedule(static) reduction(+ : fall)
-  for (int r = 0; r < m; ++r) {
+  // 1 where grain aw[r] has been calm for sleep.time
+  auto falls = [&](int r) {
     const int i = aw[r];
     const double fs = bottomFrictionLimit(i), a = s.radius[i];
     const bool calm = s.vx[i] * s.vx[i] + s.vy[i] * s.vy[i] < vs2 && a * a * s.w[i] * s.w[i] < vs2 &&
                       s.fx[i] * s.fx[i] + s.fy[i] * s.fy[i] < fs * fs && s.tq[i] * s.tq[i] < a * a * fs * fs;
     calm_time_[i] = calm ? calm_time_[i] + dt : 0.0;
-    if (calm_time_[i] >= T) ++fall;
+    return calm_time_[i] >= T ? 1 : 0;
+  };
+  int fall = 0;
+  if (nt_ > 1) {
+#pragma omp parallel for num_threads(nt_) schedule(static) reduction(+ : fall)
+    for (int r = 0; r < m; ++r) fall += falls(r);
+  } else {
+    for (int r = 0; r < m; ++r) fall += falls(r);
   }
   if (fall == 0) return;
   double ke = 0;
