@@ -128,6 +128,8 @@ struct KickArrays {
   const int32_t* awake_blk;  // their offsets per block of kBlock grains
 };
 
+constexpr int kKickBlock = 256;  // Engine::kBlock (private there; kickGrainsAs checks)
+
 struct KickParams {
   double h, J, v_reg, dt, Lx;
   bool mass_weighted;
@@ -148,7 +150,9 @@ __attribute__((always_inline)) inline double kickBlockOf(
   // J or J m_s/m_i without a select: mw is 1 or 0, so mw + (1 - mw) im is
   // exactly 1 or im (a select on a loop-invariant flag is not vectorised)
   const double mw = P.mass_weighted ? 1.0 : 0.0;
-  double diss = 0;
+  // the plate dissipation of each grain, summed in grain order after the
+  // loop (an ordered sum inside it would keep the loop from vectorising)
+  double dblk[Ledger ? kKickBlock : 1];
   long long bad_b = 0;  // 64-bit lanes, like the comparison of doubles
   for (int r = i0; r < i1; ++r) {
     int i = r;
@@ -164,7 +168,7 @@ __attribute__((always_inline)) inline double kickBlockOf(
       d = bottomFrictionKickSelect<Ledger>(vx, vy, Ji, ma[i], v0x, v0y);
     else
       d = bottomKick<Law>(vx, vy, Ji, v_reg, ma[i], v0x, v0y);
-    if constexpr (Ledger) diss += d;
+    if constexpr (Ledger) dblk[r - i0] = d;
     const double w1 = w0 + h * tqa[i] * ii[i];
     vxa[i] = vx;
     vya[i] = vy;
@@ -182,6 +186,9 @@ __attribute__((always_inline)) inline double kickBlockOf(
     }
   }
   bad |= bad_b != 0;
+  double diss = 0;
+  if constexpr (Ledger)
+    for (int r = i0; r < i1; ++r) diss += dblk[r - i0];
   return diss;
 }
 
@@ -213,6 +220,35 @@ GD_SIMD_CLONES double kickBlockStaticDrift(const KickArrays& A, const KickParams
                                                             A.mass, nullptr, P, i0, i1, bad);
 }
 
+// The same with the ledger (the paper scenes keep it on): the per-grain
+// dissipation goes to a block buffer and is summed in grain order after the
+// loop, the same additions in the same order as a sum inside it.
+GD_SIMD_CLONES double kickBlockStaticLedger(const KickArrays& A, const KickParams& P, int i0, int i1,
+                                            int& bad) {
+  return kickBlockOf<BottomLaw::Static, false, true, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
+                                                            A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
+                                                            A.mass, nullptr, P, i0, i1, bad);
+}
+
+GD_SIMD_CLONES double kickBlockStaticDriftLedger(const KickArrays& A, const KickParams& P, int i0, int i1,
+                                                 int& bad) {
+  return kickBlockOf<BottomLaw::Static, true, true, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
+                                                           A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
+                                                           A.mass, nullptr, P, i0, i1, bad);
+}
+
+template <>
+double kickBlock<BottomLaw::Static, false, true, false>(const KickArrays& A, const KickParams& P, int i0,
+                                                        int i1, int& bad) {
+  return kickBlockStaticLedger(A, P, i0, i1, bad);
+}
+
+template <>
+double kickBlock<BottomLaw::Static, true, true, false>(const KickArrays& A, const KickParams& P, int i0,
+                                                       int i1, int& bad) {
+  return kickBlockStaticDriftLedger(A, P, i0, i1, bad);
+}
+
 template <>
 double kickBlock<BottomLaw::Static, false, false, false>(const KickArrays& A, const KickParams& P, int i0,
                                                          int i1, int& bad) {
@@ -231,6 +267,7 @@ template <BottomLaw Law, bool Drift, bool Ledger>
 void Engine::kickGrainsAs(double h) {
   State& s = s_;
   const int n1 = s.mobileEnd();
+  static_assert(kBlock == kKickBlock, "kickBlockOf's dissipation buffer holds one block");
   const int nb = (n1 - 1 + kBlock - 1) / kBlock;
   if (static_cast<int>(blk_.size()) < nb) blk_.resize(nb);
   double* blk = blk_.data();
