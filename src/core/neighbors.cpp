@@ -194,14 +194,50 @@ void NeighborList::forNeighbourCells(int i, F&& f) const {
 
 // Row of a grain or wall: the 3x3 block of cells, keeping j > i (and no
 // wall-wall pair).
+// (The same cells in the same order as forNeighbourCells and the same test
+// as withinCut, written for the hot loop: the candidates' count sized
+// first and the row written through a pointer, the arrays and i's own
+// values in locals. Through the lambda and push_back, GCC reloaded every
+// array pointer per candidate: this was 11 % of the default bag run.)
 void NeighborList::appendRow(const State& s, int i, std::vector<int32_t>& out) const {
   const size_t row_begin = out.size();
   const int mobile_end = s.mobileEnd();
-  const bool wi = i >= mobile_end;
-  forNeighbourCells(i, [&](int j) {
-    if (j <= i || (wi && j >= mobile_end)) return;
-    if (withinCut(s, i, j)) out.push_back(j);
-  });
+  const int j_end = i >= mobile_end ? mobile_end : s.size();  // a wall's row: grains only
+  const int c = particle_cell_[i];
+  const int cx = c % ncx_, cy = c / ncx_;
+  int cells[9], nc = 0;
+  size_t cand = 0;
+  for (int oy = -1; oy <= 1; ++oy) {
+    const int y = cy + oy;
+    if (y < 0 || y >= ncy_) continue;
+    for (int ox = -1; ox <= 1; ++ox) {
+      if (ncx_ == 1 && ox != 0) continue;
+      const int cc = y * ncx_ + (cx + ox + ncx_) % ncx_;
+      cells[nc++] = cc;
+      cand += cell_start_[cc + 1] - cell_start_[cc];
+    }
+  }
+  out.resize(row_begin + cand);
+  int32_t* __restrict row = out.data() + row_begin;
+  const double* __restrict x = s.x.data();
+  const double* __restrict y = s.y.data();
+  const double* __restrict rad = s.radius.data();
+  const int32_t* __restrict items = cell_items_.data();
+  const double xi = x[i], yi = y[i], ai = rad[i], skin = skin_, Lx = s.Lx, halfLx = 0.5 * Lx;
+  int m = 0;
+  for (int q = 0; q < nc; ++q) {
+    for (int k = cell_start_[cells[q]], ke = cell_start_[cells[q] + 1]; k < ke; ++k) {
+      // no branch on the candidate (j > i is a coin toss in i's own cell)
+      const int j = items[k];
+      const double dx0 = xi - x[j];
+      const double dx = dx0 > halfLx ? dx0 - Lx : dx0 < -halfLx ? dx0 + Lx : dx0;  // wrapDx
+      const double dy = yi - y[j];
+      const double cut = ai + rad[j] + skin;
+      row[m] = j;
+      m += (j > i) & (j < j_end) & (dx * dx + dy * dy < cut * cut);
+    }
+  }
+  out.resize(row_begin + m);
   std::sort(out.begin() + row_begin, out.end());
 }
 
