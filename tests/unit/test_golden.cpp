@@ -1,9 +1,9 @@
 // Behaviour preserved across refactors: the two paper scenes' state hashes
 // after 10^4 steps (force mode, F = 0.025, threads 1, ledger on as the tool
-// runs it) is pinned.  A change of this number is a change of the physics or
-// of the order of floating-point operations; a commit that changes it must
-// say why.  Built without -march=native (GD_NATIVE), where FMA contraction
-// would change the low bits.
+// runs it) are pinned, and so are their ledgers' bits (pinned 2026-12-23
+// from 58101a3, before the ledger's kicks were vectorised).  A change of this number is a change of the
+// physics or of the order of floating-point operations; a commit that changes it must say why.  Built without
+// -march=native (GD_NATIVE), where FMA contraction would change the low bits.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -19,13 +19,24 @@ namespace granular_drag {
 // The reference reading (mass-weighted, exact static bottom friction: the
 // engine's own defaults) pins the engine; the paper reading (the quick
 // start's default scene) pins the regularised per-grain plate as well.
-uint64_t hashAfter1e4Steps(const char* file) {
+// The state hash, and a hash of the ledger's accumulated terms (work_in and
+// every dissipation: sums in a fixed order, which the state does not see).
+struct GoldenHashes {
+  uint64_t state, ledger;
+};
+
+GoldenHashes hashAfter1e4Steps(const char* file) {
   SceneFile sf = loadSceneFile(std::string(GD_SOURCE_DIR) + "/config/" + file);
   Engine e(sf.scene);
   e.enableLedger(sf.run.ledger);
   e.step(10000);
-  const uint64_t h = e.stateHash();
-  std::printf("%s, 10^4 steps: state hash 0x%016llx\n", file, static_cast<unsigned long long>(h));
+  const EnergyLedger L = e.energy();
+  const double terms[] = {
+      L.work_in,           L.dissipated_normal, L.dissipated_tangential, L.dissipated_sliding,
+      L.dissipated_bottom, L.dissipated_sleep};
+  const GoldenHashes h{e.stateHash(), fnv1a(terms, sizeof terms, kFnvOffset)};
+  std::printf("%s, 10^4 steps: state hash 0x%016llx, ledger hash 0x%016llx\n", file,
+              static_cast<unsigned long long>(h.state), static_cast<unsigned long long>(h.ledger));
   return h;
 }
 
@@ -33,14 +44,18 @@ TEST(Golden, ReferenceSceneStateHashAfter1e4Steps) {
 #ifdef __FMA__
   GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
 #endif
-  EXPECT_EQ(hashAfter1e4Steps("reference_phi080.yaml"), 0xd4498deb3a9641b1ULL);
+  const GoldenHashes h = hashAfter1e4Steps("reference_phi080.yaml");
+  EXPECT_EQ(h.state, 0xd4498deb3a9641b1ULL);
+  EXPECT_EQ(h.ledger, 0x1d53f6092c1f6234ULL);
 }
 
 TEST(Golden, PaperSceneStateHashAfter1e4Steps) {
 #ifdef __FMA__
   GTEST_SKIP() << "built with FMA (GD_NATIVE): the pinned hash is for the portable build";
 #endif
-  EXPECT_EQ(hashAfter1e4Steps("paper_phi080.yaml"), 0x86177ee3de13d0a6ULL);
+  const GoldenHashes h = hashAfter1e4Steps("paper_phi080.yaml");
+  EXPECT_EQ(h.state, 0x86177ee3de13d0a6ULL);
+  EXPECT_EQ(h.ledger, 0xed66cd593b89d97bULL);
 }
 
 // The fast stress window (fine-grid deposit, batches, smoothing; kFast, the
