@@ -295,7 +295,8 @@ void Engine::kickGrainsAs(double h) {
   // One thread: a plain loop, not a region with if (false), which libgomp
   // still runs as a team of one and leaves with a futex wake: a system call
   // a region, two a step (25,000 in the default 1000 t0 run), and 2.6 % of
-  // that run's user CPU at N = 2000 (docs/PERFORMANCE.md, "Multi-core").
+  // that run's user CPU at N = 2000 (docs/PERFORMANCE.md, "One thread
+  // without OpenMP, and the ledger's kicks vectorised").
   if (nt_ > 1) {
 #pragma omp parallel for num_threads(nt_) schedule(static) reduction(| : bad)
     for (int b = 0; b < nb; ++b) block(b, bad);
