@@ -201,65 +201,34 @@ double kickBlock(const KickArrays& A, const KickParams& P, int i0, int i1, int& 
                                                 bad);
 }
 
-// The common case (static law, no ledger, nobody asleep), with and without
-// the drift, compiled for AVX-512, AVX2 and baseline x86-64 (simd_clones.h),
-// chosen at load time by the CPU.  Baseline SSE2 cannot vectorise the loop
-// (no 64-bit lane select for the finiteness OR); AVX2 can.  No FMA is
-// enabled in any, so every clone does the same multiplies and adds: the
-// same bits.
-GD_SIMD_CLONES double kickBlockStatic(const KickArrays& A, const KickParams& P, int i0, int i1, int& bad) {
-  return kickBlockOf<BottomLaw::Static, false, false, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
-                                                             A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
-                                                             A.mass, nullptr, P, i0, i1, bad);
-}
-
-GD_SIMD_CLONES double kickBlockStaticDrift(const KickArrays& A, const KickParams& P, int i0, int i1,
-                                           int& bad) {
-  return kickBlockOf<BottomLaw::Static, true, false, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
-                                                            A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
-                                                            A.mass, nullptr, P, i0, i1, bad);
-}
-
-// The same with the ledger (the paper scenes keep it on): the per-grain
-// dissipation goes to a block buffer and is summed in grain order after the
-// loop, the same additions in the same order as a sum inside it.
-GD_SIMD_CLONES double kickBlockStaticLedger(const KickArrays& A, const KickParams& P, int i0, int i1,
-                                            int& bad) {
-  return kickBlockOf<BottomLaw::Static, false, true, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
-                                                            A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
-                                                            A.mass, nullptr, P, i0, i1, bad);
-}
-
-GD_SIMD_CLONES double kickBlockStaticDriftLedger(const KickArrays& A, const KickParams& P, int i0, int i1,
-                                                 int& bad) {
-  return kickBlockOf<BottomLaw::Static, true, true, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y,
-                                                           A.fx, A.fy, A.tq, A.inv_mass, A.inv_inertia,
-                                                           A.mass, nullptr, P, i0, i1, bad);
-}
-
-template <>
-double kickBlock<BottomLaw::Static, false, true, false>(const KickArrays& A, const KickParams& P, int i0,
-                                                        int i1, int& bad) {
-  return kickBlockStaticLedger(A, P, i0, i1, bad);
-}
-
-template <>
-double kickBlock<BottomLaw::Static, true, true, false>(const KickArrays& A, const KickParams& P, int i0,
-                                                       int i1, int& bad) {
-  return kickBlockStaticDriftLedger(A, P, i0, i1, bad);
-}
-
-template <>
-double kickBlock<BottomLaw::Static, false, false, false>(const KickArrays& A, const KickParams& P, int i0,
-                                                         int i1, int& bad) {
-  return kickBlockStatic(A, P, i0, i1, bad);
-}
-
-template <>
-double kickBlock<BottomLaw::Static, true, false, false>(const KickArrays& A, const KickParams& P, int i0,
-                                                        int i1, int& bad) {
-  return kickBlockStaticDrift(A, P, i0, i1, bad);
-}
+// The common cases (static law, nobody asleep), with and without the drift
+// and the ledger, compiled for AVX-512, AVX2 and baseline x86-64
+// (simd_clones.h), chosen at load time by the CPU.  Baseline SSE2 cannot
+// vectorise the loop (no 64-bit lane select for the finiteness OR); AVX2
+// can.  No FMA is enabled in any, so every clone does the same multiplies
+// and adds: the same bits.  With the ledger (the paper scenes keep it on)
+// each grain's dissipation goes to a block buffer and is summed in grain
+// order after the loop: the same additions in the same order as a sum
+// inside it.  target_clones does not apply to templates, hence one named
+// function a variant (drift, ledger), defined by one macro together with
+// the kickBlock specialisation that calls it.
+#define GD_KICK_STATIC(D, L)                                                                                 \
+  GD_SIMD_CLONES double kickBlockStatic_##D##_##L(const KickArrays& A, const KickParams& P, int i0, int i1,  \
+                                                  int& bad) {                                                \
+    return kickBlockOf<BottomLaw::Static, D, L, false>(A.vx, A.vy, A.w, A.vpx, A.vpy, A.wp, A.x, A.y, A.fx,  \
+                                                       A.fy, A.tq, A.inv_mass, A.inv_inertia, A.mass,        \
+                                                       nullptr, P, i0, i1, bad);                             \
+  }                                                                                                          \
+  template <>                                                                                                \
+  double kickBlock<BottomLaw::Static, D, L, false>(const KickArrays& A, const KickParams& P, int i0, int i1, \
+                                                   int& bad) {                                               \
+    return kickBlockStatic_##D##_##L(A, P, i0, i1, bad);                                                     \
+  }
+GD_KICK_STATIC(false, false)
+GD_KICK_STATIC(true, false)
+GD_KICK_STATIC(false, true)
+GD_KICK_STATIC(true, true)
+#undef GD_KICK_STATIC
 
 }  // namespace
 

@@ -175,27 +175,36 @@ void NeighborList::appendIntruderRow(const State& s, std::vector<int32_t>& out) 
   std::sort(out.begin() + row_begin, out.end());
 }
 
-// Every particle in the 3x3 block of cells around particle i's.
-template <typename F>
-void NeighborList::forNeighbourCells(int i, F&& f) const {
+// The 3x3 block of cells around particle i's, row by row (periodic in x,
+// cut at the walls in y): their count, at most 9.
+int NeighborList::neighbourCells(int i, int cells[9]) const {
   const int c = particle_cell_[i];
   const int cx = c % ncx_, cy = c / ncx_;
+  int nc = 0;
   for (int oy = -1; oy <= 1; ++oy) {
-    int y = cy + oy;
+    const int y = cy + oy;
     if (y < 0 || y >= ncy_) continue;
     for (int ox = -1; ox <= 1; ++ox) {
       if (ncx_ == 1 && ox != 0) continue;
-      int xx = (cx + ox + ncx_) % ncx_;
-      int cc = y * ncx_ + xx;
-      for (int k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) f(cell_items_[k]);
+      cells[nc++] = y * ncx_ + (cx + ox + ncx_) % ncx_;
     }
   }
+  return nc;
+}
+
+// Every particle in those cells.
+template <typename F>
+void NeighborList::forNeighbourCells(int i, F&& f) const {
+  int cells[9];
+  const int nc = neighbourCells(i, cells);
+  for (int q = 0; q < nc; ++q)
+    for (int k = cell_start_[cells[q]]; k < cell_start_[cells[q] + 1]; ++k) f(cell_items_[k]);
 }
 
 // Row of a grain or wall: the 3x3 block of cells, keeping j > i (and no
 // wall-wall pair).
-// (The same cells in the same order as forNeighbourCells and the same test
-// as withinCut, written for the hot loop: the candidates' count sized
+// (The cells of neighbourCells and the test of withinCut, written for the
+// hot loop: the candidates' count sized
 // first and the row written through a pointer, the arrays and i's own
 // values in locals. Through the lambda and push_back, GCC reloaded every
 // array pointer per candidate: this was 11 % of the default bag run.)
@@ -203,20 +212,10 @@ void NeighborList::appendRow(const State& s, int i, std::vector<int32_t>& out) c
   const size_t row_begin = out.size();
   const int mobile_end = s.mobileEnd();
   const int j_end = i >= mobile_end ? mobile_end : s.size();  // a wall's row: grains only
-  const int c = particle_cell_[i];
-  const int cx = c % ncx_, cy = c / ncx_;
-  int cells[9], nc = 0;
+  int cells[9];
+  const int nc = neighbourCells(i, cells);
   size_t cand = 0;
-  for (int oy = -1; oy <= 1; ++oy) {
-    const int y = cy + oy;
-    if (y < 0 || y >= ncy_) continue;
-    for (int ox = -1; ox <= 1; ++ox) {
-      if (ncx_ == 1 && ox != 0) continue;
-      const int cc = y * ncx_ + (cx + ox + ncx_) % ncx_;
-      cells[nc++] = cc;
-      cand += cell_start_[cc + 1] - cell_start_[cc];
-    }
-  }
+  for (int q = 0; q < nc; ++q) cand += cell_start_[cells[q] + 1] - cell_start_[cells[q]];
   out.resize(row_begin + cand);
   int32_t* __restrict row = out.data() + row_begin;
   const double* __restrict x = s.x.data();

@@ -95,9 +95,10 @@ class NeighborList {
   void binParticles(const State& s);
   void appendIntruderRow(const State& s, std::vector<int32_t>& out) const;
   void appendRow(const State& s, int i, std::vector<int32_t>& out) const;
-  void carryRow(int i);  // history (and from_old_) of row i from the old list
+  void carryRow(int i);                           // history (and from_old_) of row i from the old list
+  int neighbourCells(int i, int cells[9]) const;  // the 3x3 cells around i's (wrapped in x), in order
   template <typename F>
-  void forNeighbourCells(int i, F&& f) const;  // f(j) for every j in the 3x3 cells around i's
+  void forNeighbourCells(int i, F&& f) const;  // f(j) for every j in those cells
   // An incremental build when at most 1 / kIncrementalShare of the
   // particles moved (its fixed costs, binning and copying the rows, are
   // those of a full build's cheap parts).
