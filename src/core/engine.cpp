@@ -3,13 +3,19 @@
 // Reading one step top to bottom takes five files: this one (the order),
 // integrate.cpp (kicks, drift, drive), neighbors.cpp (the list),
 // forces.cpp with contact.h and pairs.h (the contact law over the list), and
-// sleep.cpp / health.cpp for the optional sleeping and the guard.
+// sleep.cpp / health.cpp for the optional sleeping and the guard.  With
+// compute.threads > 1 and no sleeping, step_team.cpp runs the same phases
+// on a team of threads in one parallel region a call.
 //
 // The integrator is velocity Verlet (kick-drift-kick) with two DEM-specific
 // details, explained in integrate.cpp and docs/physics.md ("Time
 // integration"): the dashpots see a predicted v(t + dt), and the bottom
 // friction is an impulse cap inside each half kick (bottom.h).
 #include "granular_drag/core/engine.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -128,33 +134,48 @@ void Engine::enableLedger(bool on) {
 
 void Engine::step(int n, bool record_last) {
   if (failure_) throw *failure_;
-  for (int k = 0; k < n; ++k) {
-    const bool record = record_last && k == n - 1;
-    const Clock::time_point t0 = Clock::now();
-    kickDrift();  // integrate.cpp
-    const Clock::time_point t1 = Clock::now();
-    // with sleeping, only the awake grains can have moved (sleep.cpp)
-    if (sleep_on_ ? nl_.update(s_, awakeGrains()) : nl_.update(s_)) ++profile_.rebuilds;  // neighbors.cpp
-    // drive.schedule at the force time t + dt (drive_schedule.h); the drift
-    // above booked its work with the force of the last force phase
-    if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);
-    const Clock::time_point t2 = Clock::now();
-    computeForces(record);      // forces.cpp
-    if (sleep_on_) wakePass();  // sleep.cpp
-    const Clock::time_point t3 = Clock::now();
-    secondKick();                // integrate.cpp
-    if (sleep_on_) sleepPass();  // sleep.cpp
-    profile_.kick_drift += seconds(t0, t1);
-    profile_.neighbors += seconds(t1, t2);
-    profile_.forces += seconds(t2, t3);
-    profile_.kick += seconds(t3, Clock::now());
-    s_.time += dt_;
-    s_.intruder_angle += dt_ * s_.w[0];  // intruder/pose orientation only
-    ++s_.step;
-    ++profile_.steps;
-    if (ledger_on_ && s_.step % static_cast<uint64_t>(scene_.health.check_interval) == 0)
-      checkEnergy();  // health.cpp
+#ifdef _OPENMP
+  if (slabs_ && !omp_in_parallel()) {
+    stepTeam(n, record_last);  // step_team.cpp: the same phases on a team of threads
+    return;
   }
+#endif
+  for (int k = 0; k < n; ++k) stepOne(record_last && k == n - 1);
+}
+
+void Engine::stepOne(bool record) {
+  const Clock::time_point t0 = Clock::now();
+  kickDrift();  // integrate.cpp
+  const Clock::time_point t1 = Clock::now();
+  // with sleeping, only the awake grains can have moved (sleep.cpp)
+  if (sleep_on_ ? nl_.update(s_, awakeGrains()) : nl_.update(s_)) ++profile_.rebuilds;  // neighbors.cpp
+  profile_.kick_drift += seconds(t0, t1);
+  profile_.neighbors += seconds(t1, Clock::now());
+  stepFromForces(record);
+}
+
+void Engine::stepFromForces(bool record) {
+  // drive.schedule at the force time t + dt (drive_schedule.h); the drift
+  // above booked its work with the force of the last force phase
+  if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);
+  const Clock::time_point t2 = Clock::now();
+  computeForces(record);      // forces.cpp
+  if (sleep_on_) wakePass();  // sleep.cpp
+  const Clock::time_point t3 = Clock::now();
+  secondKick();                // integrate.cpp
+  if (sleep_on_) sleepPass();  // sleep.cpp
+  profile_.forces += seconds(t2, t3);
+  profile_.kick += seconds(t3, Clock::now());
+  endStep();
+}
+
+void Engine::endStep() {
+  s_.time += dt_;
+  s_.intruder_angle += dt_ * s_.w[0];  // intruder/pose orientation only
+  ++s_.step;
+  ++profile_.steps;
+  if (ledger_on_ && s_.step % static_cast<uint64_t>(scene_.health.check_interval) == 0)
+    checkEnergy();  // health.cpp
 }
 
 IntruderState Engine::intruder() const {

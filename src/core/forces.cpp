@@ -28,28 +28,9 @@
 #include "granular_drag/core/contact_record.h"
 #include "granular_drag/core/engine.h"
 #include "granular_drag/core/pairs.h"
+#include "switches.h"
 
 namespace granular_drag {
-
-namespace {
-
-// Calls f(std::integral_constant<bool, a>, std::integral_constant<bool, b>):
-// two run-time switches to one of four template instantiations.
-template <typename F>
-inline void withSwitches(bool a, bool b, F&& f) {
-  using T = std::true_type;
-  using N = std::false_type;
-  if (a && b)
-    f(T{}, T{});
-  else if (a)
-    f(T{}, N{});
-  else if (b)
-    f(N{}, T{});
-  else
-    f(N{}, N{});
-}
-
-}  // namespace
 
 void Engine::computeForces(bool record) {
   withSwitches(friction_on_, ledger_on_, [&](auto friction, auto ledger) {

@@ -269,26 +269,22 @@ double Engine::slabRows(int sl) {
   return max_ov;
 }
 
-template <bool Friction, bool Ledger>
-void Engine::forcesSlabs() {
+// Before a force phase of the slab kernel (one thread): the slabs of the
+// current list, the ledger's block buffer; the boundary rows' count.
+int Engine::slabsPrepare() {
   ensureSlabs();
   const int nb = (s_.size() + kBlock - 1) / kBlock;
   if (static_cast<int>(blk_.size()) < 3 * nb) blk_.resize(3 * nb);
-  const int nbrow = static_cast<int>(brow_.size());
-  const int T = nt_;
-  double max_ov = 0;
-#pragma omp parallel num_threads(T)
-  {
-    // A. the boundary rows into the buffer
-#pragma omp for schedule(dynamic, 4) reduction(max : max_ov)
-    for (int r = 0; r < nbrow; ++r) max_ov = std::max(max_ov, slabBoundaryRow<Friction, Ledger>(r));
-      // (implicit barrier) B. one slab per thread, in the serial order
-#pragma omp for schedule(static, 1) reduction(max : max_ov)
-    for (int sl = 0; sl < T; ++sl) max_ov = std::max(max_ov, slabRows<Friction, Ledger>(sl));
-  }
+  return static_cast<int>(brow_.size());
+}
 
+// After it (one thread): finishForces, and the ledger's block partials
+// summed in block order.
+template <bool Ledger>
+void Engine::slabsFinish(double max_ov) {
   finishForces(max_ov);
   if constexpr (Ledger) {
+    const int nb = (s_.size() + kBlock - 1) / kBlock;
     const double* blk = blk_.data();
     double t_n = 0, t_t = 0, t_s = 0;
     for (int b = 0; b < nb; ++b) {
@@ -301,7 +297,34 @@ void Engine::forcesSlabs() {
     ledger_.dissipated_sliding += t_s;
   }
 }
+template void Engine::slabsFinish<true>(double);
+template void Engine::slabsFinish<false>(double);
 
+template <bool Friction, bool Ledger>
+void Engine::forcesSlabs() {
+  const int nbrow = slabsPrepare();
+  const int T = nt_;
+  double max_ov = 0;
+#pragma omp parallel num_threads(T)
+  {
+    // A. the boundary rows into the buffer
+#pragma omp for schedule(dynamic, 4) reduction(max : max_ov)
+    for (int r = 0; r < nbrow; ++r) max_ov = std::max(max_ov, slabBoundaryRow<Friction, Ledger>(r));
+      // (implicit barrier) B. one slab per thread, in the serial order
+#pragma omp for schedule(static, 1) reduction(max : max_ov)
+    for (int sl = 0; sl < T; ++sl) max_ov = std::max(max_ov, slabRows<Friction, Ledger>(sl));
+  }
+  slabsFinish<Ledger>(max_ov);
+}
+
+template double Engine::slabBoundaryRow<true, true>(int);
+template double Engine::slabBoundaryRow<true, false>(int);
+template double Engine::slabBoundaryRow<false, true>(int);
+template double Engine::slabBoundaryRow<false, false>(int);
+template double Engine::slabRows<true, true>(int);
+template double Engine::slabRows<true, false>(int);
+template double Engine::slabRows<false, true>(int);
+template double Engine::slabRows<false, false>(int);
 template void Engine::forcesSlabs<true, true>();
 template void Engine::forcesSlabs<true, false>();
 template void Engine::forcesSlabs<false, true>();

@@ -20,6 +20,7 @@
 #include "granular_drag/core/bottom.h"
 #include "granular_drag/core/engine.h"
 #include "simd_clones.h"
+#include "team.h"
 
 namespace granular_drag {
 
@@ -32,54 +33,95 @@ namespace granular_drag {
 // back, and the arrays are streamed once instead of three times.  The
 // operations, and so the bits, are those of the three separate loops.
 void Engine::kickDrift() {
+  kickDriftIntruder();
+  kickAllGrains(true);
+  driveWork();
+}
+
+// kickDrift's intruder part: v(t) kept, the half kick, the drift (counting
+// its periodic images), the prediction, the drive constraint.  (Before the
+// grains' or after: the grains' kick reads nothing of the intruder.)
+void Engine::kickDriftIntruder() {
   State& s = s_;
   const double dt = dt_;
   const double halfLx = 0.5 * s.Lx;
   s.vpx[0] = s.vx[0];
   s.vpy[0] = s.vy[0];
   s.wp[0] = s.w[0];
-  kick(true);
-  {
-    s.vpx[0] = 2.0 * s.vx[0] - s.vpx[0];
-    s.vpy[0] = 2.0 * s.vy[0] - s.vpy[0];
-    s.wp[0] = 2.0 * s.w[0] - s.wp[0];
-    double xn = s.x[0] + dt * s.vx[0];
-    if (xn >= halfLx) {
-      xn -= s.Lx;
-      ++s.intruder_image;
-    } else if (xn < -halfLx) {
-      xn += s.Lx;
-      --s.intruder_image;
-    }
-    s.x[0] = xn;
-    s.y[0] += dt * s.vy[0];
+  kickIntruder();
+  s.vpx[0] = 2.0 * s.vx[0] - s.vpx[0];
+  s.vpy[0] = 2.0 * s.vy[0] - s.vpy[0];
+  s.wp[0] = 2.0 * s.w[0] - s.wp[0];
+  double xn = s.x[0] + dt * s.vx[0];
+  if (xn >= halfLx) {
+    xn -= s.Lx;
+    ++s.intruder_image;
+  } else if (xn < -halfLx) {
+    xn += s.Lx;
+    --s.intruder_image;
   }
+  s.x[0] = xn;
+  s.y[0] += dt * s.vy[0];
   if (mode_ != DriveMode::Force) applyDriveConstraint();
-  if (ledger_on_) {
-    // Work by the drive over this step.  Force mode: F_drag times the
-    // drift, exact for Verlet.  Velocity mode: minus the contact force's
-    // work on the held intruder (the controller's power), half here and
-    // half in secondKick.
-    if (mode_ == DriveMode::Force)
-      ledger_.work_in += drag_force_ * dt * s.vx[0];
-    else if (mode_ == DriveMode::Velocity)
-      ledger_.work_in -= intruder_cfx_ * dt * s.vx[0] * 0.5;
-    for (const External& ex : external_) ledger_.work_in += dt * (ex.fx * s.vx[ex.i] + ex.fy * s.vy[ex.i]);
-  }
+}
+
+// kickDrift's ledger part (after the grains' kick: an external force's work
+// takes its grain's new velocity).
+void Engine::driveWork() {
+  if (!ledger_on_) return;
+  // Work by the drive over this step.  Force mode: F_drag times the
+  // drift, exact for Verlet.  Velocity mode: minus the contact force's
+  // work on the held intruder (the controller's power), half here and
+  // half in secondKick.
+  State& s = s_;
+  const double dt = dt_;
+  if (mode_ == DriveMode::Force)
+    ledger_.work_in += drag_force_ * dt * s.vx[0];
+  else if (mode_ == DriveMode::Velocity)
+    ledger_.work_in -= intruder_cfx_ * dt * s.vx[0] * 0.5;
+  for (const External& ex : external_) ledger_.work_in += dt * (ex.fx * s.vx[ex.i] + ex.fy * s.vy[ex.i]);
 }
 
 // Phase 4 (after the forces): the second half of the controller's work,
 // then the second half kick.
 void Engine::secondKick() {
-  if (ledger_on_ && mode_ == DriveMode::Velocity) ledger_.work_in -= intruder_cfx_ * dt_ * s_.vx[0] * 0.5;
-  kick(false);
+  secondKickIntruder();
+  kickAllGrains(false);
 }
 
-// Half kick of the mobile grains with bottom friction; the intruder per mode.
-// The grains are taken in fixed blocks of kBlock particles; the bottom
-// dissipation is summed per block and the blocks in order, so the ledger is
-// the same for every thread count.  Sleeping grains are skipped.
-void Engine::kick(bool drift) {
+void Engine::secondKickIntruder() {
+  if (ledger_on_ && mode_ == DriveMode::Velocity) ledger_.work_in -= intruder_cfx_ * dt_ * s_.vx[0] * 0.5;
+  kickIntruder();
+}
+
+// Half kick of the mobile grains with bottom friction (drift: and their
+// drift).  The grains are taken in fixed blocks of kBlock particles; the
+// bottom dissipation is summed per block and the blocks in order, so the
+// ledger is the same for every thread count.  Sleeping grains are skipped.
+void Engine::kickAllGrains(bool drift) {
+  const int nb = kickBlocks();
+  int bad = 0;
+  // One thread: a plain loop, not a region with if (false), which libgomp
+  // still runs as a team of one and leaves with a futex wake: a system call
+  // a region, two a step (25,000 in the default 1000 t0 run), and 2.6 % of
+  // that run's user CPU at N = 2000 (docs/PERFORMANCE.md, "One thread
+  // without OpenMP, and the ledger's kicks vectorised").
+  if (nt_ > 1) {
+#pragma omp parallel num_threads(nt_) reduction(| : bad)
+    {
+      int b0, b1;
+      team::share(nb, team::teamSize(), team::threadId(), b0, b1);
+      bad |= kickGrainRange(drift, b0, b1);
+    }
+  } else {
+    bad = kickGrainRange(drift, 0, nb);
+  }
+  kickGrainsEnd(nb, bad);
+}
+
+// The intruder's half kick: by its force (force mode), else the imposed
+// velocity.
+void Engine::kickIntruder() {
   State& s = s_;
   const double h = 0.5 * dt_;
   if (mode_ == DriveMode::Force) {
@@ -88,24 +130,6 @@ void Engine::kick(bool drift) {
     s.w[0] += h * s.tq[0] * s.inv_inertia[0];
   } else {
     applyDriveConstraint();
-  }
-  auto grains = [&](auto law) {
-    constexpr BottomLaw L = decltype(law)::value;
-    if (drift)
-      kickGrains<L, true>(h);
-    else
-      kickGrains<L, false>(h);
-  };
-  switch (scene_.bottom.law) {
-    case BottomLaw::Static:
-      grains(std::integral_constant<BottomLaw, BottomLaw::Static>{});
-      break;
-    case BottomLaw::Regularised:
-      grains(std::integral_constant<BottomLaw, BottomLaw::Regularised>{});
-      break;
-    case BottomLaw::Kinetic:
-      grains(std::integral_constant<BottomLaw, BottomLaw::Kinetic>{});
-      break;
   }
 }
 
@@ -232,21 +256,23 @@ GD_KICK_STATIC(true, true)
 
 }  // namespace
 
+// The grain blocks [b0, b1) of one half kick (blocks of kBlock grains,
+// 1 + b kBlock on): each block's plate dissipation into blk_[b] (summed in
+// block order by kickGrainsEnd); returns the finiteness flags' OR.  Any
+// split of the blocks over threads gives the same bits.  The caller has
+// sized blk_ and refreshed the awake list (kickBlocks).
 template <BottomLaw Law, bool Drift, bool Ledger>
-void Engine::kickGrainsAs(double h) {
+int Engine::kickGrainsAs(double h, int b0, int b1) {
+  static_assert(kBlock == kKickBlock, "kickBlockOf's dissipation buffer holds one block");
   State& s = s_;
   const int n1 = s.mobileEnd();
-  static_assert(kBlock == kKickBlock, "kickBlockOf's dissipation buffer holds one block");
-  const int nb = (n1 - 1 + kBlock - 1) / kBlock;
-  if (static_cast<int>(blk_.size()) < nb) blk_.resize(nb);
   double* blk = blk_.data();
-  const KickArrays A0{s.vx.data(),          s.vy.data(),   s.w.data(),  s.vpx.data(),
-                      s.vpy.data(),         s.wp.data(),   s.x.data(),  s.y.data(),
-                      s.fx.data(),          s.fy.data(),   s.tq.data(), s.inv_mass.data(),
-                      s.inv_inertia.data(), s.mass.data(), nullptr,     nullptr};
-  KickArrays A = A0;
+  KickArrays A{s.vx.data(),          s.vy.data(),   s.w.data(),  s.vpx.data(),
+               s.vpy.data(),         s.wp.data(),   s.x.data(),  s.y.data(),
+               s.fx.data(),          s.fy.data(),   s.tq.data(), s.inv_mass.data(),
+               s.inv_inertia.data(), s.mass.data(), nullptr,     nullptr};
   if (sleep_on_) {
-    A.awake = awakeGrains().data();
+    A.awake = awake_.data();
     A.awake_blk = awake_blk_.data();
   }
   const KickParams P{h,
@@ -256,37 +282,56 @@ void Engine::kickGrainsAs(double h) {
                      s.Lx,
                      scene_.bottom.mass_weighted};
   int bad = 0;
-  auto block = [&](int b, int& bad_b) {
+  for (int b = b0; b < b1; ++b) {
     const int i0 = 1 + b * kBlock, i1 = std::min(n1, i0 + kBlock);
-    blk[b] = A.awake ? kickBlock<Law, Drift, Ledger, true>(A, P, A.awake_blk[b], A.awake_blk[b + 1], bad_b)
-                     : kickBlock<Law, Drift, Ledger, false>(A, P, i0, i1, bad_b);
-  };
-  // One thread: a plain loop, not a region with if (false), which libgomp
-  // still runs as a team of one and leaves with a futex wake: a system call
-  // a region, two a step (25,000 in the default 1000 t0 run), and 2.6 % of
-  // that run's user CPU at N = 2000 (docs/PERFORMANCE.md, "One thread
-  // without OpenMP, and the ledger's kicks vectorised").
-  if (nt_ > 1) {
-#pragma omp parallel for num_threads(nt_) schedule(static) reduction(| : bad)
-    for (int b = 0; b < nb; ++b) block(b, bad);
-  } else {
-    for (int b = 0; b < nb; ++b) block(b, bad);
+    blk[b] = A.awake ? kickBlock<Law, Drift, Ledger, true>(A, P, A.awake_blk[b], A.awake_blk[b + 1], bad)
+                     : kickBlock<Law, Drift, Ledger, false>(A, P, i0, i1, bad);
   }
-  if constexpr (Ledger) {
+  return bad;
+}
+
+template <BottomLaw Law, bool Drift>
+int Engine::kickGrains(double h, int b0, int b1) {
+  return ledger_on_ ? kickGrainsAs<Law, Drift, true>(h, b0, b1) : kickGrainsAs<Law, Drift, false>(h, b0, b1);
+}
+
+int Engine::kickGrainRange(bool drift, int b0, int b1) {
+  const double h = 0.5 * dt_;
+  auto grains = [&](auto law) {
+    constexpr BottomLaw L = decltype(law)::value;
+    return drift ? kickGrains<L, true>(h, b0, b1) : kickGrains<L, false>(h, b0, b1);
+  };
+  switch (scene_.bottom.law) {
+    case BottomLaw::Static:
+      return grains(std::integral_constant<BottomLaw, BottomLaw::Static>{});
+    case BottomLaw::Regularised:
+      return grains(std::integral_constant<BottomLaw, BottomLaw::Regularised>{});
+    case BottomLaw::Kinetic:
+      return grains(std::integral_constant<BottomLaw, BottomLaw::Kinetic>{});
+  }
+  return 0;
+}
+
+// Before the grains' blocks of a half kick (one thread): blk_ sized, the
+// awake list refreshed (so that the blocks, on any thread, only read it).
+int Engine::kickBlocks() {
+  const int nb = (s_.mobileEnd() - 1 + kBlock - 1) / kBlock;
+  if (static_cast<int>(blk_.size()) < nb) blk_.resize(nb);
+  if (sleep_on_) awakeGrains();
+  return nb;
+}
+
+// After them (one thread): the plate dissipation summed in block order, and
+// the finiteness check of the grains (bad) and the intruder.
+void Engine::kickGrainsEnd(int nb, int bad) {
+  if (ledger_on_) {
+    const double* blk = blk_.data();
     double diss = 0;
     for (int b = 0; b < nb; ++b) diss += blk[b];
     ledger_.dissipated_bottom += diss;
   }
-  const double c0 = s.vx[0] + s.vy[0] + s.w[0];
+  const double c0 = s_.vx[0] + s_.vy[0] + s_.w[0];
   if (bad || !std::isfinite(c0)) checkFinite();  // health.cpp
-}
-
-template <BottomLaw Law, bool Drift>
-void Engine::kickGrains(double h) {
-  if (ledger_on_)
-    kickGrainsAs<Law, Drift, true>(h);
-  else
-    kickGrainsAs<Law, Drift, false>(h);
 }
 
 // Velocity and held modes impose the intruder's velocity (and no spin).

@@ -78,6 +78,15 @@ bool NeighborList::update(const State& s, bool force) {
   return true;
 }
 
+bool NeighborList::movedBeyondSkin(const State& s, int i0, int i1) const {
+  constexpr int kScan = 512;  // as update()'s serial test: stop at the first block that says yes
+  for (; i0 < i1; i0 += kScan)
+    if (movedBeyond(s.x.data(), s.y.data(), x_at_build_.data(), y_at_build_.data(), i0,
+                    std::min(i1, i0 + kScan), s.Lx, 0.25 * skin_ * skin_))
+      return true;
+  return false;
+}
+
 // A particle that has not moved since the last test cannot trigger it: it
 // passed then (or a rebuild reset its displacement), and its displacement
 // is unchanged.  So the sleepers are left out.

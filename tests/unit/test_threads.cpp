@@ -4,6 +4,10 @@
 // velocity mode; and the parallel list build gives the serial list.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
+#include <string>
+
 #include "granular_drag/core/engine.h"
 
 using namespace granular_drag;
@@ -74,6 +78,46 @@ TEST(Threads, SlabKernelManySlabsAndFrictionless) {
   const ThreadRun f3 = runScene(3, true, false, DriveMode::Velocity, 1500, 0.0);
   EXPECT_EQ(f1.hash, f3.hash);
   EXPECT_EQ(f1.ledger.dissipated_normal, f3.ledger.dissipated_normal);
+}
+
+// The team step (step_team.cpp: one parallel region a call, the list
+// rebuilt between two regions and the step resumed at its forces) in many
+// short calls, as the node steps in lockstep, each ending on a recording
+// step: the serial run's bits.  A HealthError raised inside the region
+// reaches the caller, names the step, and leaves the engine stopped.
+TEST(Threads, TeamStepInShortCallsAndItsErrors) {
+  Scene sc;
+  sc.grains.n = 1500;
+  sc.drag_force = 0.05;
+  Scene st = sc;
+  st.compute.threads = 2;
+  Engine a(sc), b(st);
+  a.enableLedger(true);
+  b.enableLedger(true);
+  constexpr int kSteps = 1200;
+  a.step(kSteps, true);
+  for (int done = 0, k = 1; done < kSteps; k = k % 13 + 1) {
+    const int m = std::min(k, kSteps - done);
+    b.step(m, true);
+    done += m;
+  }
+  EXPECT_EQ(a.stateHash(), b.stateHash());
+  EXPECT_EQ(a.energy().dissipated_normal, b.energy().dissipated_normal);
+  EXPECT_EQ(a.energy().dissipated_bottom, b.energy().dissipated_bottom);
+  EXPECT_EQ(a.energy().work_in, b.energy().work_in);
+  EXPECT_EQ(a.contacts().size(), b.contacts().size());
+  EXPECT_EQ(a.profile().rebuilds, b.profile().rebuilds);
+  EXPECT_GT(b.profile().rebuilds, 2);
+  b.mutableState().vx[17] = std::numeric_limits<double>::quiet_NaN();
+  try {
+    b.step(5);
+    FAIL() << "no HealthError";
+  } catch (const HealthError& err) {
+    EXPECT_NE(std::string(err.what()).find("non-finite"), std::string::npos) << err.what();
+    EXPECT_NE(std::string(err.what()).find("step 1200"), std::string::npos) << err.what();
+  }
+  EXPECT_TRUE(b.failed());
+  EXPECT_THROW(b.step(1), HealthError);
 }
 
 // The parallel build (cells, rows, history merge) gives the serial list and

@@ -183,13 +183,32 @@ class Engine {
 
   // integrate.cpp: velocity Verlet with predicted velocities and the bottom
   // friction as an impulse cap inside each half kick
-  void kickDrift();       // phase 1: remember v(t), half kick, drift, predict v(t+dt), drive work
-  void secondKick();      // phase 4: the controller's work, second half kick
-  void kick(bool drift);  // one half kick of every mobile particle; drift: the grains' drift fused in
+  void kickDrift();                // phase 1: remember v(t), half kick, drift, predict v(t+dt), drive work
+  void secondKick();               // phase 4: the controller's work, second half kick
+  void kickDriftIntruder();        // kickDrift's intruder part (kick, drift, prediction, constraint)
+  void driveWork();                // kickDrift's ledger part: the drive's and external forces' work
+  void secondKickIntruder();       // secondKick's intruder part (the controller's work, the kick)
+  void kickAllGrains(bool drift);  // one half kick of every mobile grain; drift: their drift fused in
+  void kickIntruder();             // the intruder's half kick (its force, or the imposed velocity)
+  int kickBlocks();  // before the grains' blocks (one thread): blk_ sized, awake list fresh; their count
+  int kickGrainRange(bool drift, int b0, int b1);  // grain blocks [b0, b1) (any thread); finiteness flags
+  void kickGrainsEnd(int nb, int bad);             // after them (one thread): plate dissipation, check
   template <BottomLaw Law, bool Drift>
-  void kickGrains(double h);  // the grains' part of kick(), per bottom.law; Drift: and their drift
+  int kickGrains(double h, int b0, int b1);  // kickGrainRange per bottom.law; Drift: and their drift
   template <BottomLaw Law, bool Drift, bool Ledger>
-  void kickGrainsAs(double h);
+  int kickGrainsAs(double h, int b0, int b1);
+
+  // step_team.cpp: step() on a team of threads (slabs_): one parallel
+  // region for many steps, the phases apart by a spinning barrier
+  void stepTeam(int n, bool record_last);
+  // engine.cpp: one step (the ordinary loop's body), its part from the
+  // force phase on (after the list's update), and its end (time, count,
+  // energy check)
+  void stepOne(bool record);
+  void stepFromForces(bool record);
+  void endStep();
+  template <bool Friction, bool Ledger>
+  void stepTeamAs(int n, bool record_last);
   void applyDriveConstraint();
   double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
 
@@ -206,6 +225,9 @@ class Engine {
   template <bool Friction, bool Ledger>
   void forcesSlabs();  // threads > 1, no sleep: one slab of rows per thread, cross pairs buffered
   void ensureSlabs();  // the slabs, boundary rows and cross lists of the current list
+  int slabsPrepare();  // before a slab force phase (one thread): ensureSlabs, blk_; boundary rows
+  template <bool Ledger>
+  void slabsFinish(double max_ov);  // after it (one thread): finishForces, the ledger's partials
   template <bool Friction, bool Ledger>
   double slabBoundaryRow(int r);  // phase A: boundary row r into the buffer; its largest overlap
   template <bool Friction, bool Ledger>
@@ -278,6 +300,8 @@ class Engine {
   };
   bool slabs_ = false;                    // nt_ > 1 && !sleep_on_: the slab kernel
   int slabs_for_rebuild_ = -1;            // nl_.rebuilds() the slabs belong to
+  std::vector<int> team_flag_;            // the team step's per-thread flags (step_team.cpp)
+  std::vector<double> team_ov_;           // and largest overlaps
   std::vector<int32_t> slab_row_;         // slab s owns rows [slab_row_[s], slab_row_[s+1])
   std::vector<int32_t> brow_, brow_off_;  // boundary rows in row order; their first buffer slot
   std::vector<int32_t> bslab_;            // boundary rows of slab s: brow_[bslab_[s] .. bslab_[s+1])

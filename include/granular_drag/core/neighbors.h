@@ -56,6 +56,12 @@ class NeighborList {
   std::vector<int32_t> nbr;
   std::vector<double> history;  // tangential stretch of pair k [d]; 0 when not in contact
 
+  // The rebuild test over particles [i0, i1) only, of a built list: has
+  // any moved more than half the skin since the build?  A team of threads
+  // (step_team.cpp) tests its shares and rebuilds with update(s, true).
+  bool movedBeyondSkin(const State& s, int i0, int i1) const;
+  bool built() const { return built_; }
+
   int rebuilds() const { return rebuilds_; }
   // A hook called between the phases of a build and every kPollRows rows
   // of it (and of its history merge): the packing's cancel point
