@@ -66,6 +66,7 @@ void Engine::configureFromScene() {
   nl_.setTrackCarry(sleep_on_);   // and their pairs' stored forces follow the list (forces.cpp)
   buffered_ = nt_ > 1 || sleep_on_;
   slabs_ = nt_ > 1 && !sleep_on_;
+  nt_run_ = nt_;
   nl_.setThreads(nt_);
 }
 
@@ -143,7 +144,20 @@ void Engine::step(int n, bool record_last) {
   for (int k = 0; k < n; ++k) stepOne(record_last && k == n - 1);
 }
 
+// A sleeping bed on several threads: a step with fewer than
+// kAwakePerThread (engine.h) awake grains a thread runs its regions on one thread
+// (the results do not depend on the thread count).  The buffered kernel's
+// regions cost more than they share out there: at N = 2e5 with 99 % asleep
+// (~1200 awake) two threads ran at 0.54x one thread (OMP_WAIT_POLICY=passive;
+// 0.62x with the default policy), at N = 2e4 with ~3500 awake at 0.76x
+// (0.97x), and only a bed awake throughout gained (1.16x at 2e4, 1.26x at
+// 2e5; docs/PERFORMANCE.md, "Sleeping grains").
 void Engine::stepOne(bool record) {
+  if (sleep_on_ && nt_ > 1) {
+    const int awake = static_cast<int>(awakeGrains().size());
+    nt_run_ = awake >= kAwakePerThread * nt_ ? nt_ : 1;
+    nl_.setThreads(nt_run_);
+  }
   const Clock::time_point t0 = Clock::now();
   kickDrift();  // integrate.cpp
   const Clock::time_point t1 = Clock::now();

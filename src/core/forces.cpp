@@ -342,8 +342,8 @@ void Engine::forcesBuffered(bool record) {
       for (int j = 0; j < n; ++j) gather(j);
     }
   };
-  if (nt_ > 1) {
-#pragma omp parallel num_threads(nt_)
+  if (nt_run_ > 1) {
+#pragma omp parallel num_threads(nt_run_)
     region();
   } else {
     region();

@@ -106,8 +106,8 @@ void Engine::kickAllGrains(bool drift) {
   // a region, two a step (25,000 in the default 1000 t0 run), and 2.6 % of
   // that run's user CPU at N = 2000 (docs/PERFORMANCE.md, "One thread
   // without OpenMP, and the ledger's kicks vectorised").
-  if (nt_ > 1) {
-#pragma omp parallel num_threads(nt_) reduction(| : bad)
+  if (nt_run_ > 1) {
+#pragma omp parallel num_threads(nt_run_) reduction(| : bad)
     {
       int b0, b1;
       team::share(nb, team::teamSize(), team::threadId(), b0, b1);

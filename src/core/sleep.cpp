@@ -213,8 +213,8 @@ void Engine::wakePass() {
   const int m = all ? n1 : static_cast<int>(active_.size());
   const int32_t* act = active_.data();
   int wake = 0;
-  if (nt_ > 1) {  // (one thread: no OpenMP region at all, integrate.cpp's kick says why)
-#pragma omp parallel for num_threads(nt_) schedule(static) reduction(+ : wake)
+  if (nt_run_ > 1) {  // (one thread: no OpenMP region at all, integrate.cpp's kick says why)
+#pragma omp parallel for num_threads(nt_run_) schedule(static) reduction(+ : wake)
     for (int r = 0; r < m; ++r) wake += wakes(all ? r : act[r]);
   } else {
     for (int r = 0; r < m; ++r) wake += wakes(all ? r : act[r]);
@@ -247,8 +247,8 @@ void Engine::sleepPass() {
     return calm_time_[i] >= T ? 1 : 0;
   };
   int fall = 0;
-  if (nt_ > 1) {
-#pragma omp parallel for num_threads(nt_) schedule(static) reduction(+ : fall)
+  if (nt_run_ > 1) {
+#pragma omp parallel for num_threads(nt_run_) schedule(static) reduction(+ : fall)
     for (int r = 0; r < m; ++r) fall += falls(r);
   } else {
     for (int r = 0; r < m; ++r) fall += falls(r);

@@ -64,6 +64,41 @@ TEST(Threads, SleepingIndependentOfThreadCount) {
   EXPECT_EQ(a.ledger.dissipated_sleep, b.ledger.dissipated_sleep);
 }
 
+// A sleeping bed on two threads shares its steps out only while at least
+// 2 Engine::kAwakePerThread grains are awake (engine.cpp): a bed that starts
+// awake and falls asleep crosses that bound during the run, and the state
+// and the ledger stay the serial ones.
+TEST(Threads, SleepingBedCrossesTheParallelBound) {
+  auto run = [](int threads, int& awake_early, int& awake_late) {
+    Scene sc;
+    sc.grains.n = 2 * Engine::kAwakePerThread + 1500;
+    sc.drag_force = 0.05;
+    sc.compute.threads = threads;
+    sc.sleep.enabled = true;
+    sc.sleep.start_asleep = false;
+    sc.sleep.time = 2.0;
+    Engine e(sc);
+    e.enableLedger(true);
+    const int grains = e.state().mobileEnd() - 1;
+    e.step(5);
+    awake_early = grains - e.sleepingCount();
+    e.step(145, true);
+    awake_late = grains - e.sleepingCount();
+    return ThreadRun{e.stateHash(), e.energy(), e.contacts().size(), e.profile().rebuilds};
+  };
+  int e1, l1, e2, l2;
+  const ThreadRun a = run(1, e1, l1);
+  const ThreadRun b = run(2, e2, l2);
+  EXPECT_GE(e2, 2 * Engine::kAwakePerThread);  // the first steps on two threads
+  EXPECT_LT(l2, 2 * Engine::kAwakePerThread);  // the last on one
+  EXPECT_EQ(e1, e2);
+  EXPECT_EQ(l1, l2);
+  EXPECT_EQ(a.hash, b.hash);
+  EXPECT_EQ(a.contacts, b.contacts);
+  EXPECT_EQ(a.ledger.dissipated_sleep, b.ledger.dissipated_sleep);
+  EXPECT_EQ(a.ledger.dissipated_normal, b.ledger.dissipated_normal);
+}
+
 // 1500 grains are 6 blocks of 256 rows: 4 slabs have boundary rows on every
 // edge, 9 leave some slabs empty; mu = 0 runs the frictionless kernels.
 TEST(Threads, SlabKernelManySlabsAndFrictionless) {

@@ -166,6 +166,10 @@ class Engine {
   // count as asleep); empty unless sleep.enabled.
   const std::vector<uint8_t>& asleep() const { return asleep_; }
   int sleepingCount() const;
+  // A sleeping bed on T > 1 threads runs a step's regions on T threads only
+  // while at least T * kAwakePerThread grains are awake, else on one
+  // (engine.cpp says why; the results do not depend on it).
+  static constexpr int kAwakePerThread = 8192;
 
   // The energy check of the health guard now (it also runs every
   // health.check_interval steps): a caller ending a short run calls it so
@@ -282,7 +286,9 @@ class Engine {
   std::shared_ptr<HealthError> failure_;
 
   // Multi-core and sleeping (forces.cpp, "The buffered kernel"; sleep.cpp).
-  int nt_ = 1;                  // scene.compute.threads
+  int nt_ = 1;  // scene.compute.threads
+  int nt_run_ =
+      1;  // threads of this step's regions: nt_, or 1 for a sleeping bed with few awake (engine.cpp)
   bool sleep_on_ = false;       // scene.sleep.enabled
   bool buffered_ = false;       // nt_ > 1 || sleep_on_: per-pair force buffer + gather
   int pairs_for_rebuild_ = -1;  // nl_.rebuilds() the pair buffers belong to
