@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -28,7 +29,8 @@
 
 using namespace granular_drag;
 
-int main(int argc, char** argv) {
+namespace {
+int benchMain(int argc, char** argv) {
   std::vector<int> ns = {2000, 20000, 200000};
   double budget = 2e8, sim_time = 0, transient = -1;
   bool ledger = false;
@@ -176,4 +178,16 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
   }
   return 0;
+}
+}  // namespace
+
+// A bad value (a SceneError from the engine's checks, say --sleep-time 1e9)
+// or any other failure: its message and exit status 2, not std::terminate.
+int main(int argc, char** argv) {
+  try {
+    return benchMain(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "granular_drag_bench: %s\n", e.what());
+    return 2;
+  }
 }
