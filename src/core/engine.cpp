@@ -18,18 +18,11 @@
 #endif
 
 #include <algorithm>
-#include <chrono>
 
 #include "granular_drag/core/packing.h"
+#include "step_clock.h"
 
 namespace granular_drag {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-inline double seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
-}  // namespace
 
 Engine::Engine(Scene scene) : scene_(std::move(scene)) {
   configureFromScene();
@@ -158,29 +151,33 @@ void Engine::stepOne(bool record) {
     nt_run_ = awake >= kAwakePerThread * nt_ ? nt_ : 1;
     nl_.setThreads(nt_run_);
   }
-  const Clock::time_point t0 = Clock::now();
+  const StepClock::time_point t0 = StepClock::now();
   kickDrift();  // integrate.cpp
-  const Clock::time_point t1 = Clock::now();
+  const StepClock::time_point t1 = StepClock::now();
   // with sleeping, only the awake grains can have moved (sleep.cpp)
   if (sleep_on_ ? nl_.update(s_, awakeGrains()) : nl_.update(s_)) ++profile_.rebuilds;  // neighbors.cpp
   profile_.kick_drift += seconds(t0, t1);
-  profile_.neighbors += seconds(t1, Clock::now());
+  profile_.neighbors += seconds(t1, StepClock::now());
   stepFromForces(record);
 }
 
 void Engine::stepFromForces(bool record) {
   // drive.schedule at the force time t + dt (drive_schedule.h); the drift
   // above booked its work with the force of the last force phase
-  if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);
-  const Clock::time_point t2 = Clock::now();
+  scheduleForce();
+  const StepClock::time_point t2 = StepClock::now();
   computeForces(record);      // forces.cpp
   if (sleep_on_) wakePass();  // sleep.cpp
-  const Clock::time_point t3 = Clock::now();
+  const StepClock::time_point t3 = StepClock::now();
   secondKick();                // integrate.cpp
   if (sleep_on_) sleepPass();  // sleep.cpp
   profile_.forces += seconds(t2, t3);
-  profile_.kick += seconds(t3, Clock::now());
+  profile_.kick += seconds(t3, StepClock::now());
   endStep();
+}
+
+void Engine::scheduleForce() {
+  if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);
 }
 
 void Engine::endStep() {

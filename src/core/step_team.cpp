@@ -26,21 +26,14 @@
 // those of the serial step (Threads.* tests).  A HealthError thrown in a
 // master part is kept and rethrown after the region.
 #include <algorithm>
-#include <chrono>
 #include <exception>
 
 #include "granular_drag/core/engine.h"
+#include "step_clock.h"
 #include "switches.h"
 #include "team.h"
 
 namespace granular_drag {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-inline double seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
-}  // namespace
 
 void Engine::stepTeam(int n, bool record_last) {
   withSwitches(friction_on_, ledger_on_, [&](auto friction, auto ledger) {
@@ -53,7 +46,7 @@ void Engine::stepTeamAs(int n, bool record_last) {
   const int T = nt_;
   int k = 0;            // steps done (the master's; read by all after a barrier)
   bool resume = false;  // the next region starts a step at its force phase
-  Clock::time_point t0{}, t1{}, t2{};
+  StepClock::time_point t0{}, t1{}, t2{};
   while (k < n) {
     const int nbrow = slabsPrepare();
     const int nb = kickBlocks();
@@ -92,7 +85,7 @@ void Engine::stepTeamAs(int n, bool record_last) {
             // 1. kick and drift, and the rebuild test of the same grains
             // (the master: the intruder first, and it is tested too)
             master([&] {
-              t0 = Clock::now();
+              t0 = StepClock::now();
               kickDriftIntruder();
             });
             flag[2 * tid] = kickGrainRange(true, b0, b1);
@@ -105,12 +98,12 @@ void Engine::stepTeamAs(int n, bool record_last) {
               for (int t = 0; t < T; ++t) bad |= flag[2 * t];
               kickGrainsEnd(nb, bad);
               driveWork();
-              t1 = Clock::now();
+              t1 = StepClock::now();
               for (int t = 0; t < T; ++t) rebuild = rebuild || flag[2 * t + 1] != 0;
               profile_.kick_drift += seconds(t0, t1);
               if (!rebuild) {
-                if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);
-                t2 = Clock::now();
+                scheduleForce();
+                t2 = StepClock::now();
                 profile_.neighbors += seconds(t1, t2);
               }
             });
@@ -139,9 +132,9 @@ void Engine::stepTeamAs(int n, bool record_last) {
           bar.wait();
           if (stop) break;
           // 6. the second half kick
-          Clock::time_point t3{};
+          StepClock::time_point t3{};
           master([&] {
-            t3 = Clock::now();
+            t3 = StepClock::now();
             profile_.forces += seconds(t2, t3);
             secondKickIntruder();
           });
@@ -152,7 +145,7 @@ void Engine::stepTeamAs(int n, bool record_last) {
             int bad = 0;
             for (int t = 0; t < T; ++t) bad |= flag[2 * t];
             kickGrainsEnd(nb, bad);
-            profile_.kick += seconds(t3, Clock::now());
+            profile_.kick += seconds(t3, StepClock::now());
             ++k;
             endStep();
           });
@@ -164,7 +157,10 @@ void Engine::stepTeamAs(int n, bool record_last) {
     if (err) std::rethrow_exception(err);
     if (short_team) {
       // the ordinary loop for the rest (resuming mid-step where needed)
-      if (resume) stepFromForces(record_last && k == n - 1), ++k;
+      if (resume) {
+        stepFromForces(record_last && k == n - 1);
+        ++k;
+      }
       for (; k < n; ++k) stepOne(record_last && k == n - 1);
       return;
     }
@@ -173,8 +169,8 @@ void Engine::stepTeamAs(int n, bool record_last) {
       // the step goes on at its forces
       nl_.update(s_, true);
       ++profile_.rebuilds;
-      if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time + dt_);
-      t2 = Clock::now();
+      scheduleForce();
+      t2 = StepClock::now();
       profile_.neighbors += seconds(t1, t2);
       resume = true;
     } else {

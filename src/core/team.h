@@ -6,7 +6,7 @@
 // (futex) under OMP_WAIT_POLICY=passive, and after a short spin under its
 // default policy; at N = 2e4 a step on two threads is ~0.2 ms, and each
 // futex wait and wake-up in this VM costs tens of microseconds, so with
-// five regions a step two threads gave 1.16x one thread (passive) and 1.5x
+// four regions and a barrier a step two threads gave 1.16x one thread (passive) and 1.5x
 // (default).  Inside one region for many steps, the phases are separated
 // by this barrier, which spins (a pause per check) and yields the core
 // after ~50 us of waiting, so that an oversubscribed machine still makes

@@ -210,6 +210,7 @@ class Engine {
   // energy check)
   void stepOne(bool record);
   void stepFromForces(bool record);
+  void scheduleForce();  // drive.schedule's force at the force time t + dt (drive_schedule.h)
   void endStep();
   template <bool Friction, bool Ledger>
   void stepTeamAs(int n, bool record_last);
