@@ -200,7 +200,11 @@ def node_rate(a, subscribed=True):
             topics = []
         r = subprocess.run(pin1 + [sys.executable, "-c", COUNTER, str(a.seconds), "4", str(pid)] + topics, env=env,
                            capture_output=True, text=True, timeout=a.seconds + 90)
-        res = json.loads(r.stdout.strip().splitlines()[-1])
+        lines = r.stdout.strip().splitlines()
+        if r.returncode != 0 or not lines:  # e.g. no rospy in this interpreter: say so, not an IndexError
+            raise RuntimeError("the counter subscriber (%s) failed, rc %d:\n%s" %
+                               (sys.executable, r.returncode, r.stderr.strip()[-2000:]))
+        res = json.loads(lines[-1])
         if a.pin:  # the affinity must still hold for every thread
             for t in os.listdir("/proc/%d/task" % pid):
                 aff = os.sched_getaffinity(int(t))
