@@ -86,8 +86,15 @@ class Rig:
     def wait_sim_advance(self, dt, timeout=HANG_S):
         self.wait_sim(self.sim_time() + dt, timeout)
 
-    def diagnostics(self, newer_than=None, timeout=60.0):
-        """The rig's diagnostic values (key -> string) from the next /diagnostics message."""
+    def diagnostics(self, newer_than=None, timeout=60.0, at_sim=None):
+        """The rig's diagnostic values (key -> string) from the next /diagnostics message;
+        with at_sim, from the first one whose sim time is at least at_sim.
+
+        (The next message received is not always one published after the call: a
+        message published earlier may still be in flight while /clock, another
+        connection, has moved on.  So where a test needs the rig's state at a sim
+        time, it asks for at_sim rather than the next message.  Sim time is printed
+        to 6 significant digits, hence the tolerance of 1e-5 relative.)"""
         n0 = len(self.diag.snapshot()) if newer_than is None else newer_than
 
         def get():
@@ -98,6 +105,8 @@ class Rig:
                         d = {kv.key: kv.value for kv in s.values}
                         d["_level"] = s.level
                         d["_message"] = s.message
+                        if at_sim is not None and float(d["sim time [t0]"]) < at_sim - 1e-5 * abs(at_sim):
+                            return None  # the newest is too old: wait for the next
                         return d
             return None
 
@@ -128,8 +137,9 @@ class Rig:
 
         def settled():
             nonlocal prev
-            self.wait_sim(float(prev["sim time [t0]"]) + sim_gap)
-            d = self.diagnostics()
+            t = float(prev["sim time [t0]"]) + sim_gap
+            self.wait_sim(t)
+            d = self.diagnostics(at_sim=t)
             same = all(d[k] == prev[k] for k in keys)
             prev = d
             return same and d

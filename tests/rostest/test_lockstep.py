@@ -123,8 +123,10 @@ class LockstepTest(unittest.TestCase):
         self.assertIn(expect, r.message)
         self.assertGreater(r.steps_done, 0)
         self.assertLess(r.steps_done, HUGE)
-        d = self.rig.diagnostics()
-        self.assertEqual(d["advance running"], "False")
+        # (a message published while the step still ran may arrive after its reply:
+        # the next ones must say it ended)
+        wait_until(lambda: self.rig.diagnostics()["advance running"] == "False", HANG_S,
+                   "the diagnostics to show the step ended")
         return out["t"] - t0
 
     def test_3_huge_step_cancelled_by_pause(self):
