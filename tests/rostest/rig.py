@@ -112,6 +112,12 @@ class Rig:
 
         return wait_until(get, timeout, "a /diagnostics message from the rig")
 
+    def diagnostics_at(self, t):
+        """The rig's diagnostic values as of sim time t: once /clock has reached t,
+        the first /diagnostics message published at t or later."""
+        self.wait_sim(t)
+        return self.diagnostics(at_sim=t)
+
     def call(self, name, timeout=HANG_S, **request):
         """(success, {key: value} from the message's `key: value` lines, message) of
         a Trigger service (pause, resume), or of the typed reset / step /
@@ -137,9 +143,7 @@ class Rig:
 
         def settled():
             nonlocal prev
-            t = float(prev["sim time [t0]"]) + sim_gap
-            self.wait_sim(t)
-            d = self.diagnostics(at_sim=t)
+            d = self.diagnostics_at(float(prev["sim time [t0]"]) + sim_gap)
             same = all(d[k] == prev[k] for k in keys)
             prev = d
             return same and d

@@ -73,8 +73,7 @@ class ServicesTest(unittest.TestCase):
         self.assertTrue(ok, msg)
         self.assertEqual(int(r["seed"]), 7)
         self.assertGreaterEqual(float(r["sim_time"]), t_before)
-        self.rig.wait_sim(float(r["sim_time"]) + 10.0)
-        d1 = self.rig.diagnostics(at_sim=float(r["sim_time"]) + 10.0)  # published after the reset
+        d1 = self.rig.diagnostics_at(float(r["sim_time"]) + 10.0)  # published after the reset
         self.assertEqual(int(d1["resets"]), int(d0["resets"]) + 1)
         for name, ts in (("/clock", [m.clock.to_sec() for m in self.rig.clock.snapshot()]),
                          ("intruder/velocity", [stamp(m) for m in self.vel.snapshot()])):

@@ -66,8 +66,8 @@ class TopicsTest(unittest.TestCase):
         d0 = self.rig.wait_counters_settle(counters)
         t0 = float(d0["sim time [t0]"])
         # 20 t0 of sim time: 40 snapshots and 10 grids if anybody listened
-        self.rig.wait_sim(t0 + 20.0)
-        d1 = self.rig.diagnostics(at_sim=t0 + 20.0)  # the counters as of 20 t0 later
+        d1 = self.rig.diagnostics_at(t0 + 20.0)  # the counters as of 20 t0 later
+        self.assertGreaterEqual(float(d1["sim time [t0]"]), (t0 + 20.0) * (1 - 1e-5))  # 6 printed digits
         self.assertEqual(int(d1["stress snapshots"]), int(d0["stress snapshots"]))
         self.assertEqual(int(d1["stress messages"]), int(d0["stress messages"]))
         self.assertEqual(int(d1["marker snapshots"]), int(d0["marker snapshots"]),
