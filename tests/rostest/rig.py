@@ -20,6 +20,7 @@ from granular_drag.srv import Reset, SaveCheckpoint, Step
 
 
 HANG_S = 180.0  # wall seconds before a wait is declared hung (not a speed requirement)
+SIM_TIME_RTOL = 1e-5  # the diagnostics print sim time to 6 significant digits
 
 if os.environ.get("GD_TEST_ORDER") == "reverse":
     # rostest.rosrun loads with a fresh unittest.TestLoader: reverse its method order
@@ -93,8 +94,8 @@ class Rig:
         (The next message received is not always one published after the call: a
         message published earlier may still be in flight while /clock, another
         connection, has moved on.  So where a test needs the rig's state at a sim
-        time, it asks for at_sim rather than the next message.  Sim time is printed
-        to 6 significant digits, hence the tolerance of 1e-5 relative.)"""
+        time, it asks for at_sim rather than the next message, within SIM_TIME_RTOL:
+        sim time is printed to 6 significant digits.)"""
         n0 = len(self.diag.snapshot()) if newer_than is None else newer_than
 
         def get():
@@ -105,7 +106,7 @@ class Rig:
                         d = {kv.key: kv.value for kv in s.values}
                         d["_level"] = s.level
                         d["_message"] = s.message
-                        if at_sim is not None and float(d["sim time [t0]"]) < at_sim - 1e-5 * abs(at_sim):
+                        if at_sim is not None and float(d["sim time [t0]"]) < at_sim - SIM_TIME_RTOL * abs(at_sim):
                             return None  # the newest is too old: wait for the next
                         return d
             return None

@@ -17,7 +17,7 @@ import struct
 from visualization_msgs.msg import Marker, MarkerArray
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from rig import HANG_S, Collector, Rig, median, spacings, stamp, wait_until  # noqa: E402
+from rig import HANG_S, SIM_TIME_RTOL, Collector, Rig, median, spacings, stamp, wait_until  # noqa: E402
 
 from granular_drag.msg import StressGrid, SurfaceStress  # noqa: E402
 
@@ -67,7 +67,7 @@ class TopicsTest(unittest.TestCase):
         t0 = float(d0["sim time [t0]"])
         # 20 t0 of sim time: 40 snapshots and 10 grids if anybody listened
         d1 = self.rig.diagnostics_at(t0 + 20.0)  # the counters as of 20 t0 later
-        self.assertGreaterEqual(float(d1["sim time [t0]"]), (t0 + 20.0) * (1 - 1e-5))  # 6 printed digits
+        self.assertGreaterEqual(float(d1["sim time [t0]"]), (t0 + 20.0) * (1 - SIM_TIME_RTOL))
         self.assertEqual(int(d1["stress snapshots"]), int(d0["stress snapshots"]))
         self.assertEqual(int(d1["stress messages"]), int(d0["stress messages"]))
         self.assertEqual(int(d1["marker snapshots"]), int(d0["marker snapshots"]),
@@ -171,7 +171,7 @@ class TopicsTest(unittest.TestCase):
         self.assertEqual(float(d["real-time factor target"]), 20.0)
         self.assertGreaterEqual(float(d["real-time factor"]), 0.0)
         self.assertAlmostEqual(float(d["sim time [t0]"]), int(d["step"]) * self.dt,
-                               delta=1e-5 * float(d["sim time [t0]"]) + 1e-6)
+                               delta=SIM_TIME_RTOL * float(d["sim time [t0]"]) + 1e-6)
 
 
 if __name__ == "__main__":
