@@ -2,6 +2,8 @@
 # Fails when an include crosses the layering the wrong way (docs/ARCHITECTURE.md):
 #   core  (include/granular_drag/core, src/core): no io/, ros/, ROS or yaml-cpp header
 #   io    (include/granular_drag/io, src/io):     no ros/ or ROS header
+# And fails when a source file is missing from ARCHITECTURE.md's map of the
+# tree (named by its file name, or by a "dir/*" row), so the map stays true.
 # Prints every offending line.
 root=${1:-$(cd "$(dirname "$0")/.." && pwd)}
 cd "$root" || exit 2
@@ -25,5 +27,17 @@ check "core or io includes a generated message" 'granular_drag/(StressGrid|Surfa
 for d in include/granular_drag/core src/core include/granular_drag/io src/io; do
   ls "$d"/*.* >/dev/null 2>&1 || { echo "layering: $d is empty or missing"; bad=1; }
 done
+# every source file on ARCHITECTURE.md's map
+arch=docs/ARCHITECTURE.md
+[[ -f $arch ]] || { echo "layering: $arch is missing"; bad=1; }
+nfiles=0
+while IFS= read -r f; do
+  nfiles=$((nfiles + 1))
+  d=$(dirname "$f"); d=${d#include/granular_drag/}; d=${d#src/}
+  if ! grep -qF "$(basename "$f")" "$arch" && ! grep -qF "$d/*" "$arch"; then
+    echo "layering: $f is not on $arch's map (name it in the table of files)"; bad=1
+  fi
+done < <(find src include -type f \( -name '*.cpp' -o -name '*.h' \) | sort)
+((nfiles > 0)) || { echo "layering: no source files found under src/ and include/"; bad=1; }
 if ((bad)); then echo "1 failed"; exit 1; fi
-echo "layering: core and io are free of ros/ and ROS headers"
+echo "layering: core and io are free of ros/ and ROS headers; $nfiles source files, each on $arch's map"
