@@ -3,7 +3,7 @@
 #   core  (include/granular_drag/core, src/core): no io/, ros/, ROS or yaml-cpp header
 #   io    (include/granular_drag/io, src/io):     no ros/ or ROS header
 # And fails when a source file is missing from ARCHITECTURE.md's map of the
-# tree (named by its file name, or by a "dir/*" row), so the map stays true.
+# tree (named by its whole file name, or by a "dir/*" row), so the map stays true.
 # Prints every offending line.
 root=${1:-$(cd "$(dirname "$0")/.." && pwd)}
 cd "$root" || exit 2
@@ -34,7 +34,7 @@ nfiles=0
 while IFS= read -r f; do
   nfiles=$((nfiles + 1))
   d=$(dirname "$f"); d=${d#include/granular_drag/}; d=${d#src/}
-  if ! grep -qF "$(basename "$f")" "$arch" && ! grep -qF "$d/*" "$arch"; then
+  if ! grep -qwF "$(basename "$f")" "$arch" && ! grep -qF "$d/*" "$arch"; then
     echo "layering: $f is not on $arch's map (name it in the table of files)"; bad=1
   fi
 done < <(find src include -type f \( -name '*.cpp' -o -name '*.h' \) | sort)
