@@ -13,14 +13,15 @@ EXAMPLES = os.path.join(HERE, "..", "..", "examples")
 def run_example(name, *args, timeout=540, summary=True):
     fd, path = tempfile.mkstemp(suffix=".json")
     os.close(fd)
-    cmd = [sys.executable, os.path.join(EXAMPLES, name)] + list(args) + (["--summary", path] if summary else [])
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    out = p.stdout + p.stderr
-    if p.returncode != 0:
-        raise AssertionError("%s failed (%d):\n%s" % (name, p.returncode, out))
-    if not summary:
-        return out
-    with open(path) as f:
-        s = json.load(f)
-    os.remove(path)
-    return s
+    try:
+        cmd = [sys.executable, os.path.join(EXAMPLES, name)] + list(args) + (["--summary", path] if summary else [])
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        out = p.stdout + p.stderr
+        if p.returncode != 0:
+            raise AssertionError("%s failed (%d):\n%s" % (name, p.returncode, out))
+        if not summary:
+            return out
+        with open(path) as f:
+            return json.load(f)
+    finally:
+        os.remove(path)  # on failure and without --summary too: a test run leaves nothing in /tmp

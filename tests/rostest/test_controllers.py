@@ -7,6 +7,7 @@ live_plot.py --save writes a PNG of speed and force while the rig is driven.
 Each method pauses the rig itself (any order); no wall-clock assertion."""
 import csv
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -26,6 +27,10 @@ class ControllersTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("test_controllers")
         cls.tmp = tempfile.mkdtemp(prefix="gd_controllers_")
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
 
     def test_force_ramp_finds_the_yield_force(self):
         s = run_example("force_ramp.py", "--seed", "3", "--f-step", "0.002", "--hold", "20", "--v-yield", "0.002")

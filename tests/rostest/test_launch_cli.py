@@ -5,6 +5,7 @@ bag that rosbag info and the Python rosbag API read after SIGINT, with the
 rig's topics, types and message counts.  Waits are on the rig's sim time
 (read from /clock); wall-clock timeouts are hang guards only."""
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -94,6 +95,7 @@ def stop(p):
 class LaunchCliTest(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.mkdtemp(prefix="gd_rostest_")
+        self.addCleanup(shutil.rmtree, self.tmp, ignore_errors=True)
 
     def bad_scene(self, text, must_contain):
         path = os.path.join(self.tmp, "bad.yaml")

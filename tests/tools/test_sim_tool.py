@@ -7,6 +7,7 @@ interrupted.  GD_SIM names the binary, GD_SOURCE the source tree."""
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -89,6 +90,7 @@ class ListKeys(unittest.TestCase):
 class Runs(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix="gd_sim_test_")
+        self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
         self.bag = os.path.join(self.dir, "run.bag")
         self.summary = os.path.join(self.dir, "summary.json")
 
@@ -244,6 +246,7 @@ class DiskFull(unittest.TestCase):
 
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix="gd_sim_full_")
+        self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
         self.bag = os.path.join(self.dir, "run.bag")
         self.summary = os.path.join(self.dir, "summary.json")
 
@@ -289,6 +292,7 @@ class Hostile(unittest.TestCase):
 
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix="gd_sim_hostile_")
+        self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
         self.bag = os.path.join(self.dir, "run.bag")
         self.summary = os.path.join(self.dir, "summary.json")
 
