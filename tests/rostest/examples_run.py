@@ -13,8 +13,8 @@ EXAMPLES = os.path.join(HERE, "..", "..", "examples")
 def run_example(name, *args, timeout=540, summary=True):
     fd, path = tempfile.mkstemp(suffix=".json")
     os.close(fd)
+    cmd = [sys.executable, os.path.join(EXAMPLES, name)] + list(args) + (["--summary", path] if summary else [])
     try:
-        cmd = [sys.executable, os.path.join(EXAMPLES, name)] + list(args) + (["--summary", path] if summary else [])
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         out = p.stdout + p.stderr
         if p.returncode != 0:

@@ -87,13 +87,20 @@ class ListKeys(unittest.TestCase):
         self.assertEqual(rows, listed)
 
 
-class Runs(unittest.TestCase):
+class InTempDir(unittest.TestCase):
+    """A test with its own folder for a bag and a summary, removed afterwards
+    (a run can leave hundreds of MB: nothing stays in /tmp)."""
+
+    prefix = "gd_sim_test_"
+
     def setUp(self):
-        self.dir = tempfile.mkdtemp(prefix="gd_sim_test_")
+        self.dir = tempfile.mkdtemp(prefix=self.prefix)
         self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
         self.bag = os.path.join(self.dir, "run.bag")
         self.summary = os.path.join(self.dir, "summary.json")
 
+
+class Runs(InTempDir):
     def test_short_run_bag_and_summary(self):
         T = 200.0
         r = run(["--scene", SCENE] + SMALL + ["--time", str(T), "--drag-force", "0.05", "--set",
@@ -240,15 +247,11 @@ def limited(fsize):
     return pre
 
 
-class DiskFull(unittest.TestCase):
+class DiskFull(InTempDir):
     """A full disk (simulated with RLIMIT_FSIZE) stops the run with a clear
     error and keeps what was written readable."""
 
-    def setUp(self):
-        self.dir = tempfile.mkdtemp(prefix="gd_sim_full_")
-        self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
-        self.bag = os.path.join(self.dir, "run.bag")
-        self.summary = os.path.join(self.dir, "summary.json")
+    prefix = "gd_sim_full_"
 
     def test_full_disk_bag_stops_with_clear_error_and_readable_bag(self):
         limit = 4000000  # the run would write far more (stress grids every t0); headroom ~1.8 MB
@@ -286,15 +289,11 @@ class DiskFull(unittest.TestCase):
         self.assertFalse(os.path.exists(self.summary + ".tmp"))
 
 
-class Hostile(unittest.TestCase):
+class Hostile(InTempDir):
     """Issue 13: hangs end within their bound, crashes are clear errors with
     a documented exit code, late failures are found before packing."""
 
-    def setUp(self):
-        self.dir = tempfile.mkdtemp(prefix="gd_sim_hostile_")
-        self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
-        self.bag = os.path.join(self.dir, "run.bag")
-        self.summary = os.path.join(self.dir, "summary.json")
+    prefix = "gd_sim_hostile_"
 
     def refused(self, args, code, *texts, timeout=60):
         t0 = time.monotonic()
