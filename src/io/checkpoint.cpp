@@ -421,7 +421,9 @@ Restored loadCheckpoint(const std::string& path) {
   uint64_t sum;
   std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
   if (fnv1a(buf.data(), buf.size() - 8) != sum)
-    throw CheckpointError("checkpoint '" + path + "' is corrupt (checksum)");
+    throw CheckpointError("checkpoint '" + path +
+                          "' is corrupt or truncated: its checksum does not match its " +
+                          std::to_string(buf.size()) + " bytes (cut short or edited since it was written)");
   std::vector<char> body(buf.begin(), buf.end() - 8);
   Reader r(body, path);
   char magic[8];

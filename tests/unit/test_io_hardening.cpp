@@ -200,6 +200,19 @@ TEST_F(EditedCheckpoint, EditedEmbeddedScene) {
   EXPECT_NE(refusal(b).find("is not its scene's"), std::string::npos) << refusal(b);
 }
 
+TEST_F(EditedCheckpoint, CutShortOrFlippedIsNamedAsSuch) {
+  // not re-summed: what a copy cut short or a flipped bit leaves
+  writeFile(path, bytes.substr(0, bytes.size() / 2));
+  const std::string cut = errorOf<CheckpointError>([&] { loadCheckpoint(path); });
+  EXPECT_NE(cut.find("corrupt or truncated"), std::string::npos) << cut;
+  EXPECT_NE(cut.find(std::to_string(bytes.size() / 2) + " bytes"), std::string::npos) << cut;
+  std::string b = bytes;
+  b[b.size() / 2] ^= 0x10;
+  writeFile(path, b);
+  const std::string flipped = errorOf<CheckpointError>([&] { loadCheckpoint(path); });
+  EXPECT_NE(flipped.find("corrupt or truncated"), std::string::npos) << flipped;
+}
+
 TEST_F(EditedCheckpoint, CountsBeyondTheFile) {
   std::string b = bytes;
   const uint64_t huge = 1ull << 40;
