@@ -1,9 +1,12 @@
 // The node's parameter table (see node_params.h).
 #include "granular_drag/io/node_params.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+
+#include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {
 
@@ -248,6 +251,51 @@ std::string nodeParamMarkdown() {
     out += row + "\n";
   }
   return out;
+}
+
+bool isNodeParamName(const std::string& rel, const std::vector<std::string>& also_known) {
+  const std::string top = rel.substr(0, rel.find('/'));
+  return findNodeParam(top) != nullptr ||
+         std::find(also_known.begin(), also_known.end(), top) != also_known.end();
+}
+
+namespace {
+
+// Levenshtein distance, for "did you mean" (names are short).
+size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+std::string ignoredParamWarning(const std::string& rel) {
+  std::string msg = "unknown parameter ~" + rel + " ignored";
+  std::string key = rel;
+  std::replace(key.begin(), key.end(), '/', '.');
+  for (const KeyInfo& k : sceneKeys())
+    if (k.key == key)
+      return msg + ": scene keys go under ~scene/, as ~scene/" + rel + " (README, \"The ROS rig\")";
+  // a near miss of one of the node's own names: at most 2 edits, and fewer
+  // than half the name's letters
+  const NodeParam* best = nullptr;
+  size_t best_d = 3;
+  for (const NodeParam& k : nodeParams()) {
+    const size_t d = editDistance(rel, k.name);
+    if (d < best_d && 2 * d < k.name.size()) best = &k, best_d = d;
+  }
+  if (best) return msg + ": did you mean ~" + best->name + "?";
+  return msg + ": the node's parameters are README's table (\"The ROS rig\"), scene keys go under ~scene/";
 }
 
 }  // namespace granular_drag

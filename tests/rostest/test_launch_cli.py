@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """drag.launch from the command line, as a user runs it: a bad scene
-parameter stops the node with a ROS_FATAL naming it; record:=true writes a
+parameter stops the node with a ROS_FATAL naming it; an unknown private parameter
+is ignored with a WARN naming what was meant; record:=true writes a
 bag that rosbag info and the Python rosbag API read after SIGINT, with the
 rig's topics, types and message counts.  Waits are on the rig's sim time
 (read from /clock); wall-clock timeouts are hang guards only."""
@@ -33,10 +34,10 @@ def free_port():
     return p
 
 
-def roslaunch(*args, port=None):
+def roslaunch(*args, port=None, launch=("granular_drag", "drag.launch")):
     port = port or free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
-    return subprocess.Popen(["roslaunch", "-p", str(port), "granular_drag", "drag.launch"] + list(args),
+    return subprocess.Popen(["roslaunch", "-p", str(port)] + list(launch) + list(args),
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
@@ -120,6 +121,28 @@ class LaunchCliTest(unittest.TestCase):
         for arg, must in (("clock_max_wall_rate:=-1", "invalid parameter ~clock_max_wall_rate = -1: valid (0, 1e6]"),
                           ("marker_max_wall_rate:=0", "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]")):
             self.assertRefused(run_to_exit(arg), [must], arg)
+
+    def test_unknown_parameter_is_named(self):
+        # private parameters the node does not know are ignored, each with a
+        # WARN saying what was meant; the node runs on
+        launch = os.path.join(self.tmp, "extra.launch")
+        with open(launch, "w") as f:
+            f.write('<launch>\n  <include file="$(find granular_drag)/launch/drag.launch">\n'
+                    '    <arg name="scene_overrides" value="%s"/>\n  </include>\n'
+                    '  <param name="/granular_drag/drag_force" value="0.05"/>\n'
+                    '  <param name="/granular_drag/real_time_factr" value="2.0"/>\n</launch>\n' % SMALL)
+        port = free_port()
+        p = roslaunch(port=port, launch=(launch,))
+        try:
+            self.assertTrue(wait_service(port, "/save_checkpoint"), "the node did not come up")
+        finally:
+            out = stop(p)
+        self.assertIn("unknown parameter ~drag_force ignored: scene keys go under ~scene/, as ~scene/drag_force",
+                      out)
+        self.assertIn("unknown parameter ~real_time_factr ignored: did you mean ~real_time_factor?", out)
+        self.assertNotIn("FATAL", out)
+        # the parameters drag.launch sets are all known: no such WARN
+        self.assertEqual(out.count("unknown parameter"), 2, out[-3000:])
 
     def test_checkpoint_and_resume(self):
         # save_checkpoint while running, then a new launch with resume_from

@@ -426,3 +426,25 @@ TEST(NodeParams, ReadmeRowsAreTheTable) {
       << "README's node parameter rows differ from io/node_params.cpp; the table gives:\n"
       << nodeParamMarkdown();
 }
+
+TEST(NodeParams, UnknownPrivateParametersAreNamedWithWhatWasMeant) {
+  const std::vector<std::string> shell = {"scene", "dt", "box"};
+  EXPECT_TRUE(isNodeParamName("real_time_factor", shell));
+  EXPECT_TRUE(isNodeParamName("scene/grains/n", shell));
+  EXPECT_TRUE(isNodeParamName("box/Lx", shell));
+  EXPECT_FALSE(isNodeParamName("drag_force", shell));
+  EXPECT_FALSE(isNodeParamName("real_time_factr", shell));
+  EXPECT_FALSE(isNodeParamName("sceneX/phi", shell));
+  // a scene key at the top level: where it belongs
+  EXPECT_EQ(ignoredParamWarning("drag_force"),
+            "unknown parameter ~drag_force ignored: scene keys go under ~scene/, as ~scene/drag_force "
+            "(README, \"The ROS rig\")");
+  EXPECT_NE(ignoredParamWarning("grains/n").find("as ~scene/grains/n"), std::string::npos);
+  // a near miss of a node parameter, and a name too far from any
+  EXPECT_NE(ignoredParamWarning("real_time_factr").find("did you mean ~real_time_factor?"),
+            std::string::npos);
+  EXPECT_NE(ignoredParamWarning("syncmode").find("did you mean ~sync_mode?"), std::string::npos);
+  const std::string far = ignoredParamWarning("colour");
+  EXPECT_EQ(far.find("did you mean"), std::string::npos) << far;
+  EXPECT_NE(far.find("unknown parameter ~colour ignored"), std::string::npos) << far;
+}

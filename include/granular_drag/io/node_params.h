@@ -69,4 +69,14 @@ std::string validateNodeParams(const NodeParams& p);
 // The README's rows of the node's parameter table, one per parameter.
 std::string nodeParamMarkdown();
 
+// Private parameters the node neither reads nor writes.  rel is a name
+// below the node's namespace ("drag_force", "grains/n"); it is the node's
+// when its first part is in the table or in `also_known` (what the shell
+// owns besides: ~scene, the values it sets for clients, dynamic_reconfigure's).
+bool isNodeParamName(const std::string& rel, const std::vector<std::string>& also_known);
+// The WARN for one the node does not know: that it is ignored and, where one
+// fits, what was meant: a scene key belongs under ~scene/ (~drag_force ->
+// ~scene/drag_force), a near miss of a table name is named (~real_time_factr).
+std::string ignoredParamWarning(const std::string& rel);
+
 }  // namespace granular_drag

@@ -37,6 +37,13 @@ bool DragNode::readParams() {
     ROS_FATAL("%s", err.c_str());
     return false;
   }
+  // A parameter the node does not know is ignored with a WARN saying what
+  // was meant (~drag_force for ~scene/drag_force, a misspelt name). Known
+  // besides the table: ~scene, what init() sets for clients (dt, box/*,
+  // n_particles), dynamic_reconfigure's copies, a private ~tf_prefix.
+  std::vector<std::string> own = RigReconfigure::paramNames();
+  own.insert(own.end(), {"scene", "dt", "box", "n_particles", "tf_prefix"});
+  for (const std::string& w : ignoredParamWarnings(pnh_, own)) ROS_WARN("%s", w.c_str());
   ros::param::param("/use_sim_time", use_sim_time_, false);
   pub_clock_on_ = use_sim_time_ && p_.publish_clock;
   // one rig among several on a master: its own frames and checkpoint file

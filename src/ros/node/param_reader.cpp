@@ -5,6 +5,7 @@
 
 #include <xmlrpcpp/XmlRpcException.h>
 
+#include <algorithm>
 #include <cstdio>
 
 namespace granular_drag {
@@ -113,6 +114,20 @@ std::vector<std::pair<std::string, std::string>> sceneParams(ros::NodeHandle& pn
     throw SceneError("~scene must be a mapping of keys (load a scene file with <rosparam ns=\"scene\">)");
   flatten(v, "", kv);
   return kv;
+}
+
+std::vector<std::string> ignoredParamWarnings(ros::NodeHandle& pnh,
+                                              const std::vector<std::string>& also_known) {
+  std::vector<std::string> names, out;
+  if (!pnh.getParamNames(names)) return out;  // no master: nothing to read either
+  const std::string prefix = pnh.getNamespace() + "/";
+  std::sort(names.begin(), names.end());
+  for (const std::string& n : names) {
+    if (n.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string rel = n.substr(prefix.size());
+    if (!isNodeParamName(rel, also_known)) out.push_back(ignoredParamWarning(rel));
+  }
+  return out;
 }
 
 }  // namespace granular_drag

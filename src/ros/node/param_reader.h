@@ -22,4 +22,10 @@ std::string readNodeParams(ros::NodeHandle& pnh, NodeParams& p);
 // mapping, a non-scalar leaf) or XmlRpc::XmlRpcException.
 std::vector<std::pair<std::string, std::string>> sceneParams(ros::NodeHandle& pnh, bool& present);
 
+// One WARN (io/node_params.h, ignoredParamWarning) per private parameter on
+// the server that the node neither reads nor writes; also_known: the names
+// the shell owns besides the table's.
+std::vector<std::string> ignoredParamWarnings(ros::NodeHandle& pnh,
+                                              const std::vector<std::string>& also_known);
+
 }  // namespace granular_drag

@@ -35,6 +35,12 @@ void RigReconfigure::start(ros::NodeHandle& pnh, RigController& rig, const NodeP
   server_->setCallback([this](RigConfig& c, uint32_t level) { onChange(c, level); });
 }
 
+std::vector<std::string> RigReconfigure::paramNames() {
+  std::vector<std::string> out;
+  for (const auto& d : RigConfig::__getParamDescriptions__()) out.push_back(d->name);
+  return out;
+}
+
 std::string RigReconfigure::stressComponent() const {
   std::lock_guard<std::mutex> lk(mu_);
   return p_.stress_marker_component;

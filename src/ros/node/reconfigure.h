@@ -17,6 +17,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "granular_drag/RigConfig.h"
 #include "granular_drag/core/rig.h"
@@ -31,6 +32,8 @@ class RigReconfigure {
   void start(ros::NodeHandle& pnh, RigController& rig, const NodeParams& p, const SceneFile& scene);
   // The heat-map component now (any thread).
   std::string stressComponent() const;
+  // cfg/Rig.cfg's names: the server keeps its copy of each under ~.
+  static std::vector<std::string> paramNames();
 
  private:
   void onChange(RigConfig& c, uint32_t level);
