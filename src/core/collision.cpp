@@ -23,6 +23,7 @@ BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2,
   sc.drag_force = 0.0;
   sc.drive.mode = DriveMode::Force;
   sc.box.aspect = 1.0;
+  sc.packing.progress = nullptr;  // the base scene's hook is for its own bed (it may be gone)
   Engine e(sc);
   State& s = e.mutableState();
   const int a = 1, b = 0;

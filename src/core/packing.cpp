@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <memory>
 #include <sstream>
 
@@ -322,6 +324,15 @@ void preparePacking(const Scene& sc, uint64_t seed, State& s) {
       << "): lower phi (jamming is near 0.84; 0.835 packs with the defaults) or raise packing.max_iterations";
     throw SceneError(o.str());
   }
+}
+
+std::string packingProgressText(const PackingProgress& p) {
+  if (std::strcmp(p.phase, "relaxation") != 0) return p.phase;
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "stage %d/%d, iteration %ld of at most %ld, largest overlap %.3g d (target %.3g)",
+                p.stage + 1, p.stages + 1, p.iteration, p.budget, p.max_overlap, p.tol);
+  return buf;
 }
 
 std::function<void()> packingSetupPoll(const Scene& sc) {

@@ -262,28 +262,19 @@ int run(int argc, char** argv) {
       if (!args.quiet)
         std::cerr << "preparing packing: N = " << sf.scene.grains.n << ", phi = " << sf.scene.phi
                   << ", seed = " << sf.scene.seed << "\n";
-      // the packing's hook: honours a stop request and talks every few seconds
+      // the packing's hook: honours a stop request and talks every few
+      // seconds.  It owns what it reads: the engine keeps a copy in its scene.
       Scene scene = sf.scene;
       const auto pack0 = std::chrono::steady_clock::now();
-      auto last = pack0;
       const bool quiet = args.quiet, tty = isatty(fileno(stderr)) != 0;
-      scene.packing.progress = [&](const PackingProgress& p) {
+      scene.packing.progress = [pack0, last = pack0, quiet, tty](const PackingProgress& p) mutable {
         if (g_stop) return false;
         const auto now = std::chrono::steady_clock::now();
         if (!quiet && std::chrono::duration<double>(now - last).count() >= (tty ? 0.5 : 3.0)) {
           last = now;
-          if (std::strcmp(p.phase, "relaxation") != 0) {  // placement, or the engine's setup after the stages
-            std::fprintf(stderr, "%spacking: %s, elapsed %.0f s%s", tty ? "\r" : "", p.phase,
-                         std::chrono::duration<double>(now - pack0).count(), tty ? "\033[K" : "\n");
-            std::fflush(stderr);
-            return true;
-          }
-          std::fprintf(
-              stderr,
-              "%spacking: stage %d/%d, iteration %ld of at most %ld, largest overlap %.3g d (target %.3g), "
-              "elapsed %.0f s%s",
-              tty ? "\r" : "", p.stage + 1, p.stages + 1, p.iteration, p.budget, p.max_overlap, p.tol,
-              std::chrono::duration<double>(now - pack0).count(), tty ? "\033[K" : "\n");
+          std::fprintf(stderr, "%spacking: %s, elapsed %.0f s%s", tty ? "\r" : "",
+                       packingProgressText(p).c_str(), std::chrono::duration<double>(now - pack0).count(),
+                       tty ? "\033[K" : "\n");
           std::fflush(stderr);
         }
         return true;

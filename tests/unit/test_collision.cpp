@@ -133,3 +133,19 @@ TEST(Collision, ObliqueImpactLosesEnergyAndConservesMomentum) {
     EXPECT_LT(c.momentum_error, 1e-12) << ang;
   }
 }
+
+TEST(Collision, LeavesTheBaseScenesPackingHookAlone) {
+  // The tool's summary runs these experiments on the engine's scene, whose
+  // packing hook was made for the bed's own packing (and captured what lived
+  // then): the experiments' two-particle packings must not call it.
+  Scene sc;
+  int calls = 0;
+  sc.packing.progress = [&calls](const PackingProgress&) {
+    ++calls;
+    return false;  // a call would also cancel the experiment's packing
+  };
+  const BinaryCollision c = simulateBinaryCollision(sc, 1.0, 1.0, 0.01, 0.3);
+  EXPECT_GT(c.e_n, 0.0);
+  EXPECT_GT(meanTangentialRestitution(sc, 1.0, 4.0, 2), -1.0);
+  EXPECT_EQ(calls, 0);
+}

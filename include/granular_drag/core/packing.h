@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 #include <stdexcept>
+#include <string>
 
 #include "granular_drag/core/scene.h"
 #include "granular_drag/core/state.h"
@@ -35,6 +36,11 @@ struct PackingCancelled : std::runtime_error {
 // neighbour build), so a stop is seen within milliseconds at any N; the
 // polls only read, so the packing is bitwise the same with or without them.
 void preparePacking(const Scene& scene, uint64_t seed, State& s);
+
+// What a progress line says: the phase ("placement", "setup"), or during
+// relaxation "stage 3/7, iteration 446 of at most 200000, largest overlap
+// 0.0015 d (target 0.0001)".  The tool and the node print it.
+std::string packingProgressText(const PackingProgress& p);
 
 // The same cancel point for Engine(Scene)'s first neighbour list of the
 // packed bed (phase "setup"): a hook for NeighborList::setPoll, or empty
