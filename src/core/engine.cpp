@@ -64,11 +64,11 @@ void Engine::configureFromScene() {
 }
 
 void Engine::reset(uint64_t seed) {
-  const double t = s_.time;
-  const uint64_t st = s_.step;
-  preparePacking(scene_, seed, s_);
-  s_.time = t;  // ROS time stays monotonic across a reset
-  s_.step = st;
+  State fresh;  // as the constructor packs: into a new State, here beside the running one
+  preparePacking(scene_, seed, fresh);
+  fresh.time = s_.time;  // ROS time stays monotonic across a reset
+  fresh.step = s_.step;
+  s_ = std::move(fresh);
   s_.intruder_angle = 0;  // a new packing: the intruder starts unturned
   ledger_ = EnergyLedger{};
   max_overlap_seen_ = 0;

@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <future>
 
+#include "granular_drag/core/packing.h"
+
 namespace granular_drag {
 
 namespace {
@@ -132,7 +134,9 @@ RigReply RigController::reset(uint64_t seed) {
     try {
       engine_->reset(seed);
     } catch (const SceneError& e) {
-      return RigReply{false, std::string("reset failed: ") + e.what()};
+      return RigReply{false, std::string("reset failed: ") + e.what() + " (the bed is unchanged)"};
+    } catch (const PackingCancelled&) {  // the packing's hook said stop (the node: shutting down)
+      return RigReply{false, "reset cancelled while packing (the bed is unchanged)"};
     }
     if (engine_->ledgerEnabled()) {  // restart the ledger from the new packing's energy
       engine_->enableLedger(false);

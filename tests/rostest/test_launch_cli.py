@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """drag.launch from the command line, as a user runs it: a bad scene
 parameter stops the node with a ROS_FATAL naming it; an unknown private parameter
-is ignored with a WARN naming what was meant; record:=true writes a
+is ignored with a WARN naming what was meant; Ctrl-C while packing stops
+the packing, SIGTERM is a clean shutdown; record:=true writes a
 bag that rosbag info and the Python rosbag API read after SIGINT, with the
 rig's topics, types and message counts.  Waits are on the rig's sim time
 (read from /clock); wall-clock timeouts are hang guards only."""
@@ -12,6 +13,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import unittest
 
@@ -93,6 +95,27 @@ def stop(p):
     return p.communicate()[0] if p.stdout else ""
 
 
+class Lines:
+    """A process's output, read by a thread as it comes (for waits on a line)."""
+
+    def __init__(self, p):
+        self.lines = []
+        self.thread = threading.Thread(target=lambda: self.lines.extend(iter(p.stdout.readline, "")), daemon=True)
+        self.thread.start()
+
+    def wait_for(self, text, timeout=HANG_S):
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            if any(text in line for line in list(self.lines)):
+                return True
+            time.sleep(0.2)
+        return False
+
+    def text(self):
+        self.thread.join(60)
+        return "".join(self.lines)
+
+
 class LaunchCliTest(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.mkdtemp(prefix="gd_rostest_")
@@ -143,6 +166,44 @@ class LaunchCliTest(unittest.TestCase):
         self.assertNotIn("FATAL", out)
         # the parameters drag.launch sets are all known: no such WARN
         self.assertEqual(out.count("unknown parameter"), 2, out[-3000:])
+
+    def test_sigint_while_packing(self):
+        # Ctrl-C while a large bed packs (5e5 grains: ~17 s here) stops the
+        # packing at its next poll: the node says so and exits cleanly, and
+        # roslaunch has no reason to escalate to SIGTERM
+        big = os.path.join(self.tmp, "big.yaml")
+        with open(big, "w") as f:
+            f.write("grains:\n  n: 500000\n")
+        p = roslaunch("scene_overrides:=" + big)
+        out = Lines(p)
+        try:
+            self.assertTrue(out.wait_for("packing: "), "no packing progress line")
+            p.send_signal(signal.SIGINT)
+            p.wait(timeout=HANG_S)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        text = out.text()
+        self.assertIn("shut down while packing: nothing was simulated", text)
+        self.assertNotIn("grains ready", text)
+        self.assertNotIn("escalating", text)
+
+    def test_sigterm_stops_the_node_cleanly(self):
+        # SIGTERM (kill, systemd, docker stop) is a shutdown like Ctrl-C: the
+        # node exits 0 instead of dying by the signal (exit code -15)
+        port = free_port()
+        p = roslaunch("scene_overrides:=" + SMALL, port=port)
+        try:
+            self.assertTrue(wait_service(port, "/save_checkpoint"), "the node did not come up")
+            info = ros_cmd(port, "rosnode", "info", "/granular_drag")
+            pid = int(info.stdout.split("Pid:")[1].split()[0])
+            os.kill(pid, signal.SIGTERM)
+            out = p.communicate(timeout=HANG_S)[0]  # a required node ended: so does the launch
+        finally:
+            if p.poll() is None:
+                p.kill()
+        self.assertRegex(out, r"process \[granular_drag-\d+\] has died!\s*process has finished cleanly")
+        self.assertNotIn("exit code -15", out)
 
     def test_checkpoint_and_resume(self):
         # save_checkpoint while running, then a new launch with resume_from

@@ -274,3 +274,31 @@ TEST(Engine, IntruderAngleIsTheSpinIntegrated) {
   e.reset(3);
   EXPECT_EQ(e.intruder().angle, 0.0);
 }
+
+// A reset packs aside: cancelled by the packing's hook (a node shutting
+// down) or failing, it leaves the running bed exactly as it was.
+TEST(Engine, ACancelledResetLeavesTheBedAsItWas) {
+  auto stop = std::make_shared<bool>(false);
+  const Scene sc = test::cancellableBed(stop, 0.05);
+  Engine e(sc);
+  e.step(50);
+  const uint64_t before = e.stateHash();
+  const double t = e.time();
+  *stop = true;
+  EXPECT_THROW(e.reset(3), PackingCancelled);
+  EXPECT_EQ(e.stateHash(), before);
+  EXPECT_EQ(e.time(), t);
+  // and it runs on as the same bed would have
+  Scene plain = sc;
+  plain.packing.progress = nullptr;
+  Engine ref(plain);
+  ref.step(50);
+  ASSERT_EQ(ref.stateHash(), before);
+  e.step(30);
+  ref.step(30);
+  EXPECT_EQ(e.stateHash(), ref.stateHash());
+  *stop = false;
+  e.reset(3);  // a reset that completes still gives seed 3's bed
+  ref.reset(3);
+  EXPECT_EQ(e.stateHash(), ref.stateHash());
+}

@@ -17,6 +17,7 @@
 #include "granular_drag/core/rig.h"
 #include "granular_drag/core/scene.h"
 #include "granular_drag/io/node_params.h"
+#include "test_util.h"
 
 using namespace granular_drag;
 
@@ -192,6 +193,26 @@ TEST(Rig, ResetKeepsTimeRunningAndCountsResets) {
   EXPECT_TRUE(out.logged(RigLog::Info, "new packing from seed 5"));
   ASSERT_TRUE(rig.step(2).ok);
   EXPECT_NEAR(rig.stats().sim_time, t + 2 * dt, 1e-12);
+}
+
+TEST(Rig, ACancelledResetIsRefusedAndTheRigRunsOn) {
+  auto stop = std::make_shared<bool>(false);
+  auto e = std::make_unique<Engine>(test::cancellableBed(stop, 0.0));
+  const double dt = e->dt();
+  Recorder out;
+  RigController rig(std::move(e), everyStep(dt), paused(), out);
+  rig.start();
+  ASSERT_TRUE(rig.step(20).ok);
+  const RigStats before = rig.stats();
+  *stop = true;
+  const RigReply r = rig.reset(5);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("reset cancelled while packing (the bed is unchanged)"), std::string::npos)
+      << r.message;
+  EXPECT_EQ(rig.stats().resets, 0u);
+  EXPECT_EQ(rig.stats().step, before.step);
+  ASSERT_TRUE(rig.step(2).ok);
+  EXPECT_EQ(rig.stats().step, before.step + 2);
 }
 
 // While paused the clock repeats (wall-timed), always at the paused time:

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <memory>
 
 #include "granular_drag/core/engine.h"
 
@@ -33,6 +34,16 @@ inline void parkGrains(State& s, int first_free, double y0) {
     s.y[i] = y0 - 1.5 * (k / per_row);
     s.vx[i] = s.vy[i] = s.w[i] = 0;
   }
+}
+
+// A 200-grain bed whose packing hook cancels once *stop is true: what a
+// node shutting down does to a reset's packing.
+inline Scene cancellableBed(const std::shared_ptr<bool>& stop, double drag_force) {
+  Scene sc;
+  sc.grains.n = 200;
+  sc.drag_force = drag_force;
+  sc.packing.progress = [stop](const PackingProgress&) { return !*stop; };
+  return sc;
 }
 
 }  // namespace test

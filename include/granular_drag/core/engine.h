@@ -106,6 +106,9 @@ class Engine {
   friend struct CheckpointIO;
 
   // New packing from `seed`; time keeps running (monotonic), ledgers restart.
+  // The bed is packed aside and swapped in: when the packing fails
+  // (SceneError) or its hook cancels it (PackingCancelled), the engine is
+  // left as it was.
   void reset(uint64_t seed);
 
   // Advance n steps.  If record_last, the last step also records every
@@ -142,6 +145,11 @@ class Engine {
   bool ledgerEnabled() const { return ledger_on_; }
 
   const Scene& scene() const { return scene_; }
+  // The hook reset()'s packings poll (Scene::packing.progress), e.g. for an
+  // engine restored from a checkpoint, whose scene came without one.
+  void setPackingProgress(std::function<bool(const PackingProgress&)> hook) {
+    scene_.packing.progress = std::move(hook);
+  }
   const State& state() const { return s_; }
   State& mutableState() { return s_; }  // tests: set up collisions by hand
   const NeighborList& neighbors() const { return nl_; }

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "granular_drag/core/packing.h"
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/output_rates.h"
 #include "granular_drag/ros/ros_conversions.h"
@@ -86,6 +87,18 @@ bool DragNode::init() {
   if (!readParams()) return false;
   std::vector<std::string> given;
   if (!readScene(sf_, given)) return false;
+  // The packing's hook (core/packing.h), polled every few ms: it stops when
+  // the node shuts down (Ctrl-C, SIGTERM, rosnode kill) and logs progress
+  // every 3 wall s.  The engine keeps it for reset's packings, so it owns
+  // what it reads.
+  const auto packing_hook = [last = wallNow()](const PackingProgress& p) mutable {
+    if (!ros::ok()) return false;
+    if (wallNow() - last >= 3.0) {
+      last = wallNow();
+      ROS_INFO("packing: %s", packingProgressText(p).c_str());
+    }
+    return true;
+  };
   std::unique_ptr<Engine> engine;
   try {
     const double t0 = wallNow();
@@ -95,10 +108,13 @@ bool DragNode::init() {
       Resumed r = resumeRun(p_.resume_from, given);
       sf_ = std::move(r.scene);
       engine = std::move(r.engine);
+      engine->setPackingProgress(packing_hook);
       ROS_INFO("resumed from checkpoint %s at sim time %.6g (step %llu)", p_.resume_from.c_str(),
                engine->time(), static_cast<unsigned long long>(engine->stepCount()));
     } else {
-      engine = std::make_unique<Engine>(sf_.scene);
+      Scene scene = sf_.scene;
+      scene.packing.progress = packing_hook;
+      engine = std::make_unique<Engine>(scene);
       ROS_INFO("packing of %d grains ready in %.2f s (phi %.4f, dt %.6g t0)", engine->state().n_grains,
                wallNow() - t0, engine->achievedPhi(), engine->dt());
     }
@@ -107,6 +123,11 @@ bool DragNode::init() {
     return false;
   } catch (const CheckpointError& e) {
     ROS_FATAL("invalid parameter ~resume_from = '%s': %s", p_.resume_from.c_str(), e.what());
+    return false;
+  } catch (const PackingCancelled&) {
+    // roscpp has shut down (and its logging with it): plain stderr
+    std::fprintf(stderr, "%s: shut down while packing: nothing was simulated\n",
+                 ros::this_node::getName().c_str());
     return false;
   }
   engine->enableLedger(sf_.run.ledger);
