@@ -95,8 +95,12 @@ struct Args {
 
 Args parse(int argc, char** argv) {
   Args a;
+  // an empty value (--bag "$UNSET") is refused like a missing one: it would
+  // otherwise mean "no bag" and a run would record nothing without a word
   auto need = [&](int& i) -> std::string {
     if (i + 1 >= argc) throw SceneError(std::string(argv[i]) + " needs a value\n" + kUsage);
+    if (argv[i + 1][0] == '\0')
+      throw SceneError(std::string(argv[i]) + " needs a value, not an empty string");
     return argv[++i];
   };
   for (int i = 1; i < argc; ++i) {

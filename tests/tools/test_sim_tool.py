@@ -49,6 +49,16 @@ class BadInput(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("unknown option", r.stderr)
 
+    def test_empty_or_missing_values_are_refused(self):
+        # an empty path (--bag "$UNSET") would otherwise mean "no bag": refused before any work
+        for opt in ("--bag", "--summary", "--checkpoint", "--scene"):
+            r = run(["--scene", SCENE, opt, ""] if opt != "--scene" else ["--scene", ""])
+            self.assertEqual(r.returncode, 2, opt)
+            self.assertIn(opt + " needs a value, not an empty string", r.stderr)
+        r = run(["--scene", SCENE, "--bag"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--bag needs a value", r.stderr)
+
     def test_missing_scene_file(self):
         r = run(["--scene", "/nonexistent.yaml"])
         self.assertEqual(r.returncode, 2)
