@@ -114,7 +114,9 @@
 
   <!-- every topic of the rig (names relative to the launch namespace).  Not /clock: rosbag stores each
        message at its receipt time in ROS time, which is sim time here, and "rosbag play" with its clock option makes a
-       monotonic /clock from those times; a recorded /clock would be replayed besides it and jump back. -->
-  <node if="$(arg record)" pkg="rosbag" type="record" name="record"
+       monotonic /clock from those times; a recorded /clock would be replayed besides it and jump back.
+       Required: a recording asked for that cannot start (a directory that does not exist, no permission)
+       ends the launch instead of leaving the rig running unrecorded. -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" required="true"
         args="-O $(arg bag) intruder/velocity intruder/pose intruder/wrench stress_grid surface_stress scene /tf /diagnostics"/>
 </launch>

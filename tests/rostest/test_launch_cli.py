@@ -145,6 +145,13 @@ class LaunchCliTest(unittest.TestCase):
                           ("marker_max_wall_rate:=0", "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]")):
             self.assertRefused(run_to_exit(arg), [must], arg)
 
+    def test_record_to_a_bad_path_ends_the_launch(self):
+        # a recording that cannot start does not leave the rig running unrecorded
+        out = run_to_exit("scene_overrides:=" + SMALL, "record:=true",
+                          "bag:=" + os.path.join(self.tmp, "no_such_dir", "run.bag"))
+        self.assertIn("Error opening file", out)
+        self.assertRegex(out, r"REQUIRED process \[record-\d+\] has died")
+
     def test_unknown_parameter_is_named(self):
         # private parameters the node does not know are ignored, each with a
         # WARN saying what was meant; the node runs on
