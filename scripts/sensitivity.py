@@ -29,7 +29,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from analysis import yield_protocols  # noqa: E402
+from analysis import checks, yield_protocols  # noqa: E402
 
 # (variant id, choice, value, scene overrides), each changed from the
 # reference reading (config/reference_phi080.yaml: mass-weighted, static
@@ -104,17 +104,27 @@ def main(argv=None):
     ap.add_argument("--stress-force", type=float, default=0.003)
     ap.add_argument("--v-min", type=float, default=1e-3)
     a = ap.parse_args(argv)
-    top = os.path.join(a.results, a.name)
-    os.makedirs(top, exist_ok=True)
-    rows = []  # merged with what an earlier invocation wrote, by variant id, in VARIANTS order
-    out_path = os.path.join(top, "sensitivity.json")
-    if os.path.exists(out_path):
-        with open(out_path) as f:
-            rows = json.load(f)
     by_id = {v[0]: v for v in VARIANTS}
     unknown = [v for v in (a.only or []) if v not in by_id]
     if unknown:
         ap.error("unknown variant(s) %s: valid %s" % (", ".join(unknown), ", ".join(by_id)))
+    # before any work (analysis/checks.py; each sweep checks its runs too)
+    checks.plain_name(ap, a.name, "--name")
+    checks.file_in(ap, a.scene, "--scene")
+    for opt, v in (("--seeds", a.seeds), ("--ramp-seeds", a.ramp_seeds), ("--jobs", a.jobs)):
+        checks.at_least(ap, v, 1, opt)
+    if not os.access(a.sim, os.X_OK):
+        ap.error("--sim '%s' is not an executable (build first, or --sim / GD_SIM)" % a.sim)
+    top = checks.folder_out(ap, os.path.join(a.results, a.name), "sensitivity folder")
+    rows = []  # merged with what an earlier invocation wrote, by variant id, in VARIANTS order
+    out_path = os.path.join(top, "sensitivity.json")
+    if os.path.exists(out_path):
+        checks.file_in(ap, out_path, "earlier sensitivity.json")
+        try:
+            with open(out_path) as f:
+                rows = json.load(f)
+        except ValueError as e:
+            ap.error("earlier '%s' is not JSON (%s): move it away to start afresh" % (out_path, e))
     for vid, choice, value, sets in [by_id[v] for v in a.only] if a.only else VARIANTS:  # in --only's order
         base = os.path.join(top, vid)
         extra = sum((["--set", s] for s in sets), [])

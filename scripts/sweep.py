@@ -34,6 +34,9 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from analysis import checks  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 DEFAULT_SIM = os.path.join(ROOT, "build", "devel", "lib", "granular_drag", "granular_drag_sim")
@@ -95,6 +98,26 @@ def build_runs(args):
         cmd += ["--bag", os.path.join(d, "run.bag"), "--summary", os.path.join(d, "summary.json"), "--quiet"]
         runs.append(dict(phi=phi, F=F, D=D, seed=seed, dir=d, cmd=cmd))
     return sweep_dir, runs
+
+
+def preflight(ap, runs):
+    """The tool checks one run of each (phi, F, D) of the grid (--print-scene:
+    the scene resolved and validated, nothing run); the first refusal stops
+    the sweep with the tool's own message (a force out of range, a bad --set)."""
+    seen = set()
+    for r in runs:
+        key = (r["phi"], r["F"], r["D"])
+        if key in seen:
+            continue
+        seen.add(key)
+        cmd = r["cmd"][:r["cmd"].index("--bag")] + ["--print-scene"]
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        except subprocess.TimeoutExpired:
+            ap.error("run %s: the tool did not answer --print-scene within 120 s" % os.path.basename(r["dir"]))
+        if res.returncode != 0:
+            ap.error("run %s is refused by the tool: %s" % (os.path.basename(r["dir"]),
+                                                             res.stderr.strip() or "exit status %d" % res.returncode))
 
 
 def shell_line(run, nice):
@@ -177,8 +200,19 @@ def main(argv=None):
     p.add_argument("--all", action="store_true", help="with --print-commands: complete runs too")
     p.add_argument("--dry-run", action="store_true", help="list what would run and exit")
     args = p.parse_args(argv)
+    # before any work (analysis/checks.py): a bad option costs a message,
+    # not a folder of failed runs
+    checks.plain_name(p, args.name, "--name")
+    checks.file_in(p, args.scene, "--scene")
+    if not args.seed_list:
+        checks.at_least(p, args.seeds, 1, "--seeds")
+    checks.at_least(p, args.jobs, 1, "--jobs")
+    if os.path.exists(args.results) and not os.path.isdir(args.results):
+        p.error("--results '%s' exists and is not a folder" % args.results)
 
     sweep_dir, runs = build_runs(args)
+    if os.access(args.sim, os.X_OK):
+        preflight(p, runs)
     pending = [r for r in runs if not summary_complete(os.path.join(r["dir"], "summary.json"))]
     nice = not args.no_nice
 
@@ -195,7 +229,7 @@ def main(argv=None):
         sys.stderr.write("sweep: the tool %s is not there (build first, or --sim / GD_SIM)\n" % args.sim)
         return 2
 
-    os.makedirs(sweep_dir, exist_ok=True)
+    checks.folder_out(p, sweep_dir, "sweep folder")
     manifest = dict(name=args.name, phi=args.phi, force=args.force, D=args.D,
                     seeds=sorted({r["seed"] for r in runs}), time=args.time, set=args.set,
                     scene=os.path.abspath(args.scene), sim=os.path.abspath(args.sim),

@@ -26,7 +26,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     __package__ = "analysis"
 
-from analysis import bagio, drag_law, stress_field, surface_stress, velocity_drops, yield_protocols  # noqa: E402
+from analysis import bagio, checks, drag_law, stress_field, surface_stress, velocity_drops, yield_protocols  # noqa: E402
 
 PAPER = dict(yield_force={"0.75": 1.1e-2, "0.80": 1.8e-2}, theta0=1.1, C_over_eq7=1.0,
              sigma_xy_sim_over_airy=1.0, sigma_xx_sim_over_airy=2.0, drop_peak_large=1.0)
@@ -665,12 +665,21 @@ def main(argv=None):
     p.add_argument("--rng-seed", type=int, default=12345)
     p.add_argument("--sensitivity", help="sensitivity.json of scripts/sensitivity.py, copied into results.json")
     args = p.parse_args(argv)
+    for d in args.results:
+        checks.folder_in(p, d, "results folder")
+    if args.sensitivity:
+        checks.file_in(p, args.sensitivity, "--sensitivity")
+    checks.folder_out(p, args.out, "--out")
 
     def want_grid(phi, F, D):
         return abs(D - 10.0) < 1e-9 and abs(phi - 0.80) < 0.026
 
     runs = load_runs(args.results, want_grid, log=lambda s: sys.stderr.write(s + "\n"))
     sys.stderr.write("report: %d complete runs\n" % len(runs))
+    if not runs:  # an empty report would overwrite a real one
+        sys.stderr.write("report: no complete runs under %s: nothing to report, %s left as it was\n"
+                         % (", ".join(args.results), os.path.join(args.out, "results.json")))
+        return 1
     res = build_results(runs, args)
     path = os.path.join(args.out, "results.json")
     with open(path + ".tmp", "w") as f:

@@ -15,8 +15,12 @@ per choice ("< x": moving at every grid force, the smallest being x).
 import argparse
 import json
 import math
+import os
 import re
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from analysis import checks  # noqa: E402
 
 ROWS = [
     ("yield_force/0.75", "yield force F_Y at phi = 0.75 [kn d]"),
@@ -116,8 +120,17 @@ def main():
     ap.add_argument("--doc", help="markdown file to update in place (else print)")
     ap.add_argument("--name", default="main", help="marker name")
     a = ap.parse_args()
-    with open(a.results) as f:
-        res = json.load(f)
+    checks.file_in(ap, a.results, "results")
+    if a.doc:
+        checks.file_in(ap, a.doc, "--doc")
+        checks.file_out(ap, a.doc, "--doc")
+    try:
+        with open(a.results) as f:
+            res = json.load(f)
+    except ValueError as e:
+        ap.error("results '%s' is not JSON: %s" % (a.results, e))
+    if not isinstance(res, (dict, list)):
+        ap.error("results '%s' is not report.py's results.json nor sensitivity.py's list" % a.results)
     t = sensitivity_table(res) if isinstance(res, list) else table(res)
     if not a.doc:
         print(t)

@@ -34,7 +34,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 from sweep import parse_run_name  # noqa: E402
 
-from analysis import drag_law  # noqa: E402
+from analysis import checks, drag_law  # noqa: E402
 
 PROTOCOLS = ("rest", "stopping", "ramp")
 
@@ -164,7 +164,15 @@ def main(argv=None):
     ap.add_argument("--v-min", type=float, default=1e-3, help="speed above which the intruder moves [d/t0]")
     ap.add_argument("--json", help="write the result here")
     a = ap.parse_args(argv)
-    res = analyse(load(a.results), a.v_min)
+    for d in a.results:
+        checks.folder_in(ap, d, "results folder")
+    if a.json:
+        checks.file_out(ap, a.json, "--json")
+    runs = load(a.results)
+    if not runs:
+        sys.stderr.write("yield_protocols: no complete runs under %s: nothing to analyse\n" % ", ".join(a.results))
+        return 1
+    res = analyse(runs, a.v_min)
     for proto in PROTOCOLS + ("stopping_fit",):
         for pk, e in sorted(res[proto].items()):
             v, u = e.get("value"), e.get("uncertainty")

@@ -19,6 +19,9 @@ FAKE = textwrap.dedent("""\
     def opt(k):
         return a[a.index(k) + 1]
     sets = [a[i + 1] for i, x in enumerate(a) if x == "--set"]
+    if "--print-scene" in a:  # sweep.py's check of the grid before the runs: not a run
+        print("phi: 0.8")
+        sys.exit(0)
     with open(os.environ["FAKE_LOG"], "a") as f:
         f.write(json.dumps(a) + "\\n")
     seed = int(opt("--seed"))

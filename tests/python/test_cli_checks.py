@@ -1,0 +1,105 @@
+"""The Python commands check their options before any work
+(scripts/analysis/checks.py): a missing or hostile input, an output that
+cannot be written, a name that leaves its folder or a grid the tool refuses
+stop with exit status 2 and a message naming the option and why; no results
+at all is exit status 1 and leaves an earlier results.json alone.  Run as a
+user runs them: as processes."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+import _paths
+
+SCRIPTS = _paths.SCRIPTS
+SIM = os.environ.get("GD_SIM", os.path.join(_paths.ROOT, "build", "devel", "lib", "granular_drag",
+                                            "granular_drag_sim"))
+
+
+def run(script, *args):
+    return subprocess.run([sys.executable, os.path.join(SCRIPTS, script)] + list(args),
+                          capture_output=True, text=True, timeout=120, env=dict(os.environ, MPLBACKEND="Agg"))
+
+
+class CliChecks(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="gd_cli_")
+        self.addCleanup(shutil.rmtree, self.tmp, ignore_errors=True)
+
+    def refused(self, r, *parts):
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertNotIn("Traceback", r.stderr)
+        for p in parts:
+            self.assertIn(p, r.stderr)
+
+    def test_sweep(self):
+        base = ["--force", "0.01", "--seeds", "1", "--time", "1", "--results", self.tmp, "--sim", SIM]
+        self.refused(run("sweep.py", "--name", "../up", *base), "--name '../up' must be a plain name")
+        self.refused(run("sweep.py", "--name", "t", "--scene", "/nonexistent.yaml", *base),
+                     "--scene '/nonexistent.yaml' does not exist")
+        self.refused(run("sweep.py", "--name", "t", "--scene", "/dev/zero", *base), "is not a regular file")
+        self.refused(run("sweep.py", "--name", "t", *base[:2], "--seeds", "0", *base[4:]), "--seeds = 0")
+        self.refused(run("sweep.py", "--name", "t", *base[:6], "--results", "/dev/null", *base[8:]),
+                     "--results '/dev/null' exists and is not a folder")
+        # the grid is checked by the tool itself before any run starts
+        self.assertTrue(os.access(SIM, os.X_OK), "build the tool first (%s)" % SIM)
+        r = run("sweep.py", "--name", "t", "--phi", "0.80", "--force", "0.01", "0.5", "--seeds", "1",
+                "--time", "1", "--results", self.tmp, "--sim", SIM)
+        self.refused(r, "run 0.80_0.5_10_1 is refused by the tool", "drag_force = 0.5 is out of range")
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "t")), "nothing ran, nothing was made")
+
+    def test_report(self):
+        self.refused(run("analysis/report.py", "/nonexistent"), "results folder '/nonexistent' does not exist")
+        self.refused(run("analysis/report.py", "/dev/zero"), "results folder '/dev/zero' is not a folder")
+        out = os.path.join(self.tmp, "out")
+        self.refused(run("analysis/report.py", self.tmp, "--out", "/dev/null"),
+                     "--out '/dev/null' exists and is not a folder")
+        self.refused(run("analysis/report.py", self.tmp, "--out", out, "--sensitivity", self.tmp),
+                     "--sensitivity '%s' is a folder" % self.tmp)
+        # no runs: exit 1, an earlier results.json untouched
+        os.makedirs(out)
+        with open(os.path.join(out, "results.json"), "w") as f:
+            json.dump({"earlier": True}, f)
+        r = run("analysis/report.py", self.tmp, "--out", out)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("no complete runs under %s: nothing to report" % self.tmp, r.stderr)
+        with open(os.path.join(out, "results.json")) as f:
+            self.assertEqual(json.load(f), {"earlier": True})
+
+    def test_yield_protocols(self):
+        self.refused(run("analysis/yield_protocols.py", "/nonexistent"), "results folder '/nonexistent'")
+        self.refused(run("analysis/yield_protocols.py", self.tmp, "--json", "/nonexistent/y.json"),
+                     "--json '/nonexistent/y.json' cannot be written: its folder '/nonexistent' does not exist")
+        r = run("analysis/yield_protocols.py", self.tmp)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("no complete runs", r.stderr)
+
+    def test_validation_table(self):
+        self.refused(run("analysis/validation_table.py", "/dev/zero"), "results '/dev/zero' is not a regular file")
+        bad = os.path.join(self.tmp, "bad.json")
+        with open(bad, "w") as f:
+            f.write("not json")
+        self.refused(run("analysis/validation_table.py", bad), "results '%s' is not JSON" % bad)
+        with open(bad, "w") as f:
+            f.write("5")
+        self.refused(run("analysis/validation_table.py", bad), "is not report.py's results.json")
+        good = os.path.join(self.tmp, "good.json")
+        with open(good, "w") as f:
+            json.dump({}, f)
+        self.refused(run("analysis/validation_table.py", good, "--doc", "/nonexistent.md"),
+                     "--doc '/nonexistent.md' does not exist")
+
+    def test_sensitivity(self):
+        base = ["--results", self.tmp, "--sim", SIM]
+        self.refused(run("sensitivity.py", "--name", "a/b", *base), "--name 'a/b' must be a plain name")
+        self.refused(run("sensitivity.py", "--scene", "/nonexistent.yaml", *base), "--scene '/nonexistent.yaml'")
+        self.refused(run("sensitivity.py", "--sim", "/nonexistent", "--results", self.tmp),
+                     "--sim '/nonexistent' is not an executable")
+        self.assertEqual(os.listdir(self.tmp), [], "nothing was made")
+
+
+if __name__ == "__main__":
+    unittest.main()
