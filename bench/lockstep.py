@@ -18,6 +18,8 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "scripts"))
+from analysis import checks  # noqa: E402
 
 
 def free_port():
@@ -33,6 +35,15 @@ def main():
     ap.add_argument("--periods", type=int, default=2000, help="control periods per measurement (default 2000)")
     ap.add_argument("--free-wall", type=float, default=5.0, help="wall s of the free run (default 5)")
     a = ap.parse_args()
+    if a.scene_overrides:
+        checks.file_in(ap, a.scene_overrides, "--scene-overrides")
+    checks.at_least(ap, a.periods, 1, "--periods")
+    checks.positive(ap, a.free_wall, "--free-wall")
+    try:
+        if min(int(k) for k in a.steps.split(",")) < 1:
+            raise ValueError
+    except ValueError:
+        ap.error("--steps '%s' must be a comma list of whole numbers >= 1" % a.steps)
 
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)

@@ -71,6 +71,8 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from analysis import checks  # noqa: E402
 SCENE = os.path.join(ROOT, "config", "paper_phi080.yaml")
 TOPICS = ("particles", "stress_grid", "stress_markers", "intruder/velocity")
 # --topics stress: only the topics that make the node compute the stress grid
@@ -240,6 +242,10 @@ def main():
     ap.add_argument("--topics", choices=("all", "stress"), default="all",
                     help="subscribe the four default topics (all) or only stress_grid, surface_stress, stress_markers")
     a = ap.parse_args()
+    checks.folder_in(ap, a.build, "--build")
+    checks.at_least(ap, a.reps, 1, "--reps")
+    for opt, v in (("--seconds", a.seconds), ("--time", a.time), ("--marker-rate", a.marker_rate)):
+        checks.positive(ap, v, opt)
     a.topic_list = STRESS_TOPICS if a.topics == "stress" else TOPICS
     a.particles = 2001  # n_grains + intruder, as the tool's particle_steps_per_second counts
     sim = os.path.join(os.path.abspath(a.build), "devel", "lib", "granular_drag", "granular_drag_sim")

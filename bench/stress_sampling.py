@@ -30,6 +30,8 @@ import tempfile
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from analysis import checks  # noqa: E402
 
 
 def read_fields(bag_path, transient):
@@ -59,7 +61,16 @@ def main():
     ap.add_argument("--window", type=float, default=50.0, help="window [t0] (the default stress_rate's)")
     ap.add_argument("--keep", help="write the bag here (default: a temporary file)")
     a = ap.parse_args()
-    sim = os.path.join(a.build, "devel/lib/granular_drag/granular_drag_sim")
+    sim = checks.executable(ap, os.path.join(checks.folder_in(ap, a.build, "--build"),
+                                             "devel/lib/granular_drag/granular_drag_sim"), "the tool")
+    for opt, v in (("--dense", a.dense), ("--time", a.time), ("--window", a.window)):
+        checks.positive(ap, v, opt)
+    if a.dense > 10:
+        ap.error("--dense = %s is out of range: valid (0, 10]" % a.dense)
+    if not 0 <= a.transient < a.time:
+        ap.error("--transient = %s must lie in [0, --time = %s)" % (a.transient, a.time))
+    if a.keep:
+        checks.file_out(ap, a.keep, "--keep")
     with tempfile.TemporaryDirectory() as tmp:
         bag = a.keep or os.path.join(tmp, "dense.bag")
         cmd = [sim, "--scene", os.path.join(ROOT, "config/paper_phi080.yaml"), "--drag-force", "0.05",

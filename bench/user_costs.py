@@ -39,6 +39,8 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from analysis import checks  # noqa: E402
 
 
 def load():
@@ -173,7 +175,13 @@ def main():
     a = ap.parse_args()
     if a.quick:
         a.reps = 1
-    lib = os.path.join(a.build, "devel/lib/granular_drag")
+    checks.at_least(ap, a.reps, 1, "--reps")
+    if a.out:
+        checks.file_out(ap, a.out, "--out")
+    unknown = set(s for s in a.skip.split(",") if s) - {"stress", "node", "threads", "sleep"}
+    if unknown:
+        ap.error("--skip: unknown row(s) %s: valid stress, node, threads, sleep" % ", ".join(sorted(unknown)))
+    lib = os.path.join(checks.folder_in(ap, a.build, "--build"), "devel/lib/granular_drag")
     a.sim, a.bench = os.path.join(lib, "granular_drag_sim"), os.path.join(lib, "granular_drag_bench")
     for exe in (a.sim, a.bench):
         if not os.access(exe, os.X_OK):

@@ -45,6 +45,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+from analysis import checks  # noqa: E402
 
 SETTINGS = [
     dict(name="reference dt=t_c/200", dt=0.005),
@@ -144,6 +146,13 @@ def main():
     ap.add_argument("--transient", help="t0 left out of V (default 200, --quick 100)")
     ap.add_argument("--dt-only", action="store_true", help="only the time-step settings")
     a = ap.parse_args()
+    for opt, v in (("--jobs", a.jobs), ("--reps", a.reps), ("--seeds", a.seeds)):
+        checks.at_least(ap, v, 1, opt)
+    if a.overlay:
+        checks.file_in(ap, a.overlay, "--overlay")
+    if a.phase != "report":
+        checks.executable(ap, a.bench, "--bench", "build it: docs/PERFORMANCE.md, first lines")
+    checks.folder_out(ap, a.out, "--out")
     if a.dt_only:
         SETTINGS[:] = [s for s in SETTINGS if set(s) <= {"name", "dt"}]
     seeds = list(range(1, (a.seeds or (4 if a.quick else 16)) + 1))

@@ -84,3 +84,15 @@ def at_least(ap, value, lo, what):
     if value is not None and value < lo:
         ap.error("%s = %s is out of range: valid >= %s" % (what, value, lo))
     return value
+
+
+def positive(ap, value, what):
+    if value is not None and not value > 0:
+        ap.error("%s = %s is out of range: valid > 0" % (what, value))
+    return value
+
+
+def executable(ap, path, what, hint="build first"):
+    if not (os.path.isfile(path) and os.access(path, os.X_OK)):
+        ap.error("%s '%s' is not an executable (%s)" % (what, path, hint))
+    return path

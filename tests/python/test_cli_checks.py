@@ -100,6 +100,23 @@ class CliChecks(unittest.TestCase):
                      "--sim '/nonexistent' is not an executable")
         self.assertEqual(os.listdir(self.tmp), [], "nothing was made")
 
+    def test_benchmarks(self):
+        bench = os.path.join(_paths.ROOT, "bench")
+
+        def brun(script, *args):
+            return subprocess.run([sys.executable, os.path.join(bench, script)] + list(args),
+                                  capture_output=True, text=True, timeout=120)
+
+        self.refused(brun("user_costs.py", "--reps", "0"), "--reps = 0 is out of range")
+        self.refused(brun("user_costs.py", "--skip", "stres"), "--skip: unknown row(s) stres")
+        self.refused(brun("user_costs.py", "--out", "/nonexistent/t.md"), "its folder '/nonexistent' does not exist")
+        self.refused(brun("stress_sampling.py", "--dense", "20"), "--dense = 20.0 is out of range: valid (0, 10]")
+        self.refused(brun("node_overhead.py", "--build", "/nonexistent"), "--build '/nonexistent' does not exist")
+        self.refused(brun("lockstep.py", "--steps", "1,x"), "--steps '1,x' must be a comma list")
+        self.refused(brun("pareto/pareto.py", "--bench", "/nonexistent"), "--bench '/nonexistent' is not an executable")
+        self.refused(brun("pareto/pareto.py", "--phase", "report", "--out", "/dev/null"),
+                     "--out '/dev/null' exists and is not a folder")
+
 
 if __name__ == "__main__":
     unittest.main()
