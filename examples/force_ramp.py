@@ -10,7 +10,7 @@ import sys
 
 import rospy
 
-from granular_drag import controllers
+from granular_drag import checks, controllers
 from granular_drag.rig_client import RigClient
 
 
@@ -26,6 +26,12 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0, help="reset to this seed first (0: no reset)")
     ap.add_argument("--summary", help="write the result as JSON")
     a = ap.parse_args(rospy.myargv(argv if argv is not None else sys.argv)[1:])
+    for opt, v in (("--f-step", a.f_step), ("--hold", a.hold), ("--v-yield", a.v_yield)):
+        checks.positive(ap, v, opt)
+    if a.f_max < a.f_start:
+        ap.error("--f-max = %g is below --f-start = %g" % (a.f_max, a.f_start))
+    if a.summary:
+        checks.file_out(ap, a.summary, "--summary")
     rospy.init_node("force_ramp", anonymous=True)
     rig = RigClient(a.ns)
     rig.pause()
@@ -42,4 +48,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(controllers.run_example(main, "force_ramp"))

@@ -16,6 +16,8 @@ import time
 import rospy
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 
+from granular_drag import checks, controllers
+
 
 class Series:
     def __init__(self):
@@ -69,6 +71,10 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=50.0, help="with --save: sim time of data [t0] (default 50)")
     ap.add_argument("--timeout", type=float, default=300.0, help="with --save: wall s before giving up (default 300)")
     a = ap.parse_args(rospy.myargv(argv if argv is not None else sys.argv)[1:])
+    for opt, v in (("--window", a.window), ("--duration", a.duration), ("--timeout", a.timeout)):
+        checks.positive(ap, v, opt)
+    if a.save:
+        checks.file_out(ap, a.save, "--save")
     import matplotlib
     if a.save:
         matplotlib.use("Agg")
@@ -97,4 +103,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(controllers.run_example(main, "live_plot"))

@@ -14,7 +14,7 @@ import time
 
 import rospy
 
-from granular_drag import controllers
+from granular_drag import checks, controllers
 from granular_drag.rig_client import RigClient
 
 
@@ -33,6 +33,15 @@ def main(argv=None):
     ap.add_argument("--csv", help="write t, v (period mean), F per period")
     ap.add_argument("--summary", help="write the summary as JSON")
     a = ap.parse_args(rospy.myargv(argv if argv is not None else sys.argv)[1:])
+    # before the run (python/granular_drag/checks.py): nothing is lost at its end
+    for opt, v in (("--duration", a.duration), ("--period", a.period), ("--target", a.target),
+                   ("--f-max", a.f_max)):
+        checks.positive(ap, v, opt)
+    if not 0 <= a.transient < a.duration:
+        ap.error("--transient = %g must lie in [0, --duration = %g)" % (a.transient, a.duration))
+    for opt, path in (("--csv", a.csv), ("--summary", a.summary)):
+        if path:
+            checks.file_out(ap, path, opt)
 
     rospy.init_node("pi_speed", anonymous=True)
     rig = RigClient(a.ns)
@@ -66,4 +75,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(controllers.run_example(main, "pi_speed"))

@@ -9,7 +9,7 @@ import sys
 
 import rospy
 
-from granular_drag import controllers
+from granular_drag import checks, controllers
 from granular_drag.rig_client import RigClient
 
 
@@ -22,6 +22,11 @@ def main(argv=None):
     ap.add_argument("--csv", default="velocity_drag.csv", help="load-cell log (default velocity_drag.csv)")
     ap.add_argument("--summary", help="write a summary as JSON")
     a = ap.parse_args(rospy.myargv(argv if argv is not None else sys.argv)[1:])
+    for opt, v in (("--duration", a.duration), ("--period", a.period)):
+        checks.positive(ap, v, opt)
+    for opt, path in (("--csv", a.csv), ("--summary", a.summary)):
+        if path:
+            checks.file_out(ap, path, opt)
     rospy.init_node("velocity_drag", anonymous=True)
     rig = RigClient(a.ns)
     rig.pause()
@@ -38,4 +43,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(controllers.run_example(main, "velocity_drag"))

@@ -10,8 +10,25 @@ speed of that period, not a sample of the noisy instantaneous v_x).  Units:
 forces kn d, speeds d/t0, times t0 of sim time."""
 import csv
 import math
+import sys
+
+import rospy
 
 from granular_drag.rig_client import force, held, velocity
+
+
+def run_example(main, name):
+    """An example's entry point: its exit status, a refusal by the rig as one
+    line (`name: ...`, status 1) instead of a traceback, Ctrl-C as status 130."""
+    from granular_drag.rig_client import RigError
+    try:
+        return main()
+    except RigError as e:
+        sys.stderr.write("%s: %s\n" % (name, e))
+        return 1
+    except (KeyboardInterrupt, rospy.ROSInterruptException):
+        sys.stderr.write("%s: interrupted\n" % name)
+        return 130
 
 
 class PI:

@@ -76,7 +76,12 @@ class RigClient:
     def __init__(self, ns="", node="granular_drag", timeout=60.0):
         self.ns = (ns.rstrip("/") + "/") if ns else ""
         for name in ("step", "reset", "save_checkpoint", "pause", "resume"):
-            rospy.wait_for_service(self.ns + name, timeout=timeout)
+            try:
+                rospy.wait_for_service(self.ns + name, timeout=timeout)
+            except rospy.ROSException:
+                raise RigError("no rig in namespace '%s': its service %s did not appear within %g s (start one: "
+                               "roslaunch granular_drag drag.launch start_paused:=true real_time_factor:=0)"
+                               % (self.ns or "/", rospy.resolve_name(self.ns + name), timeout)) from None
         self._step = rospy.ServiceProxy(self.ns + "step", Step, persistent=True)
         self._reset = rospy.ServiceProxy(self.ns + "reset", Reset)
         self._save = rospy.ServiceProxy(self.ns + "save_checkpoint", SaveCheckpoint)

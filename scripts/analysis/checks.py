@@ -1,98 +1,17 @@
-"""What the project's Python commands check before any work: inputs that
-exist and are what they should be, outputs that can be written, names that
-stay inside their folder.  Each check stops through ``ArgumentParser.error``
-(exit status 2, the usage line, then ``prog: error: <what> '<path>' ...``),
-as the headless tool does for its own options, so a typo costs a message,
-not a traceback, a silent success or an hour of failed runs.
-"""
+"""The option checks of every command (see python/granular_drag/checks.py,
+their one implementation, which the examples use through the installed
+package).  Loaded here from its file, not imported as granular_drag.checks:
+the analysis runs without a ROS environment, and a second granular_drag
+package on sys.path would shadow the devel space's (its msg and srv)."""
+import importlib.util
 import os
 
-# Large enough for any results.json or summary this project writes; what is
-# larger is not one of them (and is not read into memory).
-MAX_INPUT_BYTES = 256 * 1024 * 1024
+_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                     "python", "granular_drag", "checks.py")
+_spec = importlib.util.spec_from_file_location("granular_drag_checks", _PATH)
+_impl = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_impl)
 
-
-def _kind(path):
-    if os.path.isdir(path):
-        return "a folder"
-    if os.path.exists(path) and not os.path.isfile(path):
-        return "not a regular file (a device, FIFO or socket)"
-    return None
-
-
-def folder_in(ap, path, what):
-    """An existing folder to read."""
-    if not os.path.exists(path):
-        ap.error("%s '%s' does not exist" % (what, path))
-    if not os.path.isdir(path):
-        ap.error("%s '%s' is not a folder" % (what, path))
-    if not os.access(path, os.R_OK | os.X_OK):
-        ap.error("%s '%s' cannot be read (permissions)" % (what, path))
-    return path
-
-
-def file_in(ap, path, what, max_bytes=MAX_INPUT_BYTES):
-    """An existing regular file to read, of a sane size."""
-    if not os.path.exists(path):
-        ap.error("%s '%s' does not exist" % (what, path))
-    kind = _kind(path)
-    if kind:
-        ap.error("%s '%s' is %s" % (what, path, kind))
-    if not os.access(path, os.R_OK):
-        ap.error("%s '%s' cannot be read (permissions)" % (what, path))
-    size = os.path.getsize(path)
-    if size > max_bytes:
-        ap.error("%s '%s' is %d bytes, above the %d this command reads" % (what, path, size, max_bytes))
-    return path
-
-
-def file_out(ap, path, what):
-    """A file to (over)write: its folder exists and is writable, and the path
-    is not a folder or a device."""
-    kind = _kind(path)
-    if kind:
-        ap.error("%s '%s' is %s" % (what, path, kind))
-    parent = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(parent):
-        ap.error("%s '%s' cannot be written: its folder '%s' does not exist" % (what, path, parent))
-    if not os.access(parent, os.W_OK | os.X_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        ap.error("%s '%s' cannot be written (permissions)" % (what, path))
-    return path
-
-
-def folder_out(ap, path, what):
-    """A folder to write into, made (with its parents) if it is missing."""
-    if os.path.exists(path) and not os.path.isdir(path):
-        ap.error("%s '%s' exists and is not a folder" % (what, path))
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError as e:
-        ap.error("%s '%s' cannot be made: %s" % (what, path, e.strerror or e))
-    if not os.access(path, os.W_OK | os.X_OK):
-        ap.error("%s '%s' cannot be written (permissions)" % (what, path))
-    return path
-
-
-def plain_name(ap, name, what):
-    """A name used as one folder: no separators, not '.' or '..', not empty."""
-    if not name or name in (".", "..") or os.sep in name or (os.altsep and os.altsep in name):
-        ap.error("%s '%s' must be a plain name (one folder: no '/', not '.' or '..')" % (what, name))
-    return name
-
-
-def at_least(ap, value, lo, what):
-    if value is not None and value < lo:
-        ap.error("%s = %s is out of range: valid >= %s" % (what, value, lo))
-    return value
-
-
-def positive(ap, value, what):
-    if value is not None and not value > 0:
-        ap.error("%s = %s is out of range: valid > 0" % (what, value))
-    return value
-
-
-def executable(ap, path, what, hint="build first"):
-    if not (os.path.isfile(path) and os.access(path, os.X_OK)):
-        ap.error("%s '%s' is not an executable (%s)" % (what, path, hint))
-    return path
+folder_in, file_in, file_out, folder_out = _impl.folder_in, _impl.file_in, _impl.file_out, _impl.folder_out
+plain_name, at_least, positive, executable = _impl.plain_name, _impl.at_least, _impl.positive, _impl.executable
+MAX_INPUT_BYTES = _impl.MAX_INPUT_BYTES

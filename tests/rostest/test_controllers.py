@@ -5,7 +5,9 @@ the threshold, the yield force flows faster), velocity_drag.py holds v_x
 exactly and logs a positive drag from the load cell to CSV, and
 live_plot.py --save writes a PNG of speed and force while the rig is driven.
 Each method pauses the rig itself (any order); no wall-clock assertion."""
+import contextlib
 import csv
+import io
 import os
 import shutil
 import subprocess
@@ -52,6 +54,41 @@ class ControllersTest(unittest.TestCase):
         for r in rows:
             self.assertAlmostEqual(float(r["vx"]), 0.1, places=12)
         self.assertGreater(s["mean_drag"], 0.0)  # the grains resist: -F_x > 0
+
+    def test_bad_options_are_refused_before_the_run(self):
+        # checked before the rig is touched: an output that cannot be written
+        # would otherwise be found after the whole run, and the run lost
+        missing = os.path.join(self.tmp, "no_such_dir", "x.csv")
+        for name, args, must in (
+                ("pi_speed.py", ["--duration", "0"], "--duration = 0.0 is out of range: valid > 0"),
+                ("pi_speed.py", ["--transient", "2000"], "--transient = 2000 must lie in [0, --duration = 1000)"),
+                ("pi_speed.py", ["--csv", missing], "--csv '%s' cannot be written: its folder" % missing),
+                ("force_ramp.py", ["--f-step", "0"], "--f-step = 0.0 is out of range"),
+                ("force_ramp.py", ["--f-start", "0.05", "--f-max", "0.01"], "--f-max = 0.01 is below --f-start"),
+                ("velocity_drag.py", ["--csv", "/dev/null"], "--csv '/dev/null' is not a regular file"),
+                ("live_plot.py", ["--save", missing], "--save '%s' cannot be written" % missing)):
+            p = subprocess.run([sys.executable, os.path.join(EXAMPLES, name)] + args, capture_output=True,
+                               text=True, timeout=HANG_S)
+            self.assertEqual(p.returncode, 2, "%s %s: %s" % (name, args, p.stderr))
+            self.assertIn(must, p.stderr, name)
+            self.assertNotIn("Traceback", p.stderr, name)
+
+    def test_no_rig_in_a_namespace_is_one_line(self):
+        # RigClient names what it waited for; an example turns that into one line, status 1
+        from granular_drag import controllers
+        from granular_drag.rig_client import RigClient, RigError
+        with self.assertRaises(RigError) as c:
+            RigClient("/nowhere", timeout=1.0)
+        self.assertIn("no rig in namespace '/nowhere/': its service /nowhere/step did not appear within 1 s",
+                      str(c.exception))
+
+        def main():
+            RigClient("/nowhere", timeout=0.5)
+
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            self.assertEqual(controllers.run_example(main, "example"), 1)
+        self.assertTrue(err.getvalue().startswith("example: no rig in namespace '/nowhere/'"), err.getvalue())
 
     def test_live_plot_saves_a_png(self):
         png = os.path.join(self.tmp, "live.png")
