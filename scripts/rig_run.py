@@ -23,6 +23,7 @@ does both).
 import argparse
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -40,6 +41,18 @@ def free_port():
     p = s.getsockname()[1]
     s.close()
     return p
+
+
+def ended_early(launch, log_path):
+    """What to say when roslaunch stopped by itself: its FATAL and ERROR lines
+    (a refused scene or parameter names itself there), then the log."""
+    try:
+        with open(log_path, errors="replace") as f:
+            why = [re.sub(r"\x1b\[[0-9;]*m", "", ln).strip() for ln in f if "FATAL" in ln or "ERROR" in ln]
+    except OSError:
+        why = []
+    return "roslaunch ended early (exit %s)%s\nsee %s" % (
+        launch.returncode, "".join("\n  " + w for w in why[-5:]), log_path)
 
 
 def summarise(bag, out_dir, wall):
@@ -94,8 +107,15 @@ def main(argv=None):
     ap.add_argument("--real-time-factor", type=float, default=50.0,
                     help="t0 of sim time per wall second while the rig runs free (default 50: rosbag keeps up)")
     a = ap.parse_args(argv)
-    out = os.path.abspath(a.out)
-    os.makedirs(out, exist_ok=True)
+    # before any work (python/granular_drag/checks.py; the node checks the scene's values itself)
+    from analysis import checks
+    checks.file_in(ap, a.scene, "--scene")
+    checks.positive(ap, a.time, "--time")
+    checks.positive(ap, a.target, "--target")
+    if a.real_time_factor < 0 or a.real_time_factor > 1e6:
+        ap.error("--real-time-factor = %g is out of range: valid 0 (as fast as possible) or (0, 1e6]"
+                 % a.real_time_factor)
+    out = checks.folder_out(ap, os.path.abspath(a.out), "--out")
     bag = os.path.join(out, "run.bag")
     shot = os.path.join(out, "rviz.png")
     for f in (bag, bag + ".active", shot, os.path.join(out, "summary.json")):
@@ -128,18 +148,28 @@ def main(argv=None):
     try:
         import rospy
         from granular_drag import controllers
-        from granular_drag.rig_client import RigClient
+        from granular_drag.rig_client import RigClient, RigError
         # the master comes up with the launch
         for _ in range(600):
             if launch.poll() is not None:
-                raise RuntimeError("roslaunch ended early (exit %s): see %s" % (launch.returncode, log_path))
+                raise RuntimeError(ended_early(launch, log_path))
             try:
                 socket.create_connection(("localhost", port), timeout=0.5).close()
                 break
             except OSError:
                 time.sleep(0.2)
         rospy.init_node("rig_run", anonymous=True, disable_signals=True)
-        rig = RigClient("", timeout=300.0)
+        rig = None
+        for _ in range(150):  # the packing takes seconds; a refused start-up ends the launch at once
+            if launch.poll() is not None:
+                raise RuntimeError(ended_early(launch, log_path))
+            try:
+                rig = RigClient("", timeout=2.0)
+                break
+            except RigError:
+                pass
+        if rig is None:
+            raise RuntimeError("the rig's services did not appear within 300 s (see %s)" % log_path)
         # nothing is lost at the start: the rig stays paused until rosbag listens
         import rosgraph
         master = rosgraph.Master("/rig_run")
@@ -174,7 +204,7 @@ def main(argv=None):
                 last = 0.0
                 while now["t"] is None or now["t"] < t_start + a.time:
                     if launch.poll() is not None:
-                        raise RuntimeError("roslaunch ended early (exit %s): see %s" % (launch.returncode, log_path))
+                        raise RuntimeError(ended_early(launch, log_path))
                     if time.time() - last > 2.0 and now["t"] is not None:
                         last = time.time()
                         print("   %5.1f %%  t = %.0f t0  v = %.4f d/t0" % (
@@ -222,4 +252,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except RuntimeError as e:  # the rig or rosbag did not come up: say why, no traceback
+        sys.exit("rig_run: %s" % e)

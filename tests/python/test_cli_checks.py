@@ -100,6 +100,14 @@ class CliChecks(unittest.TestCase):
                      "--sim '/nonexistent' is not an executable")
         self.assertEqual(os.listdir(self.tmp), [], "nothing was made")
 
+    def test_rig_run(self):
+        # the main job's options, before roslaunch starts
+        self.refused(run("rig_run.py", "--time", "0", "--out", self.tmp), "--time = 0.0 is out of range: valid > 0")
+        self.refused(run("rig_run.py", "--scene", "/nonexistent.yaml"), "--scene '/nonexistent.yaml' does not exist")
+        self.refused(run("rig_run.py", "--real-time-factor", "-2", "--out", self.tmp),
+                     "--real-time-factor = -2 is out of range")
+        self.refused(run("rig_run.py", "--out", "/dev/null"), "--out '/dev/null' exists and is not a folder")
+
     def test_benchmarks(self):
         bench = os.path.join(_paths.ROOT, "bench")
 

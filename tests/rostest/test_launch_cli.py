@@ -152,6 +152,19 @@ class LaunchCliTest(unittest.TestCase):
         self.assertIn("Error opening file", out)
         self.assertRegex(out, r"REQUIRED process \[record-\d+\] has died")
 
+    def test_main_job_with_a_refused_scene_says_why(self):
+        # scripts/rig_run.py (the quick start's main job): the node's FATAL, in one message, exit 1
+        bad = os.path.join(self.tmp, "bad.yaml")
+        with open(bad, "w") as f:
+            f.write("phi: 0.95\n")
+        r = subprocess.run([sys.executable, os.path.join(PKG, "scripts", "rig_run.py"), "--scene", bad, "--no-rviz",
+                            "--out", os.path.join(self.tmp, "out")], capture_output=True, text=True, timeout=HANG_S,
+                           env=dict(os.environ, ROS_HOME=self.tmp))
+        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
+        self.assertIn("rig_run: roslaunch ended early", r.stderr)
+        self.assertIn("phi = 0.95 is out of range: valid (0.05, 0.835]", r.stderr)
+        self.assertNotIn("Traceback", r.stderr)
+
     def test_unknown_parameter_is_named(self):
         # private parameters the node does not know are ignored, each with a
         # WARN saying what was meant; the node runs on
