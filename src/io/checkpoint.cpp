@@ -377,6 +377,14 @@ struct CheckpointIO {
 };
 
 void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::string& path) {
+  // Every caller's path is checked here, the node's save_checkpoint requests
+  // included: the write goes to path.tmp and is renamed over path, which
+  // would replace a device or FIFO (as root, /dev/null) with a regular file.
+  try {
+    checkOutputPath(path, "checkpoint");
+  } catch (const FileError& ex) {
+    throw CheckpointError(ex.what());
+  }
   Writer w;
   w.raw(kMagic, sizeof kMagic);
   w.str(scene_yaml);
@@ -386,7 +394,7 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
   const std::string tmp = path + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw CheckpointError("cannot write checkpoint '" + tmp + "'");
+    if (!f) throw CheckpointError("cannot write checkpoint '" + tmp + "': " + std::strerror(errno));
     f.write(w.buf.data(), static_cast<std::streamsize>(w.buf.size()));
     f.flush();
     f.close();

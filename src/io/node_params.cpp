@@ -138,7 +138,8 @@ std::vector<NodeParam> makeTable() {
       text("checkpoint_path", &NodeParams::checkpoint_path, "", {},
            "file `save_checkpoint` writes when its request's `path` is empty; the default is one file per "
            "node, so rigs in other "
-           "namespaces never overwrite each other's",
+           "namespaces never overwrite each other's. One that is set is checked at start-up (a folder, "
+           "device or FIFO, a missing or read-only folder: a FATAL naming it)",
            "the node's name without the leading `/`, `/` as `.`, plus `.ckpt`: `granular_drag.ckpt`, "
            "`rig1.granular_drag.ckpt` in namespace `rig1` (relative to the node's cwd, `$ROS_HOME` under "
            "roslaunch)"));

@@ -142,7 +142,10 @@ class LaunchCliTest(unittest.TestCase):
     def test_bad_node_parameter(self):
         # a node parameter out of its range stops start-up, naming it, its value and the range
         for arg, must in (("clock_max_wall_rate:=-1", "invalid parameter ~clock_max_wall_rate = -1: valid (0, 1e6]"),
-                          ("marker_max_wall_rate:=0", "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]")):
+                          ("marker_max_wall_rate:=0", "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]"),
+                          # an output is checked at start-up, not at the first save_checkpoint
+                          ("checkpoint_path:=/dev/null", "invalid parameter ~checkpoint_path = '/dev/null': "
+                                                         "checkpoint '/dev/null' exists and is a character device")):
             self.assertRefused(run_to_exit(arg), [must], arg)
 
     def test_record_to_a_bad_path_ends_the_launch(self):

@@ -7,6 +7,7 @@ while /diagnostics keeps publishing; typed reset and save_checkpoint.  Each
 method pauses the rig itself (any order); other wall-clock limits are hang
 guards only."""
 import os
+import stat
 import sys
 import threading
 import time
@@ -203,6 +204,18 @@ class LockstepTest(unittest.TestCase):
         self.assertTrue(os.path.exists(default))
         with self.assertRaises(RigError):
             self.client.save("/nonexistent-dir/x.ckpt")
+        # a FIFO (or a device: /dev/null as root) is refused and left as it is
+        fifo = os.path.join(os.environ.get("ROS_HOME", "/tmp"), "lockstep.fifo")
+        if os.path.exists(fifo):
+            os.remove(fifo)
+        os.mkfifo(fifo)
+        try:
+            with self.assertRaises(RigError) as c:
+                self.client.save(fifo)
+            self.assertIn("checkpoint '%s' exists and is a FIFO" % fifo, str(c.exception))
+            self.assertTrue(stat.S_ISFIFO(os.stat(fifo).st_mode))
+        finally:
+            os.remove(fifo)
 
 
 if __name__ == "__main__":

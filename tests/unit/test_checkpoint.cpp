@@ -1,5 +1,6 @@
 // Checkpoint and restart: a resumed run continues bit-identically.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <cstdint>
@@ -31,6 +32,14 @@ void writeBytes(const std::string& path, const std::string& bytes) {
 uint64_t fnv(const std::string& b) { return fnv1a(b.data(), b.size()); }
 
 bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// 300 grains round an intruder of 4 d: quick to pack, every part of a checkpoint present
+SceneFile smallBed() {
+  SceneFile sf;
+  sf.scene.grains.n = 300;
+  sf.scene.intruder.diameter = 4;
+  return sf;
+}
 }  // namespace
 
 TEST(Checkpoint, ResumedRunIsBitIdentical) {
@@ -74,9 +83,7 @@ TEST(Checkpoint, SleepingBedResumesBitIdentically) {
 }
 
 TEST(Checkpoint, DriveAndCommandsSurvive) {
-  SceneFile sf;
-  sf.scene.grains.n = 300;
-  sf.scene.intruder.diameter = 4;
+  const SceneFile sf = smallBed();
   Engine a(sf.scene);
   a.command(DriveMode::Velocity, 0.03);
   a.step(500);
@@ -145,9 +152,7 @@ TEST(Checkpoint, Version01FileResumesWithAngleZero) {
 }
 
 TEST(Checkpoint, DamagedFilesAreRefusedWithAReason) {
-  SceneFile sf;
-  sf.scene.grains.n = 300;
-  sf.scene.intruder.diameter = 4;
+  const SceneFile sf = smallBed();
   Engine a(sf.scene);
   const std::string path = tmpPath("gd_ckpt3.bin");
   saveCheckpoint(a, dumpSceneYaml(sf), path);
@@ -178,4 +183,29 @@ TEST(Checkpoint, DamagedFilesAreRefusedWithAReason) {
   expectError(v2, "version");
   EXPECT_THROW(loadCheckpoint("/nonexistent/ckpt"), CheckpointError);
   std::remove(path.c_str());
+}
+
+// saveCheckpoint writes path.tmp and renames it over path: a FIFO or device
+// there would be replaced by a regular file (as root, /dev/null).  It is
+// refused, named, and left as it was; so is a folder.
+TEST(Checkpoint, SavingOverAFifoOrFolderIsRefusedAndLeavesItAlone) {
+  const SceneFile sf = smallBed();
+  Engine a(sf.scene);
+  const std::string fifo = tmpPath("gd_ckpt_fifo");
+  std::remove(fifo.c_str());
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& path : {fifo, std::string(::testing::TempDir())}) {
+    try {
+      saveCheckpoint(a, dumpSceneYaml(sf), path);
+      ADD_FAILURE() << "saved over " << path;
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find("checkpoint '" + path + "'"), std::string::npos) << e.what();
+    }
+  }
+  struct stat st {};
+  ASSERT_EQ(stat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the FIFO was replaced";
+  struct stat tmp {};
+  EXPECT_NE(stat((fifo + ".tmp").c_str(), &tmp), 0) << "a .tmp was left";
+  std::remove(fifo.c_str());
 }

@@ -33,6 +33,9 @@ struct CheckpointError : std::runtime_error {
 };
 
 // Writes to path.tmp then renames: a checkpoint is never half written.
+// Throws CheckpointError naming the path and why when it is not a place for
+// a file (checkOutputPath: a folder, device or FIFO, a missing or read-only
+// folder, a full disk); nothing is written then.
 void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::string& path);
 
 struct Restored {

@@ -13,6 +13,7 @@
 
 #include "granular_drag/core/packing.h"
 #include "granular_drag/io/checkpoint.h"
+#include "granular_drag/io/file_checks.h"
 #include "granular_drag/io/output_rates.h"
 #include "granular_drag/ros/ros_conversions.h"
 #include "param_reader.h"
@@ -50,7 +51,16 @@ bool DragNode::readParams() {
   // one rig among several on a master: its own frames and checkpoint file
   frames_ = rigFrames(framePrefix(pnh_));
   vis_.setFrame(frames_.bed);
-  if (p_.checkpoint_path.empty()) p_.checkpoint_path = defaultCheckpointPath(ros::this_node::getName());
+  if (p_.checkpoint_path.empty()) {
+    p_.checkpoint_path = defaultCheckpointPath(ros::this_node::getName());
+  } else {
+    try {  // an output named by the user is checked before the work starts
+      checkOutputPath(p_.checkpoint_path, "checkpoint");
+    } catch (const FileError& e) {
+      ROS_FATAL("invalid parameter ~checkpoint_path = '%s': %s", p_.checkpoint_path.c_str(), e.what());
+      return false;
+    }
+  }
   ROS_INFO("frames %s, %s; /clock %s; default checkpoint file %s", frames_.bed.c_str(),
            frames_.intruder.c_str(), pub_clock_on_ ? "published" : "not published",
            p_.checkpoint_path.c_str());
