@@ -129,7 +129,7 @@ Args parse(int argc, char** argv) {
       const std::string v = need(i);
       char* end = nullptr;
       a.checkpoint_every = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(a.checkpoint_every > 0))
+      if (end == v.c_str() || *end != '\0' || !(a.checkpoint_every > 0) || !std::isfinite(a.checkpoint_every))
         throw SceneError("--checkpoint-every = '" + v + "' is not valid: a sim time > 0 [t0]");
     } else if (s == "--quiet")
       a.quiet = true;
@@ -148,6 +148,8 @@ Args parse(int argc, char** argv) {
       throw SceneError("unknown option '" + s + "'\n" + kUsage);
     }
   }
+  if (a.checkpoint_every > 0 && a.checkpoint.empty())  // it would save nothing, without a word
+    throw SceneError("--checkpoint-every needs --checkpoint PATH (the file it rewrites)");
   return a;
 }
 

@@ -59,6 +59,15 @@ class BadInput(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("--bag needs a value", r.stderr)
 
+    def test_checkpoint_every_needs_a_checkpoint_and_a_finite_time(self):
+        r = run(["--scene", SCENE, "--checkpoint-every", "10"])  # would save nothing
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--checkpoint-every needs --checkpoint PATH", r.stderr)
+        for bad in ("inf", "nan", "0", "-1"):
+            r = run(["--scene", SCENE, "--checkpoint-every", bad, "--checkpoint", "x.ckpt"])
+            self.assertEqual(r.returncode, 2, bad)
+            self.assertIn("--checkpoint-every = '%s' is not valid" % bad, r.stderr)
+
     def test_missing_scene_file(self):
         r = run(["--scene", "/nonexistent.yaml"])
         self.assertEqual(r.returncode, 2)
