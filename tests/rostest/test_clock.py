@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from rig import HANG_S, Collector, Rig, wait_until  # noqa: E402
-from test_launch_cli import SMALL, free_port, roslaunch, ros_cmd, wait_sim_time  # noqa: E402
+from test_launch_cli import SMALL, free_port, kill_launch, roslaunch, ros_cmd, wait_sim_time  # noqa: E402
 
 
 class ClockTest(unittest.TestCase):
@@ -48,6 +48,7 @@ class ClockTest(unittest.TestCase):
 
     def test_rosbag_play_clock_is_monotonic(self):
         tmp = tempfile.mkdtemp(prefix="gd_clock_")
+        self.addCleanup(shutil.rmtree, tmp, ignore_errors=True)  # on a failure too
         bag = os.path.join(tmp, "run.bag")
         port = free_port()
         p = roslaunch("scene_overrides:=" + SMALL, "record:=true", "bag:=" + bag, "real_time_factor:=20", port=port)
@@ -61,7 +62,7 @@ class ClockTest(unittest.TestCase):
             p.communicate(timeout=60)
         finally:
             if p.poll() is None:
-                p.kill()
+                kill_launch(p)
         with rosbag.Bag(bag) as b:
             topics = b.get_type_and_topic_info().topics
             self.assertNotIn("/clock", topics)
@@ -101,7 +102,6 @@ class ClockTest(unittest.TestCase):
         back = [(a, b) for a, b in zip(ts, ts[1:]) if b < a]
         self.assertEqual(back, [], "rosbag play --clock went back in time")
         self.assertGreater(ts[-1] - ts[0], 20.0)  # it covers the recording (sim time as ROS time)
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -43,6 +43,20 @@ def roslaunch(*args, port=None, launch=("granular_drag", "drag.launch")):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def kill_launch(p):
+    """Ends a roslaunch that a failed or hung test leaves behind, with what it
+    started: SIGINT first, so that roslaunch stops its master and nodes (it
+    starts each in a session of its own, which a SIGKILL to roslaunch or its
+    group would leave running), SIGKILL only if it does not end in 60 s."""
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.communicate(timeout=60)  # drained: a full pipe would block its shutdown
+        except (subprocess.TimeoutExpired, ValueError):
+            p.kill()
+            p.wait()
+
+
 def run_to_exit(*args, timeout=60):
     """roslaunch that is expected to stop by itself (a refused start-up): its output."""
     p = roslaunch(*args)
@@ -50,7 +64,7 @@ def run_to_exit(*args, timeout=60):
         return p.communicate(timeout=timeout)[0]
     finally:
         if p.poll() is None:
-            p.kill()
+            kill_launch(p)
 
 
 def ros_cmd(port, *cmd, timeout=30):
@@ -91,7 +105,7 @@ def stop(p):
         try:
             return p.communicate(timeout=60)[0]
         except subprocess.TimeoutExpired:
-            p.kill()
+            kill_launch(p)
     return p.communicate()[0] if p.stdout else ""
 
 
@@ -205,7 +219,7 @@ class LaunchCliTest(unittest.TestCase):
             p.wait(timeout=HANG_S)
         finally:
             if p.poll() is None:
-                p.kill()
+                kill_launch(p)
         text = out.text()
         self.assertIn("shut down while packing: nothing was simulated", text)
         self.assertNotIn("grains ready", text)
@@ -224,7 +238,7 @@ class LaunchCliTest(unittest.TestCase):
             out = p.communicate(timeout=HANG_S)[0]  # a required node ended: so does the launch
         finally:
             if p.poll() is None:
-                p.kill()
+                kill_launch(p)
         self.assertRegex(out, r"process \[granular_drag-\d+\] has died!\s*process has finished cleanly")
         self.assertNotIn("exit code -15", out)
 
@@ -282,7 +296,7 @@ class LaunchCliTest(unittest.TestCase):
             out, _ = p.communicate(timeout=60)
         finally:
             if p.poll() is None:
-                p.kill()
+                kill_launch(p)
         self.assertTrue(os.path.exists(bag), "no closed bag after SIGINT:\n" + out[-2000:])
         self.assertFalse(os.path.exists(bag + ".active"))
 
