@@ -12,7 +12,6 @@ It starts its own roslaunch (drag.launch, start_paused, real_time_factor 0)
 on a free port and stops it at the end."""
 import argparse
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -20,12 +19,6 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "scripts"))
 from analysis import checks  # noqa: E402
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("localhost", 0))
-        return s.getsockname()[1]
 
 
 def main():
@@ -45,6 +38,7 @@ def main():
     except ValueError:
         ap.error("--steps '%s' must be a comma list of whole numbers >= 1" % a.steps)
 
+    from granular_drag.processes import free_port, stop  # the devel space's (source build/devel/setup.bash)
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
     env.setdefault("ROS_HOSTNAME", "localhost")
@@ -91,11 +85,7 @@ def main():
         for k, per_s, sim_s in rows:
             print("| %d | %.0f | %.1f | %.2f |" % (k, per_s, sim_s, sim_s / free))
     finally:
-        launch.terminate()
-        try:
-            launch.wait(20)
-        except subprocess.TimeoutExpired:
-            launch.kill()
+        stop(launch, grace=20)
     return 0
 
 

@@ -62,7 +62,6 @@ import argparse
 import json
 import os
 import resource
-import socket
 import statistics
 import subprocess
 import sys
@@ -124,14 +123,6 @@ rospy.signal_shutdown("done")
 '''
 
 
-def free_port():
-    s = socket.socket()
-    s.bind(("", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
-
-
 def tool_run(sim, T, pin, bag=False):
     """(summary, CPU seconds of the process)"""
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as f:
@@ -175,6 +166,7 @@ def node_pid(launch_pid):
 
 
 def node_rate(a, subscribed=True):
+    from granular_drag.processes import free_port, stop  # the devel space's (source build/devel/setup.bash)
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
     pin1 = ["taskset", "-c", "1"] if a.pin else []
@@ -218,11 +210,7 @@ def node_rate(a, subscribed=True):
     finally:
         for p in subs:
             p.terminate()
-        launch.send_signal(2)
-        try:
-            launch.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            launch.kill()
+        stop(launch, grace=30)
         for p in subs:
             p.wait()
 

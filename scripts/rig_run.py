@@ -24,7 +24,6 @@ import argparse
 import json
 import os
 import re
-import signal
 import socket
 import subprocess
 import sys
@@ -33,14 +32,6 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 def ended_early(launch, log_path):
@@ -127,6 +118,7 @@ def main(argv=None):
         pass
     os.remove(probe)
 
+    from granular_drag.processes import free_port, stop  # the devel space's package (quickstart sources it)
     env = dict(os.environ)
     port = free_port()
     env["ROS_MASTER_URI"] = "http://localhost:%d" % port
@@ -225,13 +217,7 @@ def main(argv=None):
                     break
                 time.sleep(0.2)
     finally:
-        if launch.poll() is None:
-            os.killpg(launch.pid, signal.SIGINT)
-            try:
-                launch.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                os.killpg(launch.pid, signal.SIGKILL)
-                launch.wait()
+        stop(launch, group=True, grace=60)
         log.close()
     wall = time.time() - t0
     for _ in range(50):  # rosbag renames run.bag.active when it has closed it

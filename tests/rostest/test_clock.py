@@ -20,7 +20,8 @@ from rosgraph_msgs.msg import Clock
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from rig import HANG_S, Collector, Rig, wait_until  # noqa: E402
-from test_launch_cli import SMALL, free_port, kill_launch, roslaunch, ros_cmd, wait_sim_time  # noqa: E402
+from test_launch_cli import SMALL, roslaunch, ros_cmd, wait_sim_time  # noqa: E402
+from granular_drag.processes import free_port, stop  # noqa: E402
 
 
 class ClockTest(unittest.TestCase):
@@ -61,8 +62,7 @@ class ClockTest(unittest.TestCase):
             p.send_signal(signal.SIGINT)
             p.communicate(timeout=60)
         finally:
-            if p.poll() is None:
-                kill_launch(p)
+            stop(p)
         with rosbag.Bag(bag) as b:
             topics = b.get_type_and_topic_info().topics
             self.assertNotIn("/clock", topics)
@@ -90,11 +90,7 @@ class ClockTest(unittest.TestCase):
         finally:
             if echo and echo.poll() is None:
                 echo.kill()
-            os.killpg(core.pid, signal.SIGINT)
-            try:
-                core.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(core.pid, signal.SIGKILL)
+            stop(core, group=True, grace=30)
         with open(os.path.join(tmp, "clock.csv")) as f:
             rows = [line.split(",") for line in f.read().splitlines()[1:] if line.strip()]
         ts = [int(r[1]) * 1e-9 for r in rows]

@@ -9,7 +9,6 @@ rig's topics, types and message counts.  Waits are on the rig's sim time
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -20,6 +19,11 @@ import unittest
 import rosbag
 import rospkg
 import rostest
+from granular_drag.processes import free_port, stop
+
+# stop(p): SIGINT first, so that roslaunch stops its master and nodes (it
+# starts each in a session of its own), SIGKILL only if it does not end in 60 s
+kill_launch = stop
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rig  # noqa: E402,F401  (GD_TEST_ORDER=reverse runs the methods backwards)
@@ -28,33 +32,11 @@ PKG = rospkg.RosPack().get_path("granular_drag")
 SMALL = os.path.join(PKG, "tests", "rostest", "small_scene.yaml")
 
 
-def free_port():
-    s = socket.socket()
-    s.bind(("", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
-
-
 def roslaunch(*args, port=None, launch=("granular_drag", "drag.launch")):
     port = port or free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
     return subprocess.Popen(["roslaunch", "-p", str(port)] + list(launch) + list(args),
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def kill_launch(p):
-    """Ends a roslaunch that a failed or hung test leaves behind, with what it
-    started: SIGINT first, so that roslaunch stops its master and nodes (it
-    starts each in a session of its own, which a SIGKILL to roslaunch or its
-    group would leave running), SIGKILL only if it does not end in 60 s."""
-    if p.poll() is None:
-        p.send_signal(signal.SIGINT)
-        try:
-            p.communicate(timeout=60)  # drained: a full pipe would block its shutdown
-        except (subprocess.TimeoutExpired, ValueError):
-            p.kill()
-            p.wait()
 
 
 def run_to_exit(*args, timeout=60):

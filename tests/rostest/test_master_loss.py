@@ -6,7 +6,6 @@ its own roscore on a free port, the rig on it through drag.launch, kills the
 master and starts a new one on the same port.  Wall-clock timeouts are hang
 guards only."""
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -16,7 +15,8 @@ import rostest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from rig import HANG_S, wait_until  # noqa: E402
-from test_launch_cli import SMALL, free_port, ros_cmd, wait_service, wait_sim_time  # noqa: E402
+from test_launch_cli import SMALL, ros_cmd, wait_service, wait_sim_time  # noqa: E402
+from granular_drag.processes import free_port, stop  # noqa: E402
 
 
 def roscore(port):
@@ -27,16 +27,8 @@ def roscore(port):
     return p
 
 
-def kill_group(p, sig=signal.SIGINT):
-    if p.poll() is None:
-        try:
-            os.killpg(p.pid, sig)
-            p.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait(timeout=30)
-        except ProcessLookupError:
-            pass
+def kill_group(p):
+    stop(p, group=True, grace=30)
 
 
 class MasterLossTest(unittest.TestCase):
@@ -56,7 +48,7 @@ class MasterLossTest(unittest.TestCase):
             core2 = roscore(port)
             out, _ = launch.communicate(timeout=HANG_S)
         finally:
-            kill_group(launch, signal.SIGKILL) if launch.poll() is None else None
+            kill_group(launch)  # SIGINT first: roslaunch stops the node it started
             if core2:
                 kill_group(core2)
             kill_group(core)
