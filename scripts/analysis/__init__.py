@@ -11,6 +11,7 @@ Modules:
     surface_stress  sigma_rr(theta) averaging, Gaussian fit (Eq. 5), Eq. 7
     stress_field    StressGrid averaging, Airy stress function (Eq. 10, 11), ratios
     velocity_drops  drop detection, scaled log-binned histogram, peak location
+    resample        the bootstrap over runs the three above share
     report          figures + docs/validation/results.json
 
 Units are the paper's reduced units (d = 1, m = 1, kn = 1); stresses are

@@ -20,9 +20,11 @@ Method (docs/VALIDATION_METHODS.md):
 """
 import math
 from dataclasses import dataclass
-from typing import List, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
+
+from . import resample
 
 
 # ------------------------------------------------------------------ Airy (Eq. 10, 11)
@@ -231,13 +233,10 @@ def bootstrap_ratios(avgs: Sequence[FieldAverage], F_drag: float, D: float, thet
     err = {"xx": float("nan"), "xy": float("nan")}
     n = len(avgs)
     if n >= 2:
-        rng = np.random.default_rng(rng)
-        reps = []
-        for _ in range(n_boot):
-            idx = rng.integers(0, n, n)
+        def ratios(idx):
             r = annulus_ratios(ensemble_average([avgs[i] for i in idx]), F_drag, D, theta0, **kw)
-            reps.append((r["xx"], r["xy"]))
-        reps = np.array(reps)
+            return r["xx"], r["xy"]
+        reps = np.array(resample.over_runs(n, ratios, n_boot, rng))
         err = {"xx": float(np.nanstd(reps[:, 0], ddof=1)), "xy": float(np.nanstd(reps[:, 1], ddof=1))}
     return base, err
 

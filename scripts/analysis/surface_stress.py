@@ -19,6 +19,8 @@ from typing import Optional, Sequence
 import numpy as np
 from scipy.optimize import curve_fit
 
+from . import resample
+
 
 def gaussian(theta, C, theta0):
     """Eq. 5."""
@@ -126,15 +128,10 @@ def ensemble_fit(theta, profiles, n_boot: int = 500, rng=None, offset: bool = Fa
     res = fit_gaussian(theta, mean, sem, offset=offset)
     res.update(mean=mean, sem=sem, n_seeds=n, method="covariance")
     if n >= 3 and n_boot > 0:
-        rng = np.random.default_rng(rng)
-        reps = []
-        for _ in range(n_boot):
-            idx = rng.integers(0, n, n)
-            try:
-                r = fit_gaussian(theta, P[idx].mean(axis=0), offset=offset)
-            except RuntimeError:
-                continue
-            reps.append((r["C"], r["theta0"]))
+        def fit(idx):
+            r = fit_gaussian(theta, P[idx].mean(axis=0), offset=offset)
+            return r["C"], r["theta0"]
+        reps = resample.over_runs(n, fit, n_boot, rng, fails=(RuntimeError,))
         if len(reps) >= 2:
             reps = np.array(reps)
             res["C_err"] = float(reps[:, 0].std(ddof=1))

@@ -19,6 +19,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from . import resample
+
 
 def detect_drops(t, v, t_min: float = -math.inf):
     """Drops of a sampled signal v(t) for t >= t_min.
@@ -122,13 +124,10 @@ def bootstrap_large_peak(x_per_run: Sequence[np.ndarray], n_boot: int = 300, rng
     sig = res_log
     n = len(x_per_run)
     if n >= 2:
-        rng = np.random.default_rng(rng)
-        reps = []
-        for _ in range(n_boot):
-            idx = rng.integers(0, n, n)
+        def log_peak(idx):
             p = large_peak(np.concatenate([x_per_run[i] for i in idx]), **kw)
-            if np.isfinite(p):
-                reps.append(math.log10(p))
+            return math.log10(p) if np.isfinite(p) else None
+        reps = resample.over_runs(n, log_peak, n_boot, rng)
         if len(reps) >= 2:
             sig = max(res_log, float(np.std(reps, ddof=1)))
     return peak, peak * math.log(10.0) * sig
