@@ -19,11 +19,10 @@ import unittest
 import rosbag
 import rospkg
 import rostest
-from granular_drag.processes import free_port, stop
-
-# stop(p): SIGINT first, so that roslaunch stops its master and nodes (it
-# starts each in a session of its own), SIGKILL only if it does not end in 60 s
-kill_launch = stop
+# kill_launch(p), for a launch a failed or hung test leaves: SIGINT first, so
+# that roslaunch stops its master and nodes (it starts each in a session of
+# its own), SIGKILL only if it does not end in 60 s
+from granular_drag.processes import free_port, stop as kill_launch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import rig  # noqa: E402,F401  (GD_TEST_ORDER=reverse runs the methods backwards)

@@ -27,10 +27,6 @@ def roscore(port):
     return p
 
 
-def kill_group(p):
-    stop(p, group=True, grace=30)
-
-
 class MasterLossTest(unittest.TestCase):
     def test_restarted_master_ends_the_rig_with_a_fatal(self):
         port = free_port()
@@ -43,15 +39,15 @@ class MasterLossTest(unittest.TestCase):
         try:
             self.assertTrue(wait_service(port, "/pause"), "the rig did not come up")
             self.assertTrue(wait_sim_time(port, 2), "the rig does not run")
-            kill_group(core)
+            stop(core, group=True, grace=30)
             time.sleep(3.0)  # the rig's check (every 2 wall s) sees no master
             core2 = roscore(port)
             out, _ = launch.communicate(timeout=HANG_S)
         finally:
-            kill_group(launch)  # SIGINT first: roslaunch stops the node it started
+            stop(launch, group=True, grace=30)  # SIGINT first: roslaunch stops the node it started
             if core2:
-                kill_group(core2)
-            kill_group(core)
+                stop(core2, group=True, grace=30)
+            stop(core, group=True, grace=30)
         self.assertIn("cannot be reached", out)
         self.assertIn("FATAL", out)
         self.assertIn("was restarted", out)
