@@ -110,13 +110,9 @@ def main(argv=None):
     bag = os.path.join(out, "run.bag")
     shot = os.path.join(out, "rviz.png")
     for f in (bag, bag + ".active", shot, os.path.join(out, "summary.json")):
+        checks.file_out(ap, f, "output")  # a folder or device of that name: refused before the work
         if os.path.exists(f):
-            os.remove(f)
-    # checked before the work starts: the output folder must be writable
-    probe = os.path.join(out, ".write_test")
-    with open(probe, "w"):
-        pass
-    os.remove(probe)
+            os.remove(f)  # a stale output of an earlier run is never taken for this one's
 
     from granular_drag.processes import free_port, stop  # the devel space's package (quickstart sources it)
     env = dict(os.environ)

@@ -107,6 +107,8 @@ class CliChecks(unittest.TestCase):
         self.refused(run("rig_run.py", "--real-time-factor", "-2", "--out", self.tmp),
                      "--real-time-factor = -2 is out of range")
         self.refused(run("rig_run.py", "--out", "/dev/null"), "--out '/dev/null' exists and is not a folder")
+        os.mkdir(os.path.join(self.tmp, "run.bag"))  # an output's name taken by a folder
+        self.refused(run("rig_run.py", "--out", self.tmp), "output '%s' is a folder" % os.path.join(self.tmp, "run.bag"))
 
     def test_benchmarks(self):
         bench = os.path.join(_paths.ROOT, "bench")
