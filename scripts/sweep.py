@@ -248,15 +248,22 @@ def main(argv=None):
     def one(r):
         if stop.is_set():
             return
-        os.makedirs(r["dir"], exist_ok=True)
-        for f in ("run.bag", "summary.json", "run.bag.active"):
-            try:
-                os.remove(os.path.join(r["dir"], f))
-            except FileNotFoundError:
-                pass
-        cmd = (["nice"] if nice else []) + r["cmd"]
+        name = os.path.basename(r["dir"])
         t = time.time()
-        with open(os.path.join(r["dir"], "run.log"), "w") as log:
+        try:  # a run's folder: its earlier outputs go, its log is opened (a folder in their place: one failed run)
+            os.makedirs(r["dir"], exist_ok=True)
+            for f in ("run.bag", "summary.json", "run.bag.active"):
+                try:
+                    os.remove(os.path.join(r["dir"], f))
+                except FileNotFoundError:
+                    pass
+            log = open(os.path.join(r["dir"], "run.log"), "w")
+        except OSError as e:
+            failures.append((name, "its folder cannot be prepared: %s" % e))
+            prog.update(False, time.time() - t, name + " FAILED")
+            return
+        cmd = (["nice"] if nice else []) + r["cmd"]
+        with log:
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
             with lock:
                 procs[proc.pid] = proc
@@ -265,8 +272,8 @@ def main(argv=None):
                 procs.pop(proc.pid, None)
         ok = rc == 0 and summary_complete(os.path.join(r["dir"], "summary.json"))
         if not ok and not stop.is_set():
-            failures.append((os.path.basename(r["dir"]), rc))
-        prog.update(ok, time.time() - t, os.path.basename(r["dir"]) + ("" if ok else " FAILED rc=%d" % rc))
+            failures.append((name, "rc %d: see %s" % (rc, os.path.join(r["dir"], "run.log"))))
+        prog.update(ok, time.time() - t, name + ("" if ok else " FAILED rc=%d" % rc))
 
     def on_signal(signum, frame):
         stop.set()
@@ -289,8 +296,8 @@ def main(argv=None):
     if stop.is_set():
         sys.stderr.write("sweep: interrupted; rerun the same command to resume\n")
         return 130
-    for name, rc in failures:
-        sys.stderr.write("sweep: %s failed (rc %d): see %s\n" % (name, rc, os.path.join(sweep_dir, name, "run.log")))
+    for name, why in failures:
+        sys.stderr.write("sweep: %s failed (%s)\n" % (name, why))
     sys.stderr.write("sweep: %d runs complete in %s\n" % (len(runs) - len(failures), sweep_dir))
     return 1 if failures else 0
 

@@ -89,6 +89,22 @@ class TestSweep(unittest.TestCase):
         self.assertEqual(sweep.main(self.base), 0)
         self.assertEqual(len(self.calls()), 12 + 4)   # the four seed-3 runs
 
+    def test_a_folder_in_an_outputs_place_fails_that_run_alone(self):
+        import contextlib
+        import io
+        d = os.path.join(self.tmp.name, "t", sweep.run_name(0.8, 0.02, 10.0, 2))
+        os.makedirs(os.path.join(d, "run.bag", "x"))  # not empty: rmdir would not do either
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            self.assertEqual(sweep.main(self.base), 1)  # no traceback: one failed run
+        self.assertEqual(len(self.calls()), 11)  # every other run ran
+        self.assertIn("%s failed (its folder cannot be prepared: " % os.path.basename(d), err.getvalue())
+        self.assertIn("Is a directory", err.getvalue())
+        os.rmdir(os.path.join(d, "run.bag", "x"))
+        os.rmdir(os.path.join(d, "run.bag"))
+        self.assertEqual(sweep.main(self.base), 0)  # and it is redone, alone
+        self.assertEqual(len(self.calls()), 12)
+
     def test_print_commands_are_runnable(self):
         out = subprocess.run([sys.executable, os.path.join(_paths.SCRIPTS, "sweep.py")] + self.base + ["--print-commands"],
                              capture_output=True, text=True, check=True).stdout.splitlines()
