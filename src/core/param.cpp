@@ -78,8 +78,8 @@ std::string rangeText(const ParamSpec& p) {
   const ParamRange& r = p.range;
   std::string s;
   switch (r.kind) {
-    case ParamRange::Any:
-      s = "any";
+    case ParamRange::Any:  // an unsigned key's "any" is its type's whole range
+      s = p.type == ParamType::UInt64 ? "[0, 2^64 - 1]" : "any";
       break;
     case ParamRange::Interval:
       s = intervalText(r, r.lo, r.hi);

@@ -81,6 +81,13 @@ class BadInput(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("phi = 'lots' is not a number", r.stderr)
 
+    def test_seed_out_of_its_type_names_the_range(self):
+        """A seed that is no uint64 is refused with the interval, not 'any'."""
+        for bad in ("-5", "18446744073709551616", "1.0"):
+            r = run(["--scene", SCENE, "--seed", bad])
+            self.assertEqual(r.returncode, 2, bad)
+            self.assertIn("seed = '%s' is not an unsigned integer: valid [0, 2^64 - 1]" % bad, r.stderr)
+
 
 class ListKeys(unittest.TestCase):
     def test_list_keys_is_the_readme_table(self):
