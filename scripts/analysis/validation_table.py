@@ -61,8 +61,20 @@ def lookup(res, key):
 
 
 def table(res):
+    """The side-by-side table.  report.py writes every quantity it knows (null
+    with a note where the runs cannot give it), so a quantity whose whole
+    entry is absent comes from a results.json older than it: its row is left
+    out and its key named after the table, so that an older set's table still reads
+    as it was written.  A part missing from an entry that is there (one phi
+    of a yield force) is "not computed"."""
     out = ["| quantity | paper | ours | ours - paper | agrees (2 sigma) |", "|---|---|---|---|---|"]
+    older = []
     for key, label in ROWS:
+        top = key.split("/")[0]
+        if top not in res:
+            if top not in older:
+                older.append(top)
+            continue
         e = lookup(res, key)
         if not isinstance(e, dict):
             out.append("| %s | - | not computed | - | - |" % label)
@@ -79,6 +91,8 @@ def table(res):
         diff = v - p
         agree = "yes" if (u is not None and abs(diff) <= 2 * u) else "no"
         out.append("| %s | %s | %s | %s | %s |" % (label, fmt(p), ours, fmt(diff), agree))
+    if older:
+        out += ["", "Not in these results (their report.py predates them): %s." % ", ".join("`%s`" % k for k in older)]
     return "\n".join(out)
 
 

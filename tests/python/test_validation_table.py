@@ -1,4 +1,6 @@
+import json
 import os
+import re
 import sys
 import tempfile
 import unittest
@@ -18,7 +20,33 @@ class ValidationTable(unittest.TestCase):
         c = [l for l in t.splitlines() if l.startswith("| C /")][0]
         self.assertTrue(c.endswith("| no |"), c)
         self.assertIn("n/a (all moving)", t)
-        self.assertIn("not computed", t)  # a key the results lack
+        self.assertIn("| yield force F_Y at phi = 0.80 [kn d] | - | not computed |", t)  # a part the entry lacks
+        # a quantity whose entry is absent (an older report.py): no row, its key named after the table
+        self.assertNotIn("load-induced", t)
+        self.assertIn("Not in these results (their report.py predates them): `yield_force_rest`", t)
+        self.assertIn("`theta0_load`", t)
+        self.assertNotIn("`theta0`", t)
+        full = dict(res, **{k.split("/")[0]: {} for k, _ in validation_table.ROWS})
+        self.assertNotIn("Not in these results", validation_table.table(full))
+
+    def test_the_docs_tables_are_what_their_commands_give(self):
+        """Each `validation_table.py RESULTS --doc docs/VALIDATION.md --name N`
+        that docs/VALIDATION.md shows for a committed results.json gives the
+        table the doc holds, to the letter."""
+        root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+        with open(os.path.join(root, "docs", "VALIDATION.md")) as f:
+            doc = f.read()
+        cmds = re.findall(re.escape("validation_table.py ") + r"(\S+)" + re.escape(" --doc docs/VALIDATION.md")
+                          + r" --name (\w+)", doc)
+        committed = [(r, n) for r, n in cmds if os.path.isfile(os.path.join(root, r))]
+        self.assertGreaterEqual(len(committed), 3, cmds)  # paper, full, reduced
+        for results, name in committed:
+            with open(os.path.join(root, results)) as f:
+                res = json.load(f)
+            m = re.search(r"<!-- results:%s:begin -->\n(.*?)\n<!-- results:%s:end -->" % (name, name), doc, re.S)
+            self.assertIsNotNone(m, name)
+            want = validation_table.sensitivity_table(res) if isinstance(res, list) else validation_table.table(res)
+            self.assertEqual(m.group(1), want, "%s: rerun the command for --name %s" % (results, name))
 
     def test_sensitivity_rows(self):
         rows = [{"choice": "c", "value": "v", "F_Y_075": 0.012, "F_Y_075_err": 0.002, "F_Y_080": None,
