@@ -47,6 +47,12 @@ class ValidationTable(unittest.TestCase):
             self.assertIsNotNone(m, name)
             want = validation_table.sensitivity_table(res) if isinstance(res, list) else validation_table.table(res)
             self.assertEqual(m.group(1), want, "%s: rerun the command for --name %s" % (results, name))
+        # the sensitivity table's sensitivity.json is not committed; report.py
+        # --sensitivity keeps a copy of it in the paper's results.json
+        with open(os.path.join(root, "docs", "validation", "results.json")) as f:
+            rows = json.load(f)["sensitivity"]
+        m = re.search(r"<!-- results:sensitivity:begin -->\n(.*?)\n<!-- results:sensitivity:end -->", doc, re.S)
+        self.assertEqual(m.group(1), validation_table.sensitivity_table(rows))
 
     def test_sensitivity_rows(self):
         rows = [{"choice": "c", "value": "v", "F_Y_075": 0.012, "F_Y_075_err": 0.002, "F_Y_080": None,
