@@ -7,6 +7,8 @@ import unittest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 CITE = re.compile(r"\bdocs/[A-Za-z0-9_./-]*[A-Za-z0-9_]")
+SOURCE = re.compile(r"(?<![\w./-])(?:src|include|tests|scripts|bench|launch|config|cfg|msg|srv|action|examples"
+                    r"|python|rviz)/[A-Za-z0-9_./-]*[A-Za-z0-9_]")
 # Cited by files this branch does not own, and written (or the citation fixed)
 # by the branch that owns them; empty once issue 10 is merged.
 PENDING = {
@@ -47,6 +49,26 @@ class TestDocReferences(unittest.TestCase):
                      "Stress and coarse-graining (Eq. 4)", "Radial stress on the intruder (Eq. 5-9)",
                      "Airy stress function (Eq. 10, 11)", "Drag law (Eq. 2, 3)", "Velocity drops (Eq. 12)"):
             self.assertIn(name, heads)
+
+    def test_source_paths_in_the_documents_exist(self):
+        """A repository path that README.md or a docs/*.md names (src/...,
+        include/..., tests/..., scripts/..., bench/..., config/..., ...) is
+        a file or folder of the repository, or the start of one's name
+        (config/paper_phi0 for paper_phi075 and paper_phi080)."""
+        files = [os.path.relpath(os.path.join(r, f), ROOT) for r, dirs, fs in os.walk(ROOT)
+                 if not os.path.relpath(r, ROOT).startswith(("build", ".git")) for f in fs]
+        docs = ["README.md"] + ["docs/" + f for f in sorted(os.listdir(os.path.join(ROOT, "docs")))
+                                if f.endswith(".md")]
+        missing = {}
+        for d in docs:
+            with open(os.path.join(ROOT, d), encoding="utf-8") as fh:
+                text = fh.read()
+            for m in SOURCE.finditer(text):
+                p = m.group(0).rstrip(".")
+                if os.path.exists(os.path.join(ROOT, p)) or any(f.startswith(p) for f in files):
+                    continue
+                missing.setdefault(p, []).append(d)
+        self.assertEqual(missing, {}, "named in a document but not in the repository")
 
 
 if __name__ == "__main__":
