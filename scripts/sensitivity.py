@@ -64,8 +64,19 @@ def sweep(args, out, phi, forces, seeds, time, extra):
         "--D", "10", "--seeds", str(seeds), "--time", "%g" % time, "--sim", args.sim, "--jobs", str(args.jobs),
         "--scene", args.scene]
     cmd += extra
-    r = subprocess.run(cmd, stdout=subprocess.DEVNULL)
-    if r.returncode != 0:
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
+    try:
+        rc = proc.wait()
+    except KeyboardInterrupt:
+        # the sweep got the same Ctrl-C and ends its runs itself (each tool
+        # writes its interrupted summary); it is waited for, not killed as
+        # subprocess.run would kill it after 0.25 s
+        try:
+            proc.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        raise
+    if rc != 0:
         sys.stderr.write("sensitivity: a run failed in %s (see its run.log)\n" % out)
 
 
@@ -162,4 +173,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(checks.interruptible(main, "sensitivity", "complete runs and variants are kept: rerun to resume"))

@@ -4,9 +4,12 @@ that can be written, names that stay inside their folder, numbers in range.
 Plain Python, no ROS import.  Each check stops through ``ArgumentParser.error``
 (exit status 2, the usage line, then ``prog: error: <what> '<path>' ...``),
 as the headless tool does for its own options, so a typo costs a message,
-not a traceback, a silent success or an hour of failed runs.
+not a traceback, a silent success or an hour of failed runs.  And one
+convention of their long work: ``interruptible`` (Ctrl-C ends a command with
+one line, not a traceback).
 """
 import os
+import sys
 
 # Large enough for any results.json or summary this project writes; what is
 # larger is not one of them (and is not read into memory).
@@ -97,3 +100,16 @@ def executable(ap, path, what, hint="build first"):
     if not (os.path.isfile(path) and os.access(path, os.X_OK)):
         ap.error("%s '%s' is not an executable (%s)" % (what, path, hint))
     return path
+
+
+def interruptible(main, prog, kept):
+    """main()'s exit status; Ctrl-C (SIGINT: KeyboardInterrupt) ends the
+    command with one line saying what it keeps and status 130, as the
+    headless tool does, instead of a traceback.  ``kept`` is that: "nothing
+    written: results.json is written at the end", "complete runs are kept:
+    rerun to resume"."""
+    try:
+        return main()
+    except KeyboardInterrupt:
+        sys.stderr.write("\n%s: interrupted (%s)\n" % (prog, kept))
+        return 130

@@ -17,10 +17,30 @@ matches "stress_grid").
 """
 import json
 import os
+import stat
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
 import numpy as np
+
+# A summary the tool writes is a few kB; what is larger is not one (and is
+# not read into memory).
+MAX_SUMMARY_BYTES = 16 * 1024 * 1024
+
+
+def regular_file_problem(path: str) -> Optional[str]:
+    """Why path is not a regular file to read (a FIFO would block the read,
+    /dev/zero never end it), or None where it is one."""
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        return "cannot be read (%s)" % e.strerror
+    if stat.S_ISDIR(st.st_mode):
+        return "is a folder"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file (a device, FIFO or socket)"
+    return None
+
 
 TOPICS = ("intruder/velocity", "intruder/pose", "intruder/wrench",
           "stress_grid", "surface_stress", "scene")
@@ -131,6 +151,9 @@ def read_bag(path: str, topics=None, stress_grids: bool = True) -> RunData:
     """Read one bag.  topics: subset of TOPICS (default all); stress_grids=False
     skips the (large) stress_grid messages."""
     import rosbag
+    problem = regular_file_problem(path)
+    if problem:
+        raise IOError("%s %s" % (path, problem))
     want = set(topics or TOPICS)
     if not stress_grids:
         want.discard("stress_grid")
@@ -179,7 +202,10 @@ def read_bag(path: str, topics=None, stress_grids: bool = True) -> RunData:
 
 
 def load_summary(path: str) -> Optional[dict]:
-    """The run's JSON summary, or None when it is missing or unreadable."""
+    """The run's JSON summary, or None when it is missing or unreadable (not
+    a regular file, over MAX_SUMMARY_BYTES, not JSON)."""
+    if regular_file_problem(path) or os.path.getsize(path) > MAX_SUMMARY_BYTES:
+        return None
     try:
         with open(path) as f:
             return json.load(f)

@@ -106,39 +106,56 @@ class Run:
         self.M = float(m) if isinstance(m, (int, float)) else D ** 2
 
 
-def load_runs(dirs, want_grid, log=print):
+def load_runs(dirs, want_grid, log=print, show_progress=False):
+    """Every complete constant-force run under dirs, bag read (its stress
+    grids where want_grid(phi, F, D))."""
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    from sweep import parse_run_name
+    from sweep import Progress, parse_run_name
+    todo = [d for top in dirs for d in bagio.run_dirs(top)]
+    # reading the bags is the long part (a 3000 t0 run's is ~10 MB): a
+    # progress line a run, sweep.py's
+    progress = Progress(len(todo), 0, 1) if show_progress else None
+    if progress and progress.tty:  # a skip's line replaces the bar, which is drawn again after it
+        log = (lambda say: lambda s: say("\r\033[K" + s))(log)
     runs = []
-    for top in dirs:
-        for d in bagio.run_dirs(top):
-            summ = bagio.load_summary(os.path.join(d, "summary.json"))
-            if not summ or summ.get("complete") is not True:
-                log("skip %s: summary not complete" % d)
-                continue
-            if summ.get("schedule"):
-                continue  # a yield-protocol run (drive.schedule): yield_protocols.py reads its summary
-            bag = os.path.join(d, "run.bag")
-            if not os.path.exists(bag):
-                log("skip %s: no run.bag" % d)
-                continue
-            p = parse_run_name(os.path.basename(d))
-            try:
-                pre = bagio.read_bag(bag, stress_grids=False, topics=("scene",))
-                scene = pre.scene()
-            except Exception as e:  # noqa: BLE001 - report and go on
-                log("skip %s: %s" % (d, e))
-                continue
-            if p is None:
-                phi = float(bagio.scene_value(scene, "phi", summ.get("phi", math.nan)))
-                F = float(summ.get("drag_force", bagio.scene_value(scene, "drag_force", math.nan)))
-                D = float(bagio.scene_value(scene, "intruder.diameter", 10.0))
-                seed = int(summ.get("seed", bagio.scene_value(scene, "seed", 0)))
-            else:
-                phi, F, D, seed = p
-            data = bagio.read_bag(bag, stress_grids=want_grid(phi, F, D))
-            runs.append(Run(d, phi, F, D, seed, summ, data))
+    for d in todo:
+        r = _load_run(d, want_grid, log, parse_run_name)
+        if r is not None:
+            runs.append(r)
+        if progress:
+            progress.update(True, 0.0, os.path.basename(d))
+    if progress and progress.tty:
+        sys.stderr.write("\n")
     return runs
+
+
+def _load_run(d, want_grid, log, parse_run_name):
+    summ = bagio.load_summary(os.path.join(d, "summary.json"))
+    if not summ or summ.get("complete") is not True:
+        log("skip %s: summary.json missing, unreadable or not complete" % d)
+        return None
+    if summ.get("schedule"):
+        return None  # a yield-protocol run (drive.schedule): yield_protocols.py reads its summary
+    bag = os.path.join(d, "run.bag")
+    if not os.path.exists(bag):
+        log("skip %s: no run.bag" % d)
+        return None
+    p = parse_run_name(os.path.basename(d))
+    try:
+        pre = bagio.read_bag(bag, stress_grids=False, topics=("scene",))
+        scene = pre.scene()
+    except Exception as e:  # noqa: BLE001 - report and go on
+        log("skip %s: %s" % (d, e))
+        return None
+    if p is None:
+        phi = float(bagio.scene_value(scene, "phi", summ.get("phi", math.nan)))
+        F = float(summ.get("drag_force", bagio.scene_value(scene, "drag_force", math.nan)))
+        D = float(bagio.scene_value(scene, "intruder.diameter", 10.0))
+        seed = int(summ.get("seed", bagio.scene_value(scene, "seed", 0)))
+    else:
+        phi, F, D, seed = p
+    data = bagio.read_bag(bag, stress_grids=want_grid(phi, F, D))
+    return Run(d, phi, F, D, seed, summ, data)
 
 
 # ------------------------------------------------------------------ the analyses
@@ -674,7 +691,7 @@ def main(argv=None):
     def want_grid(phi, F, D):
         return abs(D - 10.0) < 1e-9 and abs(phi - 0.80) < 0.026
 
-    runs = load_runs(args.results, want_grid, log=lambda s: sys.stderr.write(s + "\n"))
+    runs = load_runs(args.results, want_grid, log=lambda s: sys.stderr.write(s + "\n"), show_progress=True)
     sys.stderr.write("report: %d complete runs\n" % len(runs))
     if not runs:  # an empty report would overwrite a real one
         sys.stderr.write("report: no complete runs under %s: nothing to report, %s left as it was\n"
@@ -690,4 +707,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(checks.interruptible(main, "report", "results.json left as it was; the figures drawn so far are new"))

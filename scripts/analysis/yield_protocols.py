@@ -34,7 +34,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 from sweep import parse_run_name  # noqa: E402
 
-from analysis import checks, drag_law  # noqa: E402
+from analysis import bagio, checks, drag_law  # noqa: E402
 
 PROTOCOLS = ("rest", "stopping", "ramp")
 
@@ -57,15 +57,10 @@ def load(dirs):
             continue
         for name in sorted(os.listdir(top)):
             p = parse_run_name(name)
-            path = os.path.join(top, name, "summary.json")
-            if p is None or not os.path.isfile(path):
+            if p is None:
                 continue
-            try:
-                with open(path) as f:
-                    s = json.load(f)
-            except (OSError, ValueError):
-                continue
-            if s.get("complete") is True:
+            s = bagio.load_summary(os.path.join(top, name, "summary.json"))
+            if s and s.get("complete") is True:
                 out.append(p + (s,))
     return out
 

@@ -80,6 +80,26 @@ class TestBagIO(unittest.TestCase):
         self.assertAlmostEqual(bagio.grain_intruder_en({"e_n": {"large-intruder": 0.6, "x": 0.1}}), 0.6)
         self.assertIsNone(bagio.grain_intruder_en({}))
 
+    def test_hostile_files_are_refused_not_read(self):
+        """A FIFO would block the read and /dev/zero never end it: a summary
+        that is not a regular file (or is huge) is None, a bag that is not one
+        raises IOError naming it, at once."""
+        fifo = os.path.join(self.tmp.name, "fifo")
+        os.mkfifo(fifo)
+        zero = os.path.join(self.tmp.name, "zero")
+        os.symlink("/dev/zero", zero)
+        huge = os.path.join(self.tmp.name, "huge.json")
+        with open(huge, "w") as f:
+            f.truncate(bagio.MAX_SUMMARY_BYTES + 1)
+        for p in (fifo, zero, self.tmp.name, huge):
+            self.assertIsNone(bagio.load_summary(p), p)
+            self.assertFalse(bagio.summary_complete(p), p)
+        for p, why in ((fifo, "is not a regular file"), (zero, "is not a regular file"),
+                       (self.tmp.name, "is a folder"), (os.path.join(self.tmp.name, "none.bag"), "cannot be read")):
+            with self.assertRaises(IOError) as e:
+                bagio.read_bag(p)
+            self.assertIn(why, str(e.exception))
+
 
 if __name__ == "__main__":
     unittest.main()

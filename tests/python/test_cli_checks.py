@@ -7,6 +7,7 @@ user runs them: as processes."""
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -68,6 +69,26 @@ class CliChecks(unittest.TestCase):
         self.assertIn("no complete runs under %s: nothing to report" % self.tmp, r.stderr)
         with open(os.path.join(out, "results.json")) as f:
             self.assertEqual(json.load(f), {"earlier": True})
+        # hostile run folders are skipped with the reason, not read: a FIFO
+        # run.bag had blocked the report forever, a summary.json linked to
+        # /dev/zero would have been read without end
+        sweep = os.path.join(self.tmp, "sweep")
+        for name in ("0.80_0.05_10_1", "0.80_0.05_10_2", "0.80_0.05_10_3"):
+            os.makedirs(os.path.join(sweep, name))
+        with open(os.path.join(sweep, "0.80_0.05_10_1", "summary.json"), "w") as f:
+            json.dump({"complete": True}, f)
+        os.mkfifo(os.path.join(sweep, "0.80_0.05_10_1", "run.bag"))
+        os.symlink("/dev/zero", os.path.join(sweep, "0.80_0.05_10_2", "summary.json"))
+        os.mkfifo(os.path.join(sweep, "0.80_0.05_10_3", "summary.json"))
+        r = run("analysis/report.py", sweep, "--out", out)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("0.80_0.05_10_1/run.bag is not a regular file", r.stderr)
+        self.assertIn("skip %s: summary.json missing, unreadable or not complete" % os.path.join(
+            sweep, "0.80_0.05_10_2"), r.stderr)
+        self.assertIn("0.80_0.05_10_3: summary.json missing", r.stderr)
+        self.assertIn("[##########----", r.stderr)  # a progress line a run folder
+        r = run("analysis/yield_protocols.py", sweep)  # reads the one readable summary, and ends
+        self.assertEqual(r.returncode, 0, r.stderr)
 
     def test_yield_protocols(self):
         self.refused(run("analysis/yield_protocols.py", "/nonexistent"), "results folder '/nonexistent'")
@@ -126,6 +147,36 @@ class CliChecks(unittest.TestCase):
         self.refused(brun("pareto/pareto.py", "--bench", "/nonexistent"), "--bench '/nonexistent' is not an executable")
         self.refused(brun("pareto/pareto.py", "--phase", "report", "--out", "/dev/null"),
                      "--out '/dev/null' exists and is not a folder")
+
+
+class Interrupt(unittest.TestCase):
+    """Ctrl-C in a long command (report.py reading bags, sensitivity.py's
+    sweeps): one line saying what is kept and exit status 130, no traceback
+    (checks.interruptible)."""
+
+    def test_sigint_ends_with_a_line_and_130(self):
+        prog = ("import sys, time; sys.path.insert(0, %r)\n"
+                "from analysis import checks\n"
+                "def main():\n"
+                "    print('working', flush=True)\n"
+                "    time.sleep(60)\n"
+                "    return 0\n"
+                "sys.exit(checks.interruptible(main, 'demo', 'partial.json kept'))\n" % SCRIPTS)
+        # SIGINT restored: a child of a background job starts with it ignored
+        p = subprocess.Popen([sys.executable, "-c", prog], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        self.addCleanup(p.kill)
+        self.assertEqual(p.stdout.readline().strip(), "working")
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+        self.assertEqual(p.returncode, 130, err)
+        self.assertIn("demo: interrupted (partial.json kept)", err)
+        self.assertNotIn("Traceback", err)
+
+    def test_the_long_commands_use_it(self):
+        for script in ("analysis/report.py", "sensitivity.py"):
+            with open(os.path.join(SCRIPTS, script)) as f:
+                self.assertIn("sys.exit(checks.interruptible(main, ", f.read(), script)
 
 
 if __name__ == "__main__":
