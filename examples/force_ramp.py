@@ -26,13 +26,14 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0, help="reset to this seed first (0: no reset)")
     ap.add_argument("--summary", help="write the result as JSON")
     a = ap.parse_args(rospy.myargv(argv if argv is not None else sys.argv)[1:])
-    for opt, v in (("--f-step", a.f_step), ("--hold", a.hold), ("--v-yield", a.v_yield)):
+    for opt, v in (("--f-step", a.f_step), ("--f-max", a.f_max), ("--hold", a.hold), ("--v-yield", a.v_yield)):
         checks.positive(ap, v, opt)
+    checks.at_least(ap, a.f_start, 0, "--f-start")
     if a.f_max < a.f_start:
         ap.error("--f-max = %g is below --f-start = %g" % (a.f_max, a.f_start))
     if a.summary:
         checks.file_out(ap, a.summary, "--summary")
-    rospy.init_node("force_ramp", anonymous=True)
+    controllers.init_node("force_ramp")
     rig = RigClient(a.ns)
     rig.pause()
     if a.seed:

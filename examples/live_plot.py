@@ -80,7 +80,7 @@ def main(argv=None):
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rospy.init_node("live_plot", anonymous=True)
+    controllers.init_node("live_plot")
     ns = (a.ns.rstrip("/") + "/") if a.ns else ""
     s = Series()
     rospy.Subscriber(ns + "intruder/velocity", TwistStamped, s.on_vel, queue_size=1000)

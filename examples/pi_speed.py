@@ -37,13 +37,15 @@ def main(argv=None):
     for opt, v in (("--duration", a.duration), ("--period", a.period), ("--target", a.target),
                    ("--f-max", a.f_max)):
         checks.positive(ap, v, opt)
+    for opt, v in (("--kp", a.kp), ("--ki", a.ki)):
+        checks.at_least(ap, v, 0, opt)
     if not 0 <= a.transient < a.duration:
         ap.error("--transient = %g must lie in [0, --duration = %g)" % (a.transient, a.duration))
     for opt, path in (("--csv", a.csv), ("--summary", a.summary)):
         if path:
             checks.file_out(ap, path, opt)
 
-    rospy.init_node("pi_speed", anonymous=True)
+    controllers.init_node("pi_speed")
     rig = RigClient(a.ns)
     rig.pause()
     if a.seed:

@@ -24,10 +24,11 @@ def main(argv=None):
     a = ap.parse_args(rospy.myargv(argv if argv is not None else sys.argv)[1:])
     for opt, v in (("--duration", a.duration), ("--period", a.period)):
         checks.positive(ap, v, opt)
+    checks.finite(ap, a.v, "--v")  # signed; the rig refuses a speed past its ~max_drag_velocity
     for opt, path in (("--csv", a.csv), ("--summary", a.summary)):
         if path:
             checks.file_out(ap, path, opt)
-    rospy.init_node("velocity_drag", anonymous=True)
+    controllers.init_node("velocity_drag")
     rig = RigClient(a.ns)
     rig.pause()
     rows = controllers.velocity_drag(rig, a.v, a.duration, a.period, a.csv)

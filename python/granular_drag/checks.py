@@ -8,6 +8,7 @@ not a traceback, a silent success or an hour of failed runs.  And one
 convention of their long work: ``interruptible`` (Ctrl-C ends a command with
 one line, not a traceback).
 """
+import math
 import os
 import sys
 
@@ -85,14 +86,25 @@ def plain_name(ap, name, what):
 
 
 def at_least(ap, value, lo, what):
-    if value is not None and value < lo:
-        ap.error("%s = %s is out of range: valid >= %s" % (what, value, lo))
+    """A number >= lo, finite (NaN compares false with everything, so it is
+    refused by name here, not passed on)."""
+    if value is not None and not (value >= lo and math.isfinite(value)):
+        ap.error("%s = %s is out of range: valid >= %s, finite" % (what, value, lo))
     return value
 
 
 def positive(ap, value, what):
-    if value is not None and not value > 0:
-        ap.error("%s = %s is out of range: valid > 0" % (what, value))
+    """A number > 0, finite (a duration, a rate, a speed: inf is no more one
+    than NaN)."""
+    if value is not None and not (value > 0 and math.isfinite(value)):
+        ap.error("%s = %s is out of range: valid > 0, finite" % (what, value))
+    return value
+
+
+def finite(ap, value, what):
+    """Any finite number (a signed speed)."""
+    if value is not None and not math.isfinite(value):
+        ap.error("%s = %s is out of range: valid a finite number" % (what, value))
     return value
 
 

@@ -10,11 +10,28 @@ speed of that period, not a sample of the noisy instantaneous v_x).  Units:
 forces kn d, speeds d/t0, times t0 of sim time."""
 import csv
 import math
+import os
 import sys
+import time
 
 import rospy
 
 from granular_drag.rig_client import force, held, velocity
+
+
+def init_node(name):
+    """rospy.init_node(name, anonymous=True) once the master answers.  rospy
+    alone waits for a missing master silently in init_node (reading
+    /use_sim_time), and a Ctrl-C there takes ~5 s and ends in a
+    ROSInitException; here the wait is said in one line and polled, so
+    Ctrl-C ends it at once (run_example: status 130)."""
+    import rosgraph
+    if not rosgraph.is_master_online():
+        sys.stderr.write("%s: waiting for the ROS master at %s (start the rig: roslaunch granular_drag "
+                         "drag.launch ...; Ctrl-C gives up)\n" % (name, rosgraph.get_master_uri()))
+        while not rosgraph.is_master_online():
+            time.sleep(0.2)
+    rospy.init_node(name, anonymous=True)
 
 
 def run_example(main, name):
@@ -29,6 +46,12 @@ def run_example(main, name):
     except (KeyboardInterrupt, rospy.ROSInterruptException):
         sys.stderr.write("%s: interrupted\n" % name)
         return 130
+    except rospy.ROSInitException as e:  # no master: rospy.init_node cannot read /use_sim_time
+        sys.stderr.write("%s: cannot start a ROS node (%s): is a master running at ROS_MASTER_URI=%s? "
+                         "Start the rig first (roslaunch granular_drag drag.launch ...)\n"
+                         % (name, e, os.environ.get("ROS_MASTER_URI", "(unset)")))
+        rospy.signal_shutdown("no master")  # its half-started node's threads would keep the process alive
+        return 1
 
 
 class PI:

@@ -10,6 +10,7 @@ import csv
 import io
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -65,6 +66,10 @@ class ControllersTest(unittest.TestCase):
                 ("pi_speed.py", ["--csv", missing], "--csv '%s' cannot be written: its folder" % missing),
                 ("force_ramp.py", ["--f-step", "0"], "--f-step = 0.0 is out of range"),
                 ("force_ramp.py", ["--f-start", "0.05", "--f-max", "0.01"], "--f-max = 0.01 is below --f-start"),
+                ("force_ramp.py", ["--f-start", "nan"], "--f-start = nan is out of range: valid >= 0, finite"),
+                ("pi_speed.py", ["--kp", "nan"], "--kp = nan is out of range: valid >= 0, finite"),
+                ("pi_speed.py", ["--target", "inf"], "--target = inf is out of range: valid > 0, finite"),
+                ("velocity_drag.py", ["--v", "inf"], "--v = inf is out of range: valid a finite number"),
                 ("velocity_drag.py", ["--csv", "/dev/null"], "--csv '/dev/null' is not a regular file"),
                 ("live_plot.py", ["--save", missing], "--save '%s' cannot be written" % missing)):
             p = subprocess.run([sys.executable, os.path.join(EXAMPLES, name)] + args, capture_output=True,
@@ -72,6 +77,22 @@ class ControllersTest(unittest.TestCase):
             self.assertEqual(p.returncode, 2, "%s %s: %s" % (name, args, p.stderr))
             self.assertIn(must, p.stderr, name)
             self.assertNotIn("Traceback", p.stderr, name)
+
+    def test_no_master_is_said_and_ctrl_c_ends_the_wait(self):
+        # rospy alone waited silently and took ~5 s to a ROSInitException traceback
+        from granular_drag.processes import free_port
+        uri = "http://localhost:%d" % free_port()
+        p = subprocess.Popen([sys.executable, os.path.join(EXAMPLES, "pi_speed.py")], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=dict(os.environ, ROS_MASTER_URI=uri),
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        self.addCleanup(p.kill)
+        line = p.stderr.readline()
+        self.assertEqual(line, "pi_speed: waiting for the ROS master at %s (start the rig: roslaunch "
+                         "granular_drag drag.launch ...; Ctrl-C gives up)\n" % uri)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=HANG_S)
+        self.assertEqual(p.returncode, 130, err)
+        self.assertEqual(err, "pi_speed: interrupted\n")
 
     def test_no_rig_in_a_namespace_is_one_line(self):
         # RigClient names what it waited for; an example turns that into one line, status 1
