@@ -22,6 +22,7 @@ does both).
 """
 import argparse
 import json
+import math
 import os
 import re
 import socket
@@ -51,10 +52,20 @@ def summarise(bag, out_dir, wall):
     from analysis import bagio, drag_law
     d = bagio.read_bag(bag, stress_grids=False)
     s = {"bag": bag, "wall_seconds": wall}
+    scene = d.scene()  # what was run, from the bag's own record of the resolved scene
+    if scene:
+        s["scene"] = {k: bagio.scene_value(scene, k) for k in (
+            "phi", "drag_force", "grains.n", "intruder.diameter", "seed", "drive.mode")}
     if d.vel_t.size:
         V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, None)
         s.update(mean_speed=V, speed_stderr=err, transient=tr, speed_samples=int(d.vel_t.size),
                  sim_time=float(d.vel_t[-1] - d.vel_t[0]))
+        if d.wrench_t.size and tr is not None and math.isfinite(tr):
+            # the load cell after the transient: the grains' mean force on the intruder, which in
+            # a steady drag balances the applied force less the intruder's own bottom friction
+            late = d.wrench_t >= tr
+            if late.any():
+                s["mean_load_cell_fx"] = float(np.mean(d.wrench_fx[late]))
         if d.pose_t.size >= 2:
             mid = 0.5 * (d.pose_t[0] + d.pose_t[-1])
             k = int(np.searchsorted(d.pose_t, mid))

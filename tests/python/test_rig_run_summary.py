@@ -1,0 +1,37 @@
+"""scripts/rig_run.py's summary of the main job's bag: what was run (from
+the bag's own scene record) and the load cell after the transient, on a
+synthetic bag whose answers are known."""
+import os
+import tempfile
+import unittest
+
+import numpy as np
+
+import _paths  # noqa: F401  (scripts/ on sys.path)
+import rig_run
+import synthbag
+
+
+class Summary(unittest.TestCase):
+    def test_scene_speed_and_load_cell(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            bag = os.path.join(tmp, "run.bag")
+            t = 0.5 * np.arange(1, 4001)  # 2000 t0 at 2 per t0
+            vx = np.where(t < 300, 0.02 * t / 300, 0.02)  # a ramp, then steady at 0.02 d/t0
+            fx = np.where(t < 300, -0.01, -0.035)  # the load cell: -F_drag once steady
+            synthbag.write_bag(bag, velocity=list(zip(t, vx)), pose=[(ti, 0.02 * ti, 0.0) for ti in t],
+                               wrench=[(ti, f, 0.0) for ti, f in zip(t, fx)],
+                               scene_yaml="phi: 0.8\ndrag_force: 0.035\nseed: 3\ngrains:\n  n: 2000\n"
+                                          "intruder:\n  diameter: 10.0\ndrive:\n  mode: force\n")
+            s = rig_run.summarise(bag, tmp, 1.0)
+            self.assertTrue(os.path.isfile(s["plot"]))
+        self.assertEqual(s["scene"], {"phi": 0.8, "drag_force": 0.035, "grains.n": 2000, "intruder.diameter": 10.0,
+                                      "seed": 3, "drive.mode": "force"})
+        self.assertAlmostEqual(s["mean_speed"], 0.02, places=6)
+        self.assertGreaterEqual(s["transient"], 299.0)  # the ramp is left out (MSER-5)
+        self.assertAlmostEqual(s["mean_load_cell_fx"], -0.035, places=12)
+        self.assertEqual(s["messages"]["intruder/wrench"], 4000)
+
+
+if __name__ == "__main__":
+    unittest.main()
