@@ -5,7 +5,6 @@ two methods are independent (either order)."""
 import math
 import os
 import sys
-import time
 import unittest
 
 import rosgraph
@@ -172,6 +171,50 @@ class TopicsTest(unittest.TestCase):
         self.assertGreaterEqual(float(d["real-time factor"]), 0.0)
         self.assertAlmostEqual(float(d["sim time [t0]"]), int(d["step"]) * self.dt,
                                delta=SIM_TIME_RTOL * float(d["sim time [t0]"]) + 1e-6)
+
+    def test_3_readme_lists_what_the_node_offers(self):
+        """README's tables of topics and services are what the node offers
+        (the master's view): no more, no less, with the types it gives."""
+        node = "/granular_drag"
+        pubs, subs, srvs = rosgraph.Master("/test_topics").getSystemState()
+
+        def of_node(entries, also_internal=()):
+            # less roscpp's /rosout, the node's private names (dynamic_reconfigure, loggers) and the
+            # advance action's topics (the services table names the action)
+            return {t for t, nodes in entries if node in nodes and t != "/rosout" and t not in also_internal
+                    and not t.startswith((node + "/", "/advance/"))}
+
+        def absolute(names):
+            return {n if n.startswith("/") else "/" + n for n in names}
+
+        published = readme_table("Topics published")
+        self.assertEqual(of_node(pubs), absolute(published))
+        types = dict(rospy.get_published_topics())
+        for t, ty in published.items():
+            self.assertEqual(types.get(absolute([t]).pop()), ty, t)
+        # roscpp subscribes to /clock on sim time, even in the node that publishes it
+        self.assertEqual(of_node(subs, ("/clock",)), absolute(readme_table("Topics subscribed")))
+        services = readme_table("Services and the action")
+        self.assertEqual(of_node(srvs), absolute(t for t, ty in services.items() if "actionlib" not in ty))
+        for t, ty in services.items():
+            if "actionlib" in ty:
+                self.assertIn("/%s/goal" % t, {x for x, nodes in subs if node in nodes})
+
+
+def readme_table(heading):
+    """The first column (a `name`) and second (its type, before any comma
+    or parenthesis) of the table under README.md's `#### heading`."""
+    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "README.md")) as f:
+        lines = f.read().split("\n")
+    i = lines.index("#### " + heading)
+    rows = {}
+    for line in lines[i + 1:]:
+        if line.startswith("#### "):
+            break
+        cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.startswith("| `") else []
+        if len(cells) >= 2:
+            rows[cells[0].strip("`")] = cells[1].split(",")[0].split(" (")[0].strip()
+    return rows
 
 
 if __name__ == "__main__":
