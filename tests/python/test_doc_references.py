@@ -70,6 +70,22 @@ class TestDocReferences(unittest.TestCase):
                 missing.setdefault(p, []).append(d)
         self.assertEqual(missing, {}, "named in a document but not in the repository")
 
+    def test_launch_arguments_are_the_readme_table(self):
+        """README's "drag.launch arguments" table names every argument a user
+        can set in launch/drag.launch (those with a default), and no other."""
+        import xml.etree.ElementTree as ET
+        root = ET.parse(os.path.join(ROOT, "launch", "drag.launch")).getroot()
+        settable = {a.get("name") for a in root.iter("arg") if "value" not in a.attrib}
+        with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+            lines = f.read().split("\n")
+        documented = set()
+        for line in lines[lines.index("#### drag.launch arguments") + 1:]:
+            if line.startswith("#### "):
+                break
+            if line.startswith("| `"):
+                documented |= set(re.findall(r"`([^`]+)`", line.strip("|").split("|")[0]))
+        self.assertEqual(documented, settable)
+
 
 if __name__ == "__main__":
     unittest.main()
