@@ -76,15 +76,26 @@ class TestDocReferences(unittest.TestCase):
         import xml.etree.ElementTree as ET
         root = ET.parse(os.path.join(ROOT, "launch", "drag.launch")).getroot()
         settable = {a.get("name") for a in root.iter("arg") if "value" not in a.attrib}
-        with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
-            lines = f.read().split("\n")
-        documented = set()
-        for line in lines[lines.index("#### drag.launch arguments") + 1:]:
-            if line.startswith("#### "):
-                break
-            if line.startswith("| `"):
-                documented |= set(re.findall(r"`([^`]+)`", line.strip("|").split("|")[0]))
-        self.assertEqual(documented, settable)
+        self.assertEqual(readme_names("drag.launch arguments"), settable)
+
+    def test_reconfigure_parameters_are_the_readme_table(self):
+        """README's dynamic_reconfigure table is cfg/Rig.cfg's parameters."""
+        with open(os.path.join(ROOT, "cfg", "Rig.cfg")) as f:
+            cfg = set(re.findall(r'gen\.add\("([^"]+)"', f.read()))
+        self.assertEqual(readme_names("Run-time parameters (dynamic_reconfigure)"), cfg)
+
+
+def readme_names(heading):
+    """The `names` in the first column of the table under README's `#### heading`."""
+    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+        lines = f.read().split("\n")
+    names = set()
+    for line in lines[lines.index("#### " + heading) + 1:]:
+        if line.startswith("#### "):
+            break
+        if line.startswith("| `"):
+            names |= set(re.findall(r"`([^`]+)`", line.strip("|").split("|")[0]))
+    return names
 
 
 if __name__ == "__main__":
