@@ -94,7 +94,8 @@ void checkOutputPath(const std::string& path, const char* what) {
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
   if (fd < 0) {
     if (errno != EEXIST)
-      throw FileError(name + " cannot be written: a file in '" + dir + "': " + std::strerror(errno));
+      throw FileError(name + " cannot be written: no file can be created in '" + dir + "' (" +
+                      std::strerror(errno) + ")");
   } else {
     ::close(fd);
     ::unlink(probe.c_str());

@@ -109,8 +109,11 @@ TEST(OutputFiles, CheckedBeforeTheRun) {
   EXPECT_NE(
       errorOf<FileError>([] { checkOutputPath("/nonexistent/x.json", "summary"); }).find("does not exist"),
       std::string::npos);
-  EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/proc/x.json", "summary"); }).find("cannot be written"),
-            std::string::npos);
+  // /proc is writable to root by access(2) but takes no new file (a probe file finds it out)
+  EXPECT_EQ(errorOf<FileError>([] {
+              checkOutputPath("/proc/x.json", "summary");
+            }).rfind("summary '/proc/x.json' cannot be written: no file can be created in '/proc' (", 0),
+            0u);
   EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/dev/null", "bag"); }).find("not a regular file"),
             std::string::npos);
   EXPECT_NO_THROW(checkOutputPath(tmpPath("gd_out.json"), "summary"));
