@@ -60,9 +60,28 @@ def file_out(ap, path, what):
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
         ap.error("%s '%s' cannot be written: its folder '%s' does not exist" % (what, path, parent))
-    if not os.access(parent, os.W_OK | os.X_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        ap.error("%s '%s' cannot be written (permissions)" % (what, path))
+    if os.path.exists(path):
+        try:  # opened for appending and closed: nothing in it changes
+            open(path, "a").close()
+        except OSError as e:
+            ap.error("%s '%s' cannot be written (%s)" % (what, path, e.strerror or e))
+    else:
+        _probe(ap, parent, "%s '%s' cannot be written" % (what, path))
     return path
+
+
+def _probe(ap, folder, said):
+    """A file made and removed in folder: access(2) says yes to root on /proc
+    and /sys and says nothing of a read-only mount, where the write at the
+    end of the work would fail (as the headless tool's own check does)."""
+    probe = os.path.join(folder, ".granular_drag_probe.%d" % os.getpid())
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        os.unlink(probe)
+    except FileExistsError:
+        pass  # another process's probe: the folder takes files
+    except OSError as e:
+        ap.error("%s: no file can be created in '%s' (%s)" % (said, folder, e.strerror or e))
 
 
 def folder_out(ap, path, what):
@@ -73,8 +92,7 @@ def folder_out(ap, path, what):
         os.makedirs(path, exist_ok=True)
     except OSError as e:
         ap.error("%s '%s' cannot be made: %s" % (what, path, e.strerror or e))
-    if not os.access(path, os.W_OK | os.X_OK):
-        ap.error("%s '%s' cannot be written (permissions)" % (what, path))
+    _probe(ap, path, "%s '%s' cannot be written" % (what, path))
     return path
 
 

@@ -90,6 +90,26 @@ class CliChecks(unittest.TestCase):
         r = run("analysis/yield_protocols.py", sweep)  # reads the one readable summary, and ends
         self.assertEqual(r.returncode, 0, r.stderr)
 
+    def test_outputs_where_no_file_can_be_made(self):
+        # access(2) says yes to root on /proc: the outputs are probed before the work, or its
+        # end tracebacked on writing them (FileNotFoundError)
+        if not os.path.isfile("/proc/self/status"):
+            self.skipTest("no /proc")
+        self.refused(run("analysis/yield_protocols.py", self.tmp, "--json", "/proc/x.json"),
+                     "--json '/proc/x.json' cannot be written: no file can be created in '/proc' (")
+        self.refused(run("analysis/report.py", self.tmp, "--out", "/proc"),
+                     "--out '/proc' cannot be written: no file can be created in '/proc' (")
+        self.refused(run("analysis/yield_protocols.py", self.tmp, "--json", "/proc/self/status"),
+                     "--json '/proc/self/status' cannot be written (")
+        out = os.path.join(self.tmp, "y.json")
+        with open(out, "w") as f:
+            f.write("kept")
+        r = run("analysis/yield_protocols.py", self.tmp, "--json", out)  # a writable file passes, untouched
+        self.assertEqual(r.returncode, 1, r.stderr)  # no runs
+        with open(out) as f:
+            self.assertEqual(f.read(), "kept")
+        self.assertEqual([f for f in os.listdir(self.tmp) if f.startswith(".granular_drag_probe")], [])
+
     def test_yield_protocols(self):
         self.refused(run("analysis/yield_protocols.py", "/nonexistent"), "results folder '/nonexistent'")
         self.refused(run("analysis/yield_protocols.py", self.tmp, "--json", "/nonexistent/y.json"),
