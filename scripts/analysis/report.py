@@ -17,7 +17,9 @@ import argparse
 import json
 import math
 import os
+import shutil
 import sys
+import tempfile
 from collections import defaultdict
 
 import numpy as np
@@ -697,14 +699,26 @@ def main(argv=None):
         sys.stderr.write("report: no complete runs under %s: nothing to report, %s left as it was\n"
                          % (", ".join(args.results), os.path.join(args.out, "results.json")))
         return 1
-    res = build_results(runs, args)
-    path = os.path.join(args.out, "results.json")
-    with open(path + ".tmp", "w") as f:
-        json.dump(_finite(json.loads(json.dumps(res, default=_json_default))), f, indent=1, allow_nan=False)
-    os.replace(path + ".tmp", path)
-    sys.stderr.write("report: wrote %s\n" % path)
+    # The figures and results.json are made in a folder of their own inside
+    # --out and moved into place together at the end (results.json last), so
+    # an interrupted or failed report leaves --out as it was, not new figures
+    # beside an old results.json.
+    out = args.out
+    args.out = tempfile.mkdtemp(prefix=".report.", dir=out)
+    try:
+        res = build_results(runs, args)
+        with open(os.path.join(args.out, "results.json"), "w") as f:
+            json.dump(_finite(json.loads(json.dumps(res, default=_json_default))), f, indent=1, allow_nan=False)
+        made = sorted(os.listdir(args.out), key=lambda n: (n == "results.json", n))
+        for name in made:
+            os.replace(os.path.join(args.out, name), os.path.join(out, name))
+    finally:
+        shutil.rmtree(args.out, ignore_errors=True)
+        args.out = out
+    sys.stderr.write("report: wrote %s (and %s)\n" % (os.path.join(out, "results.json"),
+                                                       ", ".join(n for n in made if n != "results.json") or "no figure"))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(checks.interruptible(main, "report", "results.json left as it was; the figures drawn so far are new"))
+    sys.exit(checks.interruptible(main, "report", "--out left as it was"))

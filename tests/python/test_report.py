@@ -126,6 +126,21 @@ class TestReportEndToEnd(unittest.TestCase):
                     "fig6_velocity.png", "fig7_velocity_drops.png"):
             self.assertTrue(os.path.getsize(os.path.join(self.out, fig)) > 1000, fig)
 
+    def test_an_interrupted_report_leaves_out_as_it_was(self):
+        # Ctrl-C after the drag-law figure is drawn, before the others: nothing in --out changes
+        # (the figures and results.json are made aside and moved in at the end)
+        from unittest import mock
+        before = {n: os.stat(os.path.join(self.out, n)).st_mtime_ns for n in os.listdir(self.out)}
+        with open(os.path.join(self.out, "results.json")) as f:
+            text = f.read()
+        sweep = os.path.join(self.tmp.name, "synthetic")
+        with mock.patch.object(report, "fig_field", side_effect=KeyboardInterrupt):
+            with self.assertRaises(KeyboardInterrupt):
+                report.main([sweep, "--out", self.out, "--n-boot", "20"])
+        self.assertEqual({n: os.stat(os.path.join(self.out, n)).st_mtime_ns for n in os.listdir(self.out)}, before)
+        with open(os.path.join(self.out, "results.json")) as f:
+            self.assertEqual(f.read(), text)
+
     def test_yield_force_and_dynamic_coefficient(self):
         for phi, pk in ((0.75, "0.75"), (0.80, "0.80")):
             e = self.res["yield_force"][pk]
