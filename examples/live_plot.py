@@ -79,6 +79,11 @@ def main(argv=None):
     if a.save:
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib import rcsetup
+    if not a.save and matplotlib.get_backend().lower() not in {b.lower() for b in rcsetup.interactive_bk}:
+        # plt.show() would return at once with a warning, having shown nothing
+        ap.error("no window can be shown (matplotlib backend '%s': DISPLAY unset or no GUI toolkit): "
+                 "use --save PNG" % matplotlib.get_backend())
 
     controllers.init_node("live_plot")
     ns = (a.ns.rstrip("/") + "/") if a.ns else ""

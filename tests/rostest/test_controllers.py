@@ -77,6 +77,12 @@ class ControllersTest(unittest.TestCase):
             self.assertEqual(p.returncode, 2, "%s %s: %s" % (name, args, p.stderr))
             self.assertIn(must, p.stderr, name)
             self.assertNotIn("Traceback", p.stderr, name)
+        # a live window with no display: said before the rig is touched (plt.show() returned at once)
+        env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+        p = subprocess.run([sys.executable, os.path.join(EXAMPLES, "live_plot.py")], capture_output=True,
+                           text=True, timeout=HANG_S, env=dict(env, MPLBACKEND="Agg"))
+        self.assertEqual(p.returncode, 2, p.stderr)
+        self.assertIn("no window can be shown (matplotlib backend 'agg'", p.stderr.lower())
 
     def test_no_master_is_said_and_ctrl_c_ends_the_wait(self):
         # rospy alone waited silently and took ~5 s to a ROSInitException traceback
