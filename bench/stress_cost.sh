@@ -5,9 +5,13 @@
 # %U gave 10 ms, 1 % of a run), and the ratio on / off per round and its
 # median.
 #
-#   bench/stress_cost.sh [--sim PATH] [--reps 3] [--time 1000] [--callgrind T] [--no-pin]
+#   bench/stress_cost.sh [--sim PATH] [--versus PATH] [--reps 3] [--time 1000] [--callgrind T] [--no-pin]
 #
 #   --sim PATH     the tool (default build/devel/lib/granular_drag/granular_drag_sim)
+#   --versus PATH  a second binary (the previous one, a candidate change) run
+#                  in the same rounds (its on, its off after the first's): both
+#                  on/off medians, and per round its on-run over the first's
+#                  (the change's own cost, which the off-runs' drift leaves out)
 #   --reps N       rounds (each: on, off; default 3)
 #   --time T       simulated time [t0] (default 1000, the issue's run)
 #   --callgrind T  also count instructions (valgrind --tool=callgrind, load
@@ -28,19 +32,22 @@ SIM=build/devel/lib/granular_drag/granular_drag_sim
 REPS=3
 TIME=1000
 CG=""
+VS=""
 PIN=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-pin) PIN=0; shift ;;
     --sim) SIM="$2"; shift 2 ;;
+    --versus) VS="$2"; shift 2 ;;
     --reps) REPS="$2"; shift 2 ;;
     --time) TIME="$2"; shift 2 ;;
     --callgrind) CG="$2"; shift 2 ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
     *) echo "unknown argument $1" >&2; exit 2 ;;
   esac
 done
 [ -x "$SIM" ] || { echo "no tool at $SIM (build first, or --sim)" >&2; exit 2; }
+[ -z "$VS" ] || [ -x "$VS" ] || { echo "--versus $VS is not an executable" >&2; exit 2; }
 TASKSET=()
 NCPU=$(nproc 2>/dev/null || echo 1)
 if [ "$PIN" = 1 ] && [ "$NCPU" -gt 1 ] && command -v taskset >/dev/null; then
@@ -50,25 +57,42 @@ TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 ARGS=(--scene config/paper_phi080.yaml --drag-force 0.05 --quiet)
 
-run() {  # $1 = on|off, $2 = time; prints user CPU seconds
+run() {  # $1 = on|off, $2 = time, $3 = the binary (default $SIM); prints user CPU seconds
   local extra=()
   [ "$1" = off ] && extra=(--set output.stress_rate=0)
   local TIMEFORMAT=%3U
-  { time "${TASKSET[@]}" "$SIM" "${ARGS[@]}" --time "$2" --bag "$TMP/b.bag" "${extra[@]}" >/dev/null 2>&3; } 3>&2 2>"$TMP/t"
+  { time "${TASKSET[@]}" "${3:-$SIM}" "${ARGS[@]}" --time "$2" --bag "$TMP/b.bag" "${extra[@]}" >/dev/null 2>&3; } 3>&2 2>"$TMP/t"
   rm -f "$TMP/b.bag"
   cat "$TMP/t"
 }
 
 echo "# $SIM, --time $TIME, $REPS rounds (on, off alternating), user CPU [s]${TASKSET[*]:+, pinned: ${TASKSET[*]}}"
+[ -z "$VS" ] || echo "# versus $VS in the same rounds"
+median() {  # $1 = label, then the values
+  python3 -c "import statistics, sys; r = [float(x) for x in sys.argv[2:]]; print(f'{sys.argv[1]} {statistics.median(r):.3f} (range {min(r):.3f}-{max(r):.3f})')" "$@"
+}
 ratios=()
+vs_ratios=()
+vs_on=()
 for r in $(seq 1 "$REPS"); do
   on=$(run on "$TIME")
   off=$(run off "$TIME")
   ratio=$(python3 -c "print(f'{$on / $off:.3f}')")
   ratios+=("$ratio")
   echo "round $r: stress on $on s, off $off s, on/off $ratio"
+  if [ -n "$VS" ]; then
+    von=$(run on "$TIME" "$VS")
+    voff=$(run off "$TIME" "$VS")
+    vs_ratios+=("$(python3 -c "print(f'{$von / $voff:.3f}')")")
+    vs_on+=("$(python3 -c "print(f'{$von / $on:.4f}')")")
+    echo "         versus: on $von s, off $voff s, on/off ${vs_ratios[-1]}; its on-run / the first's ${vs_on[-1]}"
+  fi
 done
-python3 -c "import statistics, sys; r = [float(x) for x in sys.argv[1:]]; print(f'median on/off {statistics.median(r):.3f} (range {min(r):.3f}-{max(r):.3f})')" "${ratios[@]}"
+median "median on/off" "${ratios[@]}"
+if [ -n "$VS" ]; then
+  median "versus: median on/off" "${vs_ratios[@]}"
+  median "versus: median on-run / the first's" "${vs_on[@]}"
+fi
 
 if [ -n "$CG" ]; then
   for m in on off; do
