@@ -36,6 +36,10 @@ VS=""
 PIN=1
 while [ $# -gt 0 ]; do
   case "$1" in
+    --sim | --versus | --reps | --time | --callgrind)
+      [ $# -ge 2 ] || { echo "$1 needs a value" >&2; exit 2; } ;;
+  esac
+  case "$1" in
     --no-pin) PIN=0; shift ;;
     --sim) SIM="$2"; shift 2 ;;
     --versus) VS="$2"; shift 2 ;;
@@ -48,6 +52,11 @@ while [ $# -gt 0 ]; do
 done
 [ -x "$SIM" ] || { echo "no tool at $SIM (build first, or --sim)" >&2; exit 2; }
 [ -z "$VS" ] || [ -x "$VS" ] || { echo "--versus $VS is not an executable" >&2; exit 2; }
+[[ "$REPS" =~ ^[1-9][0-9]*$ ]] || { echo "--reps $REPS: a whole number >= 1" >&2; exit 2; }
+for t in "$TIME" ${CG:+"$CG"}; do
+  python3 -c "import math, sys; v = float(sys.argv[1]); sys.exit(0 if v > 0 and math.isfinite(v) else 1)" "$t" 2>/dev/null ||
+    { echo "--time / --callgrind $t: a number > 0 [t0]" >&2; exit 2; }
+done
 TASKSET=()
 NCPU=$(nproc 2>/dev/null || echo 1)
 if [ "$PIN" = 1 ] && [ "$NCPU" -gt 1 ] && command -v taskset >/dev/null; then

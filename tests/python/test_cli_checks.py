@@ -167,6 +167,13 @@ class CliChecks(unittest.TestCase):
         self.refused(brun("pareto/pareto.py", "--bench", "/nonexistent"), "--bench '/nonexistent' is not an executable")
         self.refused(brun("pareto/pareto.py", "--phase", "report", "--out", "/dev/null"),
                      "--out '/dev/null' exists and is not a folder")
+        cost = os.path.join(bench, "stress_cost.sh")
+        self.refused(subprocess.run(["bash", cost, "--sim", SIM, "--versus", "/nonexistent"], capture_output=True,
+                                    text=True, timeout=120), "--versus /nonexistent is not an executable")
+        for args, said in ((["--reps"], "--reps needs a value"), (["--reps", "0"], "--reps 0: a whole number >= 1"),
+                           (["--time", "nan"], "--time / --callgrind nan: a number > 0")):
+            self.refused(subprocess.run(["bash", cost, "--sim", SIM] + args, capture_output=True, text=True,
+                                        timeout=120), said)
 
 
 class Interrupt(unittest.TestCase):
