@@ -17,7 +17,9 @@ import sys
 MAX_INPUT_BYTES = 256 * 1024 * 1024
 
 
-def _kind(path):
+def kind_of(path):
+    """What path is when it is no regular file ("a folder", "not a regular
+    file (a device, FIFO or socket)"); None for a regular file or nothing."""
     if os.path.isdir(path):
         return "a folder"
     if os.path.exists(path) and not os.path.isfile(path):
@@ -40,7 +42,7 @@ def file_in(ap, path, what, max_bytes=MAX_INPUT_BYTES):
     """An existing regular file to read, of a sane size."""
     if not os.path.exists(path):
         ap.error("%s '%s' does not exist" % (what, path))
-    kind = _kind(path)
+    kind = kind_of(path)
     if kind:
         ap.error("%s '%s' is %s" % (what, path, kind))
     if not os.access(path, os.R_OK):
@@ -54,7 +56,7 @@ def file_in(ap, path, what, max_bytes=MAX_INPUT_BYTES):
 def file_out(ap, path, what):
     """A file to (over)write: its folder exists and is writable, and the path
     is not a folder or a device."""
-    kind = _kind(path)
+    kind = kind_of(path)
     if kind:
         ap.error("%s '%s' is %s" % (what, path, kind))
     parent = os.path.dirname(os.path.abspath(path))

@@ -50,7 +50,6 @@ def run_example(main, name):
         sys.stderr.write("%s: cannot start a ROS node (%s): is a master running at ROS_MASTER_URI=%s? "
                          "Start the rig first (roslaunch granular_drag drag.launch ...)\n"
                          % (name, e, os.environ.get("ROS_MASTER_URI", "(unset)")))
-        rospy.signal_shutdown("no master")  # its half-started node's threads would keep the process alive
         return 1
 
 

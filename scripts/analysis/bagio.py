@@ -17,11 +17,12 @@ matches "stress_grid").
 """
 import json
 import os
-import stat
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
 import numpy as np
+
+from . import checks
 
 # A summary the tool writes is a few kB; what is larger is not one (and is
 # not read into memory).
@@ -32,14 +33,11 @@ def regular_file_problem(path: str) -> Optional[str]:
     """Why path is not a regular file to read (a FIFO would block the read,
     /dev/zero never end it), or None where it is one."""
     try:
-        st = os.stat(path)
+        os.stat(path)
     except OSError as e:
         return "cannot be read (%s)" % e.strerror
-    if stat.S_ISDIR(st.st_mode):
-        return "is a folder"
-    if not stat.S_ISREG(st.st_mode):
-        return "is not a regular file (a device, FIFO or socket)"
-    return None
+    kind = checks.kind_of(path)  # the commands' own test (python/granular_drag/checks.py)
+    return "is " + kind if kind else None
 
 
 TOPICS = ("intruder/velocity", "intruder/pose", "intruder/wrench",

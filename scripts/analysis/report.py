@@ -117,8 +117,10 @@ def load_runs(dirs, want_grid, log=print, show_progress=False):
     # reading the bags is the long part (a 3000 t0 run's is ~10 MB): a
     # progress line a run, sweep.py's
     progress = Progress(len(todo), 0, 1) if show_progress else None
-    if progress and progress.tty:  # a skip's line replaces the bar, which is drawn again after it
-        log = (lambda say: lambda s: say("\r\033[K" + s))(log)
+    say = log
+    if progress and progress.tty:
+        def log(s):  # a skip's line replaces the bar, which is drawn again after it
+            say("\r\033[K" + s)
     runs = []
     for d in todo:
         r = _load_run(d, want_grid, log, parse_run_name)
@@ -704,17 +706,16 @@ def main(argv=None):
     # an interrupted or failed report leaves --out as it was, not new figures
     # beside an old results.json.
     out = args.out
-    args.out = tempfile.mkdtemp(prefix=".report.", dir=out)
+    staging = tempfile.mkdtemp(prefix=".report.", dir=out)
     try:
-        res = build_results(runs, args)
-        with open(os.path.join(args.out, "results.json"), "w") as f:
+        res = build_results(runs, argparse.Namespace(**dict(vars(args), out=staging)))
+        with open(os.path.join(staging, "results.json"), "w") as f:
             json.dump(_finite(json.loads(json.dumps(res, default=_json_default))), f, indent=1, allow_nan=False)
-        made = sorted(os.listdir(args.out), key=lambda n: (n == "results.json", n))
+        made = sorted(os.listdir(staging), key=lambda n: (n == "results.json", n))
         for name in made:
-            os.replace(os.path.join(args.out, name), os.path.join(out, name))
+            os.replace(os.path.join(staging, name), os.path.join(out, name))
     finally:
-        shutil.rmtree(args.out, ignore_errors=True)
-        args.out = out
+        shutil.rmtree(staging, ignore_errors=True)
     sys.stderr.write("report: wrote %s (and %s)\n" % (os.path.join(out, "results.json"),
                                                        ", ".join(n for n in made if n != "results.json") or "no figure"))
     return 0
