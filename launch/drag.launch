@@ -72,6 +72,10 @@
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
 
+  <!-- what record:=true records (names relative to the launch namespace); the rig waits until the
+       recorder is connected on all of them before it starts (its ~wait_for_subscribers) -->
+  <arg name="recorded_topics" value="intruder/velocity intruder/pose intruder/wrench stress_grid surface_stress scene /tf /diagnostics"/>
+
   <!-- Master loss (README): when the master is restarted under it, the node logs a FATAL and exits with
        status 2, and required="true" ends this launch.  respawn="true" would not help on its own: the new
        master has none of the parameters this file set, so start the launch again instead. -->
@@ -97,6 +101,7 @@
     <param name="publish_clock" type="bool" value="$(arg publish_clock)"/>
     <param if="$(eval arg('frame_prefix') != 'auto')" name="frame_prefix" type="str" value="$(arg frame_prefix)"/>
     <param if="$(eval arg('resume_from') != '')" name="resume_from" type="str" value="$(arg resume_from)"/>
+    <param if="$(arg record)" name="wait_for_subscribers" type="str" value="$(arg recorded_topics)"/>
   </node>
 
   <!-- rviz's fixed frame follows an explicit frame_prefix -->
@@ -112,11 +117,11 @@
     </node>
   </group>
 
-  <!-- every topic of the rig (names relative to the launch namespace).  Not /clock: rosbag stores each
+  <!-- every topic of the rig (recorded_topics above).  Not /clock: rosbag stores each
        message at its receipt time in ROS time, which is sim time here, and "rosbag play" with its clock option makes a
        monotonic /clock from those times; a recorded /clock would be replayed besides it and jump back.
        Required: a recording asked for that cannot start (a directory that does not exist, no permission)
        ends the launch instead of leaving the rig running unrecorded. -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" required="true"
-        args="-O $(arg bag) intruder/velocity intruder/pose intruder/wrench stress_grid surface_stress scene /tf /diagnostics"/>
+        args="-O $(arg bag) $(arg recorded_topics)"/>
 </launch>

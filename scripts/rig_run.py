@@ -8,10 +8,10 @@ interface, recorded with rosbag, watched by headless rviz.
 1. starts `roslaunch granular_drag drag.launch` on a free port (its own
    master) with start_paused, record:=true (OUT/run.bag), rviz:=true
    headless:=true and a screenshot (OUT/rviz.png);
-2. waits until rosbag listens, then lets the rig run free for --time of sim
-   time at --real-time-factor (with --controller pi: the example PI speed
-   controller in lockstep instead, python/granular_drag/controllers.py),
-   printing progress;
+2. lets the rig run free for --time of sim time at --real-time-factor (with
+   --controller pi: the example PI speed controller in lockstep instead,
+   python/granular_drag/controllers.py), printing progress; the node itself
+   starts only once rosbag is connected to it (~wait_for_subscribers);
 3. stops the launch with SIGINT so rosbag closes the bag;
 4. reads the bag (scripts/analysis/bagio.py) and writes OUT/summary.json
    (mean speed by the summary's one steady-state definition, last-half
@@ -169,16 +169,8 @@ def main(argv=None):
                 pass
         if rig is None:
             raise RuntimeError("the rig's services did not appear within 300 s (see %s)" % log_path)
-        # nothing is lost at the start: the rig stays paused until rosbag listens
-        import rosgraph
-        master = rosgraph.Master("/rig_run")
-        for _ in range(600):
-            subs = dict(master.getSystemState()[1])
-            if any(n.endswith("/record") for n in subs.get("/intruder/velocity", [])):
-                break
-            time.sleep(0.1)
-        else:
-            raise RuntimeError("rosbag record never subscribed to /intruder/velocity (see %s)" % log_path)
+        # nothing is lost at the start: with record:=true the rig starts only once rosbag is
+        # connected to it on every recorded topic (drag.launch sets its ~wait_for_subscribers)
         try:
             if a.controller == "pi":
                 print("== PI speed controller in lockstep, target %g d/t0, %g t0" % (a.target, a.time), flush=True)

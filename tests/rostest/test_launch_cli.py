@@ -7,6 +7,7 @@ bag that rosbag info and the Python rosbag API read after SIGINT, with the
 rig's topics, types and message counts.  Waits are on the rig's sim time
 (read from /clock); wall-clock timeouts are hang guards only."""
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -38,9 +39,9 @@ def roslaunch(*args, port=None, launch=("granular_drag", "drag.launch")):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def run_to_exit(*args, timeout=60):
+def run_to_exit(*args, timeout=60, launch=("granular_drag", "drag.launch")):
     """roslaunch that is expected to stop by itself (a refused start-up): its output."""
-    p = roslaunch(*args)
+    p = roslaunch(*args, launch=launch)
     try:
         return p.communicate(timeout=timeout)[0]
     finally:
@@ -163,6 +164,61 @@ class LaunchCliTest(unittest.TestCase):
         self.assertIn("phi = 0.95 is out of range: valid (0.05, 0.835]", r.stderr)
         self.assertNotIn("Traceback", r.stderr)
 
+    def test_record_misses_nothing_at_full_speed(self):
+        # record:=true: the rig starts only once rosbag is connected on every recorded topic
+        # (~wait_for_subscribers), so a rig running as fast as possible loses nothing at the start
+        # (a recorder that had only registered with the master lost the first ~3500 t0 here)
+        bag = os.path.join(self.tmp, "fast.bag")
+        port = free_port()
+        p = roslaunch("scene_overrides:=" + SMALL, "record:=true", "bag:=" + bag, "real_time_factor:=0", port=port)
+        try:
+            self.assertTrue(wait_sim_time(port, 100), "sim time did not reach 100 t0")
+            p.send_signal(signal.SIGINT)
+            out, _ = p.communicate(timeout=60)
+        finally:
+            if p.poll() is None:
+                kill_launch(p)
+        with rosbag.Bag(bag) as b:
+            first = {t: next(iter(b.read_messages(topics=[t])), None)
+                     for t in ("intruder/velocity", "intruder/pose", "intruder/wrench", "stress_grid", "scene", "/tf")}
+        for t, m in first.items():
+            self.assertIsNotNone(m, t)
+        # samples every 0.5 t0 (velocity_rate 2) and a stress window every 2 t0 from t = 0: the first of each
+        self.assertLess(first["intruder/velocity"].message.header.stamp.to_sec(), 0.5 + 0.2)
+        self.assertLess(first["intruder/wrench"].message.header.stamp.to_sec(), 0.5 + 0.2)
+        self.assertLess(first["stress_grid"].message.header.stamp.to_sec(), 2.0 + 0.2)
+        self.assertLess(first["/tf"].message.transforms[0].header.stamp.to_sec(), 0.5 + 0.2)
+        self.assertIn("every subscriber connected after", out)
+
+    def test_main_job_records_from_the_first_step(self):
+        # scripts/rig_run.py (the quick start's main job) on the rig at 50 t0 per wall second: the bag
+        # holds the whole run, from the first velocity sample on (the recorder that had only registered
+        # with the master lost its first 4-8 t0)
+        out = os.path.join(self.tmp, "out")
+        r = subprocess.run([sys.executable, os.path.join(PKG, "scripts", "rig_run.py"), "--scene", SMALL, "--no-rviz",
+                            "--time", "10", "--out", out], capture_output=True, text=True, timeout=HANG_S,
+                           env=dict(os.environ, ROS_HOME=self.tmp))
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        m = re.search(r"running free 10 t0 at \S+ t0 per wall second \(from t = (\S+) t0\)", r.stdout)
+        self.assertIsNotNone(m, r.stdout)
+        t_start = float(m.group(1))
+        with rosbag.Bag(os.path.join(out, "run.bag")) as b:
+            v = [msg.header.stamp.to_sec() for _, msg, _ in b.read_messages(topics=["intruder/velocity"])]
+        self.assertLessEqual(v[0], t_start + 0.5 + 1e-9, v[:3])  # the first sample: one period after the start
+        self.assertGreaterEqual(len(v), 20)
+
+    def test_bad_topic_to_wait_for_is_named(self):
+        launch = os.path.join(self.tmp, "wait.launch")
+        with open(launch, "w") as f:
+            f.write('<launch>\n  <include file="$(find granular_drag)/launch/drag.launch">\n'
+                    '    <arg name="scene_overrides" value="%s"/>\n  </include>\n'
+                    '  <param name="/granular_drag/wait_for_subscribers" value="intruder/velocity 9lives"/>\n'
+                    '</launch>\n' % SMALL)
+        out = run_to_exit(launch=(launch,))
+        self.assertIn("invalid parameter ~wait_for_subscribers = 'intruder/velocity 9lives': '9lives' is not a "
+                      "topic name", out)
+        self.assertNotIn("packing of", out)  # refused before the packing
+
     def test_unknown_parameter_is_named(self):
         # private parameters the node does not know are ignored, each with a
         # WARN saying what was meant; the node runs on
@@ -204,6 +260,30 @@ class LaunchCliTest(unittest.TestCase):
         text = out.text()
         self.assertIn("shut down while packing: nothing was simulated", text)
         self.assertNotIn("grains ready", text)
+        self.assertNotIn("escalating", text)
+
+    def test_sigint_while_waiting_for_subscribers(self):
+        # a topic nobody subscribes to: the rig waits (saying so) and Ctrl-C ends the wait at its
+        # next 50 ms poll, a clean shutdown with the rig never started
+        launch = os.path.join(self.tmp, "nobody.launch")
+        with open(launch, "w") as f:
+            f.write('<launch>\n  <include file="$(find granular_drag)/launch/drag.launch">\n'
+                    '    <arg name="scene_overrides" value="%s"/>\n  </include>\n'
+                    '  <param name="/granular_drag/wait_for_subscribers" value="nobody_listens"/>\n'
+                    '</launch>\n' % SMALL)
+        p = roslaunch(launch=(launch,))
+        out = Lines(p)
+        try:
+            self.assertTrue(out.wait_for("waiting for the subscribers of /nobody_listens before the rig starts"),
+                            "no waiting line")
+            p.send_signal(signal.SIGINT)
+            p.wait(timeout=HANG_S)
+        finally:
+            if p.poll() is None:
+                kill_launch(p)
+        text = out.text()
+        self.assertNotIn("every subscriber connected", text)
+        self.assertNotIn("starts anyway", text)
         self.assertNotIn("escalating", text)
 
     def test_sigterm_stops_the_node_cleanly(self):

@@ -31,9 +31,10 @@ struct NodeParams {
   double sync_timeout = 1.0;       // wall s a period waits for its command
   std::string
       checkpoint_path;  // save_checkpoint's file when its request names none; empty: from the node's name
-  bool publish_clock = true;  // publish /clock (with /use_sim_time); one rig per master
-  std::string frame_prefix;   // tf frames <prefix>/bed, <prefix>/intruder; unset: from the namespace
-  std::string resume_from;    // a checkpoint to start from; empty: a new packing
+  bool publish_clock = true;         // publish /clock (with /use_sim_time); one rig per master
+  std::string frame_prefix;          // tf frames <prefix>/bed, <prefix>/intruder; unset: from the namespace
+  std::string resume_from;           // a checkpoint to start from; empty: a new packing
+  std::string wait_for_subscribers;  // topics whose subscribers the rig waits for before it starts
 };
 
 struct NodeParam {

@@ -10,6 +10,7 @@
 #include <boost/make_shared.hpp>
 #include <chrono>
 #include <cstdio>
+#include <sstream>
 
 #include "granular_drag/core/packing.h"
 #include "granular_drag/io/checkpoint.h"
@@ -58,6 +59,17 @@ bool DragNode::readParams() {
       checkOutputPath(p_.checkpoint_path, "checkpoint");
     } catch (const FileError& e) {
       ROS_FATAL("invalid parameter ~checkpoint_path = '%s': %s", p_.checkpoint_path.c_str(), e.what());
+      return false;
+    }
+  }
+  // the topics the start waits on, resolved now: a bad name stops the node before the packing
+  std::istringstream topics(p_.wait_for_subscribers);
+  for (std::string t; topics >> t;) {
+    try {
+      wait_topics_.push_back(nh_.resolveName(t));
+    } catch (const ros::InvalidNameException& e) {
+      ROS_FATAL("invalid parameter ~wait_for_subscribers = '%s': '%s' is not a topic name (%s)",
+                p_.wait_for_subscribers.c_str(), t.c_str(), e.what());
       return false;
     }
   }
@@ -215,6 +227,13 @@ void DragNode::advertise() {
 }
 
 void DragNode::start() {
+  // A recorder that the master lists is not yet connected: what is published
+  // before its connection never reaches it (rosbag record beside a rig that
+  // ran as fast as possible lost the first 2500-3500 t0 of a 300-grain bed).  So with
+  // ~wait_for_subscribers the sim thread starts once they are connected;
+  // service requests made meanwhile wait for it.
+  if (!waitForSubscribers(wait_topics_, kWaitForSubscribersS)) return;  // shut down meanwhile
+  pollSubscribers(ros::WallTimerEvent());  // what is wanted from the first step, not 0.1 wall s later
   queue_->start();
   rig_->start();
   reconf_.start(pnh_, *rig_, p_, sf_);  // its first callback runs on the rig's thread: after start()

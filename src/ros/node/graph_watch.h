@@ -11,6 +11,8 @@
 //             reachable master), logs a FATAL saying so and shuts down with
 //             exit status 2 (README, "Master loss").  A master that cannot
 //             be reached is a WARN once; the rig keeps simulating meanwhile.
+// And once, before the rig starts: with ~wait_for_subscribers, that the
+// subscribers of those topics are connected (waitForSubscribers, below).
 #pragma once
 
 #include <ros/ros.h>
@@ -41,5 +43,15 @@ class GraphWatch {
 // The nodes other than this one that publish `topic`, from getSystemState
 // (ok false when the master did not answer).
 std::vector<std::string> otherPublishers(const std::string& topic, bool& ok);
+
+// Of `topics` (resolved names), those with no subscriber on the master, or
+// with fewer connections from this process than subscribers the master lists
+// (one registered but not yet connected: what this node publishes now never
+// reaches it).  A master that does not answer leaves every topic in.
+std::vector<std::string> unconnectedTopics(const std::vector<std::string>& topics);
+// Polls unconnectedTopics every 50 ms until it is empty (true), or timeout_s
+// wall seconds have passed (true, with a WARN naming the topics), or the
+// node shuts down (false); an INFO at the start and every 5 s.
+bool waitForSubscribers(const std::vector<std::string>& topics, double timeout_s);
 
 }  // namespace granular_drag
