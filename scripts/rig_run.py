@@ -16,7 +16,8 @@ interface, recorded with rosbag, watched by headless rviz.
 4. reads the bag (scripts/analysis/bagio.py) and writes OUT/summary.json
    (mean speed by the summary's one steady-state definition, last-half
    speed, message counts and rates) and OUT/speed_force.png.
-Ctrl-C cancels the advance and still closes the bag and writes the summary.
+Ctrl-C cancels the advance and still closes the bag and writes the summary
+(exit status 130); while the rig starts it stops the launch: nothing was run.
 Needs the package built and build/devel/setup.bash sourced (the quick start
 does both).
 """
@@ -33,6 +34,9 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
+
+
+PHASE = ["before the rig started: nothing was run"]  # what a Ctrl-C outside the run leaves (main sets it)
 
 
 def ended_early(launch, log_path):
@@ -125,7 +129,11 @@ def main(argv=None):
         if os.path.exists(f):
             os.remove(f)  # a stale output of an earlier run is never taken for this one's
 
-    from granular_drag.processes import free_port, stop  # the devel space's package (quickstart sources it)
+    try:
+        from granular_drag.processes import free_port, stop  # the devel space's package (quickstart sources it)
+    except ImportError:
+        sys.exit("rig_run: the granular_drag Python package is not on the path: build the package and source "
+                 "build/devel/setup.bash first (bash scripts/quickstart.sh run does both)")
     env = dict(os.environ)
     port = free_port()
     env["ROS_MASTER_URI"] = "http://localhost:%d" % port
@@ -144,6 +152,7 @@ def main(argv=None):
     print("== rig: roslaunch granular_drag drag.launch (log: %s)" % log_path, flush=True)
     t0 = time.time()
     interrupted = False
+    PHASE[0] = "while the rig started: nothing was run"
     try:
         import rospy
         from granular_drag import controllers
@@ -171,6 +180,7 @@ def main(argv=None):
             raise RuntimeError("the rig's services did not appear within 300 s (see %s)" % log_path)
         # nothing is lost at the start: with record:=true the rig starts only once rosbag is
         # connected to it on every recorded topic (drag.launch sets its ~wait_for_subscribers)
+        PHASE[0] = "the run is cut short"
         try:
             if a.controller == "pi":
                 print("== PI speed controller in lockstep, target %g d/t0, %g t0" % (a.target, a.time), flush=True)
@@ -211,10 +221,17 @@ def main(argv=None):
             except Exception:  # noqa: BLE001 - the bag is closed below in any case
                 pass
         if not a.no_rviz:
-            for _ in range(300):  # the screenshot comes screenshot_delay s after rviz starts
-                if os.path.exists(shot) or launch.poll() is not None:
-                    break
-                time.sleep(0.2)
+            try:
+                for _ in range(300):  # the screenshot comes screenshot_delay s after rviz starts
+                    if os.path.exists(shot) or launch.poll() is not None:
+                        break
+                    time.sleep(0.2)
+            except KeyboardInterrupt:  # no screenshot then; the bag and the summary still come
+                interrupted = True
+    except KeyboardInterrupt:  # while the rig started (roslaunch may take ~10 s to give up on its master)
+        print("== interrupted %s; stopping the launch" % PHASE[0], flush=True)
+        PHASE[0] = None
+        raise
     finally:
         stop(launch, group=True, grace=60)
         log.close()
@@ -225,6 +242,7 @@ def main(argv=None):
         time.sleep(0.2)
     if not os.path.exists(bag):
         sys.exit("rig_run: no bag at %s (see %s)" % (bag, log_path))
+    PHASE[0] = "while the bag was read: the bag %s is complete, no summary was written" % bag
     s = summarise(bag, out, wall)
     s["interrupted"] = interrupted
     s["screenshot"] = shot if os.path.exists(shot) else None
@@ -241,3 +259,7 @@ if __name__ == "__main__":
         sys.exit(main())
     except RuntimeError as e:  # the rig or rosbag did not come up: say why, no traceback
         sys.exit("rig_run: %s" % e)
+    except KeyboardInterrupt:  # Ctrl-C outside the run itself (the launch is stopped on the way out)
+        if PHASE[0]:
+            print("rig_run: interrupted %s" % PHASE[0], file=sys.stderr)
+        sys.exit(130)

@@ -150,6 +150,16 @@ class CliChecks(unittest.TestCase):
         self.refused(run("rig_run.py", "--out", "/dev/null"), "--out '/dev/null' exists and is not a folder")
         os.mkdir(os.path.join(self.tmp, "run.bag"))  # an output's name taken by a folder
         self.refused(run("rig_run.py", "--out", self.tmp), "output '%s' is a folder" % os.path.join(self.tmp, "run.bag"))
+        os.rmdir(os.path.join(self.tmp, "run.bag"))
+        # not built or setup.bash not sourced: one line saying so, not an ImportError's traceback
+        path = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if "devel" not in p]
+        r = subprocess.run([sys.executable, os.path.join(SCRIPTS, "rig_run.py"), "--out", self.tmp],
+                           capture_output=True, text=True, timeout=120,
+                           env=dict(os.environ, PYTHONPATH=os.pathsep.join(path)))
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("rig_run: the granular_drag Python package is not on the path: build the package and "
+                      "source build/devel/setup.bash first", r.stderr)
+        self.assertNotIn("Traceback", r.stderr)
 
     def test_benchmarks(self):
         bench = os.path.join(_paths.ROOT, "bench")

@@ -207,6 +207,25 @@ class LaunchCliTest(unittest.TestCase):
         self.assertLessEqual(v[0], t_start + 0.5 + 1e-9, v[:3])  # the first sample: one period after the start
         self.assertGreaterEqual(len(v), 20)
 
+    def test_main_job_interrupted_while_the_rig_starts(self):
+        # Ctrl-C before the rig runs: one line saying nothing was run, the launch stopped, status 130
+        p = subprocess.Popen([sys.executable, os.path.join(PKG, "scripts", "rig_run.py"), "--scene", SMALL,
+                              "--no-rviz", "--out", os.path.join(self.tmp, "out")], stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True, env=dict(os.environ, ROS_HOME=self.tmp),
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        out = Lines(p)
+        try:
+            self.assertTrue(out.wait_for("== rig: roslaunch granular_drag drag.launch"), "no start line")
+            p.send_signal(signal.SIGINT)
+            p.wait(timeout=HANG_S)
+        finally:
+            if p.poll() is None:
+                kill_launch(p)
+        text = out.text()
+        self.assertEqual(p.returncode, 130, text)
+        self.assertIn("== interrupted while the rig started: nothing was run; stopping the launch", text)
+        self.assertNotIn("Traceback", text)
+
     def test_bad_topic_to_wait_for_is_named(self):
         launch = os.path.join(self.tmp, "wait.launch")
         with open(launch, "w") as f:
