@@ -245,6 +245,7 @@ def main(argv=None):
     PHASE[0] = "while the bag was read: the bag %s is complete, no summary was written" % bag
     s = summarise(bag, out, wall)
     s["interrupted"] = interrupted
+    s["complete"] = not interrupted  # as the tool's summaries: scripts/analysis/report.py reads complete runs
     s["screenshot"] = shot if os.path.exists(shot) else None
     with open(os.path.join(out, "summary.json"), "w") as f:
         json.dump(s, f, indent=1)

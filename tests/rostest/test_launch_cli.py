@@ -6,6 +6,7 @@ the packing, SIGTERM is a clean shutdown; record:=true writes a
 bag that rosbag info and the Python rosbag API read after SIGINT, with the
 rig's topics, types and message counts.  Waits are on the rig's sim time
 (read from /clock); wall-clock timeouts are hang guards only."""
+import json
 import os
 import re
 import shutil
@@ -206,6 +207,11 @@ class LaunchCliTest(unittest.TestCase):
             v = [msg.header.stamp.to_sec() for _, msg, _ in b.read_messages(topics=["intruder/velocity"])]
         self.assertLessEqual(v[0], t_start + 0.5 + 1e-9, v[:3])  # the first sample: one period after the start
         self.assertGreaterEqual(len(v), 20)
+        # a run folder as a sweep's: the offline analysis (scripts/analysis/report.py) takes complete runs
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+        self.assertIs(summary["complete"], True)
+        self.assertIs(summary["interrupted"], False)
 
     def test_main_job_interrupted_while_the_rig_starts(self):
         # Ctrl-C before the rig runs: one line saying nothing was run, the launch stopped, status 130
