@@ -43,8 +43,7 @@ def main(argv=None):
     s = {"yield_force": fy, "v_yield": a.v_yield, "hold": a.hold, "table": table}
     print("yield force: %s kn d" % ("not reached" if fy is None else "%.5g" % fy))
     if a.summary:
-        with open(a.summary, "w") as f:
-            json.dump(s, f, indent=1)
+        checks.write_whole(a.summary, json.dumps(s, indent=1) + "\n", "force_ramp")
     return 0 if fy is not None else 1
 
 

@@ -66,13 +66,9 @@ def main(argv=None):
     }
     print(json.dumps(s, indent=1))
     if a.csv:
-        with open(a.csv, "w") as f:
-            f.write("t,v,F\n")
-            for r in rows:
-                f.write("%.9g,%.9g,%.9g\n" % r)
+        checks.write_whole(a.csv, "t,v,F\n" + "".join("%.9g,%.9g,%.9g\n" % r for r in rows), "pi_speed")
     if a.summary:
-        with open(a.summary, "w") as f:
-            json.dump(s, f, indent=1)
+        checks.write_whole(a.summary, json.dumps(s, indent=1) + "\n", "pi_speed")
     return 0
 
 

@@ -38,8 +38,7 @@ def main(argv=None):
          "speed_min": min(r[2] for r in rows), "speed_max": max(r[2] for r in rows)}
     print(json.dumps(s, indent=1))
     if a.summary:
-        with open(a.summary, "w") as f:
-            json.dump(s, f, indent=1)
+        checks.write_whole(a.summary, json.dumps(s, indent=1) + "\n", "velocity_drag")
     return 0
 
 

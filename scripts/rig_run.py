@@ -247,11 +247,11 @@ def main(argv=None):
     s["interrupted"] = interrupted
     s["complete"] = not interrupted  # as the tool's summaries: scripts/analysis/report.py reads complete runs
     s["screenshot"] = shot if os.path.exists(shot) else None
-    with open(os.path.join(out, "summary.json"), "w") as f:
-        json.dump(s, f, indent=1)
     print("== bag: %s\n== screenshot: %s\n== plot: %s\n== summary: %s" % (
         bag, s["screenshot"], s.get("plot"), os.path.join(out, "summary.json")))
-    print(json.dumps(s, indent=1))
+    print(json.dumps(s, indent=1), flush=True)  # on stdout first: a summary that cannot be written is not lost
+    from analysis import checks
+    checks.write_whole(os.path.join(out, "summary.json"), json.dumps(s, indent=1) + "\n", "rig_run")
     return 130 if interrupted else 0
 
 

@@ -4,9 +4,10 @@ that can be written, names that stay inside their folder, numbers in range.
 Plain Python, no ROS import.  Each check stops through ``ArgumentParser.error``
 (exit status 2, the usage line, then ``prog: error: <what> '<path>' ...``),
 as the headless tool does for its own options, so a typo costs a message,
-not a traceback, a silent success or an hour of failed runs.  And one
-convention of their long work: ``interruptible`` (Ctrl-C ends a command with
-one line, not a traceback).
+not a traceback, a silent success or an hour of failed runs.  And two
+conventions of their work: ``interruptible`` (Ctrl-C ends a command with
+one line, not a traceback) and ``write_whole`` (a result file is written
+whole or not at all).
 """
 import math
 import os
@@ -145,3 +146,28 @@ def interruptible(main, prog, kept):
     except KeyboardInterrupt:
         sys.stderr.write("\n%s: interrupted (%s)\n" % (prog, kept))
         return 130
+
+
+def write_whole(path, text, prog):
+    """Writes ``text`` to ``path`` whole or not at all: into a temporary file
+    beside it, flushed to the disk, then renamed over it, so that a full disk,
+    a Ctrl-C or a kill leaves the earlier file (or none), never a cut one.
+    A write that fails ends the command with one line and status 3 (the
+    headless tool's status for an output it cannot write)."""
+    tmp = "%s.tmp%d" % (path, os.getpid())
+    try:
+        with open(tmp, "w", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if not isinstance(e, OSError):
+            raise
+        sys.stderr.write("%s: cannot write '%s': %s (nothing of it was written; a file of that name from before "
+                         "is left as it was)\n" % (prog, path, e.strerror or e))
+        sys.exit(3)

@@ -9,6 +9,7 @@ Speeds are measured from the unwrapped position over each period (the mean
 speed of that period, not a sample of the noisy instantaneous v_x).  Units:
 forces kn d, speeds d/t0, times t0 of sim time."""
 import csv
+import io
 import math
 import os
 import sys
@@ -16,6 +17,7 @@ import time
 
 import rospy
 
+from granular_drag import checks
 from granular_drag.rig_client import force, held, velocity
 
 
@@ -133,10 +135,11 @@ def velocity_drag(rig, v=0.1, duration=50.0, period=0.5, csv_path=None):
         s = rig.step(None, k)
         rows.append((s.sim_time, s.x, s.vx, s.fx, s.fy, s.torque, s.drag))
     if csv_path:
-        with open(csv_path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["t", "x", "vx", "fx", "fy", "torque", "drag"])
-            w.writerows(rows)
+        text = io.StringIO()
+        w = csv.writer(text)
+        w.writerow(["t", "x", "vx", "fx", "fy", "torque", "drag"])
+        w.writerows(rows)
+        checks.write_whole(csv_path, text.getvalue(), "velocity_drag")
     return rows
 
 

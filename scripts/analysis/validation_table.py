@@ -156,8 +156,7 @@ def main():
     if not pat.search(doc):
         sys.exit("%s has no %s ... %s markers" % (a.doc, begin, end))
     doc = pat.sub(lambda m: begin + "\n" + t + "\n" + end, doc)
-    with open(a.doc, "w") as f:
-        f.write(doc)
+    checks.write_whole(a.doc, doc, "validation_table")  # a full disk never leaves the document cut
     return 0
 
 

@@ -175,8 +175,7 @@ def main(argv=None):
                 proto, pk, "%.4g" % v if v is not None else "-", "%.2g" % u if u is not None else "-",
                 e.get("bracket", e.get("per_seed"))))
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump(res, f, indent=1)
+        checks.write_whole(a.json, json.dumps(res, indent=1) + "\n", "yield_protocols")
     return 0
 
 

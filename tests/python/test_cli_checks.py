@@ -161,6 +161,38 @@ class CliChecks(unittest.TestCase):
                       "source build/devel/setup.bash first", r.stderr)
         self.assertNotIn("Traceback", r.stderr)
 
+    def test_results_are_written_whole_or_not_at_all(self):
+        # checks.write_whole: a full disk (here a file-size limit) leaves the earlier file as it was
+        # and no temporary file, and ends with one line and status 3; validation_table rewrites a
+        # document through it, which a plain open(..., "w") had left cut
+        doc = os.path.join(self.tmp, "doc.md")
+        before = "<!-- results:t:begin -->\nold\n<!-- results:t:end -->\n" + "x" * 3000 + "\n"
+        with open(doc, "w") as f:
+            f.write(before)
+        code = ("import sys; sys.path.insert(0, %r); from analysis import checks; "
+                "checks.write_whole(sys.argv[1], sys.argv[2] * int(sys.argv[3]), 'probe')" % SCRIPTS)
+
+        def limited():
+            import resource
+            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # the write fails with EFBIG instead of a kill
+            resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+
+        r = subprocess.run([sys.executable, "-c", code, doc, "y", "5000"], capture_output=True, text=True, timeout=60,
+                           preexec_fn=limited)
+        self.assertEqual(r.returncode, 3, r.stderr)
+        self.assertIn("probe: cannot write '%s': File too large (nothing of it was written" % doc, r.stderr)
+        self.assertNotIn("Traceback", r.stderr)
+        with open(doc) as f:
+            self.assertEqual(f.read(), before)
+        self.assertEqual(os.listdir(self.tmp), ["doc.md"])
+        # within the limit: the new text, whole
+        r = subprocess.run([sys.executable, "-c", code, doc, "z", "2000"], capture_output=True, text=True, timeout=60,
+                           preexec_fn=limited)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(doc) as f:
+            self.assertEqual(f.read(), "z" * 2000)
+        self.assertEqual(os.listdir(self.tmp), ["doc.md"])
+
     def test_benchmarks(self):
         bench = os.path.join(_paths.ROOT, "bench")
 
