@@ -296,11 +296,14 @@ class LaunchCliTest(unittest.TestCase):
                     '    <arg name="scene_overrides" value="%s"/>\n  </include>\n'
                     '  <param name="/granular_drag/wait_for_subscribers" value="nobody_listens"/>\n'
                     '</launch>\n' % SMALL)
-        p = roslaunch(launch=(launch,))
+        port = free_port()
+        p = roslaunch(launch=(launch,), port=port)
         out = Lines(p)
         try:
             self.assertTrue(out.wait_for("waiting for the subscribers of /nobody_listens before the rig starts"),
                             "no waiting line")
+            diag = ros_cmd(port, "rostopic", "echo", "-n", "1", "/diagnostics/status[0]/message", timeout=HANG_S)
+            self.assertIn("waiting for subscribers (~wait_for_subscribers)", diag.stdout)
             p.send_signal(signal.SIGINT)
             p.wait(timeout=HANG_S)
         finally:

@@ -232,7 +232,10 @@ void DragNode::start() {
   // ran as fast as possible lost the first 2500-3500 t0 of a 300-grain bed).  So with
   // ~wait_for_subscribers the sim thread starts once they are connected;
   // service requests made meanwhile wait for it.
-  if (!waitForSubscribers(wait_topics_, kWaitForSubscribersS)) return;  // shut down meanwhile
+  waiting_ = !wait_topics_.empty();
+  const bool up = waitForSubscribers(wait_topics_, kWaitForSubscribersS);
+  waiting_ = false;
+  if (!up) return;                         // shut down meanwhile
   pollSubscribers(ros::WallTimerEvent());  // what is wanted from the first step, not 0.1 wall s later
   queue_->start();
   rig_->start();
@@ -353,7 +356,9 @@ void DragNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& st) {
   } else if (s.watchdog_tripped) {
     st.summary(diagnostic_msgs::DiagnosticStatus::WARN, "command watchdog tripped: drag force 0");
   } else {
-    st.summary(diagnostic_msgs::DiagnosticStatus::OK, s.paused ? "paused" : "running");
+    const char* what = s.paused ? "paused" : "running";
+    if (waiting_) what = "waiting for subscribers (~wait_for_subscribers)";
+    st.summary(diagnostic_msgs::DiagnosticStatus::OK, what);
   }
   st.add("sim time [t0]", s.sim_time);
   st.add("step", s.step);

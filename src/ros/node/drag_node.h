@@ -82,6 +82,7 @@ class DragNode : private RigOutput {
   bool pub_clock_on_ = false;  // use_sim_time and ~publish_clock
   GraphWatch graph_;
   std::vector<std::string> wait_topics_;                // ~wait_for_subscribers, resolved
+  std::atomic<bool> waiting_{false};                    // start() waits for them (the diagnostics say so)
   static constexpr double kWaitForSubscribersS = 30.0;  // then the rig starts anyway (a WARN)
   RigReconfigure reconf_;                               // dynamic_reconfigure (started with the rig)
 
