@@ -118,6 +118,17 @@ class LaunchCliTest(unittest.TestCase):
         self.tmp = tempfile.mkdtemp(prefix="gd_rostest_")
         self.addCleanup(shutil.rmtree, self.tmp, ignore_errors=True)
 
+    def small_launch(self, name, **params):
+        """A launch file of drag.launch on the small bed with the node's private `params` set."""
+        path = os.path.join(self.tmp, name)
+        with open(path, "w") as f:
+            f.write('<launch>\n  <include file="$(find granular_drag)/launch/drag.launch">\n'
+                    '    <arg name="scene_overrides" value="%s"/>\n  </include>\n' % SMALL)
+            for k, v in params.items():
+                f.write('  <param name="/granular_drag/%s" value="%s"/>\n' % (k, v))
+            f.write('</launch>\n')
+        return path
+
     def bad_scene(self, text, must_contain):
         path = os.path.join(self.tmp, "bad.yaml")
         with open(path, "w") as f:
@@ -233,12 +244,7 @@ class LaunchCliTest(unittest.TestCase):
         self.assertNotIn("Traceback", text)
 
     def test_bad_topic_to_wait_for_is_named(self):
-        launch = os.path.join(self.tmp, "wait.launch")
-        with open(launch, "w") as f:
-            f.write('<launch>\n  <include file="$(find granular_drag)/launch/drag.launch">\n'
-                    '    <arg name="scene_overrides" value="%s"/>\n  </include>\n'
-                    '  <param name="/granular_drag/wait_for_subscribers" value="intruder/velocity 9lives"/>\n'
-                    '</launch>\n' % SMALL)
+        launch = self.small_launch("wait.launch", wait_for_subscribers="intruder/velocity 9lives")
         out = run_to_exit(launch=(launch,))
         self.assertIn("invalid parameter ~wait_for_subscribers = 'intruder/velocity 9lives': '9lives' is not a "
                       "topic name", out)
@@ -247,12 +253,7 @@ class LaunchCliTest(unittest.TestCase):
     def test_unknown_parameter_is_named(self):
         # private parameters the node does not know are ignored, each with a
         # WARN saying what was meant; the node runs on
-        launch = os.path.join(self.tmp, "extra.launch")
-        with open(launch, "w") as f:
-            f.write('<launch>\n  <include file="$(find granular_drag)/launch/drag.launch">\n'
-                    '    <arg name="scene_overrides" value="%s"/>\n  </include>\n'
-                    '  <param name="/granular_drag/drag_force" value="0.05"/>\n'
-                    '  <param name="/granular_drag/real_time_factr" value="2.0"/>\n</launch>\n' % SMALL)
+        launch = self.small_launch("extra.launch", drag_force="0.05", real_time_factr="2.0")
         port = free_port()
         p = roslaunch(port=port, launch=(launch,))
         try:
@@ -290,12 +291,7 @@ class LaunchCliTest(unittest.TestCase):
     def test_sigint_while_waiting_for_subscribers(self):
         # a topic nobody subscribes to: the rig waits (saying so) and Ctrl-C ends the wait at its
         # next 50 ms poll, a clean shutdown with the rig never started
-        launch = os.path.join(self.tmp, "nobody.launch")
-        with open(launch, "w") as f:
-            f.write('<launch>\n  <include file="$(find granular_drag)/launch/drag.launch">\n'
-                    '    <arg name="scene_overrides" value="%s"/>\n  </include>\n'
-                    '  <param name="/granular_drag/wait_for_subscribers" value="nobody_listens"/>\n'
-                    '</launch>\n' % SMALL)
+        launch = self.small_launch("nobody.launch", wait_for_subscribers="nobody_listens")
         port = free_port()
         p = roslaunch(launch=(launch,), port=port)
         out = Lines(p)
