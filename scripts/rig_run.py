@@ -151,7 +151,8 @@ def main(argv=None):
     launch = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     print("== rig: roslaunch granular_drag drag.launch (log: %s)" % log_path, flush=True)
     t0 = time.time()
-    interrupted = False
+    interrupted = False  # by Ctrl-C: the run (its summary says so, complete false) or only the screenshot
+    run_cut = False
     PHASE[0] = "while the rig started: nothing was run"
     try:
         import rospy
@@ -214,7 +215,7 @@ def main(argv=None):
                 rig.pause()
                 print("== done: t = %.1f t0" % now["t"], flush=True)
         except KeyboardInterrupt:
-            interrupted = True
+            interrupted = run_cut = True
             print("== interrupted: pausing the rig, closing the bag", flush=True)
             try:
                 rig.pause()
@@ -226,8 +227,9 @@ def main(argv=None):
                     if os.path.exists(shot) or launch.poll() is not None:
                         break
                     time.sleep(0.2)
-            except KeyboardInterrupt:  # no screenshot then; the bag and the summary still come
+            except KeyboardInterrupt:  # no screenshot then; the run is whole, its bag and summary still come
                 interrupted = True
+                print("== interrupted: no screenshot; closing the bag", flush=True)
     except KeyboardInterrupt:  # while the rig started (roslaunch may take ~10 s to give up on its master)
         print("== interrupted %s; stopping the launch" % PHASE[0], flush=True)
         PHASE[0] = None
@@ -244,8 +246,8 @@ def main(argv=None):
         sys.exit("rig_run: no bag at %s (see %s)" % (bag, log_path))
     PHASE[0] = "while the bag was read: the bag %s is complete, no summary was written" % bag
     s = summarise(bag, out, wall)
-    s["interrupted"] = interrupted
-    s["complete"] = not interrupted  # as the tool's summaries: scripts/analysis/report.py reads complete runs
+    s["interrupted"] = run_cut
+    s["complete"] = not run_cut  # as the tool's summaries: scripts/analysis/report.py reads complete runs
     s["screenshot"] = shot if os.path.exists(shot) else None
     print("== bag: %s\n== screenshot: %s\n== plot: %s\n== summary: %s" % (
         bag, s["screenshot"], s.get("plot"), os.path.join(out, "summary.json")))
