@@ -64,6 +64,12 @@ def summarise(bag, out_dir, wall):
         V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, None)
         s.update(mean_speed=V, speed_stderr=err, transient=tr, speed_samples=int(d.vel_t.size),
                  sim_time=float(d.vel_t[-1] - d.vel_t[0]))
+        # one sample every 1/output.velocity_rate of sim time: those missing between the first and the
+        # last are what the node's publish queue or rosbag dropped (a pace they could not keep up with)
+        rate = bagio.scene_value(scene, "output.velocity_rate") if scene else None
+        if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
+            expected = int(round((d.vel_t[-1] - d.vel_t[0]) * rate)) + 1
+            s["speed_samples_missing"] = max(0, expected - int(d.vel_t.size))
         if d.wrench_t.size and tr is not None and math.isfinite(tr):
             # the load cell after the transient: the grains' mean force on the intruder, which in
             # a steady drag balances the applied force less the intruder's own bottom friction
@@ -200,20 +206,38 @@ def main(argv=None):
 
                 rospy.Subscriber("intruder/velocity", TwistStamped, on_vel, queue_size=10)
                 t_start = rig.state().sim_time
-                print("== running free %g t0 at %g t0 per wall second (from t = %.1f t0)" % (
-                    a.time, a.real_time_factor, t_start), flush=True)
-                rig.resume()
-                last = 0.0
-                while now["t"] is None or now["t"] < t_start + a.time:
-                    if launch.poll() is not None:
-                        raise RuntimeError(ended_early(launch, log_path))
-                    if time.time() - last > 2.0 and now["t"] is not None:
-                        last = time.time()
-                        print("   %5.1f %%  t = %.0f t0  v = %.4f d/t0" % (
-                            100.0 * (now["t"] - t_start) / a.time, now["t"], now["v"]), flush=True)
-                    time.sleep(0.05)
-                rig.pause()
-                print("== done: t = %.1f t0" % now["t"], flush=True)
+                t_end = t_start + a.time
+                pace = "%g t0 per wall second" % a.real_time_factor if a.real_time_factor > 0 else "full speed"
+                print("== running free %g t0 at %s (from t = %.1f t0)" % (a.time, pace, t_start), flush=True)
+                last = [0.0]
+
+                def progress(t, v):
+                    if time.time() - last[0] > 2.0:
+                        last[0] = time.time()
+                        print("   %5.1f %%  t = %.0f t0  v = %.4f d/t0" % (100.0 * (t - t_start) / a.time, t, v),
+                              flush=True)
+
+                # free at the set pace until ~0.2 wall s before the end (the pause lands within a
+                # poll of this loop), then exactly the steps left through the advance action: the
+                # run ends at t_start + --time within one step (it had overshot by up to 0.1 wall s
+                # of sim time, 5 t0 at the default pace)
+                margin = 0.2 * a.real_time_factor if a.real_time_factor > 0 else math.inf
+                if a.time > margin:
+                    rig.resume()
+                    while now["t"] is None or now["t"] < t_end - margin:
+                        if launch.poll() is not None:
+                            raise RuntimeError(ended_early(launch, log_path))
+                        if now["t"] is not None:
+                            progress(now["t"], now["v"])
+                        time.sleep(0.05)
+                    rig.pause()
+                    state = rig.step(None, 1)  # where the pause left it
+                else:
+                    state = rig.state()
+                if t_end - state.sim_time > 0.5 * rig.dt:
+                    state = rig.advance(rig.steps_for(t_end - state.sim_time),
+                                        feedback=lambda fb: progress(fb.sim_time, fb.speed))
+                print("== done: t = %.2f t0" % state.sim_time, flush=True)
         except KeyboardInterrupt:
             interrupted = run_cut = True
             print("== interrupted: pausing the rig, closing the bag", flush=True)
@@ -252,6 +276,10 @@ def main(argv=None):
     print("== bag: %s\n== screenshot: %s\n== plot: %s\n== summary: %s" % (
         bag, s["screenshot"], s.get("plot"), os.path.join(out, "summary.json")))
     print(json.dumps(s, indent=1), flush=True)  # on stdout first: a summary that cannot be written is not lost
+    if s.get("speed_samples_missing"):
+        print("== WARNING: %d of %d intruder samples are missing from the bag: the node or rosbag did not keep up "
+              "at this pace (lower --real-time-factor; the default 50 keeps up)"
+              % (s["speed_samples_missing"], s["speed_samples"] + s["speed_samples_missing"]), flush=True)
     from analysis import checks
     checks.write_whole(os.path.join(out, "summary.json"), json.dumps(s, indent=1) + "\n", "rig_run")
     return 130 if interrupted else 0

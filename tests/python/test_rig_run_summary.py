@@ -22,7 +22,7 @@ class Summary(unittest.TestCase):
             synthbag.write_bag(bag, velocity=list(zip(t, vx)), pose=[(ti, 0.02 * ti, 0.0) for ti in t],
                                wrench=[(ti, f, 0.0) for ti, f in zip(t, fx)],
                                scene_yaml="phi: 0.8\ndrag_force: 0.035\nseed: 3\ngrains:\n  n: 2000\n"
-                                          "intruder:\n  diameter: 10.0\ndrive:\n  mode: force\n")
+                                          "intruder:\n  diameter: 10.0\ndrive:\n  mode: force\noutput:\n  velocity_rate: 2.0\n")
             s = rig_run.summarise(bag, tmp, 1.0)
             self.assertTrue(os.path.isfile(s["plot"]))
         self.assertEqual(s["scene"], {"phi": 0.8, "drag_force": 0.035, "grains.n": 2000, "intruder.diameter": 10.0,
@@ -31,6 +31,19 @@ class Summary(unittest.TestCase):
         self.assertGreaterEqual(s["transient"], 299.0)  # the ramp is left out (MSER-5)
         self.assertAlmostEqual(s["mean_load_cell_fx"], -0.035, places=12)
         self.assertEqual(s["messages"]["intruder/wrench"], 4000)
+        self.assertEqual(s["speed_samples_missing"], 0)
+
+    def test_samples_missing_are_counted(self):
+        # samples every 0.5 t0 (output.velocity_rate 2) with 300 of them dropped in the middle
+        with tempfile.TemporaryDirectory() as tmp:
+            bag = os.path.join(tmp, "run.bag")
+            t = 0.5 * np.arange(1, 1001)
+            t = np.concatenate([t[:400], t[700:]])
+            synthbag.write_bag(bag, velocity=[(ti, 0.01) for ti in t], pose=[(ti, 0.01 * ti, 0.0) for ti in t],
+                               scene_yaml="phi: 0.8\noutput:\n  velocity_rate: 2.0\n")
+            s = rig_run.summarise(bag, tmp, 1.0)
+        self.assertEqual(s["speed_samples"], 700)
+        self.assertEqual(s["speed_samples_missing"], 300)
 
 
 if __name__ == "__main__":

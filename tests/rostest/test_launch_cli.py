@@ -211,9 +211,14 @@ class LaunchCliTest(unittest.TestCase):
                             "--time", "10", "--out", out], capture_output=True, text=True, timeout=HANG_S,
                            env=dict(os.environ, ROS_HOME=self.tmp))
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        m = re.search(r"running free 10 t0 at \S+ t0 per wall second \(from t = (\S+) t0\)", r.stdout)
+        m = re.search(r"running free 10 t0 at 50 t0 per wall second \(from t = (\S+) t0\)", r.stdout)
         self.assertIsNotNone(m, r.stdout)
         t_start = float(m.group(1))
+        # it ends where asked, within one step (dt = 0.089 t0 on this bed): free at the pace, the last
+        # ~10 t0 in lockstep (it had paused up to ~5 t0 late)
+        done = re.search(r"== done: t = (\S+) t0", r.stdout)
+        self.assertIsNotNone(done, r.stdout)
+        self.assertLessEqual(abs(float(done.group(1)) - (t_start + 10.0)), 0.09, r.stdout)
         with rosbag.Bag(os.path.join(out, "run.bag")) as b:
             v = [msg.header.stamp.to_sec() for _, msg, _ in b.read_messages(topics=["intruder/velocity"])]
         self.assertLessEqual(v[0], t_start + 0.5 + 1e-9, v[:3])  # the first sample: one period after the start
