@@ -255,7 +255,10 @@ def main(argv=None):
                 interrupted = True
                 print("== interrupted: no screenshot; closing the bag", flush=True)
     except KeyboardInterrupt:  # while the rig started (roslaunch may take ~10 s to give up on its master)
-        print("== interrupted %s; stopping the launch" % PHASE[0], flush=True)
+        # roslaunch interrupted while it starts its master waits up to 10 s for the master it has just
+        # stopped (its _launch_master loop), sometimes twice: the line comes at once, the end after that
+        print("== interrupted %s; stopping the launch (up to ~20 s while roslaunch starts its master)"
+              % PHASE[0], flush=True)
         PHASE[0] = None
         raise
     finally:

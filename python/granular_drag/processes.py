@@ -5,13 +5,15 @@ Why SIGINT first: roslaunch starts its master and each node in a session
 of its own, so a SIGKILL to roslaunch (or to its process group) leaves
 them running, orphaned, with their registrations on the master; SIGINT
 lets roslaunch stop what it started, and rosbag close its bag.  SIGKILL
-comes only when the process has not ended after ``grace`` seconds.
+comes only when the process has not ended after ``grace`` seconds, and then
+to everything below it as well.
 Plain Python, no ROS import.
 """
 import os
 import signal
 import socket
 import subprocess
+import time
 
 
 def free_port():
@@ -22,13 +24,43 @@ def free_port():
         return s.getsockname()[1]
 
 
-def stop(p, group=False, grace=60.0, sig=signal.SIGINT):
+def descendants(pid):
+    """Every process below ``pid`` (children, theirs, ...), from /proc's
+    parent links; [] where /proc cannot be read."""
+    children = {}
+    try:
+        names = os.listdir("/proc")
+    except OSError:
+        return []
+    for name in names:
+        if not name.isdigit():
+            continue
+        try:
+            with open("/proc/%s/stat" % name) as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue  # ended meanwhile
+        children.setdefault(ppid, []).append(int(name))
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
     """Ends the subprocess.Popen ``p`` if it still runs: ``sig`` (SIGINT by
     default) to it, or with ``group`` to its process group (a process
-    started with ``start_new_session=True``), then SIGKILL the same way if
-    it has not ended within ``grace`` seconds.  A piped stdout is drained
-    while waiting (a full pipe would block the shutdown).  Returns the
-    exit status, or None for a process that had ended already."""
+    started with ``start_new_session=True``), sent again every ``again``
+    seconds while it runs (roslaunch swallows a SIGINT that lands in its
+    log-disk check, "Press Ctrl-C to interrupt", and goes on launching),
+    then, if it has not ended within ``grace`` seconds, SIGKILL to it and to
+    every process below it (roslaunch's master and nodes are in sessions of
+    their own: a kill of roslaunch or of its group alone leaves them running,
+    orphaned).  A piped stdout is drained while waiting (a full pipe would
+    block the shutdown).  Returns the exit status, or None for a process
+    that had ended already."""
     if p.poll() is not None:
         return None
 
@@ -41,16 +73,33 @@ def stop(p, group=False, grace=60.0, sig=signal.SIGINT):
         except ProcessLookupError:
             pass
 
-    send(sig)
-    try:
+    def wait(t):
         try:
             if p.stdout is not None or p.stderr is not None:
-                p.communicate(timeout=grace)
+                p.communicate(timeout=t)  # may be called again after a timeout: nothing is lost
             else:
-                p.wait(timeout=grace)
+                p.wait(timeout=t)
         except ValueError:  # its pipe closed by the caller already: nothing to drain
-            p.wait(timeout=grace)
-    except subprocess.TimeoutExpired:
-        send(signal.SIGKILL)
-        p.wait()
+            p.wait(timeout=t)
+
+    deadline = time.monotonic() + grace
+    send(sig)
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        try:
+            wait(min(again, left))
+            return p.returncode
+        except subprocess.TimeoutExpired:
+            if deadline - time.monotonic() > 0:
+                send(sig)
+    below = descendants(p.pid)
+    send(signal.SIGKILL)
+    for pid in below:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    p.wait()
     return p.returncode

@@ -22,13 +22,25 @@ _spec.loader.exec_module(processes)
 
 # A child that says it is ready, then, on SIGINT, writes what it saw and
 # exits 3 (or, with "ignore", ignores SIGINT: only SIGKILL ends it).
+# "swallow": the first SIGINT is swallowed (as roslaunch does in its log-disk
+# check), the second ends it; "spawn": ignores SIGINT and starts an "ignore"
+# grandchild in a session of its own (as roslaunch starts its nodes), whose
+# pid it writes to mark.pid.
 CHILD = r'''
-import signal, sys, time
+import signal, subprocess, sys, time
 mode, mark = sys.argv[1], sys.argv[2]
+seen = []
 def on_int(*_):
+    seen.append(1)
+    if mode == "swallow" and len(seen) == 1:
+        return
     open(mark, "w").write("sigint")
     sys.exit(3)
-signal.signal(signal.SIGINT, signal.SIG_IGN if mode == "ignore" else on_int)
+signal.signal(signal.SIGINT, signal.SIG_IGN if mode in ("ignore", "spawn") else on_int)
+if mode == "spawn":
+    g = subprocess.Popen([sys.executable, "-c", sys.argv[3], "ignore", mark + ".g", sys.argv[3]],
+                         start_new_session=True)
+    open(mark + ".pid", "w").write(str(g.pid))
 if mode == "chatty":
     sys.stdout.write("x" * (1 << 20))  # more than a pipe holds: blocks until read
     sys.stdout.flush()
@@ -59,7 +71,7 @@ class Processes(unittest.TestCase):
         os.rmdir(self.tmp)
 
     def child(self, mode, **kw):
-        p = subprocess.Popen([sys.executable, "-c", CHILD, mode, self.mark], text=True, **kw)
+        p = subprocess.Popen([sys.executable, "-c", CHILD, mode, self.mark, CHILD], text=True, **kw)
         self.addCleanup(lambda: p.stdout and p.stdout.close())
         self.addCleanup(lambda: p.poll() is None and p.kill())
         return p
@@ -90,6 +102,27 @@ class Processes(unittest.TestCase):
         self.assertEqual(p.stdout.readline().strip(), "ready")
         self.assertEqual(processes.stop(p, grace=0.5), -signal.SIGKILL)
         self.assertFalse(os.path.exists(self.mark))
+
+    def test_a_swallowed_sigint_is_sent_again(self):
+        # roslaunch swallows a SIGINT in its log-disk check and launches on: the stop repeats it
+        p = self.child("swallow", stdout=subprocess.PIPE)
+        self.assertEqual(p.stdout.readline().strip(), "ready")
+        self.assertEqual(processes.stop(p, grace=60, again=0.2), 3)  # its own shutdown, not SIGKILL
+        with open(self.mark) as f:
+            self.assertEqual(f.read(), "sigint")
+
+    def test_sigkill_reaches_what_it_started_in_other_sessions(self):
+        p = self.child("spawn", stdout=subprocess.PIPE)
+        self.assertEqual(p.stdout.readline().strip(), "ready")
+        with open(self.mark + ".pid") as f:
+            grandchild = int(f.read())
+        self.addCleanup(lambda: alive(grandchild) and os.kill(grandchild, signal.SIGKILL))
+        self.assertEqual(processes.stop(p, grace=0.5), -signal.SIGKILL)
+        for _ in range(600):  # hang guard: SIGKILL is delivered at once
+            if not alive(grandchild):
+                break
+            time.sleep(0.05)
+        self.assertFalse(alive(grandchild), "the grandchild in its own session was left running")
 
     def test_a_full_pipe_is_drained(self):
         # unread, the child blocks in its write and never reaches its handler
