@@ -129,6 +129,20 @@ class LaunchCliTest(unittest.TestCase):
             f.write('</launch>\n')
         return path
 
+    def sigint_after(self, p, line, before=None):
+        """Ctrl-C to p once `line` is in its output (and `before()` has run): its whole output."""
+        out = Lines(p)
+        try:
+            self.assertTrue(out.wait_for(line), "no line '%s'" % line)
+            if before:
+                before()
+            p.send_signal(signal.SIGINT)
+            p.wait(timeout=HANG_S)
+        finally:
+            if p.poll() is None:
+                kill_launch(p)
+        return out.text()
+
     def bad_scene(self, text, must_contain):
         path = os.path.join(self.tmp, "bad.yaml")
         with open(path, "w") as f:
@@ -235,15 +249,7 @@ class LaunchCliTest(unittest.TestCase):
                               "--no-rviz", "--out", os.path.join(self.tmp, "out")], stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True, env=dict(os.environ, ROS_HOME=self.tmp),
                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-        out = Lines(p)
-        try:
-            self.assertTrue(out.wait_for("== rig: roslaunch granular_drag drag.launch"), "no start line")
-            p.send_signal(signal.SIGINT)
-            p.wait(timeout=HANG_S)
-        finally:
-            if p.poll() is None:
-                kill_launch(p)
-        text = out.text()
+        text = self.sigint_after(p, "== rig: roslaunch granular_drag drag.launch")
         self.assertEqual(p.returncode, 130, text)
         self.assertIn("== interrupted while the rig started: nothing was run; stopping the launch", text)
         self.assertNotIn("Traceback", text)
@@ -279,16 +285,7 @@ class LaunchCliTest(unittest.TestCase):
         big = os.path.join(self.tmp, "big.yaml")
         with open(big, "w") as f:
             f.write("grains:\n  n: 500000\n")
-        p = roslaunch("scene_overrides:=" + big)
-        out = Lines(p)
-        try:
-            self.assertTrue(out.wait_for("packing: "), "no packing progress line")
-            p.send_signal(signal.SIGINT)
-            p.wait(timeout=HANG_S)
-        finally:
-            if p.poll() is None:
-                kill_launch(p)
-        text = out.text()
+        text = self.sigint_after(roslaunch("scene_overrides:=" + big), "packing: ")
         self.assertIn("shut down while packing: nothing was simulated", text)
         self.assertNotIn("grains ready", text)
         self.assertNotIn("escalating", text)
@@ -298,19 +295,14 @@ class LaunchCliTest(unittest.TestCase):
         # next 50 ms poll, a clean shutdown with the rig never started
         launch = self.small_launch("nobody.launch", wait_for_subscribers="nobody_listens")
         port = free_port()
-        p = roslaunch(launch=(launch,), port=port)
-        out = Lines(p)
-        try:
-            self.assertTrue(out.wait_for("waiting for the subscribers of /nobody_listens before the rig starts"),
-                            "no waiting line")
+
+        def diagnostics_say_waiting():
             diag = ros_cmd(port, "rostopic", "echo", "-n", "1", "/diagnostics/status[0]/message", timeout=HANG_S)
             self.assertIn("waiting for subscribers (~wait_for_subscribers)", diag.stdout)
-            p.send_signal(signal.SIGINT)
-            p.wait(timeout=HANG_S)
-        finally:
-            if p.poll() is None:
-                kill_launch(p)
-        text = out.text()
+
+        text = self.sigint_after(roslaunch(launch=(launch,), port=port),
+                                 "waiting for the subscribers of /nobody_listens before the rig starts",
+                                 before=diagnostics_say_waiting)
         self.assertNotIn("every subscriber connected", text)
         self.assertNotIn("starts anyway", text)
         self.assertNotIn("escalating", text)
