@@ -61,6 +61,12 @@ NodeParam text(std::string name, std::string NodeParams::*s, std::string range,
   return k;
 }
 
+std::string number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 std::vector<NodeParam> makeTable() {
   std::vector<NodeParam> t;
   t.push_back(num(
@@ -163,21 +169,16 @@ std::vector<NodeParam> makeTable() {
            "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
            "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it",
            "unset"));
-  t.push_back(text(
-      "wait_for_subscribers", &NodeParams::wait_for_subscribers, "topic names, space-separated", {},
-      "the rig starts stepping (free or in lockstep) only once each of these topics (relative names "
-      "resolve in the node's namespace) has a subscriber and every subscriber the master lists for it "
-      "is connected to this node, so that a recorder started beside it misses nothing; after 30 wall s "
-      "it starts anyway with a WARN naming the topics still waiting. drag.launch sets it to the recorded "
-      "topics with `record:=true`",
-      "empty (start at once)"));
+  t.push_back(
+      text("wait_for_subscribers", &NodeParams::wait_for_subscribers, "topic names, space-separated", {},
+           "the rig starts stepping (free or in lockstep) only once each of these topics (relative names "
+           "resolve in the node's namespace) has a subscriber and every subscriber the master lists for it "
+           "is connected to this node, so that a recorder started beside it misses nothing; after " +
+               number(kWaitForSubscribersS) +
+               " wall s it starts anyway with a WARN naming the topics still waiting. drag.launch sets it to "
+               "the recorded topics with `record:=true`",
+           "empty (start at once)"));
   return t;
-}
-
-std::string number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
 }
 
 }  // namespace

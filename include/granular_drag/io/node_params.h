@@ -37,6 +37,10 @@ struct NodeParams {
   std::string wait_for_subscribers;  // topics whose subscribers the rig waits for before it starts
 };
 
+// How long the start waits for ~wait_for_subscribers before it goes on
+// with a WARN [wall s] (the table's help quotes it).
+constexpr double kWaitForSubscribersS = 30.0;
+
 struct NodeParam {
   enum class Type { Double, Int, Bool, String };
   std::string name;  // without the ~

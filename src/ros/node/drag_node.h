@@ -81,10 +81,9 @@ class DragNode : private RigOutput {
   RigFrames frames_;           // <frame_prefix>/bed, <frame_prefix>/intruder
   bool pub_clock_on_ = false;  // use_sim_time and ~publish_clock
   GraphWatch graph_;
-  std::vector<std::string> wait_topics_;                // ~wait_for_subscribers, resolved
-  std::atomic<bool> waiting_{false};                    // start() waits for them (the diagnostics say so)
-  static constexpr double kWaitForSubscribersS = 30.0;  // then the rig starts anyway (a WARN)
-  RigReconfigure reconf_;                               // dynamic_reconfigure (started with the rig)
+  std::vector<std::string> wait_topics_;  // ~wait_for_subscribers, resolved
+  std::atomic<bool> waiting_{false};      // start() waits for them (the diagnostics say so)
+  RigReconfigure reconf_;                 // dynamic_reconfigure (started with the rig)
 
   std::unique_ptr<RigController> rig_;
   std::unique_ptr<PublishQueue> queue_;
