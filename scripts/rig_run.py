@@ -36,9 +36,6 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 
 
-PHASE = ["before the rig started: nothing was run"]  # what a Ctrl-C outside the run leaves (main sets it)
-
-
 def ended_early(launch, log_path):
     """What to say when roslaunch stopped by itself: its FATAL and ERROR lines
     (a refused scene or parameter names itself there), then the log."""
@@ -159,7 +156,7 @@ def main(argv=None):
     t0 = time.time()
     interrupted = False  # by Ctrl-C: the run (its summary says so, complete false) or only the screenshot
     run_cut = False
-    PHASE[0] = "while the rig started: nothing was run"
+    started = False  # the rig has been let run (a Ctrl-C before: nothing was run)
     try:
         import rospy
         from granular_drag import controllers
@@ -187,7 +184,7 @@ def main(argv=None):
             raise RuntimeError("the rig's services did not appear within 300 s (see %s)" % log_path)
         # nothing is lost at the start: with record:=true the rig starts only once rosbag is
         # connected to it on every recorded topic (drag.launch sets its ~wait_for_subscribers)
-        PHASE[0] = "the run is cut short"
+        started = True
         try:
             if a.controller == "pi":
                 print("== PI speed controller in lockstep, target %g d/t0, %g t0" % (a.target, a.time), flush=True)
@@ -254,13 +251,13 @@ def main(argv=None):
             except KeyboardInterrupt:  # no screenshot then; the run is whole, its bag and summary still come
                 interrupted = True
                 print("== interrupted: no screenshot; closing the bag", flush=True)
-    except KeyboardInterrupt:  # while the rig started (roslaunch may take ~10 s to give up on its master)
+    except KeyboardInterrupt:  # outside the run's own handling: while the rig started (or a second Ctrl-C)
         # roslaunch interrupted while it starts its master waits up to 10 s for the master it has just
         # stopped (its _launch_master loop), sometimes twice: the line comes at once, the end after that
         print("== interrupted %s; stopping the launch (up to ~20 s while roslaunch starts its master)"
-              % PHASE[0], flush=True)
-        PHASE[0] = None
-        raise
+              % ("again: the run is cut short" if started else "while the rig started: nothing was run"),
+              flush=True)
+        return 130
     finally:
         stop(launch, group=True, grace=60)
         log.close()
@@ -271,20 +268,24 @@ def main(argv=None):
         time.sleep(0.2)
     if not os.path.exists(bag):
         sys.exit("rig_run: no bag at %s (see %s)" % (bag, log_path))
-    PHASE[0] = "while the bag was read: the bag %s is complete, no summary was written" % bag
-    s = summarise(bag, out, wall)
+    try:
+        s = summarise(bag, out, wall)
+    except KeyboardInterrupt:
+        print("rig_run: interrupted while the bag was read: the bag %s is complete, no summary was written" % bag,
+              file=sys.stderr)
+        return 130
     s["interrupted"] = run_cut
     s["complete"] = not run_cut  # as the tool's summaries: scripts/analysis/report.py reads complete runs
     s["screenshot"] = shot if os.path.exists(shot) else None
     print("== bag: %s\n== screenshot: %s\n== plot: %s\n== summary: %s" % (
         bag, s["screenshot"], s.get("plot"), os.path.join(out, "summary.json")))
-    print(json.dumps(s, indent=1), flush=True)  # on stdout first: a summary that cannot be written is not lost
+    text = json.dumps(s, indent=1)
+    print(text, flush=True)  # on stdout first: a summary that cannot be written is not lost
     if s.get("speed_samples_missing"):
         print("== WARNING: %d of %d intruder samples are missing from the bag: the node or rosbag did not keep up "
               "at this pace (lower --real-time-factor; the default 50 keeps up)"
               % (s["speed_samples_missing"], s["speed_samples"] + s["speed_samples_missing"]), flush=True)
-    from analysis import checks
-    checks.write_whole(os.path.join(out, "summary.json"), json.dumps(s, indent=1) + "\n", "rig_run")
+    checks.write_whole(os.path.join(out, "summary.json"), text + "\n", "rig_run")
     return 130 if interrupted else 0
 
 
@@ -293,7 +294,6 @@ if __name__ == "__main__":
         sys.exit(main())
     except RuntimeError as e:  # the rig or rosbag did not come up: say why, no traceback
         sys.exit("rig_run: %s" % e)
-    except KeyboardInterrupt:  # Ctrl-C outside the run itself (the launch is stopped on the way out)
-        if PHASE[0]:
-            print("rig_run: interrupted %s" % PHASE[0], file=sys.stderr)
+    except KeyboardInterrupt:  # before the launch started (main handles every later one)
+        print("rig_run: interrupted before the rig started: nothing was run", file=sys.stderr)
         sys.exit(130)

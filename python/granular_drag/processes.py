@@ -84,16 +84,12 @@ def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
 
     deadline = time.monotonic() + grace
     send(sig)
-    while True:
-        left = deadline - time.monotonic()
-        if left <= 0:
-            break
+    while time.monotonic() < deadline:
         try:
-            wait(min(again, left))
+            wait(min(again, deadline - time.monotonic()))
             return p.returncode
         except subprocess.TimeoutExpired:
-            if deadline - time.monotonic() > 0:
-                send(sig)
+            send(sig)
     below = descendants(p.pid)
     send(signal.SIGKILL)
     for pid in below:
