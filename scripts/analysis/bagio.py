@@ -145,6 +145,18 @@ def _grid(msg, t) -> StressGridFrame:
         kinetic={c: arr("kinetic_" + c) for c in comps})
 
 
+def _damage_errors():
+    """What python3-rosbag raises on a file that is not a bag, or on a damaged
+    record (it decodes the version line as UTF-8 and trusts every length
+    field): rosbag's own format errors, genpy's deserialisation errors, and
+    the struct, decoding and EOF errors that come through unwrapped."""
+    import struct
+    import genpy
+    import rosbag
+    return (rosbag.ROSBagException, genpy.DeserializationError, struct.error,
+            UnicodeDecodeError, EOFError)
+
+
 def read_bag(path: str, topics=None, stress_grids: bool = True) -> RunData:
     """Read one bag.  topics: subset of TOPICS (default all); stress_grids=False
     skips the (large) stress_grid messages."""
@@ -155,36 +167,50 @@ def read_bag(path: str, topics=None, stress_grids: bool = True) -> RunData:
     want = set(topics or TOPICS)
     if not stress_grids:
         want.discard("stress_grid")
-    vel, pose, wr = [], [], []
     out = RunData(path=path)
+    damage = _damage_errors()
     try:
         bag = rosbag.Bag(path, "r")
     except rosbag.ROSBagUnindexedException as e:
         raise IOError("%s is unindexed (the run was interrupted?): run `rosbag reindex %s` "
                       "or redo the run (%s)" % (path, path, e))
-    with bag:
-        info = bag.get_type_and_topic_info()
-        names = [tp for tp in info.topics if _topic_key(tp) in want]
-        for topic, msg, bag_t in bag.read_messages(topics=names):
-            key = _topic_key(topic)
-            if key == "scene":
-                if out.scene_yaml is None:
-                    out.scene_yaml = msg.data
-                continue
-            t = _stamp(msg, bag_t)
-            if key == "intruder/velocity":
-                vel.append((t, msg.twist.linear.x))
-            elif key == "intruder/pose":
-                pose.append((t, msg.pose.position.x, msg.pose.position.y))
-            elif key == "intruder/wrench":
-                wr.append((t, msg.wrench.force.x, msg.wrench.force.y))
-            elif key == "stress_grid":
-                out.stress_grids.append(_grid(msg, t))
-            elif key == "surface_stress":
-                out.surface.append(SurfaceFrame(
-                    t=t, theta=np.asarray(msg.theta, float), sigma_rr=np.asarray(msg.sigma_rr, float),
-                    intruder_diameter=float(msg.intruder_diameter), samples=int(msg.samples),
-                    averaging_window=float(msg.averaging_window)))
+    except damage as e:  # rosbag decodes its version line and headers without a check of its own
+        raise IOError("%s is not a readable rosbag (%s: %s)" % (path, type(e).__name__, e))
+    try:
+        _read_into(out, bag, want)
+    except damage as e:
+        raise IOError("%s is damaged: one of its records cannot be read (%s: %s), so none of it "
+                      "is used; copy the bag again or redo the run" % (path, type(e).__name__, e))
+    finally:
+        bag.close()
+    return out
+
+
+def _read_into(out: RunData, bag, want) -> None:
+    """The messages of the wanted topics of an open bag, into out (sorted by stamp)."""
+    vel, pose, wr = [], [], []
+    info = bag.get_type_and_topic_info()
+    names = [tp for tp in info.topics if _topic_key(tp) in want]
+    for topic, msg, bag_t in bag.read_messages(topics=names):
+        key = _topic_key(topic)
+        if key == "scene":
+            if out.scene_yaml is None:
+                out.scene_yaml = msg.data
+            continue
+        t = _stamp(msg, bag_t)
+        if key == "intruder/velocity":
+            vel.append((t, msg.twist.linear.x))
+        elif key == "intruder/pose":
+            pose.append((t, msg.pose.position.x, msg.pose.position.y))
+        elif key == "intruder/wrench":
+            wr.append((t, msg.wrench.force.x, msg.wrench.force.y))
+        elif key == "stress_grid":
+            out.stress_grids.append(_grid(msg, t))
+        elif key == "surface_stress":
+            out.surface.append(SurfaceFrame(
+                t=t, theta=np.asarray(msg.theta, float), sigma_rr=np.asarray(msg.sigma_rr, float),
+                intruder_diameter=float(msg.intruder_diameter), samples=int(msg.samples),
+                averaging_window=float(msg.averaging_window)))
     if vel:
         a = np.array(sorted(vel))
         out.vel_t, out.vel_x = a[:, 0], a[:, 1]
@@ -196,7 +222,6 @@ def read_bag(path: str, topics=None, stress_grids: bool = True) -> RunData:
         out.wrench_t, out.wrench_fx, out.wrench_fy = a[:, 0], a[:, 1], a[:, 2]
     out.stress_grids.sort(key=lambda g: g.t)
     out.surface.sort(key=lambda s: s.t)
-    return out
 
 
 def load_summary(path: str) -> Optional[dict]:

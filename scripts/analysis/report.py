@@ -158,7 +158,11 @@ def _load_run(d, want_grid, log, parse_run_name):
         seed = int(summ.get("seed", bagio.scene_value(scene, "seed", 0)))
     else:
         phi, F, D, seed = p
-    data = bagio.read_bag(bag, stress_grids=want_grid(phi, F, D))
+    try:
+        data = bagio.read_bag(bag, stress_grids=want_grid(phi, F, D))
+    except (IOError, ValueError) as e:  # a record damaged past the scene's, a stress grid of the wrong size
+        log("skip %s: %s" % (d, e))
+        return None
     return Run(d, phi, F, D, seed, summ, data)
 
 

@@ -87,3 +87,19 @@ def write_bag(path, velocity=(), pose=(), wrench=(), grids=(), surfaces=(), scen
                 if k != "t":
                     setattr(m, k, list(v) if hasattr(v, "__len__") else v)
             bag.write(ns + "surface_stress", m, m.header.stamp)
+
+
+def damage_record(path, which=-1):
+    """Damage one message record of a bag written above, as a bad disk block
+    would, leaving its index whole: the length field of the record header's
+    op field (the 4 bytes before b"op=\\x02") set to 2^32 - 1, so rosbag
+    opens the bag and fails only when it reads that record.  which: the
+    record's position among the message records (-1: the last)."""
+    with open(path, "r+b") as f:
+        data = f.read()
+        at, k = [], data.find(b"op=\x02")
+        while k >= 0:
+            at.append(k)
+            k = data.find(b"op=\x02", k + 1)
+        f.seek(at[which] - 4)
+        f.write(b"\xff\xff\xff\xff")

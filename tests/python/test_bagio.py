@@ -100,6 +100,24 @@ class TestBagIO(unittest.TestCase):
                 bagio.read_bag(p)
             self.assertIn(why, str(e.exception))
 
+    def test_files_that_are_not_bags_or_are_damaged_raise_ioerror_naming_them(self):
+        """rosbag lets a decoding error (random bytes) or a format error (a
+        record damaged behind a whole index) through unwrapped: read_bag says
+        which file and what, as IOError, which report.py logs and skips."""
+        noise = os.path.join(self.tmp.name, "noise.bag")
+        with open(noise, "wb") as f:
+            f.write(bytes(range(256)) * 64)
+        with self.assertRaises(IOError) as e:
+            bagio.read_bag(noise)
+        self.assertIn(noise + " is not a readable rosbag", str(e.exception))
+        synthbag.write_bag(self.path, velocity=[(0.5 * i, 0.01) for i in range(1, 50)],
+                           scene_yaml="phi: 0.8\n")
+        synthbag.damage_record(self.path)
+        self.assertEqual(bagio.read_bag(self.path, topics=("scene",)).scene(), {"phi": 0.8})  # before the damage
+        with self.assertRaises(IOError) as e:
+            bagio.read_bag(self.path)
+        self.assertIn(self.path + " is damaged: one of its records cannot be read", str(e.exception))
+
 
 if __name__ == "__main__":
     unittest.main()

@@ -105,6 +105,14 @@ class TestReportEndToEnd(unittest.TestCase):
         os.makedirs(d)
         with open(os.path.join(d, "summary.json"), "w") as f:
             json.dump(dict(complete=False, interrupted=True), f)
+        # so must a complete run whose bag is damaged after its scene (before, its traceback ended the report)
+        d = os.path.join(sweep, run_name(0.80, 0.03, D, 8))
+        os.makedirs(d)
+        synthbag.write_bag(os.path.join(d, "run.bag"), velocity=[(0.5 * i, 9.0) for i in range(1, 50)],
+                           scene_yaml="phi: 0.8\nintruder:\n  diameter: %g\n" % D)
+        synthbag.damage_record(os.path.join(d, "run.bag"))
+        with open(os.path.join(d, "summary.json"), "w") as f:
+            json.dump(dict(complete=True, transient=0.0, drag_force=0.03, seed=8, phi=0.80), f)
         cls.out = os.path.join(cls.tmp.name, "out")
         report.main([sweep, "--out", cls.out, "--n-boot", "100"])
         with open(os.path.join(cls.out, "results.json")) as f:
