@@ -52,9 +52,12 @@ class Writer {
   std::vector<char> buf;
 };
 
+// Reads the fields of the file's bytes in place.  Its hook is polled every
+// kReadChunkBytes of arrays read (the restore pass).
 class Reader {
  public:
-  Reader(const std::vector<char>& b, const std::string& path) : buf(b), path(path) {}
+  Reader(const char* data, size_t size, const std::string& path, const LoadProgress& progress)
+      : data(data), size(size), path(path), progress(progress) {}
   template <class T>
   T pod() {
     T v;
@@ -63,28 +66,43 @@ class Reader {
   }
   void raw(void* p, size_t n) {
     if (n == 0) return;  // an empty vector's data() may be null
-    if (pos + n > buf.size()) throw CheckpointError("checkpoint '" + path + "' is truncated");
-    std::memcpy(p, buf.data() + pos, n);
-    pos += n;
+    if (n > size - pos) throw CheckpointError("checkpoint '" + path + "' is truncated");
+    char* out = static_cast<char*>(p);
+    while (n > 0) {  // in chunks, so that the hook is heard within one
+      const size_t k = std::min<size_t>(n, kReadChunkBytes);
+      std::memcpy(out, data + pos, k);
+      out += k;
+      pos += k;
+      n -= k;
+      poll();
+    }
+  }
+  void poll() {
+    if (!progress || pos - polled < kReadChunkBytes) return;
+    polled = pos;
+    if (!progress("restoring", pos, size))
+      throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
   }
   template <class T>
   void vec(std::vector<T>& v, size_t expect) {
     const uint64_t n = pod<uint64_t>();
     if (n != expect) throw CheckpointError("checkpoint '" + path + "' is corrupt (array size)");
-    if (n > (buf.size() - pos) / sizeof(T)) throw CheckpointError("checkpoint '" + path + "' is truncated");
+    if (n > (size - pos) / sizeof(T)) throw CheckpointError("checkpoint '" + path + "' is truncated");
     v.resize(n);
     raw(v.data(), n * sizeof(T));
   }
   std::string str() {
     const uint64_t n = pod<uint64_t>();
-    if (n > buf.size()) throw CheckpointError("checkpoint '" + path + "' is corrupt (string size)");
+    if (n > size) throw CheckpointError("checkpoint '" + path + "' is corrupt (string size)");
     std::string s(n, '\0');
     raw(&s[0], n);
     return s;
   }
-  const std::vector<char>& buf;
+  const char* data;
+  size_t size;
   std::string path;
-  size_t pos = 0;
+  const LoadProgress& progress;
+  size_t pos = 0, polled = 0;
 };
 
 // The values of a checkpoint whose checksum matched, checked for what the
@@ -254,7 +272,7 @@ struct CheckpointIO {
     if (s.n_walls < 0 || s.n_walls > (1 << 28))
       throw CheckpointError("checkpoint '" + r.path + "' is corrupt (n_walls)");
     // the arrays' size from the header's counts, against the file before any allocation
-    if (static_cast<double>(n) * 16 * sizeof(double) > static_cast<double>(r.buf.size()))
+    if (static_cast<double>(n) * 16 * sizeof(double) > static_cast<double>(r.size))
       throw CheckpointError("checkpoint '" + r.path +
                             "' is truncated: its counts need more bytes than the file has");
     for (auto* v : {&s.x, &s.y, &s.vx, &s.vy, &s.w, &s.fx, &s.fy, &s.tq, &s.vpx, &s.vpy, &s.wp, &s.radius,
@@ -410,30 +428,41 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
   }
 }
 
-Restored loadCheckpoint(const std::string& path) {
-  std::string bytes;
+Restored loadCheckpoint(const std::string& path, const LoadProgress& progress) {
+  FileBytes file;
   try {
-    bytes = readInputFile(path, "checkpoint", kMaxCheckpointBytes);
+    ReadProgress reading;
+    if (progress)
+      reading = [&progress](uint64_t done, uint64_t total) { return progress("reading", done, total); };
+    file = readInputBytes(path, "checkpoint", kMaxCheckpointBytes, reading);
   } catch (const FileError& e) {
     throw CheckpointError(e.what());
+  } catch (const ReadCancelled&) {
+    throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
   }
-  std::vector<char> buf(bytes.begin(), bytes.end());
-  std::string().swap(bytes);
-  if (buf.size() < sizeof kMagic + 8 || std::memcmp(buf.data(), kMagic, 6) != 0)
+  const char* buf = file.data.get();
+  if (file.size < sizeof kMagic + 8 || std::memcmp(buf, kMagic, 6) != 0)
     throw CheckpointError("'" + path + "' is not a granular_drag checkpoint");
   int version = 2;
-  if (std::memcmp(buf.data(), kMagicV1, sizeof kMagicV1) == 0)
+  if (std::memcmp(buf, kMagicV1, sizeof kMagicV1) == 0)
     version = 1;
-  else if (std::memcmp(buf.data(), kMagic, sizeof kMagic) != 0)
+  else if (std::memcmp(buf, kMagic, sizeof kMagic) != 0)
     throw CheckpointError("checkpoint '" + path + "' has an unsupported version");
-  uint64_t sum;
-  std::memcpy(&sum, buf.data() + buf.size() - 8, 8);
-  if (fnv1a(buf.data(), buf.size() - 8) != sum)
+  const size_t body = file.size - 8;
+  uint64_t sum, h = kFnvOffset;
+  std::memcpy(&sum, buf + body, 8);
+  for (size_t at = 0; at < body;) {  // the checksum in chunks (~1 s a GB), the hook between them
+    const size_t k = std::min<size_t>(body - at, kReadChunkBytes);
+    h = fnv1a(buf + at, k, h);
+    at += k;
+    if (progress && !progress("checking", at, body))
+      throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
+  }
+  if (h != sum)
     throw CheckpointError("checkpoint '" + path +
                           "' is corrupt or truncated: its checksum does not match its " +
-                          std::to_string(buf.size()) + " bytes (cut short or edited since it was written)");
-  std::vector<char> body(buf.begin(), buf.end() - 8);
-  Reader r(body, path);
+                          std::to_string(file.size) + " bytes (cut short or edited since it was written)");
+  Reader r(buf, body, path, progress);
   char magic[8];
   r.raw(magic, 8);
   Restored out;
@@ -445,13 +474,16 @@ Restored loadCheckpoint(const std::string& path) {
     throw CheckpointError(std::string("checkpoint scene: ") + e.what());
   }
   out.engine = CheckpointIO::read(out.scene.scene, r, version);
-  if (r.pos != body.size()) throw CheckpointError("checkpoint '" + path + "' is corrupt (trailing data)");
+  if (r.pos != body) throw CheckpointError("checkpoint '" + path + "' is corrupt (trailing data)");
+  if (progress && !progress("restoring", body, body))
+    throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
   return out;
 }
 
 // The policy is stated in checkpoint.h.
-Resumed resumeRun(const std::string& path, const std::vector<std::string>& overrides) {
-  Restored r = loadCheckpoint(path);
+Resumed resumeRun(const std::string& path, const std::vector<std::string>& overrides,
+                  const LoadProgress& progress) {
+  Restored r = loadCheckpoint(path, progress);
   Resumed out;
   out.scene = std::move(r.scene);
   const std::string saved = dumpSceneYaml(out.scene);

@@ -6,6 +6,7 @@
 #include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -32,7 +33,8 @@ std::string dirOf(const std::string& path) {
 
 }  // namespace
 
-std::string readInputFile(const std::string& path, const char* what, uint64_t max_bytes) {
+FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max_bytes,
+                         const ReadProgress& progress) {
   const std::string name = std::string(what) + " '" + path + "'";
   if (path.empty()) throw FileError(std::string(what) + ": the path is empty");
   // O_NONBLOCK: opening a FIFO with no writer returns at once instead of
@@ -53,23 +55,32 @@ std::string readInputFile(const std::string& path, const char* what, uint64_t ma
   // back to blocking reads for a regular file (O_NONBLOCK has no effect on
   // one, cleared for clarity)
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
-  std::string out;
-  out.resize(static_cast<size_t>(size));
+  // Not zero-filled first (as a string's or vector's resize would): each
+  // page is touched once, by the read that fills it.
+  FileBytes out;
+  out.data.reset(new char[std::max<uint64_t>(size, 1)]);
   size_t got = 0;
-  while (got < out.size()) {
-    const ssize_t n = ::read(fd, &out[got], out.size() - got);
+  while (got < size) {
+    const size_t ask = std::min<size_t>(size - got, kReadChunkBytes);
+    const ssize_t n = ::read(fd, out.data.get() + got, ask);
     if (n < 0) {
       if (errno == EINTR) continue;
       throw FileError(name + " cannot be read: " + std::strerror(errno));
     }
     if (n == 0) break;  // shrank while reading
     got += static_cast<size_t>(n);
+    if (progress && !progress(got, size)) throw ReadCancelled(name + ": reading it was cancelled");
   }
-  out.resize(got);
+  out.size = got;
   char extra;
   if (got == size && ::read(fd, &extra, 1) > 0)  // grew while reading
     throw FileError(name + " changed while it was read");
   return out;
+}
+
+std::string readInputFile(const std::string& path, const char* what, uint64_t max_bytes) {
+  const FileBytes b = readInputBytes(path, what, max_bytes);
+  return std::string(b.data.get(), b.size);
 }
 
 void checkOutputPath(const std::string& path, const char* what) {

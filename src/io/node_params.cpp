@@ -164,11 +164,12 @@ std::vector<NodeParam> makeTable() {
            "when empty). Unset: the `tf_prefix` parameter if one is found up the namespace, else the node's "
            "namespace without the leading `/`",
            "unset (`rig1` in namespace `/rig1`, empty in `/`)"));
-  t.push_back(
-      text("resume_from", &NodeParams::resume_from, "a checkpoint file", {},
-           "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
-           "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it",
-           "unset"));
+  t.push_back(text(
+      "resume_from", &NodeParams::resume_from, "a checkpoint file", {},
+      "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
+      "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it; a large "
+      "one logs `loading checkpoint: ...` every 3 wall s and a shutdown stops the load",
+      "unset"));
   t.push_back(
       text("wait_for_subscribers", &NodeParams::wait_for_subscribers, "topic names, space-separated", {},
            "the rig starts stepping (free or in lockstep) only once each of these topics (relative names "

@@ -166,6 +166,25 @@ std::string pairTypesJson(const Scene& sc) {
   return o + "}";
 }
 
+// --resume's hook (io/checkpoint.h): honours a stop request and, for a file
+// that takes more than a moment, talks like the packing's hook below.
+LoadProgress loadHook(bool quiet) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool tty = isatty(fileno(stderr)) != 0;
+  return [t0, last = t0, quiet, tty](const char* pass, uint64_t done, uint64_t total) mutable {
+    if (g_stop) return false;
+    const auto now = std::chrono::steady_clock::now();
+    if (!quiet && std::chrono::duration<double>(now - last).count() >= (tty ? 0.5 : 3.0)) {
+      last = now;
+      std::fprintf(stderr, "%sloading checkpoint: %s %.2f of %.2f GiB, elapsed %.0f s%s", tty ? "\r" : "",
+                   pass, done / 1073741824.0, total / 1073741824.0,
+                   std::chrono::duration<double>(now - t0).count(), tty ? "\033[K" : "\n");
+      std::fflush(stderr);
+    }
+    return true;
+  };
+}
+
 }  // namespace
 
 int run(int argc, char** argv) {
@@ -188,7 +207,8 @@ int run(int argc, char** argv) {
     if (!args.resume.empty()) {
       // the one resume policy (io/checkpoint.h): physics from the checkpoint,
       // --set may change run.* and output.* keys
-      Resumed r = resumeRun(args.resume, args.sets);
+      if (!args.quiet) std::cerr << "loading checkpoint " << args.resume << "\n";
+      Resumed r = resumeRun(args.resume, args.sets, loadHook(args.quiet));
       sf = std::move(r.scene);
       resumed = std::move(r.engine);
     } else {
@@ -203,6 +223,10 @@ int run(int argc, char** argv) {
   } catch (const CheckpointError& e) {
     std::cerr << "granular_drag_sim: " << e.what() << "\n";
     return 2;
+  } catch (const CheckpointCancelled&) {
+    std::cerr << "\ngranular_drag_sim: interrupted while loading the checkpoint: nothing was simulated or "
+                 "written\n";
+    return 130;
   }
   if (args.print_scene) {
     std::cout << dumpSceneYaml(sf);

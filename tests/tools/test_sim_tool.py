@@ -450,6 +450,20 @@ class Hostile(InTempDir):
         self.assertIn("packing: stage", err)
         self.assertIn("interrupted while packing", err)
 
+    def test_sigint_while_loading_a_large_checkpoint_is_prompt(self):
+        """A bed of 2e7 grains is a 3.6 GB checkpoint, tens of seconds to
+        load: Ctrl-C stops the load (before, it was heard only after the
+        whole file had been read and summed).  The file: a real checkpoint
+        made 1 GiB long by a sparse tail, whose checksum fails at the end."""
+        ck = os.path.join(self.dir, "big.ckpt")
+        r = run(["--scene", SCENE] + SMALL + ["--time", "1", "--checkpoint", ck, "--quiet"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        os.truncate(ck, 1 << 30)
+        p = subprocess.Popen([SIM, "--resume", ck, "--time", "1"], stderr=subprocess.PIPE, text=True)
+        self.assertIn("loading checkpoint " + ck, p.stderr.readline())  # printed as the load starts
+        err = self.stop_within(p, signal.SIGINT)
+        self.assertIn("interrupted while loading the checkpoint: nothing was simulated or written", err)
+
     def test_sigkill_bag_is_recovered_by_reindex(self):
         p = subprocess.Popen([SIM, "--scene", SCENE] + SMALL + ["--time", "1e6", "--set", "output.stress_rate=0.5",
                              "--bag", self.bag, "--quiet"], stderr=subprocess.DEVNULL)

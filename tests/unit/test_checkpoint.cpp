@@ -8,9 +8,13 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "granular_drag/core/hash.h"
 #include "granular_drag/io/checkpoint.h"
+#include "granular_drag/io/file_checks.h"
 #include "granular_drag/io/scene_file.h"
 
 using namespace granular_drag;
@@ -182,6 +186,56 @@ TEST(Checkpoint, DamagedFilesAreRefusedWithAReason) {
   v2[7] = '9';
   expectError(v2, "version");
   EXPECT_THROW(loadCheckpoint("/nonexistent/ckpt"), CheckpointError);
+  std::remove(path.c_str());
+}
+
+// Loading is a long phase for a large bed: its hook hears the three passes
+// in order, each to its end, every kReadChunkBytes at least, and a false
+// from it in any pass cancels the load (CheckpointCancelled, not an error).
+TEST(Checkpoint, LoadingReportsItsPassesAndCanBeCancelledInEach) {
+  const SceneFile sf = smallBed();
+  Engine a(sf.scene);
+  const std::string path = tmpPath("gd_ckpt_progress.bin");
+  saveCheckpoint(a, dumpSceneYaml(sf), path);
+  const uint64_t size = readBytes(path).size();
+  std::vector<std::string> passes;
+  std::vector<std::pair<uint64_t, uint64_t>> ends;
+  Restored r = loadCheckpoint(path, [&](const char* pass, uint64_t done, uint64_t total) {
+    if (passes.empty() || passes.back() != pass) {
+      passes.push_back(pass);
+      ends.emplace_back();
+    }
+    EXPECT_LE(done, total);
+    EXPECT_GE(done, ends.back().first) << pass;
+    ends.back() = {done, total};
+    return true;
+  });
+  EXPECT_EQ(r.engine->stateHash(), a.stateHash());
+  EXPECT_EQ(passes, (std::vector<std::string>{"reading", "checking", "restoring"}));
+  ASSERT_EQ(ends.size(), 3u);
+  EXPECT_EQ(ends[0], std::make_pair(size, size));
+  EXPECT_EQ(ends[1], std::make_pair(size - 8, size - 8));
+  EXPECT_EQ(ends[2], std::make_pair(size - 8, size - 8));
+  for (const char* stop_in : {"reading", "checking", "restoring"}) {
+    EXPECT_THROW(loadCheckpoint(path, [&](const char* pass, uint64_t,
+                                          uint64_t) { return std::string(pass) != stop_in; }),
+                 CheckpointCancelled)
+        << stop_in;
+  }
+  // A file of 2.5 chunks (the real header, then zeros: its checksum fails at
+  // the end): the reading and the checking are each heard every chunk.
+  std::string big = readBytes(path);
+  big.resize(kReadChunkBytes * 5 / 2);
+  writeBytes(path, big);
+  std::vector<uint64_t> reading, checking;
+  EXPECT_THROW(loadCheckpoint(path,
+                              [&](const char* pass, uint64_t done, uint64_t) {
+                                (std::string(pass) == "reading" ? reading : checking).push_back(done);
+                                return true;
+                              }),
+               CheckpointError);
+  EXPECT_EQ(reading, (std::vector<uint64_t>{kReadChunkBytes, 2 * kReadChunkBytes, big.size()}));
+  EXPECT_EQ(checking, (std::vector<uint64_t>{kReadChunkBytes, 2 * kReadChunkBytes, big.size() - 8}));
   std::remove(path.c_str());
 }
 

@@ -17,8 +17,16 @@
 // magic, version, sizes and a trailing checksum and names what is wrong.
 // Version 02 is written; 01 (no rotation angle) is still read, and resumes
 // with the angle 0.
+//
+// Loading a large bed is a long phase (~180 B a particle: 3.6 GB and tens
+// of seconds at 2e7 grains), so it reports progress and can be cancelled
+// between chunks of 16 MiB (kReadChunkBytes) in each of its three passes: reading the file,
+// checking its checksum, restoring the arrays.  It holds the file once in
+// memory (no copies of it) besides the engine it builds.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -43,9 +51,16 @@ struct Restored {
   std::string scene_yaml;  // as saved
   SceneFile scene;         // scene_yaml parsed and validated (the one parse of it)
 };
+// The loading's hook: the pass ("reading", "checking", "restoring"), its
+// bytes done and its total, at least every 16 MiB of each pass and at its end; returning
+// false cancels the load (CheckpointCancelled, nothing restored).
+using LoadProgress = std::function<bool(const char* pass, uint64_t done, uint64_t total)>;
+struct CheckpointCancelled : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 // Throws CheckpointError (unreadable, wrong format, truncated, corrupt, or a
-// saved scene that no longer validates).
-Restored loadCheckpoint(const std::string& path);
+// saved scene that no longer validates), CheckpointCancelled by the hook.
+Restored loadCheckpoint(const std::string& path, const LoadProgress& progress = nullptr);
 
 // Resuming a run: the one policy of the headless tool (--resume, --set) and
 // the node (~resume_from, the ~scene parameters).
@@ -62,6 +77,7 @@ struct Resumed {
   std::unique_ptr<Engine> engine;
   SceneFile scene;  // the checkpoint's, with the overrides
 };
-Resumed resumeRun(const std::string& path, const std::vector<std::string>& overrides);
+Resumed resumeRun(const std::string& path, const std::vector<std::string>& overrides,
+                  const LoadProgress& progress = nullptr);
 
 }  // namespace granular_drag

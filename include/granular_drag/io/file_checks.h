@@ -17,6 +17,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -31,8 +33,26 @@ constexpr uint64_t kMaxCheckpointBytes = 64ull
                                          << 30;  // 64 GiB: ~1e8 grains; the header's counts bound it further
 constexpr uint64_t kMinFreeBytes = 1ull << 20;   // 1 MiB free at least in an output's file system
 
+// A long read's hook: bytes read so far and the file's size, called after
+// every kReadChunkBytes (tens of ms at most) and at the end; returning
+// false stops the read with ReadCancelled.
+using ReadProgress = std::function<bool(uint64_t done, uint64_t total)>;
+constexpr uint64_t kReadChunkBytes = 16ull << 20;
+struct ReadCancelled : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 // The whole file as bytes; throws FileError naming `what`, the path and the
 // reason (missing, unreadable, a directory, a FIFO or device, too large).
+// readInputBytes holds them in one buffer of the file's size, read in
+// chunks and never zero-filled first (a large checkpoint); readInputFile
+// returns them as a string (a scene file).
+struct FileBytes {
+  std::unique_ptr<char[]> data;
+  size_t size = 0;
+};
+FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max_bytes,
+                         const ReadProgress& progress = nullptr);
 std::string readInputFile(const std::string& path, const char* what, uint64_t max_bytes);
 
 // Throws FileError naming `what`, the path and the reason.

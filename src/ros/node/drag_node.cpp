@@ -127,7 +127,19 @@ bool DragNode::init() {
     if (!p_.resume_from.empty()) {
       // the one resume policy (io/checkpoint.h): the ~scene keys are
       // overrides over the checkpoint's scene
-      Resumed r = resumeRun(p_.resume_from, given);
+      // the load's hook: as the packing's, it stops when the node shuts
+      // down and logs every 3 wall s (a bed of 2e7 grains is 3.6 GB)
+      const LoadProgress load_hook = [last = wallNow()](const char* pass, uint64_t done,
+                                                        uint64_t total) mutable {
+        if (!ros::ok()) return false;
+        if (wallNow() - last >= 3.0) {
+          last = wallNow();
+          ROS_INFO("loading checkpoint: %s %.2f of %.2f GiB", pass, done / 1073741824.0,
+                   total / 1073741824.0);
+        }
+        return true;
+      };
+      Resumed r = resumeRun(p_.resume_from, given, load_hook);
       sf_ = std::move(r.scene);
       engine = std::move(r.engine);
       engine->setPackingProgress(packing_hook);
@@ -150,6 +162,10 @@ bool DragNode::init() {
     // roscpp has shut down (and its logging with it): plain stderr
     std::fprintf(stderr, "%s: shut down while packing: nothing was simulated\n",
                  ros::this_node::getName().c_str());
+    return false;
+  } catch (const CheckpointCancelled&) {
+    std::fprintf(stderr, "%s: shut down while loading checkpoint %s: nothing was simulated\n",
+                 ros::this_node::getName().c_str(), p_.resume_from.c_str());
     return false;
   }
   engine->enableLedger(sf_.run.ledger);
