@@ -8,8 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <vector>
 
 #include "granular_drag/core/hash.h"
@@ -29,16 +27,20 @@ namespace {
 constexpr char kMagic[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '2'};
 constexpr char kMagicV1[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '1'};
 
+// Streams the fields to the file through stdio's buffer and sums them on
+// the way (the trailing checksum): no copy of the state is held, whatever
+// the bed's size (3.6 GB at 2e7 grains).
 class Writer {
  public:
+  explicit Writer(std::FILE* f) : f_(f) {}
   template <class T>
   void pod(const T& v) {
     raw(&v, sizeof v);
   }
   void raw(const void* p, size_t n) {
     if (n == 0) return;  // an empty vector's data() may be null
-    const char* c = static_cast<const char*>(p);
-    buf.insert(buf.end(), c, c + n);
+    sum = fnv1a(p, n, sum);
+    if (std::fwrite(p, 1, n, f_) != n) ok = false;
   }
   template <class T>
   void vec(const std::vector<T>& v) {
@@ -49,7 +51,11 @@ class Writer {
     pod<uint64_t>(s.size());
     raw(s.data(), s.size());
   }
-  std::vector<char> buf;
+  uint64_t sum = kFnvOffset;
+  bool ok = true;
+
+ private:
+  std::FILE* f_;
 };
 
 // Reads the fields of the file's bytes in place.  Its hook is polled every
@@ -403,23 +409,23 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
   } catch (const FileError& ex) {
     throw CheckpointError(ex.what());
   }
-  Writer w;
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw CheckpointError("cannot write checkpoint '" + tmp + "': " + std::strerror(errno));
+  Writer w(f);
   w.raw(kMagic, sizeof kMagic);
   w.str(scene_yaml);
   CheckpointIO::write(e, w);
-  const uint64_t sum = fnv1a(w.buf.data(), w.buf.size());
+  const uint64_t sum = w.sum;
   w.pod(sum);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw CheckpointError("cannot write checkpoint '" + tmp + "': " + std::strerror(errno));
-    f.write(w.buf.data(), static_cast<std::streamsize>(w.buf.size()));
-    f.flush();
-    f.close();
-    if (!f) {
-      std::remove(tmp.c_str());  // no partial file left behind
-      throw CheckpointError("writing checkpoint '" + tmp + "' failed (disk full?)");
-    }
+  // flushed and synced before the rename: the name never points at bytes
+  // still only in memory (a crash or power loss after the rename)
+  const bool written = w.ok && std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
+  const int why = errno;
+  if (std::fclose(f) != 0 || !written) {
+    std::remove(tmp.c_str());  // no partial file left behind
+    throw CheckpointError("writing checkpoint '" + tmp + "' failed: " + std::strerror(written ? errno : why) +
+                          " (disk full?)");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string why = std::strerror(errno);
