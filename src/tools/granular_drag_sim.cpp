@@ -28,6 +28,7 @@
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/file_checks.h"
 #include "granular_drag/io/output_rates.h"
+#include "granular_drag/io/packing_file.h"
 #include "granular_drag/io/scene_file.h"
 #include "granular_drag/io/summary.h"
 #include "granular_drag/ros/bag_recorder.h"
@@ -331,23 +332,15 @@ int run(int argc, char** argv) {
   }
   e.enableLedger(sf.run.ledger);
   if (!args.packing.empty()) {
-    std::FILE* f = std::fopen(args.packing.c_str(), "w");
-    if (!f) {
-      std::cerr << "granular_drag_sim: cannot write packing '" << args.packing << "'\n";
+    try {
+      writePackingFile(e.state(), e.dt(), args.packing, [] { return g_stop.load(); });
+    } catch (const FileError& ex) {
+      std::cerr << "granular_drag_sim: " << ex.what() << "\n";
       return 3;
-    }
-    const State& s = e.state();
-    std::fprintf(f, "# granular_drag packing: Lx %.17g Ly %.17g n_grains %d n_walls %d dt %.17g\n", s.Lx,
-                 s.Ly, s.n_grains, s.n_walls, e.dt());
-    std::fprintf(f, "# index species diameter mass x y\n");
-    for (int i = 0; i < s.size(); ++i)
-      std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i],
-                   s.y[i]);
-    const bool failed = std::ferror(f) != 0;
-    if (std::fclose(f) != 0 || failed) {
-      std::remove(args.packing.c_str());
-      std::cerr << "granular_drag_sim: writing packing '" << args.packing << "' failed (disk full?)\n";
-      return 3;
+    } catch (const PackingFileCancelled&) {
+      std::cerr << "granular_drag_sim: interrupted while writing the packing file: nothing was simulated or "
+                   "written\n";
+      return 130;
     }
   }
 

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -14,6 +15,7 @@
 #include "granular_drag/core/hash.h"
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/file_checks.h"
+#include "granular_drag/io/packing_file.h"
 #include "granular_drag/io/scene_file.h"
 #include "granular_drag/io/summary.h"
 
@@ -117,6 +119,36 @@ TEST(OutputFiles, CheckedBeforeTheRun) {
   EXPECT_NE(errorOf<FileError>([] { checkOutputPath("/dev/null", "bag"); }).find("not a regular file"),
             std::string::npos);
   EXPECT_NO_THROW(checkOutputPath(tmpPath("gd_out.json"), "summary"));
+}
+
+// --write-packing's file: whole under its name or not there at all; a stop
+// request is heard every kPackingPollLines lines (a bed of 2e7 grains is
+// ~10 s of writing).
+TEST(OutputFiles, PackingFileIsWholeOrAbsentAndStopsWhenAsked) {
+  State s;
+  const int n = 2 * kPackingPollLines + 100;
+  s.n_grains = n - 1;
+  s.Lx = s.Ly = 1000;
+  for (auto* v : {&s.x, &s.y, &s.radius, &s.mass}) v->assign(n, 0.5);
+  s.species.assign(n, 0);
+  const std::string path = tmpPath("gd_packing.txt");
+  std::remove(path.c_str());
+  int polls = 0;
+  writePackingFile(s, 0.04, path, [&] { return ++polls < 0; });
+  EXPECT_EQ(polls, 3);  // lines 0, 16384, 32768
+  const std::string text = readFile(path);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), n + 2);  // the header's two lines, one a particle
+  EXPECT_EQ(text.rfind("# granular_drag packing: Lx 1000 Ly 1000 n_grains 32867 n_walls 0 dt 0.04", 0), 0u);
+  polls = 0;
+  EXPECT_NE(errorOf<PackingFileCancelled>(
+                [&] { writePackingFile(s, 0.04, path + "2", [&] { return ++polls == 2; }); }),
+            "(accepted)");
+  EXPECT_EQ(polls, 2);  // stopped at line 16384
+  struct stat st;
+  EXPECT_NE(::stat((path + "2").c_str(), &st), 0);      // nothing under the name
+  EXPECT_NE(::stat((path + "2.tmp").c_str(), &st), 0);  // nor its temporary file
+  EXPECT_NE(::stat((path + ".tmp").c_str(), &st), 0);
+  std::remove(path.c_str());
 }
 
 TEST(Summary, NonUtf8BytesKeepTheJsonValid) {

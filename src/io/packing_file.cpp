@@ -1,0 +1,43 @@
+// The packing's text file (see packing_file.h).
+#include "granular_drag/io/packing_file.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+#include "granular_drag/io/file_checks.h"
+
+namespace granular_drag {
+
+void writePackingFile(const State& s, double dt, const std::string& path, const std::function<bool()>& stop) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (!f) throw FileError("cannot write packing file '" + tmp + "': " + std::strerror(errno));
+  std::fprintf(f, "# granular_drag packing: Lx %.17g Ly %.17g n_grains %d n_walls %d dt %.17g\n", s.Lx, s.Ly,
+               s.n_grains, s.n_walls, dt);
+  std::fprintf(f, "# index species diameter mass x y\n");
+  bool stopped = false;
+  for (int i = 0; i < s.size(); ++i) {
+    if (i % kPackingPollLines == 0 && stop && stop()) {
+      stopped = true;
+      break;
+    }
+    std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i],
+                 s.y[i]);
+  }
+  const bool failed = std::ferror(f) != 0;
+  const int why = errno;
+  if (std::fclose(f) != 0 || failed || stopped) {
+    std::remove(tmp.c_str());
+    if (stopped) throw PackingFileCancelled("writing packing file '" + path + "' was stopped");
+    throw FileError("writing packing file '" + tmp + "' failed: " + std::strerror(failed ? why : errno) +
+                    " (disk full?)");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string reason = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw FileError("cannot rename '" + tmp + "' to '" + path + "': " + reason);
+  }
+}
+
+}  // namespace granular_drag
