@@ -40,7 +40,7 @@ class Writer {
   void raw(const void* p, size_t n) {
     if (n == 0) return;  // an empty vector's data() may be null
     sum = fnv1a(p, n, sum);
-    if (std::fwrite(p, 1, n, f_) != n) ok = false;
+    if (std::fwrite(p, 1, n, f_) != n && write_errno == 0) write_errno = errno ? errno : EIO;
   }
   template <class T>
   void vec(const std::vector<T>& v) {
@@ -52,7 +52,7 @@ class Writer {
     raw(s.data(), s.size());
   }
   uint64_t sum = kFnvOffset;
-  bool ok = true;
+  int write_errno = 0;  // of the first failed write
 
  private:
   std::FILE* f_;
@@ -418,19 +418,10 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
   CheckpointIO::write(e, w);
   const uint64_t sum = w.sum;
   w.pod(sum);
-  // flushed and synced before the rename: the name never points at bytes
-  // still only in memory (a crash or power loss after the rename)
-  const bool written = w.ok && std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
-  const int why = errno;
-  if (std::fclose(f) != 0 || !written) {
-    std::remove(tmp.c_str());  // no partial file left behind
-    throw CheckpointError("writing checkpoint '" + tmp + "' failed: " + std::strerror(written ? errno : why) +
-                          " (disk full?)");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw CheckpointError("cannot rename '" + tmp + "' to '" + path + "': " + why);
+  try {  // flushed, synced and renamed: the name never points at a partial file
+    finishTempFile(f, tmp, path, "checkpoint", w.write_errno);
+  } catch (const FileError& ex) {
+    throw CheckpointError(ex.what());
   }
 }
 

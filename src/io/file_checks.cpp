@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 
 namespace granular_drag {
@@ -81,6 +82,28 @@ FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max
 std::string readInputFile(const std::string& path, const char* what, uint64_t max_bytes) {
   const FileBytes b = readInputBytes(path, what, max_bytes);
   return std::string(b.data.get(), b.size);
+}
+
+void finishTempFile(std::FILE* f, const std::string& tmp, const std::string& path, const char* what,
+                    int write_errno) {
+  int why = write_errno;
+  if (why == 0 && (std::fflush(f) != 0 || ::fsync(fileno(f)) != 0)) why = errno;
+  if (std::fclose(f) != 0 && why == 0) why = errno;
+  if (why != 0) {
+    std::remove(tmp.c_str());  // no partial file left behind
+    throw FileError(std::string("writing ") + what + " '" + tmp + "' failed: " + std::strerror(why) +
+                    " (disk full?)");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    why = errno;
+    std::remove(tmp.c_str());
+    throw FileError("cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(why));
+  }
+}
+
+void discardTempFile(std::FILE* f, const std::string& tmp) {
+  std::fclose(f);
+  std::remove(tmp.c_str());
 }
 
 void checkOutputPath(const std::string& path, const char* what) {

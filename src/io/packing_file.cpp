@@ -25,19 +25,11 @@ void writePackingFile(const State& s, double dt, const std::string& path, const 
     std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i],
                  s.y[i]);
   }
-  const bool failed = std::ferror(f) != 0;
-  const int why = errno;
-  if (std::fclose(f) != 0 || failed || stopped) {
-    std::remove(tmp.c_str());
-    if (stopped) throw PackingFileCancelled("writing packing file '" + path + "' was stopped");
-    throw FileError("writing packing file '" + tmp + "' failed: " + std::strerror(failed ? why : errno) +
-                    " (disk full?)");
+  if (stopped) {
+    discardTempFile(f, tmp);
+    throw PackingFileCancelled("writing packing file '" + path + "' was stopped");
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string reason = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw FileError("cannot rename '" + tmp + "' to '" + path + "': " + reason);
-  }
+  finishTempFile(f, tmp, path, "packing file", std::ferror(f) ? (errno ? errno : EIO) : 0);
 }
 
 }  // namespace granular_drag

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <functional>
 #include <memory>
 #include <stdexcept>
@@ -41,6 +42,17 @@ constexpr uint64_t kReadChunkBytes = 16ull << 20;
 struct ReadCancelled : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+// The end of a write through a temporary file beside the target (tmp, then
+// renamed over path): f is flushed, fsynced and closed, then renamed, so
+// path holds either the whole new file or what it held before.  write_errno:
+// the errno of an earlier failed write into f, 0 when every write went
+// through.  On any failure tmp is removed and FileError names `what`, the
+// file and the reason.  discardTempFile closes and removes it (a stopped
+// write).
+void finishTempFile(std::FILE* f, const std::string& tmp, const std::string& path, const char* what,
+                    int write_errno);
+void discardTempFile(std::FILE* f, const std::string& tmp);
 
 // The whole file as bytes; throws FileError naming `what`, the path and the
 // reason (missing, unreadable, a directory, a FIFO or device, too large).
