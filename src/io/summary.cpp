@@ -1,14 +1,16 @@
 #include "granular_drag/io/summary.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
+#include <cstring>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
+
+#include "granular_drag/io/file_checks.h"
 
 namespace granular_drag {
 
@@ -174,21 +176,11 @@ std::string JsonObject::text() const {
 
 void JsonObject::writeAtomically(const std::string& path) const {
   const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw std::runtime_error("cannot write summary '" + tmp + "'");
-    f << text();
-    f.flush();
-    f.close();
-    if (f.fail()) {
-      std::remove(tmp.c_str());  // no partial summary left behind
-      throw std::runtime_error("writing summary '" + tmp + "' failed (disk full?)");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "'");
-  }
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (!f) throw FileError("cannot write summary '" + tmp + "': " + std::strerror(errno));
+  const std::string t = text();
+  const bool ok = std::fwrite(t.data(), 1, t.size(), f) == t.size();
+  finishTempFile(f, tmp, path, "summary", ok ? 0 : (errno ? errno : EIO));  // FileError: no partial summary
 }
 
 double lastHalfSpeed(const std::vector<double>& t, const std::vector<double>& x) {

@@ -71,7 +71,8 @@ class JsonObject {
   void str(const std::string& k, const std::string& v);
   void raw(const std::string& k, const std::string& json);  // nested JSON text
   std::string text() const;
-  // Write to path.tmp then rename: a reader never sees half a file.
+  // Write to path.tmp then rename (finishTempFile): a reader never sees half a
+  // file; FileError on failure.
   void writeAtomically(const std::string& path) const;
 
  private:
