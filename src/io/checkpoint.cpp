@@ -431,7 +431,7 @@ Restored loadCheckpoint(const std::string& path, const LoadProgress& progress) {
     ReadProgress reading;
     if (progress)
       reading = [&progress](uint64_t done, uint64_t total) { return progress("reading", done, total); };
-    file = readInputBytes(path, "checkpoint", kMaxCheckpointBytes, reading);
+    file = readInputBytes(path, "checkpoint", kMaxCheckpointBytes, reading, 2.0);  // the file, then the state
   } catch (const FileError& e) {
     throw CheckpointError(e.what());
   } catch (const ReadCancelled&) {

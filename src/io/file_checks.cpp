@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -34,8 +35,23 @@ std::string dirOf(const std::string& path) {
 
 }  // namespace
 
+double memAvailableBytes() {
+  std::FILE* f = std::fopen("/proc/meminfo", "r");
+  if (!f) return NAN;
+  char key[64];
+  double kb;
+  double out = NAN;
+  while (std::fscanf(f, "%63s %lf kB", key, &kb) == 2)
+    if (std::strcmp(key, "MemAvailable:") == 0) {
+      out = kb * 1024;
+      break;
+    }
+  std::fclose(f);
+  return out;
+}
+
 FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max_bytes,
-                         const ReadProgress& progress) {
+                         const ReadProgress& progress, double memory_per_byte) {
   const std::string name = std::string(what) + " '" + path + "'";
   if (path.empty()) throw FileError(std::string(what) + ": the path is empty");
   // O_NONBLOCK: opening a FIFO with no writer returns at once instead of
@@ -53,6 +69,12 @@ FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max
   if (size > max_bytes)
     throw FileError(name + " is " + mib(size) + ": larger than the limit of " + mib(max_bytes) + " for a " +
                     what);
+  const double avail = memAvailableBytes();
+  if (static_cast<double>(size) * memory_per_byte > avail)  // NaN (no /proc): not refused
+    throw FileError(name + " is " + mib(size) + " and needs ~" +
+                    mib(static_cast<uint64_t>(static_cast<double>(size) * memory_per_byte)) +
+                    " of memory: more than the " + mib(static_cast<uint64_t>(avail)) +
+                    " this machine has available");
   // back to blocking reads for a regular file (O_NONBLOCK has no effect on
   // one, cleared for clarity)
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);

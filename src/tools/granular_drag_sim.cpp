@@ -15,7 +15,6 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -48,18 +47,6 @@ extern "C" void onSignal(int) {
 constexpr double kMaxParticleSteps = 1e12;  // ~1 day at 1e7 particle-steps/s
 constexpr double kBytesPerParticle =
     400;  // state, list, history, packing copies (measured ~200 while packing)
-
-double memAvailableBytes() {
-  std::ifstream f("/proc/meminfo");
-  std::string key;
-  double kb;
-  std::string unit;
-  while (f >> key >> kb) {
-    std::getline(f, unit);
-    if (key == "MemAvailable:") return kb * 1024;
-  }
-  return NAN;
-}
 
 const char* kUsage =
     "usage: granular_drag_sim --scene FILE [options]\n"

@@ -1,6 +1,7 @@
 // Checkpoint and restart: a resumed run continues bit-identically.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
@@ -236,6 +237,30 @@ TEST(Checkpoint, LoadingReportsItsPassesAndCanBeCancelledInEach) {
                CheckpointError);
   EXPECT_EQ(reading, (std::vector<uint64_t>{kReadChunkBytes, 2 * kReadChunkBytes, big.size()}));
   EXPECT_EQ(checking, (std::vector<uint64_t>{kReadChunkBytes, 2 * kReadChunkBytes, big.size() - 8}));
+  std::remove(path.c_str());
+}
+
+// A checkpoint needs its size twice in memory (the file, the state restored
+// from it): one above what the machine has available is refused before a
+// byte is allocated or read (a sparse file: no disk or memory used here).
+TEST(Checkpoint, LargerThanTheMemoryAvailableIsRefusedAtOnce) {
+  const double avail = memAvailableBytes();
+  ASSERT_GT(avail, 0) << "/proc/meminfo";
+  const double size = avail / 2 + (1ull << 30);
+  if (size > static_cast<double>(kMaxCheckpointBytes)) GTEST_SKIP() << "more memory than the size limit";
+  const SceneFile sf = smallBed();
+  Engine a(sf.scene);
+  const std::string path = tmpPath("gd_ckpt_huge.bin");
+  saveCheckpoint(a, dumpSceneYaml(sf), path);
+  ASSERT_EQ(::truncate(path.c_str(), static_cast<off_t>(size)), 0);
+  int calls = 0;
+  try {
+    loadCheckpoint(path, [&](const char*, uint64_t, uint64_t) { return ++calls > 0; });
+    ADD_FAILURE() << "accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("of memory: more than the"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(calls, 0);  // refused before the first chunk
   std::remove(path.c_str());
 }
 

@@ -63,8 +63,14 @@ struct FileBytes {
   std::unique_ptr<char[]> data;
   size_t size = 0;
 };
+// memory_per_byte: the memory the caller needs per byte of the file (a
+// checkpoint: 2, the file and the state restored from it); a file whose
+// need is above MemAvailable is refused before any allocation, naming both.
 FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max_bytes,
-                         const ReadProgress& progress = nullptr);
+                         const ReadProgress& progress = nullptr, double memory_per_byte = 1.0);
+
+// /proc/meminfo's MemAvailable [bytes]; NaN where it cannot be read.
+double memAvailableBytes();
 std::string readInputFile(const std::string& path, const char* what, uint64_t max_bytes);
 
 // Throws FileError naming `what`, the path and the reason.
