@@ -120,7 +120,9 @@ const std::vector<SceneParam>& sceneParams() {
       {{"neighbor.skin", P::Double, "d", openClosed(0, 2), "Verlet skin"}, FIELD(neighbor.skin)},
       {{"compute.threads", P::Int, "-", closed(1, 1024),
         "OpenMP threads of the step; results are bitwise independent of it; a sleeping bed uses them only "
-        "while at least 8192 grains a thread are awake (docs/PERFORMANCE.md)"},
+        "while at least 8192 grains a thread are awake (docs/PERFORMANCE.md); more than the cores the "
+        "process "
+        "may run on is a warning (the extra threads only wait)"},
        FIELD(compute.threads)},
       {{"sleep.enabled", P::Bool, "-", oneOf({"true", "false"}),
         "put resting grains to sleep: skipped until their force exceeds mu_b m g (docs/PERFORMANCE.md)"},

@@ -1,6 +1,7 @@
 // YAML scene files.  See scene_file.h.
 #include "granular_drag/io/scene_file.h"
 
+#include <sched.h>
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
@@ -384,6 +385,19 @@ std::string sceneKeysMarkdown() {
           cell(k.default_value) + " | " + cell(k.meaning) + " |\n";
   }
   return md;
+}
+
+std::string sceneWarnings(const SceneFile& sf) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return "";
+  const int cores = CPU_COUNT(&set);
+  if (sf.scene.compute.threads <= cores) return "";
+  return "compute.threads = " + std::to_string(sf.scene.compute.threads) + " is more than the " +
+         std::to_string(cores) + (cores == 1 ? " core" : " cores") +
+         " this process may run on: the extra threads only wait on each other, so the run is slower "
+         "(its results are the same bits); set compute.threads <= " +
+         std::to_string(cores);
 }
 
 void validateSceneFile(const SceneFile& sf) {

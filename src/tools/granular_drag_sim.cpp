@@ -221,6 +221,9 @@ int run(int argc, char** argv) {
     return 0;
   }
 
+  if (const std::string w = sceneWarnings(sf); !w.empty())
+    std::cerr << "granular_drag_sim: warning: " << w << "\n";
+
   // Every output before any work: a run never ends unable to save itself.
   try {
     if (!args.bag.empty()) checkOutputPath(args.bag, "bag");

@@ -1,6 +1,7 @@
 // Scene validation and scene files: every bad input names its key, value
 // and range; overrides reach nested keys; the dump round-trips.
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <cmath>
 #include <cstdio>
@@ -100,6 +101,26 @@ TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
 
 // A rate above one per step cannot be delivered (one stop per step at most):
 // refused by validation, naming the key, its value and the limit 1/dt.
+// More threads than the cores the process may run on is valid (the same
+// bits) but slow: a warning names the key, both counts and the bound.
+TEST(SceneFile, MoreThreadsThanCoresIsAWarning) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
+  const int cores = CPU_COUNT(&set);
+  SceneFile sf;
+  EXPECT_EQ(sceneWarnings(sf), "");  // one thread
+  sf.scene.compute.threads = cores;
+  EXPECT_EQ(sceneWarnings(sf), "");
+  sf.scene.compute.threads = cores + 1;
+  const std::string w = sceneWarnings(sf);
+  EXPECT_NE(
+      w.find("compute.threads = " + std::to_string(cores + 1) + " is more than the " + std::to_string(cores)),
+      std::string::npos)
+      << w;
+  EXPECT_NE(w.find("set compute.threads <= " + std::to_string(cores)), std::string::npos) << w;
+}
+
 TEST(SceneFile, RatesAboveOnePerStepAreRefused) {
   SceneFile sf;
   Scene sc = sf.scene;

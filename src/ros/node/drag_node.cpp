@@ -142,10 +142,12 @@ bool DragNode::init() {
       Resumed r = resumeRun(p_.resume_from, given, load_hook);
       sf_ = std::move(r.scene);
       engine = std::move(r.engine);
+      if (const std::string w = sceneWarnings(sf_); !w.empty()) ROS_WARN("%s", w.c_str());
       engine->setPackingProgress(packing_hook);
       ROS_INFO("resumed from checkpoint %s at sim time %.6g (step %llu)", p_.resume_from.c_str(),
                engine->time(), static_cast<unsigned long long>(engine->stepCount()));
     } else {
+      if (const std::string w = sceneWarnings(sf_); !w.empty()) ROS_WARN("%s", w.c_str());
       Scene scene = sf_.scene;
       scene.packing.progress = packing_hook;
       engine = std::make_unique<Engine>(scene);
