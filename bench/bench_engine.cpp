@@ -30,6 +30,21 @@
 using namespace granular_drag;
 
 namespace {
+// An option's value: the whole text a finite number in [lo, hi] (an integer
+// where `integer`), else the bench stops with exit 2 naming the option, the
+// text and the range.  The scene's own keys are then checked by the engine.
+double number(const std::string& opt, const char* text, double lo, double hi, bool integer = false) {
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !std::isfinite(v) || v < lo || v > hi ||
+      (integer && v != std::floor(v))) {
+    std::fprintf(stderr, "granular_drag_bench: %s = '%s' is not valid: %s in [%.16g, %.16g]\n", opt.c_str(),
+                 text, integer ? "an integer" : "a finite number", lo, hi);
+    std::exit(2);
+  }
+  return v;
+}
+
 int benchMain(int argc, char** argv) {
   std::vector<int> ns = {2000, 20000, 200000};
   double budget = 2e8, sim_time = 0, transient = -1;
@@ -52,15 +67,15 @@ int benchMain(int argc, char** argv) {
       ns.clear();
       std::stringstream ss(next());
       std::string tok;
-      while (std::getline(ss, tok, ',')) ns.push_back(static_cast<int>(std::atof(tok.c_str())));
+      while (std::getline(ss, tok, ',')) ns.push_back(static_cast<int>(number(a, tok.c_str(), 1, 2e7, true)));
     } else if (a == "--particle-steps")
-      budget = std::atof(next());
+      budget = number(a, next(), 1, 1e15);
     else if (a == "--drag-force")
-      base.drag_force = std::atof(next());
+      base.drag_force = number(a, next(), -1e300, 1e300);
     else if (a == "--ledger")
       ledger = true;
     else if (a == "--threads")
-      base.compute.threads = std::atoi(next());
+      base.compute.threads = static_cast<int>(number(a, next(), 1, 1024, true));
     else if (a == "--kernel") {
       const std::string k = next();
       if (k == "auto")
@@ -76,25 +91,25 @@ int benchMain(int argc, char** argv) {
     } else if (a == "--sleep")
       base.sleep.enabled = true;
     else if (a == "--sleep-velocity")
-      base.sleep.velocity = std::atof(next());
+      base.sleep.velocity = number(a, next(), -1e300, 1e300);
     else if (a == "--sleep-time")
-      base.sleep.time = std::atof(next());
+      base.sleep.time = number(a, next(), -1e300, 1e300);
     else if (a == "--sleep-awake-start")
       base.sleep.start_asleep = false;
     else if (a == "--phi")
-      base.phi = std::atof(next());
+      base.phi = number(a, next(), -1e300, 1e300);
     else if (a == "--dt-fraction")
-      base.dt_fraction = std::atof(next());
+      base.dt_fraction = number(a, next(), -1e300, 1e300);
     else if (a == "--skin")
-      base.neighbor.skin = std::atof(next());
+      base.neighbor.skin = number(a, next(), -1e300, 1e300);
     else if (a == "--seed")
-      base.seed = std::strtoull(next(), nullptr, 10);
+      base.seed = static_cast<uint64_t>(number(a, next(), 0, 9007199254740992.0, true));  // 2^53: exact
     else if (a == "--time")
-      sim_time = std::atof(next());
+      sim_time = number(a, next(), 1e-9, 1e9);
     else if (a == "--transient")
-      transient = std::atof(next());
+      transient = number(a, next(), 0, 1e9);
     else if (a == "--record-every")
-      record_every = std::atoi(next());
+      record_every = static_cast<int>(number(a, next(), 1, 1e9, true));
     else if (a == "--restitution") {
       // error of a head-on small-small collision's e_n against the clamped
       // law's closed form at this dt_fraction (phase-averaged over 8 offsets
