@@ -1,0 +1,98 @@
+// granular_drag_sim's command line (see sim_options.h).
+#include "sim_options.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+
+#include "granular_drag/core/scene.h"
+
+namespace granular_drag {
+
+const char* const kUsage =
+    "usage: granular_drag_sim --scene FILE [options]\n"
+    "  --scene FILE        scene YAML (config/paper_phi080.yaml, config/paper_phi075.yaml)\n"
+    "  --set KEY=VALUE     override a scene key (repeatable), e.g. --set grains.n=500\n"
+    "  --drag-force F      same as --set drag_force=F   [kn d]\n"
+    "  --time T            same as --set run.time=T     [t0]\n"
+    "  --seed S            same as --set seed=S\n"
+    "  --bag PATH          record the rig's topics into a rosbag (written as PATH.active,\n"
+    "                      renamed when closed; after a kill: rosbag reindex PATH.active)\n"
+    "  --compress          LZ4-compress the bag\n"
+    "  --summary PATH      write the JSON summary\n"
+    "  --quiet             no progress output\n"
+    "  --checkpoint PATH   save the full state at the end (also when interrupted)\n"
+    "  --checkpoint-every T  and every T of sim time during the run [t0]\n"
+    "  --resume PATH       continue from a checkpoint (its scene; --set may change\n"
+    "                      run.* and output.* keys only); run.time more is simulated\n"
+    "  --print-scene       print the resolved scene YAML and exit\n"
+    "  --write-packing P   write the prepared packing (before the run) as text: one line\n"
+    "                      per particle: index species diameter mass x y (species 0 small,\n"
+    "                      1 large, 2 intruder, 3 wall), with the box in a header\n"
+    "  --list-keys         print every scene key with type, units and range, and exit\n"
+    "  --force             run a scene above the work or memory limit (more than 1e12\n"
+    "                      particle-steps, or more memory than /proc/meminfo has available)\n"
+    "exit status: 0 done, 2 bad input, 3 cannot write output, 4 the engine's health\n"
+    "guard stopped the run (NaN, overlap or energy bound), 130 interrupted\n";
+
+Args parse(int argc, char** argv) {
+  Args a;
+  // an empty value (--bag "$UNSET") is refused like a missing one: it would
+  // otherwise mean "no bag" and a run would record nothing without a word
+  auto need = [&](int& i) -> std::string {
+    if (i + 1 >= argc) throw SceneError(std::string(argv[i]) + " needs a value\n" + kUsage);
+    if (argv[i + 1][0] == '\0')
+      throw SceneError(std::string(argv[i]) + " needs a value, not an empty string");
+    return argv[++i];
+  };
+  for (int i = 1; i < argc; ++i) {
+    std::string s = argv[i];
+    if (s == "--scene")
+      a.scene = need(i);
+    else if (s == "--set")
+      a.sets.push_back(need(i));
+    else if (s == "--drag-force")
+      a.sets.push_back("drag_force=" + need(i));
+    else if (s == "--time")
+      a.sets.push_back("run.time=" + need(i));
+    else if (s == "--seed")
+      a.sets.push_back("seed=" + need(i));
+    else if (s == "--bag")
+      a.bag = need(i);
+    else if (s == "--summary")
+      a.summary = need(i);
+    else if (s == "--write-packing")
+      a.packing = need(i);
+    else if (s == "--checkpoint")
+      a.checkpoint = need(i);
+    else if (s == "--resume")
+      a.resume = need(i);
+    else if (s == "--checkpoint-every") {
+      const std::string v = need(i);
+      char* end = nullptr;
+      a.checkpoint_every = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(a.checkpoint_every > 0) || !std::isfinite(a.checkpoint_every))
+        throw SceneError("--checkpoint-every = '" + v + "' is not valid: a sim time > 0 [t0]");
+    } else if (s == "--quiet")
+      a.quiet = true;
+    else if (s == "--force")
+      a.force = true;
+    else if (s == "--compress")
+      a.compress = true;
+    else if (s == "--print-scene")
+      a.print_scene = true;
+    else if (s == "--list-keys")
+      a.list_keys = true;
+    else if (s == "-h" || s == "--help") {
+      std::cout << kUsage;
+      std::exit(0);
+    } else {
+      throw SceneError("unknown option '" + s + "'\n" + kUsage);
+    }
+  }
+  if (a.checkpoint_every > 0 && a.checkpoint.empty())  // it would save nothing, without a word
+    throw SceneError("--checkpoint-every needs --checkpoint PATH (the file it rewrites)");
+  return a;
+}
+
+}  // namespace granular_drag
