@@ -58,6 +58,13 @@ class Writer {
   std::FILE* f_;
 };
 
+// The load's hook, where there is one: its false is CheckpointCancelled.
+void report(const LoadProgress& progress, const char* pass, uint64_t done, uint64_t total,
+            const std::string& path) {
+  if (progress && !progress(pass, done, total))
+    throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
+}
+
 // Reads the fields of the file's bytes in place.  Its hook is polled every
 // kReadChunkBytes of arrays read (the restore pass).
 class Reader {
@@ -84,10 +91,9 @@ class Reader {
     }
   }
   void poll() {
-    if (!progress || pos - polled < kReadChunkBytes) return;
+    if (pos - polled < kReadChunkBytes) return;
     polled = pos;
-    if (!progress("restoring", pos, size))
-      throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
+    report(progress, "restoring", pos, size, path);
   }
   template <class T>
   void vec(std::vector<T>& v, size_t expect) {
@@ -338,14 +344,13 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
 Restored loadCheckpoint(const std::string& path, const LoadProgress& progress) {
   FileBytes file;
   try {
-    ReadProgress reading;
-    if (progress)
-      reading = [&progress](uint64_t done, uint64_t total) { return progress("reading", done, total); };
+    // a cancel leaves readInputBytes as CheckpointCancelled
+    const ReadProgress reading = [&](uint64_t done, uint64_t total) {
+      report(progress, "reading", done, total, path);
+    };
     file = readInputBytes(path, "checkpoint", kMaxCheckpointBytes, reading, 2.0);  // the file, then the state
   } catch (const FileError& e) {
     throw CheckpointError(e.what());
-  } catch (const ReadCancelled&) {
-    throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
   }
   const char* buf = file.data.get();
   if (file.size < sizeof kMagic + 8 || std::memcmp(buf, kMagic, 6) != 0)
@@ -362,8 +367,7 @@ Restored loadCheckpoint(const std::string& path, const LoadProgress& progress) {
     const size_t k = std::min<size_t>(body - at, kReadChunkBytes);
     h = fnv1a(buf + at, k, h);
     at += k;
-    if (progress && !progress("checking", at, body))
-      throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
+    report(progress, "checking", at, body, path);
   }
   if (h != sum)
     throw CheckpointError("checkpoint '" + path +
@@ -382,8 +386,7 @@ Restored loadCheckpoint(const std::string& path, const LoadProgress& progress) {
   }
   out.engine = CheckpointIO::read(out.scene.scene, r, version);
   if (r.pos != body) throw CheckpointError("checkpoint '" + path + "' is corrupt (trailing data)");
-  if (progress && !progress("restoring", body, body))
-    throw CheckpointCancelled("loading checkpoint '" + path + "' was cancelled");
+  report(progress, "restoring", body, body, path);
   return out;
 }
 

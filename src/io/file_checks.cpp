@@ -92,7 +92,7 @@ FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max
     }
     if (n == 0) break;  // shrank while reading
     got += static_cast<size_t>(n);
-    if (progress && !progress(got, size)) throw ReadCancelled(name + ": reading it was cancelled");
+    if (progress) progress(got, size);
   }
   out.size = got;
   char extra;

@@ -35,13 +35,11 @@ constexpr uint64_t kMaxCheckpointBytes = 64ull
 constexpr uint64_t kMinFreeBytes = 1ull << 20;   // 1 MiB free at least in an output's file system
 
 // A long read's hook: bytes read so far and the file's size, called after
-// every kReadChunkBytes (tens of ms at most) and at the end; returning
-// false stops the read with ReadCancelled.
-using ReadProgress = std::function<bool(uint64_t done, uint64_t total)>;
+// every kReadChunkBytes (tens of ms at most) and at the end; it stops the
+// read by throwing (the file is closed, the buffer freed, the exception
+// reaches the caller).
+using ReadProgress = std::function<void(uint64_t done, uint64_t total)>;
 constexpr uint64_t kReadChunkBytes = 16ull << 20;
-struct ReadCancelled : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 // The end of a write through a temporary file beside the target (tmp, then
 // renamed over path): f is flushed, fsynced and closed, then renamed, so
