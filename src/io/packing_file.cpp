@@ -16,18 +16,13 @@ void writePackingFile(const State& s, double dt, const std::string& path, const 
   std::fprintf(f, "# granular_drag packing: Lx %.17g Ly %.17g n_grains %d n_walls %d dt %.17g\n", s.Lx, s.Ly,
                s.n_grains, s.n_walls, dt);
   std::fprintf(f, "# index species diameter mass x y\n");
-  bool stopped = false;
   for (int i = 0; i < s.size(); ++i) {
     if (i % kPackingPollLines == 0 && stop && stop()) {
-      stopped = true;
-      break;
+      discardTempFile(f, tmp);
+      throw PackingFileCancelled("writing packing file '" + path + "' was stopped");
     }
     std::fprintf(f, "%d %d %.17g %.17g %.17g %.17g\n", i, s.species[i], 2 * s.radius[i], s.mass[i], s.x[i],
                  s.y[i]);
-  }
-  if (stopped) {
-    discardTempFile(f, tmp);
-    throw PackingFileCancelled("writing packing file '" + path + "' was stopped");
   }
   finishTempFile(f, tmp, path, "packing file", std::ferror(f) ? (errno ? errno : EIO) : 0);
 }
