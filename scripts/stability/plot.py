@@ -1,19 +1,40 @@
 #!/usr/bin/python3
 """Plot the stability map from results/stability/*.jsonl (stability.py) into
 docs/stability_map.png: dt_fraction against stiffness (kn, kt = kn) and
-against drag speed, and the dashpot map (dt eta / m_eff)."""
+against drag speed, and the dashpot map (dt eta / m_eff).
+
+    scripts/stability/plot.py [RESULTS [OUT]]
+
+RESULTS must hold at least one of the groups' files (GROUPS below) with a
+record in it; otherwise nothing is drawn and OUT is left as it is.  OUT is
+written whole or not at all (a temporary file renamed over it)."""
+import argparse
 import json
 import os
 import sys
 
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-RES = sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "results", "stability")
-OUT = sys.argv[2] if len(sys.argv) > 2 else os.path.join(ROOT, "docs", "stability_map.png")
+sys.path.insert(0, os.path.dirname(HERE))
+from analysis import checks  # noqa: E402
+
+GROUPS = ("dt_kn", "dt_fine", "dt_speed", "dashpot")  # the files this map reads
+ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+ap.add_argument("results", nargs="?", default=os.path.join(ROOT, "results", "stability"),
+                help="folder of stability.py's <group>.jsonl (default: results/stability)")
+ap.add_argument("out", nargs="?", default=os.path.join(ROOT, "docs", "stability_map.png"),
+                help="the PNG to write (default: docs/stability_map.png)")
+args = ap.parse_args()
+RES = checks.folder_in(ap, args.results, "results folder")
+OUT = checks.file_out(ap, args.out, "output")
+for g in GROUPS:
+    f = os.path.join(RES, g + ".jsonl")
+    if os.path.lexists(f):
+        checks.file_in(ap, f, "results file")
+
+import matplotlib  # noqa: E402
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 
 STYLE = {  # outcome -> marker, colour, label
     "ok": ("o", "tab:green", "completed, |residual| < 1e-2"),
@@ -28,8 +49,21 @@ def load(group):
     path = os.path.join(RES, group + ".jsonl")
     if not os.path.exists(path):
         return []
+    rows = []
     with open(path) as f:
-        return [json.loads(l) for l in f if l.strip()]
+        for k, line in enumerate(f, 1):
+            if not line.strip():
+                continue
+            try:
+                rows.append(json.loads(line))
+            except ValueError as e:
+                ap.error("results file '%s', line %d, is not a JSON record (%s)" % (path, k, e))
+    return rows
+
+
+if not any(load(g) for g in GROUPS):
+    ap.error("results folder '%s' has no records of %s (run scripts/stability/stability.py first); "
+             "'%s' is left as it is" % (RES, ", ".join(g + ".jsonl" for g in GROUPS), OUT))
 
 
 def cls(r):
@@ -110,5 +144,12 @@ ax.set_xlabel("dt / (m_ss / (2 eta))   (m_ss = 0.5)")
 ax.set_title("dashpots: dt against m_eff / eta")
 ax.legend(fontsize=7, loc="lower left")
 fig.tight_layout()
-fig.savefig(OUT, dpi=90)
+tmp = "%s.tmp%d.png" % (OUT, os.getpid())
+try:
+    fig.savefig(tmp, dpi=90)
+    os.replace(tmp, OUT)
+except BaseException:
+    if os.path.exists(tmp):
+        os.unlink(tmp)
+    raise
 print(OUT)

@@ -141,6 +141,36 @@ class CliChecks(unittest.TestCase):
                      "--sim '/nonexistent' is not an executable")
         self.assertEqual(os.listdir(self.tmp), [], "nothing was made")
 
+    def test_stability_plot(self):
+        # --help and an empty or missing results folder draw nothing and leave the output as it was
+        # (an argument parser-less plot.py took '--help' for the folder and drew an empty map over
+        # docs/stability_map.png); records draw the map, written whole
+        out = os.path.join(self.tmp, "map.png")
+        with open(out, "w") as f:
+            f.write("earlier")
+        r = run("stability/plot.py", "--help")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("usage: plot.py", r.stdout)
+        res = os.path.join(self.tmp, "res")
+        self.refused(run("stability/plot.py", res, out), "results folder '%s' does not exist" % res)
+        os.mkdir(res)
+        self.refused(run("stability/plot.py", res, out), "has no records of dt_kn.jsonl",
+                     "'%s' is left as it is" % out)
+        with open(os.path.join(res, "dt_kn.jsonl"), "w") as f:
+            f.write('{"sets": {"contact.kn": 1, "dt_fraction": 0.04}, "outcome": "completed", '
+                    '"energy_residual": 1e-3, "label": "a"}\nnot json\n')
+        self.refused(run("stability/plot.py", res, out), "dt_kn.jsonl', line 2, is not a JSON record")
+        with open(out) as f:
+            self.assertEqual(f.read(), "earlier")
+        with open(os.path.join(res, "dt_kn.jsonl"), "w") as f:
+            f.write('{"sets": {"contact.kn": 1, "dt_fraction": 0.04}, "outcome": "completed", '
+                    '"energy_residual": 1e-3, "label": "a"}\n')
+        r = run("stability/plot.py", res, out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(out, "rb") as f:
+            self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
+        self.assertEqual(sorted(os.listdir(self.tmp)), ["map.png", "res"])
+
     def test_rig_run(self):
         # the main job's options, before roslaunch starts
         self.refused(run("rig_run.py", "--time", "0", "--out", self.tmp), "--time = 0.0 is out of range: valid > 0")
