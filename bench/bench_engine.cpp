@@ -1,4 +1,5 @@
-// Engine throughput on the paper scene: particle-steps per second for
+// Engine throughput on the built-in phi = 0.80 scene (the keys' defaults:
+// the reference reading): particle-steps per second for
 // several N.  A plain timing harness (no assertions: speed is measured here,
 // never asserted in a test).
 //
@@ -7,6 +8,7 @@
 //                       [--sleep-time t] [--sleep-awake-start]
 //                       [--phi p] [--drag-force F] [--dt-fraction f] [--skin s] [--seed k]
 //                       [--time T0 [--transient T1]] [--record-every K [--stress] [--surface]]
+//                       [--restitution]
 // Each N: prepare the packing (timed apart), run 200 warm-up steps, then
 // enough steps for ~particle-steps particle updates (or --time t0 of
 // simulated time); print one line per N.  With --time the line also has the
@@ -54,8 +56,20 @@ int benchMain(int argc, char** argv) {
   Scene base;
   int record_every = 0;
   bool stress = false, surface = false;
+  auto usage = [&](std::FILE* to) {
+    std::fprintf(to,
+                 "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
+                 "[--kernel auto|vector|scalar] [--sleep] [--sleep-velocity v] [--sleep-time t] "
+                 "[--sleep-awake-start] [--phi p] [--dt-fraction f] [--skin s] [--seed k] "
+                 "[--time T0] [--transient T1] [--record-every K [--stress] [--surface]] [--restitution]\n",
+                 argv[0]);
+  };
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      usage(stdout);
+      return 0;
+    }
     auto next = [&]() -> const char* {
       if (i + 1 >= argc) {
         std::fprintf(stderr, "%s needs a value\n", a.c_str());
@@ -125,12 +139,8 @@ int benchMain(int argc, char** argv) {
     else if (a == "--surface")
       surface = true;  // with --record-every: sigma_rr(theta), 36 bins
     else {
-      std::fprintf(stderr,
-                   "usage: %s [--n N1,N2,...] [--particle-steps X] [--drag-force F] [--ledger] [--threads T] "
-                   "[--sleep] [--sleep-velocity v] [--sleep-time t] [--sleep-awake-start] [--phi p] "
-                   "[--dt-fraction f] [--skin s] [--seed k] "
-                   "[--time T0] [--transient T1] [--record-every K]\n",
-                   argv[0]);
+      std::fprintf(stderr, "granular_drag_bench: unknown option '%s'\n", a.c_str());
+      usage(stderr);
       return 2;
     }
   }
