@@ -99,7 +99,7 @@ RigReply RigController::pause() {
   return onSim([this] {
     cancelAdvance("pause");
     paused_ = true;
-    out_.clock(engine_->time());
+    publishClock();
     updateStats(wallNow(), true);
     return RigReply{true, info()};
   });
@@ -107,6 +107,9 @@ RigReply RigController::pause() {
 
 RigReply RigController::resume() {
   return onSim([this] {
+    if (!health_error_.empty())  // it would stop again on the same step
+      return RigReply{false, "the health guard stopped the rig (" + health_error_ +
+                                 "): call reset to start afresh\n" + info()};
     cancelAdvance("resume");
     paused_ = false;
     sync_deadline_ = wallNow() + p_.sync_timeout;
@@ -150,7 +153,7 @@ RigReply RigController::reset(uint64_t seed) {
     pace_sim0_ = engine_->time();
     sync_in_period_ = false;
     sync_deadline_ = wallNow() + p_.sync_timeout;
-    out_.clock(engine_->time());
+    publishClock();
     updateStats(wallNow(), true);
     char buf[160];
     std::snprintf(buf, sizeof buf, "reset: new packing from seed %llu at sim time %.6g (time before %.6g)",
@@ -211,7 +214,7 @@ std::string RigController::info() const {
 
 // ---------------------------------------------------------------- sim thread
 void RigController::simLoop() {
-  out_.clock(engine_->time());
+  publishClock();
   out_.flush(wallNow(), true);
   pace_wall0_ = wallNow();
   pace_sim0_ = engine_->time();
@@ -241,7 +244,7 @@ void RigController::simLoop() {
         // late subscribers (a node started while paused) see the current time
         if (p_.paused_clock_period > 0 && now - last_paused_clock_wall_ >= p_.paused_clock_period) {
           last_paused_clock_wall_ = now;
-          out_.clock(engine_->time());
+          publishClock();
           out_.flush(now, true);
         }
         continue;
@@ -316,13 +319,21 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
       return false;
     }
     n -= ev.steps;
+    const double now = wallNow();  // one reading for the tick, the stats and the pacing
+    // The stop's messages carry its sim time: /clock gets there first, so
+    // that a subscriber is not handed a message stamped after its own ROS
+    // time (rosbag record's receipt times included).  The wall cap thins
+    // only the ticks between outputs.
+    if (ev.intruder || ev.stress || ev.marker) {
+      if (last_clock_sim_ < e.time()) clockAt(now);
+    } else if (ev.clock) {
+      clockTick(now);
+    }
     if (ev.intruder) {
       out_.intruder(scheduler_.intruderSample());
       sample = true;
     }
     if (ev.stress) out_.stress(scheduler_.stressWindow());
-    const double now = wallNow();  // one reading for the tick, the stats and the pacing
-    if (ev.clock) clockTick(now);
     if (ev.marker) {
       if (wants.marker_contacts) ++pressure_records_;
       last_marker_wall_ = stop_wall;
@@ -359,8 +370,17 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
 // steps and resets always tick.
 void RigController::clockTick(double now) {
   if (now - last_clock_wall_ < 1.0 / p_.clock_max_wall_rate) return;
+  clockAt(now);
+}
+
+void RigController::clockAt(double now) {
   last_clock_wall_ = now;
-  out_.clock(engine_->time());
+  publishClock();
+}
+
+void RigController::publishClock() {
+  last_clock_sim_ = engine_->time();
+  out_.clock(last_clock_sim_);
 }
 
 // force: now, and measure the rates from here (after a request).
@@ -386,7 +406,7 @@ void RigController::updateStats(double now, bool force) {
     st.energy_relative_residual = L.relativeResidual();
   }
   st.mode = toString(e.driveMode());
-  st.command = e.driveMode() == DriveMode::Velocity ? e.driveVelocity() : e.dragForce();
+  st.command = e.driveCommand();
   st.real_time_factor = p_.real_time_factor;
   st.velocity_rate = scheduler_.rates().velocity_rate;
   st.paused = paused_;

@@ -14,7 +14,12 @@ namespace granular_drag {
 
 std::string RigController::checkAdvance(uint64_t k, const RigCommand& cmd) const {
   char buf[200];
-  if (k < 1) return "steps = 0 is out of range: valid 1 .. max_step_count";
+  if (k < 1) {
+    if (p_.max_advance_steps == 0) return "steps = 0 is out of range: valid >= 1";
+    std::snprintf(buf, sizeof buf, "steps = 0 is out of range: valid 1 .. %llu (~max_step_count)",
+                  static_cast<unsigned long long>(p_.max_advance_steps));
+    return buf;
+  }
   if (p_.max_advance_steps > 0 && k > p_.max_advance_steps) {
     std::snprintf(buf, sizeof buf,
                   "steps = %llu is above the bound of one call: valid 1 .. %llu (~max_step_count)",
@@ -38,22 +43,18 @@ std::future<RigAdvanceResult> RigController::advanceAsync(uint64_t k, const RigC
   auto prom = std::make_shared<std::promise<RigAdvanceResult>>();
   auto fut = prom->get_future();
   const std::string bad = checkAdvance(k, cmd);
-  if (!bad.empty()) {
-    if (cmd.set) ++rejected_;
-    RigAdvanceResult r;
-    r.message = bad;
-    prom->set_value(r);
-    return fut;
-  }
+  if (!bad.empty() && cmd.set) ++rejected_;
   if (!handle) handle = std::make_shared<RigAdvanceHandle>();
   {
     std::lock_guard<std::mutex> lk(req_mu_);
-    requests_.push_back([this, k, cmd, handle, prom] {
+    requests_.push_back([this, k, cmd, handle, prom, bad] {
+      // a refusal carries the state as it is, as every other reply does
       auto refuse = [&](const std::string& why) {
         RigAdvanceResult r = snapshot();
         r.message = why + "\n" + info();
         prom->set_value(r);
       };
+      if (!bad.empty()) return refuse(bad);
       if (adv_) return refuse("another advance is running (cancel it, or pause)");
       if (!health_error_.empty())
         return refuse("the health guard stopped the rig (" + health_error_ + "): call reset to start afresh");
@@ -138,7 +139,7 @@ RigAdvanceResult RigController::snapshot() const {
   r.step = e.stepCount();
   r.intruder = e.intruder();
   r.mode = toString(e.driveMode());
-  r.command = e.driveMode() == DriveMode::Velocity ? e.driveVelocity() : e.dragForce();
+  r.command = e.driveCommand();
   if (adv_) r.steps_done = e.stepCount() - adv_->step0;
   return r;
 }
@@ -153,7 +154,7 @@ void RigController::advanceChunk() {
     return finishAdvance(false, false, "the health guard stopped the rig (" + health_error_ + ")");
   if (stop_) return finishAdvance(false, true, "rig shutting down");
   if (engine_->stepCount() - a.step0 >= a.total) {
-    out_.clock(engine_->time());
+    publishClock();
     return finishAdvance(true, false, "");
   }
   const RigAdvanceResult p = snapshot();

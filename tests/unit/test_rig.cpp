@@ -26,11 +26,13 @@ namespace {
 struct Recorder : RigOutput {
   std::mutex mu;
   std::vector<double> intruder_t, clock_t;
+  std::vector<double> clock_before_intruder;  // for each intruder sample, the latest clock time before it
   int stress_n = 0, marker_n = 0, flushes = 0;
   std::vector<std::pair<RigLog, std::string>> logs;
   void intruder(const IntruderSample& s) override {
     std::lock_guard<std::mutex> lk(mu);
     intruder_t.push_back(s.time);
+    clock_before_intruder.push_back(clock_t.empty() ? -1e300 : clock_t.back());
   }
   void stress(const StressWindow&) override {
     std::lock_guard<std::mutex> lk(mu);
@@ -245,6 +247,36 @@ TEST(Rig, PausedRigRepeatsTheClockAtThePausedTime) {
   for (size_t k = n0; k < out.clock_t.size(); ++k) EXPECT_EQ(out.clock_t[k], t);
 }
 
+// /clock reaches a stop's sim time before the stop's messages go out, also
+// where the wall cap thins the ticks and the intruder's rate is not a
+// multiple of the clock's: no subscriber is handed a message stamped after
+// its own ROS time.  (Before, the sample went out first, one step ahead.)
+TEST(Rig, TheClockReachesEveryStampBeforeItsMessage) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigSettings s;
+  s.real_time_factor = 0;       // as fast as possible
+  s.clock_rate = 3.0;           // ticks every 1/3 t0 ...
+  s.clock_max_wall_rate = 5.0;  // ... of which the wall cap keeps ~5 a second
+  OutputRates r;
+  r.velocity_rate = 1.0 / (7 * dt);  // a sample every 7 steps, off the ticks
+  r.stress_rate = 0;
+  RigController rig(std::move(e), r, s, out);
+  rig.start();
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::lock_guard<std::mutex> lk(out.mu);
+    if (out.intruder_t.size() >= 200 || std::chrono::steady_clock::now() > end) break;
+  }
+  rig.stop();
+  std::lock_guard<std::mutex> lk(out.mu);
+  ASSERT_GE(out.intruder_t.size(), 200u);
+  for (size_t k = 0; k < out.intruder_t.size(); ++k)
+    ASSERT_GE(out.clock_before_intruder[k], out.intruder_t[k]) << "sample " << k;
+}
+
 // tune(): new command limits apply to the next command, a new intruder rate
 // from the current step on, the real-time factor shows in the stats.
 TEST(Rig, TuneChangesLimitsRatesAndTheRealTimeFactor) {
@@ -360,6 +392,12 @@ TEST(Rig, HealthStopPausesTheRigUntilReset) {
   EXPECT_FALSE(again.ok);
   EXPECT_NE(again.message.find("health guard stopped the rig"), std::string::npos) << again.message;
   EXPECT_EQ(rig.stats().step, st.step);
+  const RigReply run = rig.resume();  // refused too: it would stop again on the same step
+  EXPECT_FALSE(run.ok);
+  EXPECT_NE(run.message.find("health guard stopped the rig"), std::string::npos) << run.message;
+  EXPECT_NE(run.message.find("call reset"), std::string::npos) << run.message;
+  EXPECT_TRUE(rig.stats().paused);
+  EXPECT_EQ(rig.stats().step, st.step);
   ASSERT_TRUE(rig.reset(2).ok);
   EXPECT_TRUE(rig.stats().health_error.empty());
 }
@@ -405,6 +443,11 @@ TEST(NodeParams, DefaultsAreValidAndRangesAreChecked) {
   EXPECT_NE(validateNodeParams(p).find("~max_drag_force = 10.5"), std::string::npos);
   p.max_drag_force = 0.2;  // above the scene's drag_force range
   EXPECT_EQ(validateNodeParams(p), "invalid parameter ~max_drag_force = 0.2: valid (0, 0.1]");
+  p = NodeParams{};
+  p.diagnostic_period = 1e-6;  // a timer that takes a core
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~diagnostic_period = 1e-06: valid >= 0.01");
+  p.diagnostic_period = 0.01;
+  EXPECT_EQ(validateNodeParams(p), "");
 }
 
 // The node's command bounds are the scene's own ranges: a command the node

@@ -112,17 +112,33 @@ TEST(RigAdvance, BoundsAndBadCommandsAreRefusedNamingTheBound) {
   Quiet out;
   RigController rig(bed(), rates(2.0), lockstep(1000), out);
   rig.start();
+  const RigAdvanceResult ran = rig.advance(3, force(0.002));
+  ASSERT_TRUE(ran.ok);
   RigAdvanceResult r = rig.advance(1001, RigCommand{});
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.message.find("valid 1 .. 1000 (~max_step_count)"), std::string::npos) << r.message;
-  EXPECT_FALSE(rig.advance(0, RigCommand{}).ok);
+  r = rig.advance(0, RigCommand{});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("steps = 0 is out of range: valid 1 .. 1000 (~max_step_count)"), std::string::npos)
+      << r.message;
   r = rig.advance(1, force(NAN));
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.message.find("rejected"), std::string::npos);
+  // a refusal carries the state as it is (it used to say time 0, step 0, force 0)
+  EXPECT_EQ(r.step, ran.step);
+  EXPECT_EQ(r.sim_time, ran.sim_time);
+  EXPECT_EQ(r.intruder.x, ran.intruder.x);
+  EXPECT_EQ(r.mode, "force");
+  EXPECT_EQ(r.command, 0.002);
+  EXPECT_EQ(r.steps_done, 0u);
   EXPECT_FALSE(rig.advance(1, velocity(11)).ok);
   ASSERT_TRUE(rig.pause().ok);  // a fresh stats copy
-  EXPECT_EQ(rig.stats().step, 0u);
+  EXPECT_EQ(rig.stats().step, 3u);
   EXPECT_EQ(rig.stats().commands_rejected, 2u);
+  r = rig.advance(2, RigCommand{true, DriveMode::Held, 0.0});  // held: no force in force
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.mode, "held");
+  EXPECT_EQ(r.command, 0.0);
   ASSERT_TRUE(rig.resume().ok);
   r = rig.advance(1, RigCommand{});
   EXPECT_FALSE(r.ok);

@@ -127,6 +127,10 @@ class Engine {
   DriveMode driveMode() const { return mode_; }
   double dragForce() const { return drag_force_; }
   double driveVelocity() const { return drive_velocity_; }
+  // The mode's value in force: the force [kn d], the speed [d/t0], 0 held.
+  double driveCommand() const {
+    return mode_ == DriveMode::Velocity ? drive_velocity_ : mode_ == DriveMode::Force ? drag_force_ : 0.0;
+  }
 
   // A constant external force on one particle (a grain pushed by a probe, a
   // test); applied in the force phase, counted as work_in by the ledger.

@@ -213,8 +213,10 @@ class RigController {
   void finishAdvance(bool ok, bool cancelled, const std::string& why);
   void cancelAdvance(const char* by);
   RigAdvanceResult snapshot() const;
-  bool syncWait();  // sync mode: true when the next period may start
-  void clockTick(double wall_now);
+  bool syncWait();                  // sync mode: true when the next period may start
+  void clockTick(double wall_now);  // a tick unless the wall cap says it is too soon
+  void clockAt(double wall_now);    // a tick now
+  void publishClock();              // /clock at the engine's time
   void updateStats(double wall_now, bool force = false);
   std::string info() const;
 
@@ -245,6 +247,7 @@ class RigController {
   double last_cmd_time_ = 0;  // sim time of the last valid command
   bool watchdog_tripped_ = false;
   double pace_wall0_ = 0, pace_sim0_ = 0;
+  double last_clock_sim_ = -1e300;  // the sim time /clock last said
   double last_clock_wall_ = -1e300, last_marker_wall_ = -1e300, last_paused_clock_wall_ = -1e300;
   double stats_wall_ = 0, stats_sim_ = 0;
   uint64_t stats_steps_ = 0;
