@@ -165,4 +165,13 @@ void checkOutputPath(const std::string& path, const char* what) {
   }
 }
 
+std::string absolutePath(const std::string& path) {
+  if (path.empty() || path[0] == '/') return path;
+  char buf[4096];
+  if (!::getcwd(buf, sizeof buf)) return path;
+  std::string p = path;
+  while (p.compare(0, 2, "./") == 0) p.erase(0, 2);
+  return std::string(buf) + (buf[1] ? "/" : "") + p;
+}
+
 }  // namespace granular_drag

@@ -118,8 +118,10 @@ std::vector<NodeParam> makeTable() {
     k.b = &NodeParams::start_paused;
     t.push_back(k);
   }
-  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", "> 0", 0, true, kInf, true,
-                  false, "`/diagnostics` period"));
+  // a floor: at 1e-6 s the diagnostics timer alone took a whole core and a
+  // pause call 2 s to be answered
+  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", ">= 0.01", 0.01, false, kInf,
+                  true, false, "`/diagnostics` period"));
   t.push_back(integer("publish_queue", &NodeParams::publish_queue, "messages", ">= 10", 10,
                       "publish jobs buffered before the oldest is dropped (counted)"));
   t.push_back(
@@ -145,7 +147,8 @@ std::vector<NodeParam> makeTable() {
            "file `save_checkpoint` writes when its request's `path` is empty; the default is one file per "
            "node, so rigs in other "
            "namespaces never overwrite each other's. One that is set is checked at start-up (a folder, "
-           "device or FIFO, a missing or read-only folder: a FATAL naming it)",
+           "device or FIFO, a missing or read-only folder: a FATAL naming it). A relative path, here or in "
+           "a request, is taken from the node's cwd and named absolutely in the reply",
            "the node's name without the leading `/`, `/` as `.`, plus `.ckpt`: `granular_drag.ckpt`, "
            "`rig1.granular_drag.ckpt` in namespace `rig1` (relative to the node's cwd, `$ROS_HOME` under "
            "roslaunch)"));
@@ -162,7 +165,7 @@ std::vector<NodeParam> makeTable() {
       text("frame_prefix", &NodeParams::frame_prefix, "", {},
            "tf frames and `frame_id`s are `<prefix>/bed` and `<prefix>/intruder` (plain `bed`, `intruder` "
            "when empty). Unset: the `tf_prefix` parameter if one is found up the namespace, else the node's "
-           "namespace without the leading `/`",
+           "namespace without the leading `/`. It must be a valid ROS name (a FATAL otherwise)",
            "unset (`rig1` in namespace `/rig1`, empty in `/`)"));
   t.push_back(text(
       "resume_from", &NodeParams::resume_from, "a checkpoint file", {},

@@ -167,7 +167,10 @@ class LaunchCliTest(unittest.TestCase):
                           ("marker_max_wall_rate:=0", "invalid parameter ~marker_max_wall_rate = 0: valid (0, 1e3]"),
                           # an output is checked at start-up, not at the first save_checkpoint
                           ("checkpoint_path:=/dev/null", "invalid parameter ~checkpoint_path = '/dev/null': "
-                                                         "checkpoint '/dev/null' exists and is a character device")):
+                                                         "checkpoint '/dev/null' exists and is a character device"),
+                          # frames are names: one with a space and a '!' made 'bad name!/bed'
+                          ("frame_prefix:=bad name!", "invalid parameter ~frame_prefix = 'bad name!': "
+                                                      "not a valid ROS name")):
             self.assertRefused(run_to_exit(arg), [must], arg)
 
     def test_record_to_a_bad_path_ends_the_launch(self):
@@ -323,6 +326,35 @@ class LaunchCliTest(unittest.TestCase):
                 kill_launch(p)
         self.assertRegex(out, r"process \[granular_drag-\d+\] has died!\s*process has finished cleanly")
         self.assertNotIn("exit code -15", out)
+
+    def test_a_stop_answers_the_pending_call(self):
+        # a step call that runs when the node is told to stop (SIGTERM here, Ctrl-C alike) gets
+        # its reply, "rig shutting down", before ROS goes down; it used to get a transport error
+        # ("unable to receive data from sender") because roscpp shut down before the rig stopped
+        port = free_port()
+        p = roslaunch("scene_overrides:=" + SMALL, "start_paused:=true", "real_time_factor:=1", port=port)
+        call = None
+        try:
+            self.assertTrue(wait_service(port, "/step"), "the node did not come up")
+            env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
+            call = subprocess.Popen(["rosservice", "call", "/step", "{steps: 9000000}"], env=env,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            self.assertTrue(wait_sim_time(port, 2), "the step call did not run")
+            info = ros_cmd(port, "rosnode", "info", "/granular_drag")
+            pid = int(info.stdout.split("Pid:")[1].split()[0])
+            os.kill(pid, signal.SIGTERM)
+            reply = call.communicate(timeout=HANG_S)[0]
+            out = p.communicate(timeout=HANG_S)[0]
+        finally:
+            if call is not None and call.poll() is None:
+                call.kill()
+            if p.poll() is None:
+                kill_launch(p)
+        self.assertEqual(call.returncode, 0, reply)
+        self.assertIn("success: False", reply)
+        self.assertIn("rig shutting down", reply)
+        self.assertNotIn("transport error", reply)
+        self.assertRegex(out, r"process \[granular_drag-\d+\] has died!\s*process has finished cleanly")
 
     def test_checkpoint_and_resume(self):
         # save_checkpoint while running, then a new launch with resume_from

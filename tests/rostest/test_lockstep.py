@@ -146,9 +146,19 @@ class LockstepTest(unittest.TestCase):
         done = [f[0] for f in fb]
         self.assertEqual(done, sorted(done))
         self.assertGreater(done[-1], done[0])
-        # a second advance while it runs is refused
+        # a second advance while it runs is refused: a step call, and a goal from another client
+        # (which actionlib's SimpleActionServer took as preempting the running one)
         with self.assertRaises(RigError):
             self.client.step(None, 1)
+        other = actionlib.SimpleActionClient("advance", AdvanceAction)
+        self.assertTrue(other.wait_for_server(rospy.Duration(60)))
+        other.send_goal(AdvanceGoal(steps=5, command=DriveCommand(mode=DriveCommand.KEEP)))
+        self.assertTrue(wait_for_action(other, HANG_S))
+        self.assertEqual(other.get_state(), actionlib.GoalStatus.REJECTED)
+        self.assertIn("another advance is running", other.get_result().message)
+        n = len(fb)
+        wait_until(lambda: len(fb) > n + 1, HANG_S, "the first advance to go on")
+        self.assertEqual(ac.get_state(), actionlib.GoalStatus.ACTIVE)
         lat = []
         for i in range(TRIES):  # cancel
             if i:
@@ -201,7 +211,12 @@ class LockstepTest(unittest.TestCase):
         self.assertTrue(os.path.getsize(path) > 0)
         default = self.client.save("")
         self.assertTrue(default.endswith("lockstep_default.ckpt"), default)
+        self.assertTrue(os.path.isabs(default), default)  # the node's cwd is not the caller's
         self.assertTrue(os.path.exists(default))
+        rel = self.client.save("lockstep_relative.ckpt")  # a relative name: the node's cwd, named absolutely
+        self.assertTrue(os.path.isabs(rel), rel)
+        self.assertEqual(os.path.basename(rel), "lockstep_relative.ckpt")
+        self.assertTrue(os.path.isfile(rel), rel)
         with self.assertRaises(RigError):
             self.client.save("/nonexistent-dir/x.ckpt")
         # a FIFO (or a device: /dev/null as root) is refused and left as it is

@@ -100,10 +100,11 @@ class MultiRigTest(unittest.TestCase):
             self.assertTrue(res.success, res.message)
             path = res.path
             self.assertEqual(os.path.basename(path), "%s.granular_drag.ckpt" % r)
-            # relative paths are relative to the node's cwd: ROS_HOME under roslaunch
-            full = path if os.path.isabs(path) else os.path.join(rospkg.get_ros_home(), path)
-            self.assertTrue(os.path.isfile(full), full)
-            paths[r] = os.path.realpath(full)
+            # named absolutely: the node's cwd (ROS_HOME under roslaunch) is not the caller's
+            self.assertTrue(os.path.isabs(path), path)
+            self.assertEqual(os.path.realpath(os.path.dirname(path)), os.path.realpath(rospkg.get_ros_home()))
+            self.assertTrue(os.path.isfile(path), path)
+            paths[r] = os.path.realpath(path)
         self.assertNotEqual(paths["rig1"], paths["rig2"])
 
     def test_second_clock_publisher_makes_the_clock_rig_warn(self):

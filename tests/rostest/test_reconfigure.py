@@ -54,6 +54,19 @@ class ReconfigureTest(unittest.TestCase):
                    "the WARN naming ~real_time_factor, its value and range")
         self.target(before)
 
+    def test_far_out_of_range_is_refused_naming_the_value_sent(self):
+        # dynamic_reconfigure clamps to Rig.cfg's bounds before the node sees a value: with
+        # bounds at the valid maximum 5e6 became 1e6 and was accepted, 5000 markers a t0 became
+        # 1000, -7 became -1 and was refused as -1.  Rig.cfg has no bounds: what was sent is refused
+        for key, value, said in (("real_time_factor", 5e6, "~real_time_factor = 5e+06"),
+                                 ("marker_rate", 5000.0, "~marker_rate = 5000"),
+                                 ("max_drag_velocity", -7.0, "~max_drag_velocity = -7")):
+            before = self.client.get_configuration(timeout=HANG_S)[key]
+            c = self.client.update_configuration({key: value})
+            self.assertEqual(c[key], before, key)
+            wait_until(lambda: self.warned(said), HANG_S, "the WARN naming %s" % said)
+        self.target(20.0)
+
     def test_velocity_rate_above_one_per_step_is_refused(self):
         dt = rospy.get_param("/granular_drag/dt")
         before = self.client.get_configuration(timeout=HANG_S)["velocity_rate"]

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Sync mode (~sync_mode, sync.test: period 0.5 t0, timeout 60 wall s): the
+"""Sync mode (~sync_mode, sync.test: period 0.4 t0, timeout 60 wall s): the
 rig advances one control period per command, so a deliberately slow Python
 controller (it sleeps before it answers each sample) sees every intruder
 sample one period apart, with no gap, and every command it sends starts
@@ -18,9 +18,10 @@ from geometry_msgs.msg import TwistStamped
 from std_msgs.msg import Float64
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from dynamic_reconfigure.client import Client  # noqa: E402
 from rig import HANG_S, Rig, stamp, wait_until  # noqa: E402
 
-PERIOD = 0.5
+PERIOD = 0.4  # sync.test's ~sync_period; the scene's output.velocity_rate is 2 /t0
 
 
 class SlowController:
@@ -100,6 +101,25 @@ class SyncTest(unittest.TestCase):
         ok, info, _ = self.rig.call("pause")  # never blocked by the wait for a command
         self.assertTrue(ok)
         self.assertEqual(info["paused"], "true")
+
+    def test_3_a_reconfigure_keeps_the_period(self):
+        # the period is ~sync_period's, not the scene's velocity rate: a change of another
+        # setting used to send the scene's rate along and halve the period unasked
+        self.assertAlmostEqual(rospy.get_param("/granular_drag/velocity_rate"), 1.0 / PERIOD, places=9)
+        client = Client("/granular_drag", timeout=HANG_S)
+        c = client.update_configuration({"marker_rate": 4.0})
+        self.assertEqual(c["marker_rate"], 4.0)
+        self.assertAlmostEqual(c["velocity_rate"], 1.0 / PERIOD, places=9)
+        d = wait_until(lambda: (lambda d: float(d["velocity rate [1/t0]"]) == 1.0 / PERIOD and d)(
+            self.rig.diagnostics()), HANG_S, "the diagnostics' velocity rate")
+        self.assertAlmostEqual(float(d["velocity rate [1/t0]"]), 1.0 / PERIOD, places=6)
+        self.assertTrue(self.rig.call("resume")[0])
+        ctl = SlowController(12, delay=0.0)
+        ctl.start()
+        self.assertTrue(ctl.done.wait(HANG_S), "the controller saw %d of 12 samples" % len(ctl.samples))
+        ctl.close()
+        for g in [b - a for a, b in zip(ctl.samples, ctl.samples[1:])]:
+            self.assertAlmostEqual(g, PERIOD, delta=self.dt + 1e-9)
 
 
 if __name__ == "__main__":

@@ -74,4 +74,9 @@ std::string readInputFile(const std::string& path, const char* what, uint64_t ma
 // Throws FileError naming `what`, the path and the reason.
 void checkOutputPath(const std::string& path, const char* what);
 
+// path as an absolute path: a relative one is taken from the current
+// directory (a reply naming a file must not depend on the reader's cwd).
+// Unchanged where the cwd cannot be read.
+std::string absolutePath(const std::string& path);
+
 }  // namespace granular_drag

@@ -3,6 +3,7 @@
 // RigController::command -> Engine::command at the next step boundary.
 #include "drag_node.h"
 
+#include <ros/names.h>
 #include <rosgraph_msgs/Clock.h>
 #include <xmlrpcpp/XmlRpcException.h>
 
@@ -18,6 +19,7 @@
 #include "granular_drag/io/output_rates.h"
 #include "granular_drag/ros/ros_conversions.h"
 #include "param_reader.h"
+#include "stop_request.h"
 
 namespace granular_drag {
 
@@ -50,11 +52,21 @@ bool DragNode::readParams() {
   ros::param::param("/use_sim_time", use_sim_time_, false);
   pub_clock_on_ = use_sim_time_ && p_.publish_clock;
   // one rig among several on a master: its own frames and checkpoint file
-  frames_ = rigFrames(framePrefix(pnh_));
+  const std::string prefix = framePrefix(pnh_);
+  std::string why;
+  if (!prefix.empty() && !ros::names::validate(prefix, why)) {  // frames are names: no spaces, no '!'
+    ROS_FATAL("invalid parameter ~frame_prefix = '%s': not a valid ROS name (%s)", prefix.c_str(),
+              why.c_str());
+    return false;
+  }
+  frames_ = rigFrames(prefix);
   vis_.setFrame(frames_.bed);
+  // checkpoint files are named absolutely (in replies and logs): a client
+  // elsewhere than the node's cwd ($ROS_HOME under roslaunch) finds them
   if (p_.checkpoint_path.empty()) {
-    p_.checkpoint_path = defaultCheckpointPath(ros::this_node::getName());
+    p_.checkpoint_path = absolutePath(defaultCheckpointPath(ros::this_node::getName()));
   } else {
+    p_.checkpoint_path = absolutePath(p_.checkpoint_path);
     try {  // an output named by the user is checked before the work starts
       checkOutputPath(p_.checkpoint_path, "checkpoint");
     } catch (const FileError& e) {
@@ -114,7 +126,7 @@ bool DragNode::init() {
   // every 3 wall s.  The engine keeps it for reset's packings, so it owns
   // what it reads.
   const auto packing_hook = [last = wallNow()](const PackingProgress& p) mutable {
-    if (!ros::ok()) return false;
+    if (stopRequested()) return false;
     if (wallNow() - last >= 3.0) {
       last = wallNow();
       ROS_INFO("packing: %s", packingProgressText(p).c_str());
@@ -131,7 +143,7 @@ bool DragNode::init() {
       // down and logs every 3 wall s (a bed of 2e7 grains is 3.6 GB)
       const LoadProgress load_hook = [last = wallNow()](const char* pass, uint64_t done,
                                                         uint64_t total) mutable {
-        if (!ros::ok()) return false;
+        if (stopRequested()) return false;
         if (wallNow() - last >= 3.0) {
           last = wallNow();
           ROS_INFO("loading checkpoint: %s %.2f of %.2f GiB", pass, done / 1073741824.0,
@@ -161,7 +173,7 @@ bool DragNode::init() {
     ROS_FATAL("invalid parameter ~resume_from = '%s': %s", p_.resume_from.c_str(), e.what());
     return false;
   } catch (const PackingCancelled&) {
-    // roscpp has shut down (and its logging with it): plain stderr
+    // a stop request (stop_request.h), or roscpp shut down on its own and its logging with it: plain stderr
     std::fprintf(stderr, "%s: shut down while packing: nothing was simulated\n",
                  ros::this_node::getName().c_str());
     return false;
@@ -206,6 +218,7 @@ bool DragNode::init() {
     ROS_INFO("sync mode: one control period of %.6g t0 per command (timeout %g wall s)",
              1.0 / rates.velocity_rate, p_.sync_timeout);
   }
+  velocity_rate_ = rates.velocity_rate;
   queue_ = std::make_unique<PublishQueue>(p_.publish_queue);
   rig_ = std::make_unique<RigController>(std::move(engine), rates, rs, static_cast<RigOutput&>(*this));
   advertise();
@@ -257,7 +270,8 @@ void DragNode::start() {
   pollSubscribers(ros::WallTimerEvent());  // what is wanted from the first step, not 0.1 wall s later
   queue_->start();
   rig_->start();
-  reconf_.start(pnh_, *rig_, p_, sf_);  // its first callback runs on the rig's thread: after start()
+  reconf_.start(pnh_, *rig_, p_, sf_,
+                velocity_rate_);  // its first callback runs on the rig's thread: after start()
 }
 
 void DragNode::shutdown() {

@@ -78,6 +78,7 @@ class DragNode : private RigOutput {
   std::string scene_yaml_;
   bool use_sim_time_ = false;
   double lx_ = 1.0;            // the bed's length, for the intruder's wrapped tf frame
+  double velocity_rate_ = 0;   // intruder samples per t0 in force (sync mode: 1/~sync_period)
   RigFrames frames_;           // <frame_prefix>/bed, <frame_prefix>/intruder
   bool pub_clock_on_ = false;  // use_sim_time and ~publish_clock
   GraphWatch graph_;

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 
+#include "stop_request.h"
+
 namespace granular_drag {
 
 std::atomic<bool> GraphWatch::lost_{false};
@@ -69,7 +71,7 @@ bool waitForSubscribers(const std::vector<std::string>& topics, double timeout_s
            join(topics).c_str());
   const ros::WallTime t0 = ros::WallTime::now();
   ros::WallTime last_log = t0;
-  while (ros::ok()) {  // Ctrl-C: ros::ok() is false within one poll
+  while (!stopRequested()) {  // Ctrl-C: seen within one poll
     const std::vector<std::string> missing = unconnectedTopics(topics);
     const double waited = (ros::WallTime::now() - t0).toSec();
     if (missing.empty()) {

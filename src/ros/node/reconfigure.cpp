@@ -16,13 +16,14 @@ std::string num(double v) {
 }  // namespace
 
 void RigReconfigure::start(ros::NodeHandle& pnh, RigController& rig, const NodeParams& p,
-                           const SceneFile& scene) {
+                           const SceneFile& scene, double velocity_rate) {
   rig_ = &rig;
   p_ = p;
   sf_ = scene;
-  velocity_rate_ = scene.run.velocity_rate;
+  velocity_rate_ = velocity_rate;
   // The server starts from the parameter server's values: put the ones in
-  // force there first (velocity_rate comes from the scene).
+  // force there first (velocity_rate: the rate the rig runs at, which in
+  // sync mode is 1/~sync_period, not the scene's).
   pnh.setParam("real_time_factor", p.real_time_factor);
   pnh.setParam("marker_rate", p.marker_rate);
   pnh.setParam("marker_max_wall_rate", p.marker_max_wall_rate);

@@ -28,8 +28,12 @@ namespace granular_drag {
 
 class RigReconfigure {
  public:
-  // p, scene: the values the node started with.  Call after rig.start().
-  void start(ros::NodeHandle& pnh, RigController& rig, const NodeParams& p, const SceneFile& scene);
+  // p, scene: the values the node started with; velocity_rate: the intruder
+  // samples per t0 in force (the scene's, or 1/~sync_period in sync mode),
+  // which ~velocity_rate shows and a change of another setting keeps.  Call
+  // after rig.start().
+  void start(ros::NodeHandle& pnh, RigController& rig, const NodeParams& p, const SceneFile& scene,
+             double velocity_rate);
   // The heat-map component now (any thread).
   std::string stressComponent() const;
   // cfg/Rig.cfg's names: the server keeps its copy of each under ~.

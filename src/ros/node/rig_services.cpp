@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "granular_drag/io/checkpoint.h"
+#include "granular_drag/io/file_checks.h"
 
 namespace granular_drag {
 
@@ -57,8 +58,9 @@ RigServices::RigServices(ros::NodeHandle nh, RigController& rig, Config cfg)
   srv_step_ = step_nh_.advertiseService("step", &RigServices::onStep, this);
   srv_reset_ = nh_.advertiseService("reset", &RigServices::onReset, this);
   srv_save_ = nh_.advertiseService("save_checkpoint", &RigServices::onSave, this);
-  action_ = std::make_unique<actionlib::SimpleActionServer<AdvanceAction>>(
-      action_nh_, "advance", [this](const AdvanceGoalConstPtr& g) { onAdvance(g); }, false);
+  action_ = std::make_unique<AdvanceServer>(
+      action_nh_, "advance", [this](GoalHandle g) { onGoal(g); }, [this](GoalHandle g) { onCancel(g); },
+      false);
   action_->start();
   step_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &step_queue_);
   action_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &action_queue_);
@@ -67,9 +69,18 @@ RigServices::RigServices(ros::NodeHandle nh, RigController& rig, Config cfg)
 }
 
 RigServices::~RigServices() {
-  if (action_) action_->shutdown();
+  // the rig has stopped (DragNode::shutdown): a running goal ends with
+  // "rig shutting down"; wait for its reply before the server goes
+  std::thread t;
+  {
+    std::lock_guard<std::mutex> lk(goal_mu_);
+    if (goal_handle_) goal_handle_->cancel();
+    t = std::move(goal_thread_);
+  }
+  if (t.joinable()) t.join();
   if (step_spinner_) step_spinner_->stop();
   if (action_spinner_) action_spinner_->stop();
+  action_.reset();
 }
 
 bool RigServices::onStep(Step::Request& req, Step::Response& res) {
@@ -90,33 +101,63 @@ bool RigServices::onStep(Step::Request& req, Step::Response& res) {
   return true;
 }
 
-void RigServices::onAdvance(const AdvanceGoalConstPtr& goal) {
+// The action server's thread: accept or reject, at once.
+void RigServices::onGoal(GoalHandle gh) {
   AdvanceResult result;
   RigCommand cmd;
-  const std::string bad = toRigCommand(goal->command, cmd);
+  const std::string bad = toRigCommand(gh.getGoal()->command, cmd);
   if (!bad.empty()) {
     result.message = bad;
-    action_->setAborted(result, bad);
+    gh.setRejected(result, bad);
     return;
   }
-  auto handle = std::make_shared<RigAdvanceHandle>();
-  auto fut = rig_.advanceAsync(goal->steps, cmd, handle);
+  std::lock_guard<std::mutex> lk(goal_mu_);
+  if (goal_active_) {
+    result.message = "another advance is running (goal " + goal_id_ +
+                     "): cancel that goal, or pause, before sending a new one";
+    gh.setRejected(result, result.message);
+    return;
+  }
+  if (goal_thread_.joinable()) goal_thread_.join();  // the last one has replied: its thread is ending
+  goal_active_ = true;
+  goal_id_ = gh.getGoalID().id;
+  goal_handle_ = std::make_shared<RigAdvanceHandle>();
+  gh.setAccepted();
+  goal_thread_ = std::thread([this, gh] { runAdvance(gh); });
+}
+
+void RigServices::onCancel(GoalHandle gh) {
+  std::lock_guard<std::mutex> lk(goal_mu_);
+  if (goal_active_ && gh.getGoalID().id == goal_id_ && goal_handle_) goal_handle_->cancel();
+}
+
+void RigServices::runAdvance(GoalHandle gh) {
+  const AdvanceGoal goal = *gh.getGoal();
+  std::shared_ptr<RigAdvanceHandle> handle;
+  {
+    std::lock_guard<std::mutex> lk(goal_mu_);
+    handle = goal_handle_;
+  }
+  RigCommand cmd;
+  toRigCommand(goal.command, cmd);  // checked in onGoal
+  auto fut = rig_.advanceAsync(goal.steps, cmd, handle);
   // feedback about 10 times a wall second; a cancel reaches the sim thread
-  // within 0.1 s and takes effect at the next chunk (<= 32 steps)
+  // at once (onCancel) and takes effect at the next chunk (<= 32 steps)
   uint64_t last_done = ~0ull;
+  // (a stop request ends it through the rig: "rig shutting down")
   while (fut.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
-    if (action_->isPreemptRequested() || !ros::ok()) handle->cancel();
     const RigAdvanceResult p = handle->progress();
     if (p.steps_done != last_done && p.steps_done > 0) {
       AdvanceFeedback fb;
       fb.sim_time = p.sim_time;
       fb.steps_done = p.steps_done;
       fb.speed = std::hypot(p.intruder.vx, p.intruder.vy);
-      action_->publishFeedback(fb);
+      gh.publishFeedback(fb);
       last_done = p.steps_done;
     }
   }
   const RigAdvanceResult r = rig_.wait(fut);
+  AdvanceResult result;
   result.success = r.ok;
   result.message = r.message;
   result.cancelled = r.cancelled;
@@ -124,12 +165,20 @@ void RigServices::onAdvance(const AdvanceGoalConstPtr& goal) {
   result.step = r.step;
   result.steps_done = r.steps_done;
   fill(r, result.intruder);
-  if (r.ok) {
-    action_->setSucceeded(result, "done");
-  } else if (r.cancelled && action_->isPreemptRequested()) {
-    action_->setPreempted(result, r.message);
-  } else {
-    action_->setAborted(result, r.message);
+  const bool by_caller = r.cancelled && handle->cancelRequested() &&
+                         gh.getGoalStatus().status == actionlib_msgs::GoalStatus::PREEMPTING;
+  {
+    // the end of the goal and the server's state change together: a goal
+    // sent right after this reply is accepted
+    std::lock_guard<std::mutex> lk(goal_mu_);
+    if (r.ok)
+      gh.setSucceeded(result, "done");
+    else if (by_caller)
+      gh.setCanceled(result, r.message);  // PREEMPTED: its own client cancelled it
+    else
+      gh.setAborted(result, r.message);
+    goal_active_ = false;
+    goal_handle_.reset();
   }
 }
 
@@ -153,7 +202,7 @@ bool RigServices::onReset(Reset::Request& req, Reset::Response& res) {
 
 // Saves the full state between two steps; resume with ~resume_from.
 bool RigServices::onSave(SaveCheckpoint::Request& req, SaveCheckpoint::Response& res) {
-  const std::string path = req.path.empty() ? cfg_.checkpoint_path : req.path;
+  const std::string path = req.path.empty() ? cfg_.checkpoint_path : absolutePath(req.path);
   const std::string yaml = cfg_.scene_yaml;
   double t = 0;
   const RigReply r = rig_.call([path, yaml, &t](const Engine& e) {
