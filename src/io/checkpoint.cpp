@@ -326,8 +326,12 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
     throw CheckpointError(ex.what());
   }
   const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw CheckpointError("cannot write checkpoint '" + tmp + "': " + std::strerror(errno));
+  std::FILE* f = nullptr;
+  try {
+    f = openTempFile(tmp, "checkpoint");
+  } catch (const FileError& ex) {
+    throw CheckpointError(ex.what());
+  }
   Writer w(f);
   w.raw(kMagic, sizeof kMagic);
   w.str(scene_yaml);

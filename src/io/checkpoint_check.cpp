@@ -15,6 +15,14 @@ bool near(double a, double b) { return std::fabs(a - b) <= 1e-9 * std::max(1.0, 
 void validateState(const Scene& sc, const State& s, const Check& c) {
   c.finite(s.time, "time");
   c.range(s.time, 0, 1e15, "time");
+  // the step count: below 2^53 (the scheduler's stops are computed in
+  // double; a crafted 2^64 - 1 spun there forever) and one with the time,
+  // which is the steps' dt summed
+  if (s.step > (uint64_t{1} << 53)) c.fail("step = " + std::to_string(s.step) + " is above 2^53");
+  const double dt = sc.derived.dt, t_steps = static_cast<double>(s.step) * dt;
+  if (!(std::fabs(s.time - t_steps) <= 1e-6 * t_steps + 2 * dt))
+    c.fail("time " + Check::num(s.time) + " is not its " + std::to_string(s.step) +
+           " steps of dt = " + Check::num(dt) + " (" + Check::num(t_steps) + ")");
   c.finite(s.Lx, "Lx");
   c.finite(s.Ly, "Ly");
   if (!near(s.Lx, sc.derived.Lx) || !near(s.Ly, sc.derived.Ly))

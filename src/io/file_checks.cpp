@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 namespace granular_drag {
 
@@ -128,8 +129,58 @@ void discardTempFile(std::FILE* f, const std::string& tmp) {
   std::remove(tmp.c_str());
 }
 
-void checkOutputPath(const std::string& path, const char* what) {
+std::FILE* openTempFile(const std::string& tmp, const char* what) {
+  const std::string name = std::string(what) + " '" + tmp + "'";
+  // O_NONBLOCK: a FIFO without a reader fails (ENXIO) instead of waiting
+  // for one forever; the type is checked before anything is emptied
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_NONBLOCK | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    const int e = errno;
+    struct stat st;
+    if (::stat(tmp.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+      throw FileError("cannot write " + name + ": it exists and is " + kindOf(st.st_mode) +
+                      ", not a regular file (remove it)");
+    throw FileError("cannot write " + name + ": " + std::strerror(e));
+  }
+  struct stat st;
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw FileError("cannot write " + name + ": it exists and is " + kindOf(st.st_mode) +
+                    ", not a regular file (remove it)");
+  }
+  if (::ftruncate(fd, 0) != 0 || ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK) != 0) {
+    const int e = errno;
+    ::close(fd);
+    throw FileError("cannot write " + name + ": " + std::strerror(e));
+  }
+  std::FILE* f = ::fdopen(fd, "w");
+  if (!f) {
+    const int e = errno;
+    ::close(fd);
+    throw FileError("cannot write " + name + ": " + std::strerror(e));
+  }
+  return f;
+}
+
+bool sameFile(const std::string& a, const std::string& b) {
+  struct stat sa, sb;
+  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  std::error_code ea, eb;
+  const auto ca = std::filesystem::weakly_canonical(std::filesystem::absolute(a, ea), ea);
+  const auto cb = std::filesystem::weakly_canonical(std::filesystem::absolute(b, eb), eb);
+  return !ea && !eb && ca == cb;
+}
+
+void checkOutputPath(const std::string& path, const char* what, const char* staging) {
   const std::string name = std::string(what) + " '" + path + "'";
+  if (staging && *staging) {
+    const std::string s = path + staging;
+    struct stat st;
+    if (::lstat(s.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+      throw FileError(name + " cannot be written: '" + s + "', where it is written first, exists and is " +
+                      kindOf(st.st_mode) + ", not a regular file (remove it)");
+  }
   if (path.empty()) throw FileError(std::string(what) + ": the path is empty");
   if (path.back() == '/') throw FileError(name + " names a directory, not a file");
   struct stat st;

@@ -11,8 +11,7 @@ namespace granular_drag {
 
 void writePackingFile(const State& s, double dt, const std::string& path, const std::function<bool()>& stop) {
   const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) throw FileError("cannot write packing file '" + tmp + "': " + std::strerror(errno));
+  std::FILE* f = openTempFile(tmp, "packing file");
   std::fprintf(f, "# granular_drag packing: Lx %.17g Ly %.17g n_grains %d n_walls %d dt %.17g\n", s.Lx, s.Ly,
                s.n_grains, s.n_walls, dt);
   std::fprintf(f, "# index species diameter mass x y\n");

@@ -62,8 +62,17 @@ std::string validKeys() {
   return s;
 }
 
+// A value as a message shows it: at most 80 characters (a 10 MB line in a
+// scene file was echoed whole).
+std::string shown(const std::string& v) {
+  constexpr size_t kMax = 80;
+  if (v.size() <= kMax) return v;
+  return v.substr(0, kMax) + "... (" + std::to_string(v.size()) + " characters)";
+}
+
 [[noreturn]] void typeError(const Entry& e, const std::string& v, const char* what) {
-  throw SceneError(std::string(e.key()) + " = '" + v + "' is not " + what + ": valid " + rangeText(*e.spec));
+  throw SceneError(std::string(e.key()) + " = '" + shown(v) + "' is not " + what + ": valid " +
+                   rangeText(*e.spec));
 }
 
 // A string key (drive.schedule) holds a short list, not a document.
@@ -74,10 +83,16 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
   auto toDouble = [&](const std::string& s) {
     // YAML spellings of special values are refused as numbers here; NaN and
     // inf are caught by the range check anyway.
+    // Decimal only: stod would read 0x10 as 16 (and the integer keys refuse
+    // hex), so an x is refused; 1e400 and 1e-400 are numbers a double does
+    // not hold, and said so.
+    if (s.find_first_of("xX") != std::string::npos) typeError(e, s, "a decimal number");
     size_t pos = 0;
     double d;
     try {
       d = std::stod(s, &pos);
+    } catch (const std::out_of_range&) {
+      typeError(e, s, "a number a double holds (its magnitude is above 1.8e308 or below 2.2e-308)");
     } catch (...) {
       typeError(e, s, "a number");
     }
@@ -125,7 +140,8 @@ void assign(SceneFile& sf, const Entry& e, const std::string& v) {
     case T::Enum: {
       const int i = choiceIndex(*e.spec, v);
       if (i < 0)
-        throw SceneError(std::string(e.key()) + " = '" + v + "' is not valid: one of " + rangeText(*e.spec));
+        throw SceneError(std::string(e.key()) + " = '" + shown(v) + "' is not valid: one of " +
+                         rangeText(*e.spec));
       setEnumValue(p, i);
       break;
     }
@@ -315,7 +331,8 @@ const std::vector<RunParam>& runParams() {
   static const std::vector<RunParam> t = {
       {{"run.time", P::Double, "t0", openClosed(0, 1e9), "simulated time of a run"}, FIELD(time)},
       {{"run.transient", P::AutoDouble, "t0", between({0}, false, {1, "run.time"}, true),
-        "start of the steady state; auto: detected by MSER-5 (docs/VALIDATION_METHODS.md)"},
+        "start of the steady state, from the run's start (on --resume, from the checkpoint's time); auto: "
+        "detected by MSER-5 (docs/VALIDATION_METHODS.md)"},
        FIELD(transient)},
       {{"output.velocity_rate", P::Double, "1/t0", openClosed(0, 1e3), "rate of the intruder topics"},
        FIELD(velocity_rate)},
@@ -463,7 +480,8 @@ void setKey(SceneFile& sf, const std::string& key, const std::string& value) {
 
 void applyOverride(SceneFile& sf, const std::string& a) {
   auto eq = a.find('=');
-  if (eq == std::string::npos || eq == 0) throw SceneError("--set '" + a + "' is not of the form key=value");
+  if (eq == std::string::npos || eq == 0)
+    throw SceneError("--set '" + shown(a) + "' is not of the form key=value");
   std::string v = a.substr(eq + 1);
   setKey(sf, a.substr(0, eq), v);
 }

@@ -176,8 +176,7 @@ std::string JsonObject::text() const {
 
 void JsonObject::writeAtomically(const std::string& path) const {
   const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) throw FileError("cannot write summary '" + tmp + "': " + std::strerror(errno));
+  std::FILE* f = openTempFile(tmp, "summary");
   const std::string t = text();
   const bool ok = std::fwrite(t.data(), 1, t.size(), f) == t.size();
   finishTempFile(f, tmp, path, "summary", ok ? 0 : (errno ? errno : EIO));  // FileError: no partial summary

@@ -190,6 +190,47 @@ TEST(Checkpoint, DamagedFilesAreRefusedWithAReason) {
   std::remove(path.c_str());
 }
 
+// A file whose checksum is right but whose step count is not what its time
+// says: 2^64 - 1 made the scheduler's first stop loop forever (a crafted
+// file, found by an audit); any count off its time is refused too.
+TEST(Checkpoint, AStepCountOffItsTimeIsRefused) {
+  const SceneFile sf = smallBed();
+  Engine a(sf.scene);
+  a.step(10);
+  const std::string path = tmpPath("gd_ckpt_step.bin");
+  saveCheckpoint(a, dumpSceneYaml(sf), path);
+  const std::string bytes = readBytes(path);
+  // the state's time and step, written one after the other
+  const double t = a.time();
+  const uint64_t step = a.stepCount();
+  std::string key(reinterpret_cast<const char*>(&t), sizeof t);
+  key.append(reinterpret_cast<const char*>(&step), sizeof step);
+  const size_t at = bytes.find(key);
+  ASSERT_NE(at, std::string::npos);
+  auto withStep = [&](uint64_t k) {
+    std::string b = bytes.substr(0, bytes.size() - 8);
+    std::memcpy(&b[at + sizeof t], &k, sizeof k);
+    const uint64_t sum = fnv(b);
+    b.append(reinterpret_cast<const char*>(&sum), sizeof sum);
+    writeBytes(path, b);
+  };
+  auto refusal = [&]() -> std::string {
+    try {
+      loadCheckpoint(path);
+    } catch (const CheckpointError& e) {
+      return e.what();
+    }
+    return "accepted";
+  };
+  withStep(~uint64_t{0});
+  EXPECT_NE(refusal().find("step = 18446744073709551615 is above 2^53"), std::string::npos) << refusal();
+  withStep(5);
+  EXPECT_NE(refusal().find("is not its 5 steps of dt"), std::string::npos) << refusal();
+  withStep(step);  // the file as written: loads
+  EXPECT_EQ(loadCheckpoint(path).engine->stepCount(), step);
+  std::remove(path.c_str());
+}
+
 // Loading is a long phase for a large bed: its hook hears the three passes
 // in order, each to its end, every kReadChunkBytes at least, and a false
 // from it in any pass cancels the load (CheckpointCancelled, not an error).

@@ -121,6 +121,59 @@ TEST(OutputFiles, CheckedBeforeTheRun) {
   EXPECT_NO_THROW(checkOutputPath(tmpPath("gd_out.json"), "summary"));
 }
 
+// The file an output is written to first (PATH.tmp, a bag's PATH.active):
+// a FIFO there blocked the open forever after the whole run (a folder
+// failed only then), so it is refused up front, and the open itself never
+// blocks nor writes into anything but a regular file.
+TEST(OutputFiles, TheStagingFileIsCheckedAndNeverBlocks) {
+  const std::string out = tmpPath("gd_staged.json"), tmp = out + ".tmp";
+  std::remove(tmp.c_str());
+  ASSERT_EQ(::mkfifo(tmp.c_str(), 0600), 0);
+  EXPECT_NE(errorOf<FileError>([&] {
+              checkOutputPath(out, "summary");
+            }).find("'" + tmp + "', where it is written first, exists and is a FIFO"),
+            std::string::npos);
+  EXPECT_NE(errorOf<FileError>([&] { checkOutputPath(out, "bag", ".tmp"); }).find("a FIFO"),
+            std::string::npos);
+  EXPECT_NO_THROW(checkOutputPath(out, "bag", ".active"));  // another staging name: not this one's
+  EXPECT_NE(errorOf<FileError>([&] { std::fclose(openTempFile(tmp, "summary")); }).find("is a FIFO"),
+            std::string::npos);
+  std::remove(tmp.c_str());
+  ASSERT_EQ(::mkdir(tmp.c_str(), 0700), 0);
+  EXPECT_NE(errorOf<FileError>([&] { checkOutputPath(out, "summary"); }).find("is a directory"),
+            std::string::npos);
+  EXPECT_NE(
+      errorOf<FileError>([&] { std::fclose(openTempFile(tmp, "summary")); }).find("cannot write summary"),
+      std::string::npos);
+  ::rmdir(tmp.c_str());
+  {  // a regular file left by a killed run is emptied and reused
+    std::ofstream(tmp) << "stale stale stale";
+    std::FILE* f = openTempFile(tmp, "summary");
+    std::fputs("new", f);
+    std::fclose(f);
+    std::ifstream in(tmp);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text, "new");
+  }
+  std::remove(tmp.c_str());
+}
+
+// Two names of one file: the tool refuses an output that is its input or
+// another output (the second writer destroyed the first's file).
+TEST(OutputFiles, SameFileSeesThroughNamesAndLinks) {
+  const std::string a = tmpPath("gd_same_a.txt"), link = tmpPath("gd_same_link.txt");
+  std::ofstream(a) << "x";
+  std::remove(link.c_str());
+  ASSERT_EQ(::symlink(a.c_str(), link.c_str()), 0);
+  EXPECT_TRUE(sameFile(a, link));
+  EXPECT_TRUE(sameFile(a, tmpPath("./gd_same_a.txt")));
+  EXPECT_FALSE(sameFile(a, tmpPath("gd_same_b.txt")));
+  const std::string n1 = tmpPath("gd_none/../gd_none.txt"), n2 = tmpPath("gd_none.txt");  // neither exists
+  EXPECT_TRUE(sameFile(n1, n2));
+  std::remove(link.c_str());
+  std::remove(a.c_str());
+}
+
 // --write-packing's file: whole under its name or not there at all; a stop
 // request is heard every kPackingPollLines lines (a bed of 2e7 grains is
 // ~10 s of writing).

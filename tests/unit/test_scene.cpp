@@ -94,6 +94,16 @@ TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
   SceneFile sf;
   EXPECT_NE(errorOf([&] { applyOverride(sf, "phi"); }).find("key=value"), std::string::npos);
   EXPECT_NE(errorOf([&] { applyOverride(sf, "nope=1"); }).find("unknown key"), std::string::npos);
+  // decimal only (stod read 0x10 as 16, while the integer keys refuse hex), and a number out of a
+  // double's range is said to be that, not "not a number"
+  EXPECT_NE(errorOf([&] { applyOverride(sf, "run.time=0x10"); }).find("is not a decimal number"),
+            std::string::npos);
+  EXPECT_NE(errorOf([&] { applyOverride(sf, "run.time=1e400"); }).find("is not a number a double holds"),
+            std::string::npos);
+  // a long bad value is shown cut, with its length (a 10 MB line was echoed whole)
+  const std::string e = errorOf([] { parseSceneYaml("phi: " + std::string(100000, '1') + "x"); });
+  EXPECT_LT(e.size(), 400u) << e.size();
+  EXPECT_NE(e.find("... (100001 characters)"), std::string::npos) << e;
   EXPECT_NE(errorOf([] { loadSceneFile("/nonexistent/x.yaml"); }).find("cannot be read"), std::string::npos);
   sf.run.time = -1;
   EXPECT_NE(errorOf([&] { validateSceneFile(sf); }).find("run.time"), std::string::npos);

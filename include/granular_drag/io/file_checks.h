@@ -71,8 +71,21 @@ FileBytes readInputBytes(const std::string& path, const char* what, uint64_t max
 double memAvailableBytes();
 std::string readInputFile(const std::string& path, const char* what, uint64_t max_bytes);
 
-// Throws FileError naming `what`, the path and the reason.
-void checkOutputPath(const std::string& path, const char* what);
+// Throws FileError naming `what`, the path and the reason.  staging: the
+// suffix of the file written first and renamed (or moved) over path
+// (".tmp", a bag's ".active"): if one is there and is no regular file (a
+// folder, a FIFO that would block the open), that is refused too, before
+// any work.
+void checkOutputPath(const std::string& path, const char* what, const char* staging = ".tmp");
+
+// Opens tmp for writing, created or emptied: without blocking on a FIFO
+// and only if it is (or becomes) a regular file.  Throws FileError naming
+// `what`, tmp and the reason.
+std::FILE* openTempFile(const std::string& tmp, const char* what);
+
+// Two names of one file (the same inode, or the same absolute path with
+// symbolic links resolved as far as they exist).
+bool sameFile(const std::string& a, const std::string& b);
 
 // path as an absolute path: a relative one is taken from the current
 // directory (a reply naming a file must not depend on the reader's cwd).
