@@ -24,6 +24,10 @@ BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2,
   sc.drive.mode = DriveMode::Force;
   sc.box.aspect = 1.0;
   sc.packing.progress = nullptr;  // the base scene's hook is for its own bed (it may be gone)
+  // two particles: more threads would only wait on each other (the base
+  // scene's compute.threads = 1024 made the tool's e_t 44 s; results are the
+  // same bits for any count)
+  sc.compute.threads = 1;
   Engine e(sc);
   State& s = e.mutableState();
   const int a = 1, b = 0;

@@ -81,6 +81,46 @@ LoadProgress loadHook(bool quiet) {
   };
 }
 
+// Every output before any work: a run never ends unable to save itself,
+// and no output overwrites an input or another output (the second writer
+// would silently destroy the first's file).  0, or the exit status.
+int checkOutputs(const Args& args) {
+  struct Named {
+    const char* option;
+    const std::string& path;
+  };
+  const Named outs[] = {{"--bag", args.bag},
+                        {"--summary", args.summary},
+                        {"--checkpoint", args.checkpoint},
+                        {"--write-packing", args.packing}};
+  const Named ins[] = {{"--scene", args.scene}, {"--resume", args.resume}};
+  for (size_t i = 0; i < 4; ++i) {
+    if (outs[i].path.empty()) continue;
+    for (const Named& in : ins)
+      if (!in.path.empty() && sameFile(outs[i].path, in.path)) {
+        std::cerr << "granular_drag_sim: " << outs[i].option << " '" << outs[i].path << "' is the file "
+                  << in.option << " reads: it would be overwritten; name another output\n";
+        return 2;
+      }
+    for (size_t j = 0; j < i; ++j)
+      if (!outs[j].path.empty() && sameFile(outs[i].path, outs[j].path)) {
+        std::cerr << "granular_drag_sim: " << outs[j].option << " and " << outs[i].option
+                  << " name one file ('" << outs[i].path << "'): each output needs its own\n";
+        return 2;
+      }
+  }
+  try {
+    if (!args.bag.empty()) checkOutputPath(args.bag, "bag", ".active");
+    if (!args.summary.empty()) checkOutputPath(args.summary, "summary");
+    if (!args.checkpoint.empty()) checkOutputPath(args.checkpoint, "checkpoint");
+    if (!args.packing.empty()) checkOutputPath(args.packing, "packing file");
+  } catch (const FileError& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int run(int argc, char** argv) {
@@ -100,6 +140,10 @@ int run(int argc, char** argv) {
     }
     if (!args.resume.empty() && !args.scene.empty())
       throw SceneError("--resume takes the scene from the checkpoint: drop --scene");
+    if (!args.print_scene) {
+      const int rc = checkOutputs(args);  // before any work, the checkpoint's load included
+      if (rc) return rc;
+    }
     if (!args.resume.empty()) {
       // the one resume policy (io/checkpoint.h): physics from the checkpoint,
       // --set may change run.* and output.* keys
@@ -131,17 +175,6 @@ int run(int argc, char** argv) {
 
   if (const std::string w = sceneWarnings(sf); !w.empty())
     std::cerr << "granular_drag_sim: warning: " << w << "\n";
-
-  // Every output before any work: a run never ends unable to save itself.
-  try {
-    if (!args.bag.empty()) checkOutputPath(args.bag, "bag");
-    if (!args.summary.empty()) checkOutputPath(args.summary, "summary");
-    if (!args.checkpoint.empty()) checkOutputPath(args.checkpoint, "checkpoint");
-    if (!args.packing.empty()) checkOutputPath(args.packing, "packing file");
-  } catch (const FileError& e) {
-    std::cerr << "granular_drag_sim: " << e.what() << "\n";
-    return 3;
-  }
 
   // Absurd work or memory: refused with the estimate unless --force.
   {
@@ -262,6 +295,7 @@ int run(int argc, char** argv) {
   std::vector<double> ts, xs, vs;
   const uint64_t total_steps = static_cast<uint64_t>(std::llround(sf.run.time / e.dt()));
   const uint64_t step0 = e.stepCount();
+  const double t_run0 = e.time();  // a resumed run starts where its checkpoint was
   Progress progress(static_cast<double>(total_steps), "steps", args.quiet);
   const auto run0 = std::chrono::steady_clock::now();
   std::string error;
@@ -304,7 +338,9 @@ int run(int argc, char** argv) {
   const uint64_t steps = e.stepCount() - step0;
   progress.finish(static_cast<double>(steps), g_stop ? "interrupted" : "");
   const size_t bag_messages = bag ? bag->messages() : 0;
-  SteadyStats st = steadyState(ts, vs, sf.run.transient);
+  // run.transient counts from the run's start, as run.time does (on
+  // --resume, from the checkpoint's time, not from 0)
+  SteadyStats st = steadyState(ts, vs, sf.run.transient >= 0 ? t_run0 + sf.run.transient : sf.run.transient);
   if (bag) {
     try {
       bag->close();

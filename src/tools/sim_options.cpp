@@ -11,7 +11,8 @@ namespace granular_drag {
 
 const char* const kUsage =
     "usage: granular_drag_sim --scene FILE [options]\n"
-    "  --scene FILE        scene YAML (config/paper_phi080.yaml, config/paper_phi075.yaml)\n"
+    "  --scene FILE        scene YAML (config/paper_phi080.yaml, config/paper_phi075.yaml);\n"
+    "                      without it the built-in scene (the keys' defaults, --list-keys)\n"
     "  --set KEY=VALUE     override a scene key (repeatable), e.g. --set grains.n=500\n"
     "  --drag-force F      same as --set drag_force=F   [kn d]\n"
     "  --time T            same as --set run.time=T     [t0]\n"
@@ -45,10 +46,20 @@ Args parse(int argc, char** argv) {
       throw SceneError(std::string(argv[i]) + " needs a value, not an empty string");
     return argv[++i];
   };
+  // no options at all: the usage, not a 2000 t0 run of the built-in scene
+  if (argc <= 1) throw SceneError(std::string("no options given\n") + kUsage);
+  // an output or input given twice: the first would be dropped without a word
+  auto once = [&](int& i, std::string& field) {
+    const std::string opt = argv[i];
+    const std::string v = need(i);
+    if (!field.empty())
+      throw SceneError(opt + " is given twice ('" + field + "', '" + v + "'): give it once");
+    field = v;
+  };
   for (int i = 1; i < argc; ++i) {
     std::string s = argv[i];
     if (s == "--scene")
-      a.scene = need(i);
+      once(i, a.scene);
     else if (s == "--set")
       a.sets.push_back(need(i));
     else if (s == "--drag-force")
@@ -58,15 +69,15 @@ Args parse(int argc, char** argv) {
     else if (s == "--seed")
       a.sets.push_back("seed=" + need(i));
     else if (s == "--bag")
-      a.bag = need(i);
+      once(i, a.bag);
     else if (s == "--summary")
-      a.summary = need(i);
+      once(i, a.summary);
     else if (s == "--write-packing")
-      a.packing = need(i);
+      once(i, a.packing);
     else if (s == "--checkpoint")
-      a.checkpoint = need(i);
+      once(i, a.checkpoint);
     else if (s == "--resume")
-      a.resume = need(i);
+      once(i, a.resume);
     else if (s == "--checkpoint-every") {
       const std::string v = need(i);
       char* end = nullptr;
@@ -92,6 +103,8 @@ Args parse(int argc, char** argv) {
   }
   if (a.checkpoint_every > 0 && a.checkpoint.empty())  // it would save nothing, without a word
     throw SceneError("--checkpoint-every needs --checkpoint PATH (the file it rewrites)");
+  if (a.compress && a.bag.empty())  // as above: it would compress nothing
+    throw SceneError("--compress needs --bag PATH (the bag it compresses)");
   return a;
 }
 

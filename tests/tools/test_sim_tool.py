@@ -381,6 +381,72 @@ class Hostile(InTempDir):
             r, _ = self.refused(base + [opt, path], 3, path)
             self.assertNotIn("preparing packing", r.stderr)
 
+    def test_an_output_never_overwrites_an_input_or_another_output(self):
+        # each of these ran to exit 0 and left the scene, the bag or the checkpoint destroyed
+        scene = os.path.join(self.dir, "scene.yaml")
+        shutil.copy(SCENE, scene)
+        with open(scene) as f:
+            before = f.read()
+        base = ["--scene", scene] + SMALL + ["--time", "2", "--quiet"]
+        r, _ = self.refused(base + ["--summary", scene], 2, "--summary '%s' is the file --scene reads" % scene)
+        self.assertNotIn("preparing packing", r.stderr)
+        same = os.path.join(self.dir, "same.out")
+        self.refused(base + ["--summary", same, "--bag", same], 2, "--bag and --summary name one file")
+        self.refused(base + ["--checkpoint", same, "--summary", os.path.join(self.dir, "x", "..", "same.out")], 2,
+                     "--summary and --checkpoint name one file")
+        with open(scene) as f:
+            self.assertEqual(f.read(), before)
+        self.assertEqual(sorted(os.listdir(self.dir)), ["scene.yaml"])
+
+    def test_the_file_written_first_is_checked_before_the_run(self):
+        # PATH.tmp (summary, checkpoint, packing) and a bag's PATH.active: a FIFO there hung the tool
+        # after the run (SIGINT ignored), a folder failed only after the whole run, a FIFO at
+        # .active aborted the tool (rosbag::BagIOException)
+        for opt, name, staged, kind in (("--summary", "s.json", "s.json.tmp", "a FIFO"),
+                                        ("--checkpoint", "c.ckpt", "c.ckpt.tmp", "a directory"),
+                                        ("--write-packing", "p.txt", "p.txt.tmp", "a FIFO"),
+                                        ("--bag", "b.bag", "b.bag.active", "a FIFO")):
+            path, tmp = os.path.join(self.dir, name), os.path.join(self.dir, staged)
+            os.mkfifo(tmp) if kind == "a FIFO" else os.mkdir(tmp)
+            r, _ = self.refused(["--scene", SCENE] + SMALL + ["--time", "2", "--quiet", opt, path], 3,
+                                "'%s', where it is written first, exists and is %s" % (tmp, kind), timeout=60)
+            self.assertNotIn("preparing packing", r.stderr)
+            os.remove(tmp) if kind == "a FIFO" else os.rmdir(tmp)
+
+    def test_options_that_would_be_dropped_are_refused(self):
+        self.refused([], 2, "no options given", "usage: granular_drag_sim")
+        self.refused(["--scene", SCENE, "--scene", SCENE], 2, "--scene is given twice")
+        self.refused(["--scene", SCENE, "--summary", "a.json", "--summary", "b.json"], 2, "--summary is given twice")
+        self.refused(["--scene", SCENE, "--compress"], 2, "--compress needs --bag PATH")
+        self.refused(["--scene", SCENE, "--time", "0x10"], 2, "run.time = '0x10' is not a decimal number")
+
+    def test_transient_counts_from_the_resume(self):
+        # run.transient on --resume: from the checkpoint's time, as run.time is (it was compared with
+        # absolute times: every value below the checkpoint's time was a no-op)
+        ck = os.path.join(self.dir, "state.ckpt")
+        r = run(["--scene", SCENE] + SMALL + ["--drag-force", "0.05", "--time", "40", "--quiet", "--checkpoint", ck])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        seen = {}
+        for tr in ("0", "20"):
+            r = run(["--resume", ck, "--time", "40", "--set", "run.transient=" + tr, "--quiet", "--summary",
+                     self.summary])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            seen[tr] = load(self.summary)
+        self.assertAlmostEqual(seen["0"]["transient"], 40.0, delta=1.0)
+        self.assertAlmostEqual(seen["20"]["transient"], 60.0, delta=1.0)
+        self.assertGreater(seen["0"]["speed_samples"], seen["20"]["speed_samples"])
+
+    def test_e_t_runs_on_one_thread(self):
+        # the summary's e_t (two-particle runs) took the scene's compute.threads: 1024 threads made it
+        # 44 s after a run of 0.35 s, deaf to Ctrl-C; its value is the same for any thread count
+        one = os.path.join(self.dir, "one.json")
+        r = run(["--scene", SCENE] + SMALL + ["--time", "1", "--quiet", "--summary", one])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        r = run(["--scene", SCENE] + SMALL + ["--time", "1", "--quiet", "--set", "compute.threads=256",
+                 "--summary", self.summary], timeout=600)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(load(self.summary)["e_t"], load(one)["e_t"])
+
     def test_failed_checkpoint_is_exit_3_and_leaves_no_tmp(self):
         ck = os.path.join(self.dir, "state.ckpt")
         r = subprocess.run([SIM, "--scene", SCENE, "--quiet"] + SMALL + ["--time", "2", "--checkpoint", ck,
