@@ -232,6 +232,47 @@ class LockstepTest(unittest.TestCase):
         finally:
             os.remove(fifo)
 
+    def test_7_goals_from_two_clients_back_to_back_all_end(self):
+        # two clients send short advances as fast as each gets its result: every goal ends
+        # (SUCCEEDED, or REJECTED while the other's runs) and the rig's count grows by exactly the
+        # successes; the server's lock and the goals' own never hold each other up (a hang here)
+        d0 = int(self.rig.diagnostics()["advances"])
+        ends = {"ok": 0, "rejected": 0, "other": []}
+        lock = threading.Lock()
+
+        def client(k):
+            ac = actionlib.SimpleActionClient("advance", AdvanceAction)
+            if not ac.wait_for_server(rospy.Duration(60)):
+                with lock:
+                    ends["other"].append("no server")
+                return
+            for _ in range(25):
+                ac.send_goal(AdvanceGoal(steps=5, command=DriveCommand(mode=DriveCommand.KEEP)))
+                if not wait_for_action(ac, HANG_S):
+                    with lock:
+                        ends["other"].append("client %d: a goal never ended" % k)
+                    return
+                st = ac.get_state()
+                with lock:
+                    if st == actionlib.GoalStatus.SUCCEEDED:
+                        ends["ok"] += 1
+                    elif st == actionlib.GoalStatus.REJECTED:
+                        ends["rejected"] += 1
+                    else:
+                        ends["other"].append(st)
+
+        threads = [threading.Thread(target=client, args=(k,)) for k in (1, 2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(2 * HANG_S)
+        self.assertEqual(ends["other"], [])
+        self.assertEqual(ends["ok"] + ends["rejected"], 50)
+        self.assertGreaterEqual(ends["ok"], 1)  # a rejection only ever meets a goal that runs (and succeeds)
+        d = wait_until(lambda: (lambda d: int(d["advances"]) >= d0 + ends["ok"] and d)(self.rig.diagnostics()),
+                       HANG_S, "the diagnostics to count the advances")
+        self.assertEqual(int(d["advances"]), d0 + ends["ok"])
+
 
 if __name__ == "__main__":
     rostest.rosrun("granular_drag", "rig_lockstep", LockstepTest)
