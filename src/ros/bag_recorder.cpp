@@ -71,10 +71,10 @@ void BagRecorder::checkRoom(uint64_t next_bytes) {
   if (room < headroom()) {
     const size_t n = messages_;
     close();
-    throw std::runtime_error("bag '" + active_ + "': disk full (" + mib(room) + " left for it, " +
-                             mib(headroom()) +
-                             " needed to go on and still close it): recording stopped after " +
-                             std::to_string(n) + " messages; the bag is closed and readable");
+    throw std::runtime_error(
+        "bag '" + active_ + "': disk full (" + mib(room) + " left for it, " + mib(headroom()) +
+        " needed to go on and still close it): recording stopped after " + std::to_string(n) +
+        " messages; the bag is closed and readable as '" + path_ + "'");
   }
 }
 
@@ -83,7 +83,8 @@ void BagRecorder::failWrite(const std::string& why) {
   std::string state;
   try {
     close();
-    state = "the bag is closed and readable with the first " + std::to_string(n) + " messages";
+    state =
+        "the bag is closed and readable as '" + path_ + "' with the first " + std::to_string(n) + " messages";
   } catch (const std::exception& e) {
     state = std::string("closing it failed too (") + e.what() + "): run `rosbag reindex " + active_ + "`";
   }

@@ -279,7 +279,7 @@ int run(int argc, char** argv) {
   try {
     if (!args.bag.empty()) bag = std::make_unique<BagRecorder>(args.bag, scene_yaml, args.compress);
   } catch (const std::exception& ex) {
-    std::cerr << "granular_drag_sim: " << ex.what() << "\n";
+    std::cerr << "granular_drag_sim: " << ex.what() << "; nothing was simulated, no summary written\n";
     return 3;
   }
 

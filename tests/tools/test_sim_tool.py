@@ -288,8 +288,10 @@ class DiskFull(InTempDir):
         # stopped with an error (exit 3: cannot write output), not killed by a signal
         self.assertEqual(r.returncode, 3, r.stderr)
         self.assertIn("disk full", r.stderr)
-        self.assertIn("closed and readable", r.stderr)
+        # named by the file that is left (it named PATH.active, which close() had renamed)
+        self.assertIn("closed and readable as '%s'" % self.bag, r.stderr)
         self.assertNotIn("terminate called", r.stderr)
+        self.assertFalse(os.path.exists(self.bag + ".active"))
         self.assertLessEqual(os.path.getsize(self.bag), limit)
         # rosbag info reads it without reindexing; Python rosbag reads every message
         info = subprocess.run(["rosbag", "info", self.bag], capture_output=True, text=True, timeout=60)
