@@ -2,7 +2,6 @@
 #include "granular_drag/io/scene_file.h"
 
 #include <sched.h>
-#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -15,6 +14,7 @@
 #include <stdexcept>
 
 #include "granular_drag/io/file_checks.h"
+#include "yaml_limits.h"
 
 namespace granular_drag {
 
@@ -217,72 +217,6 @@ bool isGroup(const std::string& prefix) {
 // yaml-cpp's node graph) or a deep document ends as an unknown key, never as
 // unbounded recursion.  kMaxDepth is a second guard.
 constexpr int kMaxDepth = 16;
-
-// A pre-scan of the text as a stream of parser events (no node tree, no
-// alias expansion, constant memory) before YAML::Load builds one: a scene
-// file is one document of ~60 scalars two levels deep with no anchors, so
-// the bounds below are generous for it and make an alias bomb or a huge
-// document a quick refusal.
-constexpr int kMaxScanDepth = 8;
-constexpr long kMaxNodes = 10000;
-constexpr long kMaxAliases = 64;
-
-class ScanLimits : public YAML::EventHandler {
- public:
-  explicit ScanLimits(std::string origin) : origin_(std::move(origin)) {}
-  void OnDocumentStart(const YAML::Mark&) override {}
-  void OnDocumentEnd() override {}
-  void OnNull(const YAML::Mark& m, YAML::anchor_t a) override { node(m, a); }
-  void OnAlias(const YAML::Mark& m, YAML::anchor_t) override {
-    if (++aliases_ > kMaxAliases)
-      fail(m, "more than " + std::to_string(kMaxAliases) + " aliases (*name): refused (an alias bomb?)");
-    node(m, 0);
-  }
-  void OnScalar(const YAML::Mark& m, const std::string&, YAML::anchor_t a, const std::string&) override {
-    node(m, a);
-  }
-  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a,
-                       YAML::EmitterStyle::value) override {
-    open(m, a);
-  }
-  void OnSequenceEnd() override { --depth_; }
-  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t a,
-                  YAML::EmitterStyle::value) override {
-    open(m, a);
-  }
-  void OnMapEnd() override { --depth_; }
-
- private:
-  [[noreturn]] void fail(const YAML::Mark& m, const std::string& what) {
-    throw SceneError(origin_ + ": line " + std::to_string(m.line + 1) + ": " + what);
-  }
-  void node(const YAML::Mark& m, YAML::anchor_t a) {
-    if (a != 0 && ++aliases_ > kMaxAliases)
-      fail(m, "more than " + std::to_string(kMaxAliases) + " anchors and aliases: refused");
-    if (++nodes_ > kMaxNodes)
-      fail(m, "more than " + std::to_string(kMaxNodes) + " YAML nodes: not a scene file");
-  }
-  void open(const YAML::Mark& m, YAML::anchor_t a) {
-    node(m, a);
-    if (++depth_ > kMaxScanDepth)
-      fail(m, "nesting deeper than " + std::to_string(kMaxScanDepth) + " levels: not a scene file");
-  }
-  std::string origin_;
-  int depth_ = 0;
-  long nodes_ = 0, aliases_ = 0;
-};
-
-void scanYaml(const std::string& text, const std::string& origin) {
-  std::istringstream in(text);
-  YAML::Parser parser(in);
-  ScanLimits limits(origin);
-  try {
-    if (parser.HandleNextDocument(limits) && parser.HandleNextDocument(limits))
-      throw SceneError(origin + ": more than one YAML document: a scene file is one");
-  } catch (const YAML::Exception& e) {
-    throw SceneError(origin + ": not valid YAML: " + e.what());
-  }
-}
 
 void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, const std::string& origin,
           int depth = 0) {

@@ -1,0 +1,17 @@
+// The bounds a YAML text must keep before YAML::Load builds its tree
+// (internal to src/io/scene_file.cpp): a pre-scan of the text as a stream
+// of parser events, with no node tree, no alias expansion and constant
+// memory.  A scene file is one document of ~60 scalars two levels deep
+// with no anchors, so the bounds are generous for it, and they make an
+// alias bomb or a huge document a quick refusal.
+#pragma once
+
+#include <string>
+
+namespace granular_drag {
+
+// Throws SceneError naming origin, the line and the bound passed (depth,
+// nodes, anchors and aliases, more than one document, invalid YAML).
+void scanYaml(const std::string& text, const std::string& origin);
+
+}  // namespace granular_drag
