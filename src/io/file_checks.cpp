@@ -143,7 +143,12 @@ std::FILE* openTempFile(const std::string& tmp, const char* what) {
     throw FileError("cannot write " + name + ": " + std::strerror(e));
   }
   struct stat st;
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+  if (::fstat(fd, &st) != 0) {
+    const int e = errno;
+    ::close(fd);
+    throw FileError("cannot write " + name + ": " + std::strerror(e));
+  }
+  if (!S_ISREG(st.st_mode)) {
     ::close(fd);
     throw FileError("cannot write " + name + ": it exists and is " + kindOf(st.st_mode) +
                     ", not a regular file (remove it)");
@@ -167,8 +172,8 @@ bool sameFile(const std::string& a, const std::string& b) {
   if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   std::error_code ea, eb;
-  const auto ca = std::filesystem::weakly_canonical(std::filesystem::absolute(a, ea), ea);
-  const auto cb = std::filesystem::weakly_canonical(std::filesystem::absolute(b, eb), eb);
+  const auto ca = std::filesystem::weakly_canonical(absolutePath(a), ea);
+  const auto cb = std::filesystem::weakly_canonical(absolutePath(b), eb);
   return !ea && !eb && ca == cb;
 }
 
@@ -218,11 +223,9 @@ void checkOutputPath(const std::string& path, const char* what, const char* stag
 
 std::string absolutePath(const std::string& path) {
   if (path.empty() || path[0] == '/') return path;
-  char buf[4096];
-  if (!::getcwd(buf, sizeof buf)) return path;
-  std::string p = path;
-  while (p.compare(0, 2, "./") == 0) p.erase(0, 2);
-  return std::string(buf) + (buf[1] ? "/" : "") + p;
+  std::error_code ec;
+  const std::filesystem::path p = std::filesystem::absolute(path, ec);
+  return ec ? path : p.lexically_normal().string();
 }
 
 }  // namespace granular_drag

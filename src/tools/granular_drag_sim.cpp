@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -94,7 +95,7 @@ int checkOutputs(const Args& args) {
                         {"--checkpoint", args.checkpoint},
                         {"--write-packing", args.packing}};
   const Named ins[] = {{"--scene", args.scene}, {"--resume", args.resume}};
-  for (size_t i = 0; i < 4; ++i) {
+  for (size_t i = 0; i < std::size(outs); ++i) {
     if (outs[i].path.empty()) continue;
     for (const Named& in : ins)
       if (!in.path.empty() && sameFile(outs[i].path, in.path)) {
