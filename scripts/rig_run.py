@@ -58,7 +58,10 @@ def summarise(bag, out_dir, wall):
         s["scene"] = {k: bagio.scene_value(scene, k) for k in (
             "phi", "drag_force", "grains.n", "intruder.diameter", "seed", "drive.mode")}
     if d.vel_t.size:
-        V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, None)
+        # the scene's run.transient (auto or absent: MSER-5), as report.py's Run
+        setting = bagio.scene_value(scene, "run.transient") if scene else None
+        setting = float(setting) if isinstance(setting, (int, float)) and not isinstance(setting, bool) else None
+        V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, setting)
         s.update(mean_speed=V, speed_stderr=err, transient=tr, speed_samples=int(d.vel_t.size),
                  sim_time=float(d.vel_t[-1] - d.vel_t[0]))
         # one sample every 1/output.velocity_rate of sim time: those missing between the first and the
@@ -99,7 +102,16 @@ def summarise(bag, out_dir, wall):
         ax[0].set_title("intruder speed and load cell (%s)" % os.path.basename(bag))
         fig.tight_layout()
         png = os.path.join(out_dir, "speed_force.png")
-        fig.savefig(png, dpi=90)
+        tmp = "%s.tmp%d.png" % (png, os.getpid())  # whole or not at all: renamed over it once written
+        try:
+            fig.savefig(tmp, dpi=90)
+            os.replace(tmp, png)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        finally:
+            plt.close(fig)
         s["plot"] = png
     return s
 

@@ -25,11 +25,13 @@ import math
 import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from analysis import checks, yield_protocols  # noqa: E402
+from analysis import bagio, checks, yield_protocols  # noqa: E402
+import sweep as sweep_names  # noqa: E402
 
 # (variant id, choice, value, scene overrides), each changed from the
 # reference reading (config/reference_phi080.yaml: mass-weighted, static
@@ -58,7 +60,77 @@ VARIANTS = [
 ]
 
 
+def sweeps(a, base, extra):
+    """The sweeps of one variant: (folder, phi, forces, seeds, time, sweep.py options)."""
+    out = []
+    for phi, forces in ((0.75, a.forces_075), (0.80, a.forces_080)):
+        quiet = extra + ["--set", "output.stress_rate=0"]  # their bags need the intruder only
+        out.append((os.path.join(base, "rest"), phi, forces, a.seeds, a.time, quiet))
+        out.append((os.path.join(base, "stop"), phi, forces, a.seeds, a.time + 500,
+                    quiet + ["--schedule", "0:0.06, 500:{F}"]))
+        out.append((os.path.join(base, "ramp"), phi, [0.06], a.ramp_seeds, a.ramp_time,
+                    quiet + ["--schedule", "0:0, %g:{F}" % a.ramp_time, "--schedule-shape", "linear"]))
+        # the stress runs are 2000 t0 whatever --time says
+        out.append((os.path.join(base, "stress"), phi, [a.stress_force], a.seeds, 2000,
+                    extra + ["--set", "output.stress_rate=0.01"]))
+    return out
+
+
+def scene_commands(a, phi, forces, time, opts):
+    """The tool's --print-scene command for each force of one sweep: the
+    scene and overrides sweep.py gives its runs (seed and outputs aside)."""
+    sets = [opts[i + 1] for i, o in enumerate(opts) if o == "--set"]
+    sched = opts[opts.index("--schedule") + 1] if "--schedule" in opts else None
+    shape = opts[opts.index("--schedule-shape") + 1] if "--schedule-shape" in opts else "steps"
+    for F in forces:
+        cmd = [a.sim, "--scene", a.scene, "--set", "phi=%.2f" % phi, "--set", "intruder.diameter=10",
+               "--drag-force", "%g" % F, "--time", "%g" % time]
+        for x in sets:
+            cmd += ["--set", x]
+        if sched:
+            cmd += ["--set", "drive.schedule=" + sched.replace("{F}", "%g" % F),
+                    "--set", "drive.schedule_shape=" + shape]
+        yield cmd + ["--print-scene"]
+
+
+def preflight(ap, a, variants):
+    """Every scene of every sweep checked by the tool (--print-scene: resolved
+    and validated, nothing run) before the first run: a force out of range or
+    a variant's refused override stops here, not after hours of runs.
+    --jobs at a time; the first refusal in the variants' order is said."""
+    todo = {}  # command -> what it checks
+    for vid, _, _, sets in variants:
+        extra = sum((["--set", s] for s in sets), [])
+        for out, phi, forces, _, time, opts in sweeps(a, vid, extra):
+            for cmd in scene_commands(a, phi, forces, time, opts):
+                todo.setdefault(tuple(cmd), "variant %s, %s at phi %.2f" % (vid, out, phi))
+
+    def check(cmd):
+        try:
+            res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        except subprocess.TimeoutExpired:
+            return "the tool did not answer --print-scene within 120 s"
+        if res.returncode != 0:
+            return "refused by the tool: %s" % (res.stderr.strip() or "exit status %d" % res.returncode)
+        return None
+
+    with ThreadPoolExecutor(max_workers=a.jobs) as pool:
+        answers = list(pool.map(check, list(todo)))
+    for what, why in zip(todo.values(), answers):
+        if why:
+            ap.error("%s is %s" % (what, why) if why.startswith("refused") else "%s: %s" % (what, why))
+
+
+def failed_logs(out, phi, forces, seeds):
+    """run.log of each run of one sweep that ran (has a log) without a complete summary."""
+    dirs = [os.path.join(out, sweep_names.run_name(phi, float("%g" % F), 10.0, seed))
+            for F in forces for seed in range(1, seeds + 1)]
+    return [os.path.join(d, "run.log") for d in dirs
+            if os.path.exists(os.path.join(d, "run.log")) and not bagio.summary_complete(os.path.join(d, "summary.json"))]
+
+
 def sweep(args, out, phi, forces, seeds, time, extra):
+    """sweep.py's exit status for one sweep."""
     cmd = [sys.executable, os.path.join(HERE, "sweep.py"), "--name", os.path.basename(out),
            "--results", os.path.dirname(out), "--phi", "%.2f" % phi, "--force"] + ["%g" % f for f in forces] + [
         "--D", "10", "--seeds", str(seeds), "--time", "%g" % time, "--sim", args.sim, "--jobs", str(args.jobs),
@@ -76,8 +148,7 @@ def sweep(args, out, phi, forces, seeds, time, extra):
         except subprocess.TimeoutExpired:
             proc.kill()
         raise
-    if rc != 0:
-        sys.stderr.write("sensitivity: a run failed in %s (see its run.log)\n" % out)
+    return rc
 
 
 def theta0_of(stress_dir, v_min):
@@ -124,8 +195,14 @@ def main(argv=None):
     checks.file_in(ap, a.scene, "--scene")
     for opt, v in (("--seeds", a.seeds), ("--ramp-seeds", a.ramp_seeds), ("--jobs", a.jobs)):
         checks.at_least(ap, v, 1, opt)
-    if not os.access(a.sim, os.X_OK):
-        ap.error("--sim '%s' is not an executable (build first, or --sim / GD_SIM)" % a.sim)
+    for opt, v in (("--time", a.time), ("--ramp-time", a.ramp_time), ("--v-min", a.v_min)):
+        checks.positive(ap, v, opt)
+    for opt, vs in (("--forces-075", a.forces_075), ("--forces-080", a.forces_080), ("--stress-force", [a.stress_force])):
+        for v in vs:
+            checks.finite(ap, v, opt)
+    checks.executable(ap, a.sim, "--sim", "build first, or --sim / GD_SIM")
+    variants = [by_id[v] for v in a.only] if a.only else VARIANTS  # in --only's order
+    preflight(ap, a, variants)
     top = checks.folder_out(ap, os.path.join(a.results, a.name), "sensitivity folder")
     rows = []  # merged with what an earlier invocation wrote, by variant id, in VARIANTS order
     out_path = os.path.join(top, "sensitivity.json")
@@ -136,18 +213,19 @@ def main(argv=None):
                 rows = json.load(f)
         except ValueError as e:
             ap.error("earlier '%s' is not JSON (%s): move it away to start afresh" % (out_path, e))
-    for vid, choice, value, sets in [by_id[v] for v in a.only] if a.only else VARIANTS:  # in --only's order
+        if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
+            ap.error("earlier '%s' is not a list of rows (objects): move it away to start afresh" % out_path)
+    for vid, choice, value, sets in variants:
         base = os.path.join(top, vid)
         extra = sum((["--set", s] for s in sets), [])
-        for phi, forces in ((0.75, a.forces_075), (0.80, a.forces_080)):
-            quiet = extra + ["--set", "output.stress_rate=0"]  # their bags need the intruder only
-            sweep(a, os.path.join(base, "rest"), phi, forces, a.seeds, a.time, quiet)
-            sweep(a, os.path.join(base, "stop"), phi, forces, a.seeds, a.time + 500,
-                  quiet + ["--schedule", "0:0.06, 500:{F}"])
-            sweep(a, os.path.join(base, "ramp"), phi, [0.06], a.ramp_seeds, a.ramp_time,
-                  quiet + ["--schedule", "0:0, %g:{F}" % a.ramp_time, "--schedule-shape", "linear"])
-            sweep(a, os.path.join(base, "stress"), phi, [a.stress_force], a.seeds, 2000,
-                  extra + ["--set", "output.stress_rate=0.01"])
+        for out, phi, forces, seeds, time, opts in sweeps(a, base, extra):
+            rc = sweep(a, out, phi, forces, seeds, time, opts)
+            if rc != 0:  # no row of Nones for this variant; the rows before it are kept
+                logs = failed_logs(out, phi, forces, seeds)
+                sys.stderr.write("sensitivity: variant %s: the sweep %s (phi %.2f) failed (exit %d)%s; "
+                                 "fix it and rerun to resume\n" % (
+                                     vid, out, phi, rc, ": see " + ", ".join(logs) if logs else " (its message above)"))
+                return 1
         yp = yield_protocols.analyse(
             yield_protocols.load([os.path.join(base, p) for p in ("rest", "stop", "ramp")]), a.v_min)
         t0, t0e, c, ce = theta0_of(os.path.join(base, "stress"), a.v_min)

@@ -35,7 +35,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from analysis import checks  # noqa: E402
+from analysis import bagio, checks  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -44,7 +44,14 @@ DEFAULT_SIM = os.path.join(ROOT, "build", "devel", "lib", "granular_drag", "gran
 
 def run_name(phi, F, D, seed):
     """Folder name of one run: <phi>_<F>_<D>_<seed>, e.g. 0.80_0.016_10_3."""
-    return "%.2f_%s_%s_%d" % (phi, _num(F), _num(D), seed)
+    return "%s_%s_%s_%d" % (phi_text(phi), _num(F), _num(D), seed)
+
+
+def phi_text(phi):
+    """phi in a folder name: two decimals where they are exact (0.80, as the
+    earlier sweeps named it), else as F and D (0.751)."""
+    two = "%.2f" % phi
+    return two if float(two) == phi else _num(phi)
 
 
 def parse_run_name(name):
@@ -70,16 +77,26 @@ def schedule_text(template, F):
     return template.replace("{F}", _num(F))
 
 
-def summary_complete(path):
-    try:
-        with open(path) as f:
-            return json.load(f).get("complete") is True
-    except (OSError, ValueError, AttributeError):
-        return False
+# a regular file only, size-capped (a FIFO there had blocked the sweep)
+summary_complete = bagio.summary_complete
+
+
+def distinct(ap, values, what):
+    """values once each, as the tool gets them (_num: 6 significant digits);
+    two that differ only beyond those would be one run in one folder."""
+    out = {}
+    for v in values:
+        k = float(_num(v))
+        if k in out and out[k] != v:
+            ap.error("%s %r and %r are one run to the tool and one folder (%s): give them apart in the first "
+                     "6 significant digits" % (what, out[k], v, _num(v)))
+        out.setdefault(k, v)
+    return list(out)
 
 
 def build_runs(args):
     seeds = args.seed_list if args.seed_list else list(range(args.first_seed, args.first_seed + args.seeds))
+    seeds = list(dict.fromkeys(seeds))  # a seed given twice is one run
     sweep_dir = os.path.abspath(os.path.join(args.results, args.name))
     runs = []
     for phi, F, D, seed in itertools.product(args.phi, args.force, args.D, seeds):
@@ -206,12 +223,23 @@ def main(argv=None):
     checks.file_in(p, args.scene, "--scene")
     if not args.seed_list:
         checks.at_least(p, args.seeds, 1, "--seeds")
+        checks.at_least(p, args.first_seed, 0, "--first-seed")  # the tool's seed: [0, 2^64 - 1]
+    for s in args.seed_list or []:
+        checks.at_least(p, s, 0, "--seed-list")
     checks.at_least(p, args.jobs, 1, "--jobs")
+    checks.positive(p, args.time, "--time")
+    for opt, vs in (("--phi", args.phi), ("--force", args.force), ("--D", args.D)):
+        for v in vs:
+            checks.finite(p, v, opt)  # their ranges: the tool's, in preflight
     if os.path.exists(args.results) and not os.path.isdir(args.results):
         p.error("--results '%s' exists and is not a folder" % args.results)
+    # the grid as the tool gets it: a value given twice (0.80 and 0.8) is one
+    args.phi, args.force, args.D = (distinct(p, vs, opt) for opt, vs in (
+        ("--phi", args.phi), ("--force", args.force), ("--D", args.D)))
 
     sweep_dir, runs = build_runs(args)
-    if os.access(args.sim, os.X_OK):
+    have_sim = os.path.isfile(args.sim) and os.access(args.sim, os.X_OK)  # a folder is X_OK too
+    if have_sim:
         preflight(p, runs)
     pending = [r for r in runs if not summary_complete(os.path.join(r["dir"], "summary.json"))]
     nice = not args.no_nice
@@ -225,9 +253,8 @@ def main(argv=None):
         for r in pending:
             print("  " + os.path.basename(r["dir"]))
         return 0
-    if pending and not os.access(args.sim, os.X_OK):
-        sys.stderr.write("sweep: the tool %s is not there (build first, or --sim / GD_SIM)\n" % args.sim)
-        return 2
+    if pending:
+        checks.executable(p, args.sim, "--sim", "build first, or --sim / GD_SIM")
 
     checks.folder_out(p, sweep_dir, "sweep folder")
     manifest = dict(name=args.name, phi=args.phi, force=args.force, D=args.D,
@@ -267,6 +294,11 @@ def main(argv=None):
             proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
             with lock:
                 procs[proc.pid] = proc
+                if stop.is_set():  # started as on_signal went over procs: it gets the signal here
+                    try:
+                        os.killpg(proc.pid, signal.SIGINT)
+                    except ProcessLookupError:
+                        pass
             rc = proc.wait()
             with lock:
                 procs.pop(proc.pid, None)
@@ -303,4 +335,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(checks.interruptible(main, "sweep", "complete runs are kept; a run cut short says complete: false "
+                                                 "in its summary and is redone: rerun the same command to resume"))

@@ -226,14 +226,15 @@ def _read_into(out: RunData, bag, want) -> None:
 
 def load_summary(path: str) -> Optional[dict]:
     """The run's JSON summary, or None when it is missing or unreadable (not
-    a regular file, over MAX_SUMMARY_BYTES, not JSON)."""
+    a regular file, over MAX_SUMMARY_BYTES, not JSON, not a JSON object)."""
     if regular_file_problem(path) or os.path.getsize(path) > MAX_SUMMARY_BYTES:
         return None
     try:
         with open(path) as f:
-            return json.load(f)
+            s = json.load(f)
     except (OSError, ValueError):
         return None
+    return s if isinstance(s, dict) else None
 
 
 def summary_complete(path: str) -> bool:

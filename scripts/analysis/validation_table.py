@@ -51,6 +51,17 @@ def fmt(x):
     return "%.3g" % x
 
 
+class Malformed(ValueError):
+    """A results file whose structure is not what report.py or sensitivity.py writes."""
+
+
+def _number(x, where):
+    """x where it is a number or null, else Malformed naming where."""
+    if x is None or (isinstance(x, (int, float)) and not isinstance(x, bool)):
+        return x
+    raise Malformed("%s is %s, expected a number or null" % (where, json.dumps(x)))
+
+
 def lookup(res, key):
     node = res
     for part in key.split("/"):
@@ -66,7 +77,8 @@ def table(res):
     entry is absent comes from a results.json older than it: its row is left
     out and its key named after the table, so that an older set's table still reads
     as it was written.  A part missing from an entry that is there (one phi
-    of a yield force) is "not computed"."""
+    of a yield force) is "not computed".  A value that is no number:
+    Malformed."""
     out = ["| quantity | paper | ours | ours - paper | agrees (2 sigma) |", "|---|---|---|---|---|"]
     older = []
     for key, label in ROWS:
@@ -79,7 +91,7 @@ def table(res):
         if not isinstance(e, dict):
             out.append("| %s | - | not computed | - | - |" % label)
             continue
-        v, u, p = e.get("value"), e.get("uncertainty"), e.get("paper")
+        v, u, p = (_number(e.get(k), "%s.%s" % (key.replace("/", "."), k)) for k in ("value", "uncertainty", "paper"))
         if v is None:
             note = e.get("note", "not available")
             out.append("| %s | %s | n/a (%s) | - | - |" % (label, fmt(p), note))
@@ -108,8 +120,27 @@ def _pm(row, key):
     return "%s +- %s" % (fmt(v), fmt(u)) if u is not None else fmt(v)
 
 
+def _check_row(r, i):
+    if not isinstance(r, dict):
+        raise Malformed("row %d is %s, expected an object (sensitivity.py's row)" % (i, json.dumps(r)))
+    for tag in ("", "_stopping", "_ramp", "_fit"):
+        for k in ("075", "080"):
+            for key in ("F_Y%s_%s" % (tag, k), "F_Y%s_%s_err" % (tag, k)):
+                _number(r.get(key), "row %d: %s" % (i, key))
+            b = r.get("bracket%s_%s" % (tag, k))
+            if b is not None and not (isinstance(b, list) and len(b) == 2):
+                raise Malformed("row %d: bracket%s_%s is %s, expected a list [low, high]" % (i, tag, k, json.dumps(b)))
+            for x in b or []:
+                _number(x, "row %d: bracket%s_%s's bound" % (i, tag, k))
+    for key in ("theta0", "theta0_err"):
+        _number(r.get(key), "row %d: %s" % (i, key))
+
+
 def sensitivity_table(rows):
-    """scripts/sensitivity.py's rows as the sensitivity table of VALIDATION.md."""
+    """scripts/sensitivity.py's rows as the sensitivity table of VALIDATION.md
+    (a row or value of another type: Malformed)."""
+    for i, r in enumerate(rows):
+        _check_row(r, i)
     out = ["| choice | value | F_Y rest 0.75 / 0.80 | F_Y stopping 0.75 / 0.80 | F_Y ramp 0.75 / 0.80 "
            "| V^2 intercept 0.75 / 0.80 | theta0 |", "|---|---|---|---|---|---|---|"]
     out.append("| paper | | 0.011 / 0.018 | | | 0.011 / 0.018 | 1.1 |")
@@ -145,7 +176,10 @@ def main():
         ap.error("results '%s' is not JSON: %s" % (a.results, e))
     if not isinstance(res, (dict, list)):
         ap.error("results '%s' is not report.py's results.json nor sensitivity.py's list" % a.results)
-    t = sensitivity_table(res) if isinstance(res, list) else table(res)
+    try:
+        t = sensitivity_table(res) if isinstance(res, list) else table(res)
+    except Malformed as e:
+        ap.error("results '%s' is not report.py's results.json nor sensitivity.py's list: %s" % (a.results, e))
     if not a.doc:
         print(t)
         return 0

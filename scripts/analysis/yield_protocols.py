@@ -32,7 +32,7 @@ from collections import defaultdict
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
-from sweep import parse_run_name  # noqa: E402
+from sweep import parse_run_name, phi_text  # noqa: E402
 
 from analysis import bagio, checks, drag_law  # noqa: E402
 
@@ -49,8 +49,27 @@ def protocol_of(summary):
     return "stopping"
 
 
-def load(dirs):
-    """[(phi, F, D, seed, summary)] of every complete run under dirs."""
+def schedule_problem(summary):
+    """Why summary's "schedule" is not the tool's (absent or null: no
+    schedule; else a list of segments, each an object with numbers
+    t_end, force_start, force_end), or None."""
+    seg = summary.get("schedule")
+    if seg is None:
+        return None
+    if not isinstance(seg, list):
+        return "its schedule is %s, not a list of segments" % type(seg).__name__
+    for i, g in enumerate(seg):
+        if not isinstance(g, dict):
+            return "its schedule[%d] is %s, not an object" % (i, type(g).__name__)
+        for k in ("t_end", "force_start", "force_end"):
+            if not _is_num(g.get(k)):
+                return "its schedule[%d].%s is %s, not a number" % (i, k, json.dumps(g.get(k)))
+    return None
+
+
+def load(dirs, log=sys.stderr.write):
+    """[(phi, F, D, seed, summary)] of every complete run under dirs (a run
+    whose schedule is malformed is skipped, with a line to log)."""
     out = []
     for top in dirs:
         if not os.path.isdir(top):
@@ -59,14 +78,23 @@ def load(dirs):
             p = parse_run_name(name)
             if p is None:
                 continue
-            s = bagio.load_summary(os.path.join(top, name, "summary.json"))
+            path = os.path.join(top, name, "summary.json")
+            s = bagio.load_summary(path)
             if s and s.get("complete") is True:
+                why = schedule_problem(s)
+                if why:
+                    log("yield_protocols: %s skipped: %s\n" % (path, why))
+                    continue
                 out.append(p + (s,))
     return out
 
 
+def _is_num(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
 def _num(x):
-    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else math.nan
+    return float(x) if _is_num(x) else math.nan
 
 
 def moving(summary, protocol, v_min):
@@ -98,7 +126,7 @@ def analyse(runs, v_min=1e-3, D=10.0):
     for phi, F, d, seed, s in runs:
         if abs(d - D) > 1e-9:
             continue
-        pk = "%.2f" % phi
+        pk = phi_text(phi)  # "0.80"; 0.751 and 0.754 apart, as their folders
         proto = protocol_of(s)
         if proto == "ramp":
             fm = _num(s["schedule"][0].get("force_move"))
@@ -159,6 +187,7 @@ def main(argv=None):
     ap.add_argument("--v-min", type=float, default=1e-3, help="speed above which the intruder moves [d/t0]")
     ap.add_argument("--json", help="write the result here")
     a = ap.parse_args(argv)
+    checks.positive(ap, a.v_min, "--v-min")
     for d in a.results:
         checks.folder_in(ap, d, "results folder")
     if a.json:
@@ -180,4 +209,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(checks.interruptible(main, "yield_protocols", "nothing written: --json is written at the end"))

@@ -45,6 +45,43 @@ class Summary(unittest.TestCase):
         self.assertEqual(s["speed_samples"], 700)
         self.assertEqual(s["speed_samples_missing"], 300)
 
+    def test_the_scenes_run_transient_is_used(self):
+        # run.transient 500 in the scene: the mean starts there, not at MSER-5's ~300
+        with tempfile.TemporaryDirectory() as tmp:
+            bag = os.path.join(tmp, "run.bag")
+            t = 0.5 * np.arange(1, 4001)
+            vx = np.where(t < 300, 0.02 * t / 300, 0.02)
+            synthbag.write_bag(bag, velocity=list(zip(t, vx)), pose=[(ti, 0.02 * ti, 0.0) for ti in t],
+                               scene_yaml="phi: 0.8\nrun:\n  transient: 500\n")
+            s = rig_run.summarise(bag, tmp, 1.0)
+        self.assertEqual(s["transient"], 500.0)
+
+    def test_plot_is_written_whole_or_not_at_all(self):
+        # a savefig that fails half-way leaves the earlier plot as it was, and no temporary file
+        from unittest import mock
+        import matplotlib
+        matplotlib.use("Agg")
+        from matplotlib.figure import Figure
+
+        def cut(self, path, **kw):
+            with open(path, "wb") as f:
+                f.write(b"cut")
+            raise OSError(28, "No space left on device")
+
+        with tempfile.TemporaryDirectory() as tmp:
+            bag = os.path.join(tmp, "run.bag")
+            t = 0.5 * np.arange(1, 201)
+            synthbag.write_bag(bag, velocity=[(ti, 0.01) for ti in t], pose=[(ti, 0.01 * ti, 0.0) for ti in t],
+                               scene_yaml="phi: 0.8\n")
+            png = os.path.join(tmp, "speed_force.png")
+            with open(png, "wb") as f:
+                f.write(b"earlier plot")
+            with mock.patch.object(Figure, "savefig", cut), self.assertRaises(OSError):
+                rig_run.summarise(bag, tmp, 1.0)
+            with open(png, "rb") as f:
+                self.assertEqual(f.read(), b"earlier plot")
+            self.assertEqual(sorted(os.listdir(tmp)), ["run.bag", "speed_force.png"])
+
 
 if __name__ == "__main__":
     unittest.main()

@@ -66,6 +66,28 @@ class ValidationTable(unittest.TestCase):
         self.assertIn("fit failed", t[3])
         self.assertIn("0.6 +- 0.01", t[4])
 
+    def test_malformed_results_stop_with_the_key_not_a_traceback(self):
+        import subprocess
+        cases = [("[1, 2]", "row 0 is 1, expected an object"),
+                 ('{"theta0": {"value": "x", "paper": 1.1, "uncertainty": 1}}',
+                  'theta0.value is "x", expected a number or null'),
+                 ('{"yield_force": {"0.75": {"value": 0.01, "paper": [1]}}}',
+                  "yield_force.0.75.paper is [1], expected a number or null"),
+                 ('[{"theta0": "abc"}]', 'row 0: theta0 is "abc", expected a number or null'),
+                 ('[{"F_Y_075": null, "bracket_075": "x"}]', 'row 0: bracket_075 is "x", expected a list'),
+                 ('[{"F_Y_080": true}]', "row 0: F_Y_080 is true, expected a number or null")]
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "r.json")
+            for text, said in cases:
+                with open(path, "w") as f:
+                    f.write(text)
+                r = subprocess.run([sys.executable, validation_table.__file__, path], capture_output=True, text=True,
+                                   timeout=60)
+                self.assertEqual(r.returncode, 2, r.stderr)
+                self.assertNotIn("Traceback", r.stderr)
+                self.assertIn("validation_table.py: error: results '%s' is not report.py's results.json nor "
+                              "sensitivity.py's list: %s" % (path, said), r.stderr)
+
     def test_splices_between_markers(self):
         with tempfile.NamedTemporaryFile("w", suffix=".md", delete=False) as f:
             f.write("head\n<!-- results:x:begin -->\nold\n<!-- results:x:end -->\ntail\n")

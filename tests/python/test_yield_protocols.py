@@ -6,7 +6,7 @@ import shutil
 import tempfile
 import unittest
 
-import _paths  # noqa: F401
+import _paths
 from analysis import yield_protocols as yp
 
 
@@ -69,6 +69,66 @@ class YieldProtocols(unittest.TestCase):
             self.assertLess(fit["value"], 0.02)
         finally:
             shutil.rmtree(top)
+
+    def test_a_malformed_schedule_skips_that_run_with_a_line(self):
+        # "schedule": [5] or "abc" had tracebacked (AttributeError, TypeError); the others are read
+        top = tempfile.mkdtemp()
+        try:
+            runs = {"0.80_0.01_10_1": {"complete": True, "schedule": [5]},
+                    "0.80_0.01_10_2": {"complete": True, "schedule": "abc"},
+                    "0.80_0.01_10_3": {"complete": True, "schedule": [{"force_start": "x", "force_end": 0.01,
+                                                                        "t_end": 500}]},
+                    "0.80_0.01_10_4": {"complete": True, "schedule": {}},
+                    "0.80_0.02_10_1": stop(0.02, 4e-3), "0.75_0.01_10_1": rest(3e-3),
+                    "0.75_0.01_10_2": dict(rest(0.0), schedule=None)}
+            for name, s in runs.items():
+                os.makedirs(os.path.join(top, name))
+                with open(os.path.join(top, name, "summary.json"), "w") as f:
+                    json.dump(s, f)
+            said = []
+            got = yp.load([top], log=said.append)
+            self.assertEqual(sorted((r[0], r[1], r[3]) for r in got), [(0.75, 0.01, 1), (0.75, 0.01, 2),
+                                                                      (0.8, 0.02, 1)])
+            text = "".join(said)
+            self.assertIn("0.80_0.01_10_1/summary.json skipped: its schedule[0] is int, not an object", text)
+            self.assertIn("0.80_0.01_10_2/summary.json skipped: its schedule is str, not a list of segments", text)
+            self.assertIn("0.80_0.01_10_3/summary.json skipped: its schedule[0].force_start is \"x\", not a number",
+                          text)
+            self.assertIn("0.80_0.01_10_4/summary.json skipped: its schedule is dict", text)
+            yp.analyse(got)  # and the rest analyses
+            # as a command: the lines, no traceback
+            import subprocess
+            import sys
+            r = subprocess.run([sys.executable, os.path.join(_paths.SCRIPTS, "analysis", "yield_protocols.py"), top],
+                               capture_output=True, text=True, timeout=120)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertNotIn("Traceback", r.stderr)
+            self.assertIn("skipped: its schedule is str", r.stderr)
+        finally:
+            shutil.rmtree(top)
+
+    def test_v_min_must_be_a_positive_number(self):
+        import subprocess
+        import sys
+        top = tempfile.mkdtemp()
+        try:
+            for v in ("nan", "0", "-1e-3", "inf"):
+                r = subprocess.run([sys.executable, os.path.join(_paths.SCRIPTS, "analysis", "yield_protocols.py"),
+                                    top, "--v-min=" + v], capture_output=True, text=True, timeout=120)
+                self.assertEqual(r.returncode, 2, r.stderr)
+                self.assertIn("--v-min = %s is out of range: valid > 0, finite" % float(v), r.stderr)
+                self.assertNotIn("Traceback", r.stderr)
+        finally:
+            shutil.rmtree(top)
+
+    def test_phis_apart_in_their_folders_are_apart_here(self):
+        runs = [(0.751, 0.01, 10.0, 1, rest(0.0)), (0.751, 0.02, 10.0, 1, rest(3e-3)),
+                (0.754, 0.02, 10.0, 1, rest(0.0)), (0.754, 0.03, 10.0, 1, rest(3e-3)),
+                (0.8, 0.02, 10.0, 1, rest(0.0)), (0.8, 0.03, 10.0, 1, rest(3e-3))]
+        res = yp.analyse(runs)["rest"]
+        self.assertEqual(sorted(res), ["0.751", "0.754", "0.80"])
+        self.assertAlmostEqual(res["0.751"]["value"], 0.015)
+        self.assertAlmostEqual(res["0.754"]["value"], 0.025)
 
     def test_fit_recovers_a_known_law(self):
         FY, a = 0.012, 15.0
