@@ -163,8 +163,8 @@ def theta0_of(stress_dir, v_min):
            if "error" not in p and math.isfinite(p["theta0"])]
     if not pts:
         return None, None, None, None
-    t0, t0e = report.weighted_mean([p["theta0"] for p in pts], [p["theta0_err"] for p in pts])
-    c, ce = report.weighted_mean([p["C_over_eq7"] for p in pts], [p["C_over_eq7_err"] for p in pts])
+    t0, t0e = report.mean_over_points([p["theta0"] for p in pts], [p["theta0_err"] for p in pts])
+    c, ce = report.mean_over_points([p["C_over_eq7"] for p in pts], [p["C_over_eq7_err"] for p in pts])
     return t0, t0e, c, ce
 
 

@@ -57,24 +57,51 @@ def _phi_key(phi):
     return "%.2f" % phi
 
 
-def weighted_mean(vals, errs):
-    """Inverse-variance mean; error inflated by the Birge ratio when the points
-    scatter more than their errors.  Points without a finite error get the
-    plain mean and the standard error of the scatter."""
+def mean_over_points(vals, errs):
+    """The mean of per-point estimates (theta0 or C/C_Eq7 at each (phi, F))
+    and its standard error from their scatter, sd/sqrt(n); one point: its
+    own error.  Not inverse-variance weighted: the points' errors are of two
+    kinds (a bootstrap over >= 3 seeds, a fit covariance with 2), and a
+    covariance error that comes out small would hand the mean to one point;
+    the quantities are meant to be independent of F, so their scatter over F
+    is the honest error (the per-point values are in meta.details)."""
     v = np.asarray(vals, float)
     e = np.asarray(errs, float)
     if v.size == 0:
         return math.nan, math.nan
-    ok = np.isfinite(e) & (e > 0)
     if v.size == 1:
-        return float(v[0]), float(e[0]) if ok[0] else math.nan
-    if not np.all(ok):
-        return float(v.mean()), float(v.std(ddof=1) / math.sqrt(v.size))
-    w = 1.0 / e ** 2
-    m = float(np.sum(w * v) / np.sum(w))
-    err = math.sqrt(1.0 / np.sum(w))
-    chi2 = float(np.sum(w * (v - m) ** 2)) / (v.size - 1)
-    return m, err * math.sqrt(max(1.0, chi2))
+        return float(v[0]), float(e[0]) if math.isfinite(e[0]) and e[0] > 0 else math.nan
+    return float(v.mean()), float(v.std(ddof=1) / math.sqrt(v.size))
+
+
+def run_key(r):
+    """What makes two runs the same run: the same scene point and seed give
+    the same packing and trajectory (sweeps of one scene that differ only in
+    length or output rates, e.g. results/paper and results/paper_drops)."""
+    return (round(r.phi, 9), r.F, r.D, r.seed)
+
+
+def run_length(r):
+    return float(r.data.vel_t[-1] - r.data.vel_t[0]) if r.data.vel_t.size > 1 else 0.0
+
+
+def velocity_period(r):
+    """The run's velocity sampling interval [t0] (the median gap), inf without samples."""
+    return float(np.median(np.diff(r.data.vel_t))) if r.data.vel_t.size > 1 else math.inf
+
+
+def distinct_runs(runs, log=None):
+    """One run per run_key, the longest (its velocity series), so that a seed
+    that two sweeps hold counts once."""
+    best = {}
+    for r in runs:
+        k = run_key(r)
+        if k not in best or run_length(r) > run_length(best[k]):
+            best[k] = r
+    if log and len(best) < len(runs):
+        log("report: %d run(s) repeat another folder's (phi, F, D, seed): the longest of each is used"
+            % (len(runs) - len(best)))
+    return [r for r in runs if best[run_key(r)] is r]
 
 
 # ------------------------------------------------------------------ loading
@@ -170,7 +197,7 @@ def _load_run(d, want_grid, log, parse_run_name):
 def analyse_drag(runs, v_min, n_boot, e_t_arg, rng):
     out = {}
     by_phi = defaultdict(lambda: defaultdict(list))
-    for r in runs:
+    for r in distinct_runs(runs):
         if abs(r.D - 10.0) < 1e-9 and math.isfinite(r.V):
             by_phi[_phi_key(r.phi)][r.F].append(r)
     for pk, groups in sorted(by_phi.items()):
@@ -209,14 +236,15 @@ def analyse_drag(runs, v_min, n_boot, e_t_arg, rng):
     return out
 
 
-def surface_profile(r):
-    """One run's smoothed sigma_rr(theta) after its transient: (theta, profile) or None."""
+def surface_profile(r, smoothed=True):
+    """One run's sigma_rr(theta) after its transient, smoothed (or as
+    measured): (theta, profile) or None."""
     t_min = r.transient if r.transient is not None else -math.inf
     prof = surface_stress.average_frames(r.data.surface, t_min)
     if prof is None:
         prof = surface_stress.average_frames(r.data.surface)
-    if prof is None:
-        return None
+    if prof is None or not smoothed:
+        return prof
     # smooth over the angle the paper's 2 d coarse-graining spans at r = D/2
     # (w / (D/2) rad): the contact forces on the intruder are a few dozen
     # spikes, Eq. 4's field at r = D/2 is not
@@ -230,8 +258,8 @@ def unloaded_profiles(runs):
     run of its own seed (the same packing) when there is one, else with the
     mean over seeds."""
     acc, per_seed = defaultdict(list), {}
-    for r in runs:
-        if abs(r.D - 10.0) < 1e-9 and r.F == 0 and r.data.surface:
+    for r in distinct_runs([r for r in runs if r.data.surface]):
+        if abs(r.D - 10.0) < 1e-9 and r.F == 0:
             p = surface_profile(r)
             if p is not None:
                 acc[_phi_key(r.phi)].append(p[1])
@@ -243,9 +271,9 @@ def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
     """Gaussian fits per (phi, F) below yield (D = 10, intruder at rest).
     unloaded: unloaded_profiles()'s pair, subtracted first (the load-induced
     stress; groups whose phi has no F = 0 run are left out)."""
-    groups = defaultdict(list)
-    for r in runs:
-        if abs(r.D - 10.0) > 1e-9 or r.F <= 0 or not r.data.surface:
+    groups, raw = defaultdict(list), defaultdict(list)
+    for r in distinct_runs([r for r in runs if r.data.surface]):
+        if abs(r.D - 10.0) > 1e-9 or r.F <= 0:
             continue
         if unloaded is not None and _phi_key(r.phi) not in unloaded[0]:
             continue
@@ -260,6 +288,7 @@ def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
                 means, per_seed = unloaded
                 sm = sm - per_seed.get((_phi_key(r.phi), r.seed), means[_phi_key(r.phi)])
             groups[(_phi_key(r.phi), r.F)].append((theta_p, sm))
+            raw[(_phi_key(r.phi), r.F)].append(surface_profile(r, smoothed=False)[1])
     points = []
     for (pk, F), profs in sorted(groups.items()):
         theta = profs[0][0]
@@ -279,12 +308,17 @@ def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
             fit["C"], fit["C_err"] = fit["C"] * tf / t0, fit["C_err"] * tf / t0
             fit["theta0_err"] = fit["theta0_err"] * tf / t0
             fit["theta0"] = t0
+        # the force balance of the profile as measured: smoothing scales its
+        # cos(theta) term by the kernel's exp(-ws^2/4) (0.96 at ws = 0.4)
+        balance = surface_stress.force_from_profile(theta, np.mean(raw[(pk, F)], axis=0), 10.0) / F
+        if unloaded is not None:
+            balance = math.nan  # the raw profile still holds the bed's own stress
         ratio, ratio_err = surface_stress.c_over_eq7(fit["C"], fit["C_err"], fit["theta0"], fit["theta0_err"], F, 10.0)
         points.append(dict(phi=pk, F=F, n_seeds=fit["n_seeds"], c0=fit.get("c0"), theta0=fit["theta0"], theta0_err=fit["theta0_err"],
                            C=fit["C"], C_err=fit["C_err"], C_over_eq7=ratio, C_over_eq7_err=ratio_err,
                            method=fit["method"], theta=theta.tolist(), mean=fit["mean"].tolist(),
                            sem=None if fit["sem"] is None else fit["sem"].tolist(),
-                           force_balance=surface_stress.force_from_profile(theta, fit["mean"], 10.0) / F))
+                           force_balance=balance))
     return points
 
 
@@ -305,7 +339,8 @@ def analyse_field(runs, phi_target, F_target, theta0, n_boot, rng, load_induced=
     """sim/Airy ratios in the annulus at the F nearest F_target.  load_induced:
     the F = 0 runs' mean field (same phi) is subtracted from every run first
     (None when there are none, or their grid differs)."""
-    cand = [r for r in runs if abs(r.D - 10.0) < 1e-9 and abs(r.phi - phi_target) < 0.026 and r.data.stress_grids]
+    cand = distinct_runs([r for r in runs if abs(r.D - 10.0) < 1e-9 and abs(r.phi - phi_target) < 0.026
+                          and r.data.stress_grids])
     base = None
     if load_induced:
         zero = [a for a in (_run_field(r) for r in cand if r.F == 0) if a is not None]
@@ -338,10 +373,17 @@ def analyse_field(runs, phi_target, F_target, theta0, n_boot, rng, load_induced=
 
 
 def analyse_drops(runs, v_min, n_boot, rng, bins_per_decade):
+    """The scaled drops of the moving runs sampled at the finest velocity
+    rate present (a drop is a fall between two samples, so runs sampled at
+    2 and 11 per t0 measure different things and are not pooled), one run a
+    (phi, F, D, seed)."""
     per_run, groups = [], defaultdict(list)
-    for r in runs:
-        if not (r.V > v_min) or r.data.vel_t.size < 3:
-            continue
+    moving = [r for r in runs if r.V > v_min and r.data.vel_t.size >= 3]
+    if not moving:
+        return None
+    period = min(velocity_period(r) for r in moving)
+    moving = distinct_runs([r for r in moving if velocity_period(r) <= period * 1.01])
+    for r in moving:
         t_min = r.transient if r.transient is not None else -math.inf
         dV, _, _ = velocity_drops.detect_drops(r.data.vel_t, r.data.vel_x, t_min)
         x = velocity_drops.scaled_drops(dV, r.V, r.D)
@@ -350,7 +392,7 @@ def analyse_drops(runs, v_min, n_boot, rng, bins_per_decade):
     if not per_run:
         return None
     if not any(x.size for x in per_run):
-        return dict(peak=math.nan, n_runs=len(per_run), n_drops=0)
+        return dict(peak=math.nan, n_runs=len(per_run), n_drops=0, velocity_rate=1.0 / period)
     peak, unc = velocity_drops.bootstrap_large_peak(per_run, n_boot=n_boot, rng=rng, bins_per_decade=bins_per_decade)
     pooled = np.concatenate(per_run)
     c, dens, _, _ = velocity_drops.log_histogram(pooled, bins_per_decade)
@@ -359,6 +401,7 @@ def analyse_drops(runs, v_min, n_boot, rng, bins_per_decade):
     for key, xs in groups.items():
         group_peaks["D=%g phi=%s F=%g" % key] = velocity_drops.large_peak(np.concatenate(xs), bins_per_decade)
     return dict(peak=peak, peak_err=unc, peaks=pos.tolist(), n_runs=len(per_run), n_drops=int(pooled.size),
+                velocity_rate=1.0 / period,
                 groups=groups, group_peaks=group_peaks, bins_per_decade=bins_per_decade)
 
 
@@ -524,6 +567,7 @@ def build_results(runs, args, log=print):
     rng = np.random.default_rng(args.rng_seed)
     res, details, figures = {}, {}, []
     os.makedirs(args.out, exist_ok=True)
+    n_distinct = len(distinct_runs(runs, log))
 
     drag = analyse_drag(runs, args.v_min, args.n_boot, args.e_t, rng)
     yf, dyn = {}, {}
@@ -562,8 +606,7 @@ def build_results(runs, args, log=print):
             v, u = e.pop("value", None), e.pop("uncertainty", None)
             res[key][pk] = _entry(v, u, PAPER["yield_force"][pk], **e)
     if args.sensitivity:
-        with open(args.sensitivity) as f:
-            res["sensitivity"] = json.load(f)
+        res["sensitivity"] = args.sensitivity_data
     details["drag"] = {pk: {k: v for k, v in d.items()} for pk, d in drag.items()}
     if drag:
         fig_drag(drag, os.path.join(args.out, "fig2_drag_law.png"))
@@ -572,8 +615,8 @@ def build_results(runs, args, log=print):
     pts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng)
     good = [p for p in pts if "error" not in p and math.isfinite(p["theta0"])]
     if good:
-        t0, t0e = weighted_mean([p["theta0"] for p in good], [p["theta0_err"] for p in good])
-        cr, cre = weighted_mean([p["C_over_eq7"] for p in good], [p["C_over_eq7_err"] for p in good])
+        t0, t0e = mean_over_points([p["theta0"] for p in good], [p["theta0_err"] for p in good])
+        cr, cre = mean_over_points([p["C_over_eq7"] for p in good], [p["C_over_eq7_err"] for p in good])
         res["theta0"] = _entry(t0, t0e, PAPER["theta0"], n_points=len(good))
         res["C_over_eq7"] = _entry(cr, cre, PAPER["C_over_eq7"], n_points=len(good))
         fig_surface(good, os.path.join(args.out, "fig4_surface_stress.png"))
@@ -591,8 +634,8 @@ def build_results(runs, args, log=print):
     lpts = analyse_surface(runs, drag, args.v_min, args.n_boot, rng, unloaded=unloaded) if unloaded[0] else []
     lgood = [p for p in lpts if "error" not in p and math.isfinite(p["theta0"])]
     if lgood:
-        lt, lte = weighted_mean([p["theta0"] for p in lgood], [p["theta0_err"] for p in lgood])
-        lc, lce = weighted_mean([p["C_over_eq7"] for p in lgood], [p["C_over_eq7_err"] for p in lgood])
+        lt, lte = mean_over_points([p["theta0"] for p in lgood], [p["theta0_err"] for p in lgood])
+        lc, lce = mean_over_points([p["C_over_eq7"] for p in lgood], [p["C_over_eq7_err"] for p in lgood])
         res["theta0_load"] = _entry(lt, lte, PAPER["theta0"], n_points=len(lgood),
                                     method="sigma_rr(F) - sigma_rr(F = 0) of the same seed, Eq. 5 plus a free constant")
         res["C_over_eq7_load"] = _entry(lc, lce, PAPER["C_over_eq7"], n_points=len(lgood),
@@ -636,6 +679,7 @@ def build_results(runs, args, log=print):
     if dres and math.isfinite(dres["peak"]):
         res["drop_peak_large"] = _entry(dres["peak"], dres["peak_err"], PAPER["drop_peak_large"],
                                         peaks=dres["peaks"], n_runs=dres["n_runs"], n_drops=dres["n_drops"],
+                                        velocity_rate=dres["velocity_rate"],
                                         per_group=dres["group_peaks"])
         fig_drops(dres, os.path.join(args.out, "fig7_velocity_drops.png"))
         figures.append("fig7_velocity_drops.png")
@@ -647,7 +691,8 @@ def build_results(runs, args, log=print):
         else:
             note = "no peak found in the scaled drop distribution (%d drops)" % dres["n_drops"]
         res["drop_peak_large"] = _entry(None, None, PAPER["drop_peak_large"], note=note)
-    res["meta"] = dict(results=[os.path.abspath(d) for d in args.results], n_runs=len(runs), figures=figures,
+    res["meta"] = dict(results=[os.path.abspath(d) for d in args.results], n_runs=n_distinct,
+                       repeated_runs=len(runs) - n_distinct, figures=figures,
                        v_min=args.v_min, n_boot=args.n_boot, rng_seed=args.rng_seed,
                        methods="docs/VALIDATION_METHODS.md", details=details)
     return res
@@ -692,8 +737,25 @@ def main(argv=None):
     args = p.parse_args(argv)
     for d in args.results:
         checks.folder_in(p, d, "results folder")
+    checks.positive(p, args.v_min, "--v-min")
+    checks.at_least(p, args.n_boot, 0, "--n-boot")
+    checks.positive(p, args.field_force, "--field-force")
+    checks.positive(p, args.trace_force, "--trace-force")
+    checks.at_least(p, args.bins_per_decade, 1, "--bins-per-decade")
+    checks.at_least(p, args.rng_seed, 0, "--rng-seed")
+    if args.e_t is not None and not (-1.0 <= args.e_t <= 1.0):
+        p.error("--e-t = %s is out of range: valid [-1, 1]" % args.e_t)
     if args.sensitivity:
         checks.file_in(p, args.sensitivity, "--sensitivity")
+        try:  # read now, not after the bags: a bad file must not cost the whole load
+            with open(args.sensitivity) as f:
+                args.sensitivity_data = json.load(f)
+        except (OSError, ValueError) as e:
+            p.error("--sensitivity '%s' is not readable JSON: %s" % (args.sensitivity, e))
+        d = args.sensitivity_data
+        if not (isinstance(d, list) and all(isinstance(r, dict) for r in d)):
+            p.error("--sensitivity '%s' is not a list of rows (JSON objects), which sensitivity.py writes"
+                    % args.sensitivity)
     checks.folder_out(p, args.out, "--out")
 
     def want_grid(phi, F, D):

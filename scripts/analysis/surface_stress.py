@@ -6,11 +6,15 @@ direction) in (-pi, pi], compression positive (as in SurfaceStress.msg).
 Method (docs/VALIDATION_METHODS.md):
 * one run's profile: the SurfaceStress messages after the transient, averaged
   with weights = their `samples`;
-* one (phi, F_drag) point: the mean profile over seeds, its standard error
-  per bin over seeds; Gaussian fit by nonlinear least squares (scipy
-  curve_fit) weighted by that standard error;
+* one (phi, F_drag) point: the mean profile over seeds; Gaussian fit by
+  unweighted nonlinear least squares (scipy curve_fit).  Not weighted by the
+  per-bin standard error over seeds: behind the intruder no grain touches it
+  in any seed, so that error is ~1e-7 of the peak's there, and Eq. 5, which
+  is a fit and not the exact shape of the tail, would be pulled to the few
+  empty bins (measured on the paper set: theta0 0.65 weighted against ~1.1
+  unweighted; docs/VALIDATION_METHODS.md);
 * uncertainties of theta0 and C: std over bootstrap replicates resampling the
-  seeds (>= 3 seeds), else the fit's covariance;
+  seeds (>= 3 seeds), else the fit's covariance scaled by the residuals;
 * C is compared with Eq. 7 evaluated at the fitted theta0.
 """
 import math
@@ -117,7 +121,8 @@ def fit_gaussian(theta, sigma, sigma_err: Optional[Sequence[float]] = None, offs
 
 
 def ensemble_fit(theta, profiles, n_boot: int = 500, rng=None, offset: bool = False):
-    """Fit the seed-averaged profile; bootstrap over seeds for the uncertainty.
+    """Fit the seed-averaged profile, unweighted (the module's docstring says
+    why); bootstrap over seeds for the uncertainty.
 
     profiles: array (n_seeds, n_bins).  Returns fit_gaussian's dict plus
     'mean', 'sem' (per bin), 'n_seeds', 'method' ('bootstrap' or 'covariance')."""
@@ -125,7 +130,7 @@ def ensemble_fit(theta, profiles, n_boot: int = 500, rng=None, offset: bool = Fa
     n = P.shape[0]
     mean = P.mean(axis=0)
     sem = P.std(axis=0, ddof=1) / math.sqrt(n) if n > 1 else None
-    res = fit_gaussian(theta, mean, sem, offset=offset)
+    res = fit_gaussian(theta, mean, offset=offset)
     res.update(mean=mean, sem=sem, n_seeds=n, method="covariance")
     if n >= 3 and n_boot > 0:
         def fit(idx):

@@ -119,11 +119,19 @@ def crossing(fractions):
 
 
 def analyse(runs, v_min=1e-3, D=10.0):
-    """{protocol: {phi key: entry}}; an entry is {"value", "uncertainty", ...}."""
+    """{protocol: {phi key: entry}}; an entry is {"value", "uncertainty", ...}.
+    A (phi, F, D, seed) and protocol that two folders hold (results/paper
+    and results/paper_drops share seeds) is one run, its longest (most
+    steps): a seed counts once in a fraction moving."""
     groups = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
     ramps = defaultdict(list)
     fitpts = defaultdict(list)
-    for phi, F, d, seed, s in runs:
+    longest = {}
+    for r in runs:
+        k = (round(r[0], 9), r[1], r[2], r[3], protocol_of(r[4]))
+        if k not in longest or _num(r[4].get("steps")) > _num(longest[k][4].get("steps")):
+            longest[k] = r
+    for phi, F, d, seed, s in longest.values():
         if abs(d - D) > 1e-9:
             continue
         pk = phi_text(phi)  # "0.80"; 0.751 and 0.754 apart, as their folders

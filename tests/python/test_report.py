@@ -1,10 +1,14 @@
 """End to end on synthetic bags with known answers: sweep-style folders ->
 report.py -> results.json."""
+import io
 import json
 import math
 import os
+import shutil
 import tempfile
+import types
 import unittest
+from unittest import mock
 
 import numpy as np
 
@@ -113,8 +117,19 @@ class TestReportEndToEnd(unittest.TestCase):
         synthbag.damage_record(os.path.join(d, "run.bag"))
         with open(os.path.join(d, "summary.json"), "w") as f:
             json.dump(dict(complete=True, transient=0.0, drag_force=0.03, seed=8, phi=0.80), f)
+        # a second sweep holding two of the same runs again (as results/paper_drops
+        # repeats seeds of results/paper): each must count once
+        again = os.path.join(cls.tmp.name, "again")
+        for seed in (1, 2):
+            name = run_name(0.80, 0.04, D, seed)
+            shutil.copytree(os.path.join(sweep, name), os.path.join(again, name))
         cls.out = os.path.join(cls.tmp.name, "out")
-        report.main([sweep, "--out", cls.out, "--n-boot", "100"])
+        # sensitivity.py's list of rows, copied into results.json as it is
+        cls.sens_rows = [{"id": "reference", "theta0": 1.1, "F_Y_075": 0.017}, {"id": "pergrain", "theta0": None}]
+        cls.sens = os.path.join(cls.tmp.name, "sensitivity.json")
+        with open(cls.sens, "w") as f:
+            json.dump(cls.sens_rows, f)
+        report.main([sweep, again, "--out", cls.out, "--n-boot", "100", "--sensitivity", cls.sens])
         with open(os.path.join(cls.out, "results.json")) as f:
             cls.res = json.load(f)
 
@@ -133,6 +148,20 @@ class TestReportEndToEnd(unittest.TestCase):
         for fig in ("fig2_drag_law.png", "fig4_surface_stress.png", "fig5_stress_field.png",
                     "fig6_velocity.png", "fig7_velocity_drops.png"):
             self.assertTrue(os.path.getsize(os.path.join(self.out, fig)) > 1000, fig)
+
+    def test_sensitivity_rows_are_copied_and_other_json_refused(self):
+        self.assertEqual(self.res["sensitivity"], self.sens_rows)
+        sweep = os.path.join(self.tmp.name, "synthetic")
+        for bad in ({"rows": []}, [1, 2], "text"):
+            path = os.path.join(self.tmp.name, "bad_sensitivity.json")
+            with open(path, "w") as f:
+                json.dump(bad, f)
+            err = io.StringIO()
+            with mock.patch("sys.stderr", err), self.assertRaises(SystemExit) as cm:
+                report.main([sweep, "--out", os.path.join(self.tmp.name, "never"), "--sensitivity", path])
+            self.assertEqual(cm.exception.code, 2)
+            self.assertIn("is not a list of rows", err.getvalue())
+            self.assertFalse(os.path.exists(os.path.join(self.tmp.name, "never")))
 
     def test_an_interrupted_report_leaves_out_as_it_was(self):
         # Ctrl-C after the drag-law figure is drawn, before the others: nothing in --out changes
@@ -162,6 +191,28 @@ class TestReportEndToEnd(unittest.TestCase):
         self.assertAlmostEqual(self.res["theta0"]["value"], THETA0, delta=0.03)
         self.assertAlmostEqual(self.res["C_over_eq7"]["value"], C_FACTOR, delta=0.05)
         self.assertGreater(self.res["theta0"]["uncertainty"], 0)
+
+    def test_surface_force_balance_is_of_the_profile_as_measured(self):
+        # the synthetic profiles are C_FACTOR x Eq. 7's Gaussian, whose force
+        # balance is C_FACTOR; the smoothed profile's is exp(-0.4^2/4) = 0.96 of it
+        pts = self.res["meta"]["details"]["surface"]
+        self.assertTrue(pts)
+        for p in pts:
+            self.assertAlmostEqual(p["force_balance"], C_FACTOR, delta=0.02)
+
+    def test_a_run_in_two_sweeps_counts_once(self):
+        self.assertEqual(self.res["meta"]["details"]["drag"]["0.80"]["n"], [4] * 6)
+
+    def test_drops_use_the_finest_velocity_rate_only(self):
+        def run(seed, dt):
+            rng = np.random.default_rng(seed)
+            t, v = velocity_signal(0.02, rng, dt=dt)
+            data = types.SimpleNamespace(vel_t=t, vel_x=v)
+            return types.SimpleNamespace(phi=0.8, F=0.05, D=D, seed=seed, V=0.02, transient=0.0, data=data)
+        runs = [run(1, 0.5), run(2, 0.5), run(3, 0.1), run(3, 0.1)]
+        d = report.analyse_drops(runs, 1e-3, 20, np.random.default_rng(0), 10)
+        self.assertEqual(d["n_runs"], 1)
+        self.assertAlmostEqual(d["velocity_rate"], 10.0)
 
     def test_stress_field_ratios(self):
         self.assertAlmostEqual(self.res["sigma_xx_sim_over_airy"]["value"], XX_FACTOR, delta=0.1)

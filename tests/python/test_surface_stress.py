@@ -34,6 +34,25 @@ class TestGaussianFit(unittest.TestCase):
         self.assertLess(r["C_err"], 1.5e-4)
         self.assertGreater(r["C_err"], 1e-5)
 
+    def test_empty_tail_bins_do_not_set_the_width(self):
+        # Behind the intruder no grain touches it in any seed: those bins are
+        # ~0 with almost no scatter, where Eq. 5 is only approximate.  A fit
+        # weighted by the per-bin scatter over seeds follows those bins and
+        # narrows theta0 (0.65 against ~1.1 on the paper set); the ensemble
+        # fit is unweighted and keeps the width of the peak.
+        rng = np.random.default_rng(11)
+        th = bins()
+        C, t0 = 2.0e-3, 1.1
+        prof = []
+        for _ in range(3):
+            s = ss.gaussian(th, C, t0) * (1 + rng.normal(0, 0.1, th.size))
+            back = np.abs(th) > 2.2
+            s[back] = 1e-9 * C * (1 + rng.normal(0, 0.1, back.sum()))
+            prof.append(s)
+        r = ss.ensemble_fit(th, np.array(prof), n_boot=200, rng=0)
+        self.assertAlmostEqual(r["theta0"], t0, delta=0.05)
+        self.assertAlmostEqual(r["C"] / C, 1.0, delta=0.05)
+
     def test_eq7_balances_force(self):
         # A Gaussian with Eq. 7's C gives back F_drag by the surface force balance,
         # up to the tails of the approximation (theta0 ~ 1 makes them small).

@@ -130,6 +130,18 @@ class YieldProtocols(unittest.TestCase):
         self.assertAlmostEqual(res["0.751"]["value"], 0.015)
         self.assertAlmostEqual(res["0.754"]["value"], 0.025)
 
+    def test_a_seed_two_folders_hold_counts_once_its_longest(self):
+        # seed 1 at F = 0.02 twice (as results/paper and paper_drops share
+        # seeds): a short run that moved and the 3000 t0 one that stuck; seed 2 moves
+        short, long_ = dict(rest(3e-3), steps=20000), dict(rest(0.0), steps=30000)
+        runs = [(0.8, 0.01, 10.0, 1, rest(0.0)), (0.8, 0.01, 10.0, 2, rest(0.0)),
+                (0.8, 0.02, 10.0, 1, short), (0.8, 0.02, 10.0, 1, long_), (0.8, 0.02, 10.0, 2, rest(3e-3))]
+        e = yp.analyse(runs)["rest"]["0.80"]
+        self.assertEqual(e["n_seeds"], 2)
+        self.assertEqual(e["fraction_moving"], {"0.01": 0.0, "0.02": 0.5})
+        self.assertEqual(yp.analyse(runs[:2] + [runs[3], runs[2], runs[4]])["rest"]["0.80"]["fraction_moving"],
+                         {"0.01": 0.0, "0.02": 0.5})
+
     def test_fit_recovers_a_known_law(self):
         FY, a = 0.012, 15.0
         runs = []
