@@ -9,7 +9,8 @@ period, a force command in each), and its ratio to the engine running free
     python3 bench/lockstep.py --scene-overrides tests/rostest/small_scene.yaml --periods 3000
 
 It starts its own roslaunch (drag.launch, start_paused, real_time_factor 0)
-on a free port and stops it at the end."""
+on a free port and stops it at the end; Ctrl-C stops it too and ends with
+one line and exit status 130."""
 import argparse
 import os
 import subprocess
@@ -18,7 +19,9 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "scripts"))
+sys.path.insert(0, HERE)
 from analysis import checks  # noqa: E402
+import children  # noqa: E402
 
 
 def main():
@@ -38,7 +41,12 @@ def main():
     except ValueError:
         ap.error("--steps '%s' must be a comma list of whole numbers >= 1" % a.steps)
 
-    from granular_drag.processes import free_port, stop  # the devel space's (source build/devel/setup.bash)
+    try:  # the devel space's (source build/devel/setup.bash): said now, not after roslaunch started
+        import rospy
+        from granular_drag.rig_client import RigClient, force
+    except ImportError as e:
+        ap.error("%s: source build/devel/setup.bash first" % e)
+    free_port, stop = children.processes.free_port, children.processes.stop
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
     env.setdefault("ROS_HOSTNAME", "localhost")
@@ -49,10 +57,11 @@ def main():
         args.append("scene_overrides:=" + os.path.abspath(a.scene_overrides))
     launch = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        import rospy
-        from granular_drag.rig_client import RigClient, force
         time.sleep(2.0)
-        rospy.init_node("bench_lockstep", anonymous=True)
+        # disable_signals: Ctrl-C is a KeyboardInterrupt here (one line, exit
+        # 130, roslaunch stopped below), not rospy's shutdown, which had ended
+        # the pending /step call with a ServiceException traceback and rc 1
+        rospy.init_node("bench_lockstep", anonymous=True, disable_signals=True)
         rig = RigClient(timeout=120.0)
         n = rospy.get_param("granular_drag/n_particles")
         print("scene: %s, %d particles, dt = %.6g t0" % (a.scene_overrides or "paper (config/paper_phi080.yaml)",
@@ -90,4 +99,5 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(checks.interruptible(main, "lockstep", "nothing kept: the table is printed at the end; roslaunch "
+                                  "is stopped"))

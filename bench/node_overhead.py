@@ -57,11 +57,19 @@ What is compared, and why:
   second, so the marker stream is limited by how fast the node can send
   them; --marker-rate sets it (e.g. 0.1/t0 gives ~25 per wall second, what
   rviz draws).
+
+* --time must be at least 100 t0: the tool's set-up (packing) is removed by
+  subtracting a 10 t0 run, so a --time near 10 leaves a difference of noise
+  (--time 5 made it negative).  --seconds is at most 86400 (a day).
+
+Ctrl-C stops the running tool or roslaunch (its master and node with it) and
+the subscribers, and ends with one line and exit status 130.
 """
 import argparse
 import json
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -71,7 +79,9 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
+sys.path.insert(0, HERE)
 from analysis import checks  # noqa: E402
+import children  # noqa: E402
 SCENE = os.path.join(ROOT, "config", "paper_phi080.yaml")
 TOPICS = ("particles", "stress_grid", "stress_markers", "intruder/velocity")
 # --topics stress: only the topics that make the node compute the stress grid
@@ -79,7 +89,7 @@ TOPICS = ("particles", "stress_grid", "stress_markers", "intruder/velocity")
 STRESS_TOPICS = ("stress_grid", "surface_stress", "stress_markers")
 
 # The light subscriber: counts messages and bytes, reads the step counter
-# from /diagnostics.  argv: seconds warmup
+# from /diagnostics.  argv: seconds warmup pid topics...
 COUNTER = r'''
 import json, sys, time, threading
 import rospy
@@ -129,14 +139,21 @@ def tool_run(sim, T, pin, bag=False):
         out = f.name
     cmd = (["taskset", "-c", "0"] if pin else []) + [sim, "--scene", SCENE, "--time", str(T), "--drag-force", "0.05",
                                                      "--summary", out, "--quiet"] + (["--bag", out + ".bag"] if bag else [])
-    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(cmd, check=True)
-    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    with open(out) as f:
-        s = json.load(f)
-    os.unlink(out)
-    if bag:
-        os.unlink(out + ".bag")
+    try:
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        r = children.run(cmd, grace=10.0, stderr=subprocess.PIPE, text=True)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if r.returncode != 0:
+            raise RuntimeError("the tool failed (exit status %d): %s\n%s" % (r.returncode, " ".join(cmd),
+                                                                          r.stderr.strip()[-2000:]))
+        with open(out) as f:
+            s = json.load(f)
+    finally:
+        for path in (out, out + ".bag"):
+            try:
+                os.unlink(path)
+            except FileNotFoundError:
+                pass
     return s, (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
 
 
@@ -144,8 +161,16 @@ def tool_rate(sim, T, pin, particles, bag=False):
     """Wall particle-steps/s of the run (the tool's own figure) and per CPU
     second, the set-up (packing) removed by a second, 10 t0 run."""
     s, cpu = tool_run(sim, T, pin, bag)
-    s0, cpu0 = tool_run(sim, 10.0, pin, bag)
+    s0, cpu0 = tool_run(sim, SETUP_T, pin, bag)
+    if not (cpu > cpu0 and s["steps"] > s0["steps"]):
+        raise RuntimeError("the %g t0 run took %.3f CPU s, the %g t0 set-up run %.3f: no stepping cost is left "
+                           "after the set-up is removed (raise --time)" % (T, cpu, SETUP_T, cpu0))
     return s["particle_steps_per_second"], (s["steps"] - s0["steps"]) * particles / (cpu - cpu0)
+
+
+SETUP_T = 10.0  # t0 of the run whose CPU time (packing, set-up) tool_rate subtracts
+MIN_TIME = 100.0  # --time at least 10 set-up runs: the difference is the stepping, not noise
+MAX_SECONDS = 86400.0
 
 
 def node_pid(launch_pid):
@@ -166,7 +191,7 @@ def node_pid(launch_pid):
 
 
 def node_rate(a, subscribed=True):
-    from granular_drag.processes import free_port, stop  # the devel space's (source build/devel/setup.bash)
+    free_port, stop = children.processes.free_port, children.processes.stop
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
     pin1 = ["taskset", "-c", "1"] if a.pin else []
@@ -192,8 +217,11 @@ def node_rate(a, subscribed=True):
                 subs.append(subprocess.Popen(pin1 + ["rostopic", "echo", "--noarr", topic], env=env,
                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             topics = []
-        r = subprocess.run(pin1 + [sys.executable, "-c", COUNTER, str(a.seconds), "4", str(pid)] + topics, env=env,
-                           capture_output=True, text=True, timeout=a.seconds + 90)
+        try:
+            r = children.run(pin1 + [sys.executable, "-c", COUNTER, repr(a.seconds), "4", str(pid)] + topics,
+                             grace=10.0, timeout=a.seconds + 90, env=env, capture_output=True, text=True)
+        except subprocess.TimeoutExpired:
+            raise RuntimeError("the counter subscriber did not end within --seconds + 90 s")
         lines = r.stdout.strip().splitlines()
         if r.returncode != 0 or not lines:  # e.g. no rospy in this interpreter: say so, not an IndexError
             raise RuntimeError("the counter subscriber (%s) failed, rc %d:\n%s" %
@@ -219,8 +247,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build", default=os.path.join(ROOT, "build"), help="build tree (default build/)")
     ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--seconds", type=float, default=30.0, help="wall seconds the node is measured with subscribers")
-    ap.add_argument("--time", type=float, default=3000.0, help="sim time of each tool run [t0]")
+    ap.add_argument("--seconds", type=float, default=30.0,
+                    help="wall seconds the node is measured with subscribers (0, %g]" % MAX_SECONDS)
+    ap.add_argument("--time", type=float, default=3000.0,
+                    help="sim time of each tool run [t0], at least %g (a %g t0 set-up run is subtracted)" % (
+                        MIN_TIME, SETUP_T))
     ap.add_argument("--marker-rate", type=float, default=5.0, help="node ~marker_rate [1/t0] (launch default 5)")
     ap.add_argument("--no-pin", dest="pin", action="store_false", help="do not pin node/tool and subscribers")
     ap.add_argument("--echo", action="store_true", help="four `rostopic echo` subscribers (the old measurement)")
@@ -234,9 +265,17 @@ def main():
     checks.at_least(ap, a.reps, 1, "--reps")
     for opt, v in (("--seconds", a.seconds), ("--time", a.time), ("--marker-rate", a.marker_rate)):
         checks.positive(ap, v, opt)
+    if a.seconds > MAX_SECONDS:
+        ap.error("--seconds = %s is out of range: valid (0, %g]" % (a.seconds, MAX_SECONDS))
+    if a.time < MIN_TIME:
+        ap.error("--time = %s is out of range: valid >= %g (the tool's set-up is removed by subtracting a %g t0 "
+                 "run; a shorter --time leaves a difference of noise)" % (a.time, MIN_TIME, SETUP_T))
+    sim = checks.executable(ap, os.path.join(os.path.abspath(a.build), "devel", "lib", "granular_drag",
+                                             "granular_drag_sim"), "--build's tool")
+    if not shutil.which("roslaunch"):
+        ap.error("roslaunch is not on the PATH: source build/devel/setup.bash first")
     a.topic_list = STRESS_TOPICS if a.topics == "stress" else TOPICS
     a.particles = 2001  # n_grains + intruder, as the tool's particle_steps_per_second counts
-    sim = os.path.join(os.path.abspath(a.build), "devel", "lib", "granular_drag", "granular_drag_sim")
     print("tool %s; pin %s; subscribers %s on %s; marker_rate %g/t0" %
           (sim, a.pin, "rostopic echo" if a.echo else "AnyMsg counter", ", ".join(a.topic_list), a.marker_rate),
           flush=True)
@@ -284,5 +323,14 @@ def main():
     return 0
 
 
+def checked_main():
+    try:
+        return main()
+    except RuntimeError as e:  # a run that failed: its message, not a traceback
+        sys.stderr.write("node_overhead: %s\n" % e)
+        return 1
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(checks.interruptible(checked_main, "node_overhead", "nothing kept: the medians are printed at the end; "
+                                  "the tool, roslaunch and the subscribers are stopped"))

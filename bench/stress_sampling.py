@@ -20,6 +20,9 @@ reference shares 1/k of each subsample's snapshots, so the figures are a
 lower bound, tight for large k; the k/(k-1) correction for independent
 phases is applied to the rms.  Nothing is asserted; the figures go to
 docs/PERFORMANCE.md ("Stress grid": the sampling rate) and README.
+--window x --dense must round to at least 2 snapshots a window (one gives
+no subsample to compare), and --time - --transient must hold one window:
+both are checked before the run.
 """
 import argparse
 import os
@@ -31,7 +34,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
+sys.path.insert(0, os.path.join(ROOT, "bench"))
 from analysis import checks  # noqa: E402
+import children  # noqa: E402
 
 
 def read_fields(bag_path, transient):
@@ -69,6 +74,13 @@ def main():
         ap.error("--dense = %s is out of range: valid (0, 10]" % a.dense)
     if not 0 <= a.transient < a.time:
         ap.error("--transient = %s must lie in [0, --time = %s)" % (a.transient, a.time))
+    per_window = int(round(a.window * a.dense))
+    if per_window < 2:
+        ap.error("--window = %g x --dense = %g is %d snapshot(s) a window: valid at least 2 (round(window x "
+                 "dense) >= 2: raise --window or --dense)" % (a.window, a.dense, per_window))
+    if a.time - a.transient < a.window:
+        ap.error("--time = %g - --transient = %g leaves less than one --window = %g: raise --time" % (
+            a.time, a.transient, a.window))
     if a.keep:
         checks.file_out(ap, a.keep, "--keep")
     with tempfile.TemporaryDirectory() as tmp:
@@ -76,11 +88,10 @@ def main():
         cmd = [sim, "--scene", os.path.join(ROOT, "config/paper_phi080.yaml"), "--drag-force", "0.05",
                "--time", str(a.time), "--set", f"output.stress_rate={a.dense}",
                "--set", f"output.stress_sample_rate={a.dense}", "--bag", bag]
-        p = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        p = children.run(cmd, grace=10.0, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         if p.returncode != 0:
             sys.exit(f"stress_sampling: {' '.join(cmd)} failed:\n{p.stderr[-2000:]}")
         t, f = read_fields(bag, a.transient)
-    per_window = int(round(a.window * a.dense))
     nw = len(t) // per_window
     if nw < 1:
         sys.exit("stress_sampling: not one whole window after the transient: raise --time")
@@ -104,4 +115,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(checks.interruptible(main, "stress_sampling", "nothing kept but --keep's bag, if the run ended"))

@@ -29,6 +29,11 @@ Nothing is asserted (speeds are never tested); the figures go to
 docs/PERFORMANCE.md ("What users feel").  Run it on an idle machine: the
 table records the load average before and after each row.  --quick cuts
 every run (reps 1, shorter times) to check the script itself.
+
+Ctrl-C stops the row's command (its own session: bench/node_overhead.py
+stops its roslaunch, master and node; stress_cost.sh its sim) and ends with
+one line and exit status 130; --out is written whole at the end, or not at
+all.  A relative --build is taken from the folder the command is run in.
 """
 import argparse
 import os
@@ -40,7 +45,9 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
+sys.path.insert(0, os.path.join(ROOT, "bench"))
 from analysis import checks  # noqa: E402
+import children  # noqa: E402
 
 
 def load():
@@ -48,7 +55,9 @@ def load():
 
 
 def sh(cmd, env=None):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT)
+    # its own session: on Ctrl-C the command gets SIGINT and up to 90 s to
+    # stop what it started (node_overhead.py: roslaunch, grace 30 s each)
+    p = children.run(cmd, grace=90.0, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT)
     if p.returncode != 0:
         sys.stderr.write(p.stdout[-3000:])
         sys.exit(f"user_costs: command failed ({p.returncode}): {' '.join(cmd)}")
@@ -167,7 +176,8 @@ def sleep_row(a):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--build", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--build", default=os.path.join(ROOT, "build"),
+                    help="build tree (default build/ of this checkout; a relative path is from the current folder)")
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="short runs, 1 rep: checks the script, not the speeds")
     ap.add_argument("--skip", default="", help="comma list of rows to skip: stress,node,threads,sleep")
@@ -181,11 +191,12 @@ def main():
     unknown = set(s for s in a.skip.split(",") if s) - {"stress", "node", "threads", "sleep"}
     if unknown:
         ap.error("--skip: unknown row(s) %s: valid stress, node, threads, sleep" % ", ".join(sorted(unknown)))
-    lib = os.path.join(checks.folder_in(ap, a.build, "--build"), "devel/lib/granular_drag")
+    # the rows run with cwd=ROOT: a relative --build is the caller's, made absolute here
+    a.build = os.path.abspath(checks.folder_in(ap, a.build, "--build"))
+    lib = os.path.join(a.build, "devel/lib/granular_drag")
     a.sim, a.bench = os.path.join(lib, "granular_drag_sim"), os.path.join(lib, "granular_drag_bench")
     for exe in (a.sim, a.bench):
-        if not os.access(exe, os.X_OK):
-            sys.exit(f"user_costs: {exe} missing (build first)")
+        checks.executable(ap, exe, "--build's tool")
     skip = set(s for s in a.skip.split(",") if s)
     head = (f"bench/user_costs.py --reps {a.reps}{' --quick' if a.quick else ''}: "
             f"{time.strftime('%Y-%m-%d %H:%M %Z')}, host {os.uname().nodename}, {os.cpu_count()} cpus")
@@ -202,9 +213,10 @@ def main():
             lines.append(line)
             print(line, flush=True)
     if a.out:
-        with open(a.out, "w") as f:
-            f.write("\n".join(lines) + "\n")
+        checks.write_whole(a.out, "\n".join(lines) + "\n", "user_costs")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(checks.interruptible(main, "user_costs", "nothing written: --out is written at the end; the rows "
+                                  "printed so far are above"))

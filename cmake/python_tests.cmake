@@ -13,7 +13,8 @@
 #   yield-protocol analysis (yield_force_stopping, yield_force_ramp).
 add_test(NAME python_analysis
          COMMAND /usr/bin/python3 -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/tests/python -v)
-set_tests_properties(python_analysis PROPERTIES TIMEOUT 300 ENVIRONMENT "MPLBACKEND=Agg")
+# TIMEOUT: a hang guard, not a duration (the suite runs processes: under a minute idle, more on a loaded CI machine)
+set_tests_properties(python_analysis PROPERTIES TIMEOUT 900 ENVIRONMENT "MPLBACKEND=Agg")
 
 set(GD_SMOKE_DIR ${CMAKE_CURRENT_BINARY_DIR}/python_smoke)
 add_test(NAME python_smoke_sweep

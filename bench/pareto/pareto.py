@@ -34,19 +34,44 @@ sweeps, e.g. well above yield, where the intruder crosses the box several
 times per run and V self-averages:
 
     bench/pareto/pareto.py --force 0.08 --seeds 8 --time 1000 --transient 100 --dt-only --out docs/pareto_f008
+
+Every option is checked before any run: --n a whole number in [1, 2e7],
+--force in [-0.1, 0.1], --phi in (0.05, 0.835] (the scene's ranges),
+--time and --timing-time in (0, 1e6] t0, --transient in [0, --time),
+--seeds >= 2 (the paired standard error needs two), and the bench is asked
+to accept every setting at these values.  --phase timing and --phase report
+read the accuracy phase from OUT/perf_pareto.json: it must exist and match
+the command line (--n, --phi, --force, --time, --transient, --seeds when
+given, taken from it when not; the settings: --dt-only or not).  The cache
+is written (whole) after the accuracy phase and again after the timing
+phase.  A failed run stops the sweep with the bench's own message.  Ctrl-C
+stops the runs in flight and ends with one line and exit status 130.
 """
 import argparse
+import importlib.util
 import json
 import math
 import os
 import statistics
 import subprocess
 import sys
+import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
+sys.path.insert(0, os.path.join(ROOT, "bench"))
 from analysis import checks  # noqa: E402
+import children  # noqa: E402
+
+# Every run of the bench: stopped (SIGINT to its group) on Ctrl-C, the ones
+# in flight in the accuracy phase's threads too (the executor would wait
+# for them: 28 s).
+POOL = children.Pool()
+
+
+class RunFailed(Exception):
+    """A bench run that failed: its command, exit status and stderr."""
 
 SETTINGS = [
     dict(name="reference dt=t_c/200", dt=0.005),
@@ -70,8 +95,17 @@ def option_args(s):
     return a
 
 
+def bench_out(bench, args, env=None):
+    """The bench's stdout; RunFailed with its stderr if it fails."""
+    r = POOL.run([bench] + args, capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise RunFailed("granular_drag_bench failed (exit status %d): %s %s\n%s" % (
+            r.returncode, bench, " ".join(args), r.stderr.strip()[-2000:]))
+    return r.stdout
+
+
 def run(bench, args, env=None):
-    out = subprocess.run([bench] + args, capture_output=True, text=True, check=True, env=env).stdout
+    out = bench_out(bench, args, env)
     last = [l for l in out.splitlines() if l.strip() and not l.startswith("#")][-1].split()
     # N pack_s steps run_s pstep_per_s kick nbr force kick2 rebuilds V res asleep
     return dict(pack_s=float(last[1]), run_s=float(last[3]), pps=float(last[4]), V=float(last[10]),
@@ -79,8 +113,7 @@ def run(bench, args, env=None):
 
 
 def restitution_err(bench, s):
-    out = subprocess.run([bench] + option_args(s) + ["--restitution"], capture_output=True, text=True,
-                         check=True).stdout
+    out = bench_out(bench, option_args(s) + ["--restitution"])
     return float(out.split("rel_err=")[1])
 
 
@@ -100,9 +133,15 @@ def accuracy(a, seeds, T, tr):
         return s["name"], seed, r
 
     res = {}
-    with ThreadPoolExecutor(max_workers=a.jobs) as ex:
+    ex = ThreadPoolExecutor(max_workers=a.jobs)
+    try:
         for name, seed, r in ex.map(one, jobs):
             res.setdefault(name, {})[str(seed)] = r
+    except BaseException:  # Ctrl-C or a failed run: stop the runs in flight, start no other
+        POOL.stop_all()
+        ex.shutdown(wait=True, cancel_futures=True)
+        raise
+    ex.shutdown()
     out = {"n": a.n, "phi": a.phi, "force": a.force, "T": T, "transient": tr, "seeds": seeds, "runs": res,
            "e_err": {s["name"]: restitution_err(a.bench, s) for s in SETTINGS}}
     return out
@@ -123,8 +162,60 @@ def timing(a, T, reps):
                     all_pps=[x["pps"] for x in v]) for k, v in t.items()}
 
 
+def number(ap, text, opt, lo, hi, integer=False, lo_open=False):
+    """text as a number in [lo, hi] ((lo, hi] with lo_open), else ap.error."""
+    try:
+        v = float(text)
+        if integer and v != int(v):
+            raise ValueError
+    except (TypeError, ValueError, OverflowError):
+        v = math.nan
+    if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi):
+        ap.error("%s = %s is out of range: valid %s%g, %g]%s" % (opt, text, "(" if lo_open else "[", lo, hi,
+                                                               ", a whole number" if integer else ""))
+    return int(v) if integer else v
+
+
+def load_cache(ap, path):
+    checks.file_in(ap, path, "the cache")
+    try:
+        with open(path) as f:
+            data = json.load(f)
+        if not isinstance(data, dict):
+            raise ValueError("not an object")
+    except (OSError, ValueError) as e:
+        ap.error("the cache '%s' is no perf_pareto.json (%s): remove it or give another --out" % (path, e))
+    return data
+
+
+def check_accuracy(ap, acc, where, names, hint=""):
+    """acc (an accuracy phase read back) has every setting of names (the
+    reference first), each over the reference's seeds, and at least two
+    seeds; else ap.error naming where and what to do."""
+    try:
+        runs, e_err = acc["runs"], acc["e_err"]
+        missing = [n for n in names if n not in runs or n not in e_err]
+        if missing:
+            ap.error("%s has no runs for %s%s" % (where, ", ".join(repr(n) for n in missing),
+                                                 hint or ": rerun the accuracy phase"))
+        seeds = set(runs[names[0]])
+        if len(seeds) < 2:
+            ap.error("%s has %d seed(s): the paired standard error needs at least 2: rerun the accuracy phase "
+                     "with --seeds >= 2" % (where, len(seeds)))
+        short = [n for n in names if len(seeds & set(runs[n])) < 2]
+        if short:
+            ap.error("%s has fewer than 2 of the reference's seeds for %s: rerun the accuracy phase" % (
+                where, ", ".join(repr(n) for n in short)))
+        for k in ("n", "phi", "force", "T", "transient"):
+            float(acc[k])
+        len(acc["seeds"])
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        ap.error("%s is no accuracy phase of pareto.py (%s %s): rerun the accuracy phase" % (
+            where, type(e).__name__, e))
+
+
 def main():
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--phase", choices=["both", "accuracy", "timing", "report"], default="both",
                     help="report: table and plot from OUT/perf_pareto.json only")
@@ -132,47 +223,122 @@ def main():
                     "errors are drawn on the same plot at this sweep's run times")
     ap.add_argument("--jobs", type=int, default=2, help="accuracy runs at a time")
     ap.add_argument("--reps", type=int, default=3, help="timing rounds")
-    ap.add_argument("--timing-time", default="300", help="t0 per timing run")
+    ap.add_argument("--timing-time", default="300", help="t0 per timing run, (0, 1e6]")
     ap.add_argument("--bench", default=os.path.join(ROOT, "build-perf/devel/lib/granular_drag/granular_drag_bench"))
     ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
-    ap.add_argument("--n", default="2000")
-    ap.add_argument("--force", default="0.05")
-    ap.add_argument("--phi", default="0.80")
+    ap.add_argument("--n", help="grains, [1, 2e7] (default 2000; timing, report: the cache's)")
+    ap.add_argument("--force", help="F_drag, [-0.1, 0.1] (default 0.05; timing, report: the cache's)")
+    ap.add_argument("--phi", help="area fraction, (0.05, 0.835] (default 0.80; timing, report: the cache's)")
     ap.add_argument("--tolerance", type=float, default=0.01)
     ap.add_argument("--tol-res", type=float, default=1e-3, help="default rule: median |residual|/work bound")
     ap.add_argument("--tol-en", type=float, default=5e-3, help="default rule: restitution error bound")
-    ap.add_argument("--seeds", type=int, help="number of seeds (default 16, --quick 4)")
-    ap.add_argument("--time", help="t0 per accuracy run (default 2000, --quick 400)")
-    ap.add_argument("--transient", help="t0 left out of V (default 200, --quick 100)")
+    ap.add_argument("--seeds", type=int, help="number of seeds, >= 2 (default 16, --quick 4)")
+    ap.add_argument("--time", help="t0 per accuracy run, (0, 1e6] (default 2000, --quick 400)")
+    ap.add_argument("--transient", help="t0 left out of V, [0, --time) (default 200, --quick 100)")
     ap.add_argument("--dt-only", action="store_true", help="only the time-step settings")
     a = ap.parse_args()
-    for opt, v in (("--jobs", a.jobs), ("--reps", a.reps), ("--seeds", a.seeds)):
+    for opt, v in (("--jobs", a.jobs), ("--reps", a.reps)):
         checks.at_least(ap, v, 1, opt)
-    if a.overlay:
-        checks.file_in(ap, a.overlay, "--overlay")
-    if a.phase != "report":
-        checks.executable(ap, a.bench, "--bench", "build it: docs/PERFORMANCE.md, first lines")
-    checks.folder_out(ap, a.out, "--out")
+    checks.at_least(ap, a.seeds, 2, "--seeds")
+    for opt, v in (("--tolerance", a.tolerance), ("--tol-res", a.tol_res), ("--tol-en", a.tol_en)):
+        checks.positive(ap, v, opt)
     if a.dt_only:
         SETTINGS[:] = [s for s in SETTINGS if set(s) <= {"name", "dt"}]
-    seeds = list(range(1, (a.seeds or (4 if a.quick else 16)) + 1))
+    names = [s["name"] for s in SETTINGS]
+    # the numbers, as numbers, before any run (the text goes on to the bench)
+    checked = {}
+    for opt, attr, lo, hi, integer, lo_open in (("--n", "n", 1, 2e7, True, False),
+                                                ("--force", "force", -0.1, 0.1, False, False),
+                                                ("--phi", "phi", 0.05, 0.835, False, True),
+                                                ("--time", "time", 0, 1e6, False, True),
+                                                ("--transient", "transient", 0, 1e6, False, False),
+                                                ("--timing-time", "timing_time", 0, 1e6, False, True)):
+        if getattr(a, attr) is not None:
+            checked[attr] = number(ap, getattr(a, attr), opt, lo, hi, integer, lo_open)
+    if a.overlay:
+        checks.file_in(ap, a.overlay, "--overlay")
+        ov = load_cache(ap, a.overlay)
+        if "accuracy" not in ov:
+            ap.error("--overlay '%s' has no accuracy phase" % a.overlay)
+        runs = ov["accuracy"].get("runs") if isinstance(ov["accuracy"], dict) else None
+        check_accuracy(ap, ov["accuracy"], "--overlay '%s'" % a.overlay,
+                       [SETTINGS[0]["name"]] + [n for n in (runs or {}) if n != SETTINGS[0]["name"]])
+    if a.phase != "report":
+        checks.executable(ap, a.bench, "--bench", "build it: docs/PERFORMANCE.md, first lines")
+    cache = os.path.join(a.out, "perf_pareto.json")
+    if os.path.exists(a.out) and not os.path.isdir(a.out):
+        ap.error("--out '%s' exists and is not a folder" % a.out)
+    if a.phase == "report":
+        checks.folder_in(ap, a.out, "--out")  # read only: nothing is made
+    data = load_cache(ap, cache) if os.path.exists(cache) else {}
+    if a.phase in ("timing", "report"):
+        # the accuracy phase is the cache's: it must be there and be the sweep the command line names
+        if "accuracy" not in data:
+            ap.error("--phase %s reads the accuracy phase from '%s', which %s: run --phase accuracy (or both) "
+                     "first, or give the --out it was written to" % (
+                         a.phase, cache, "has none" if data else "does not exist"))
+        acc = data["accuracy"]
+        check_accuracy(ap, acc, "the cache '%s'" % cache, names,
+                       "" if a.dt_only else " (made with --dt-only?): add --dt-only, or rerun the accuracy phase")
+        for opt, attr, key in (("--n", "n", "n"), ("--force", "force", "force"), ("--phi", "phi", "phi"),
+                               ("--time", "time", "T"), ("--transient", "transient", "transient")):
+            if attr in checked and checked[attr] != float(acc[key]):
+                ap.error("%s = %s does not match the cache '%s' (its accuracy runs have %s %s): give the "
+                         "cache's value, leave the option out, or rerun the accuracy phase" % (
+                             opt, getattr(a, attr), cache, key, acc[key]))
+            setattr(a, attr, str(acc[key]))
+        if a.seeds is not None and a.seeds != len(acc["runs"][names[0]]):
+            ap.error("--seeds = %d does not match the cache '%s' (%d seeds)" % (
+                a.seeds, cache, len(acc["runs"][names[0]])))
+    a.n = a.n or "2000"
+    a.force = a.force or "0.05"
+    a.phi = a.phi or "0.80"
     T = a.time or ("400" if a.quick else "2000")
     tr = a.transient or ("100" if a.quick else "200")
-    cache = os.path.join(a.out, "perf_pareto.json")
-    data = {}
-    if os.path.exists(cache):
-        with open(cache) as f:
-            data = json.load(f)
-    if a.phase in ("both", "accuracy"):
-        data["accuracy"] = accuracy(a, seeds, T, tr)
-    if a.phase in ("both", "timing"):
-        data["timing"] = timing(a, a.timing_time, a.reps)
-        data["timing_time"] = a.timing_time
-    os.makedirs(a.out, exist_ok=True)
-    if a.phase != "report":
-        with open(cache, "w") as f:
-            json.dump(data, f, indent=1)
+    if not float(tr) < float(T):
+        ap.error("--transient = %s is out of range: valid [0, --time = %s)" % (tr, T))
+    seeds = list(range(1, (a.seeds or (4 if a.quick else 16)) + 1))
+    if a.phase != "report":  # made (and probed) once every option has passed: a refusal leaves no --out
+        checks.folder_out(ap, a.out, "--out")
+        # the bench itself accepts every setting at these values (its own message if not), before any run
+        for s in SETTINGS:
+            r = subprocess.run([a.bench, "--phi", a.phi, "--drag-force", a.force] + option_args(s) +
+                               ["--restitution"], capture_output=True, text=True)
+            if r.returncode != 0:
+                ap.error("the bench refuses setting '%s' at phi %s, F_drag %s: %s" % (
+                    s["name"], a.phi, a.force, r.stderr.strip()[-1000:]))
+    if importlib.util.find_spec("matplotlib") is None:  # said now, not only after the sweep
+        print("pareto: matplotlib is not installed (python3-matplotlib): the table will be written, not the plot",
+              file=sys.stderr)
+    scene = {"n": a.n, "phi": a.phi, "force": a.force}
+    try:
+        if a.phase in ("both", "accuracy"):
+            data["accuracy"] = accuracy(a, seeds, T, tr)
+            old = data.get("timing_scene", scene if "timing" in data else None)
+            if old is not None and {k: float(v) for k, v in old.items()} != {k: float(v) for k, v in scene.items()}:
+                # timing of another N, phi or F_drag: not this sweep's cost
+                for k in ("timing", "timing_time", "timing_scene"):
+                    data.pop(k, None)
+                print("pareto: the cached timing phase was of N %s, phi %s, F_drag %s: dropped" % (
+                    old["n"], old["phi"], old["force"]), file=sys.stderr)
+            checks.write_whole(cache, json.dumps(data, indent=1), "pareto")
+        if a.phase in ("both", "timing"):
+            data["timing"] = timing(a, a.timing_time, a.reps)
+            data["timing_time"] = a.timing_time
+            data["timing_scene"] = scene
+            checks.write_whole(cache, json.dumps(data, indent=1), "pareto")
+    except RunFailed as e:
+        sys.stderr.write("pareto: %s\n" % e)
+        return 1
+    ts = data.get("timing_scene")
+    if ts is not None and {k: float(v) for k, v in ts.items()} != {
+            k: float(data["accuracy"][k]) for k in ("n", "phi", "force")}:
+        print("pareto: the cached timing phase is of N %s, phi %s, F_drag %s, not the accuracy phase's: "
+              "reported without run times (rerun --phase timing)" % (ts["n"], ts["phi"], ts["force"]),
+              file=sys.stderr)
+        data = {k: v for k, v in data.items() if k not in ("timing", "timing_time")}
     report(a, data)
+    return 0
 
 
 def v_errors(acc):
@@ -260,9 +426,12 @@ def report(a, data):
                      f"({c['run']:.2f} s per run).")
     table = "\n".join(lines)
     print(table)
-    with open(os.path.join(a.out, "perf_pareto_table.md"), "w") as f:
-        f.write(table + "\n")
+    checks.write_whole(os.path.join(a.out, "perf_pareto_table.md"), table + "\n", "pareto")
     if any(math.isnan(r["run"]) for r in rows):
+        return
+    if importlib.util.find_spec("matplotlib") is None:
+        print("pareto: no plot: matplotlib is not installed (python3-matplotlib); the table is written",
+              file=sys.stderr)
         return
     import matplotlib
     matplotlib.use("Agg")
@@ -297,8 +466,17 @@ def report(a, data):
     ax[1].set_xscale("log"); ax[1].set_yscale("log"); ax[1].set_xlabel(f"run time of {data.get('timing_time')} t0 [s]")
     ax[1].set_ylabel("|energy residual| / work (median over seeds)"); ax[1].set_title("energy balance")
     fig.tight_layout()
-    fig.savefig(os.path.join(a.out, "perf_pareto.png"), dpi=110)
+    # whole or not at all, as the table: into a file beside it, then renamed over it
+    fd, tmp = tempfile.mkstemp(prefix=".perf_pareto.", suffix=".png", dir=a.out)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, os.path.join(a.out, "perf_pareto.png"))
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(checks.interruptible(main, "pareto", "the phases completed are kept in OUT/perf_pareto.json; the "
+                                  "runs in flight were stopped"))
