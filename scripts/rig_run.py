@@ -50,7 +50,7 @@ def ended_early(launch, log_path):
 
 def summarise(bag, out_dir, wall):
     import numpy as np
-    from analysis import bagio, drag_law
+    from analysis import bagio, checks, drag_law
     d = bagio.read_bag(bag, stress_grids=False)
     s = {"bag": bag, "wall_seconds": wall}
     scene = d.scene()  # what was run, from the bag's own record of the resolved scene
@@ -102,14 +102,8 @@ def summarise(bag, out_dir, wall):
         ax[0].set_title("intruder speed and load cell (%s)" % os.path.basename(bag))
         fig.tight_layout()
         png = os.path.join(out_dir, "speed_force.png")
-        tmp = "%s.tmp%d.png" % (png, os.getpid())  # whole or not at all: renamed over it once written
         try:
-            fig.savefig(tmp, dpi=90)
-            os.replace(tmp, png)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+            checks.savefig_whole(fig, png, dpi=90)  # whole or not at all
         finally:
             plt.close(fig)
         s["plot"] = png

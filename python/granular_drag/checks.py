@@ -148,6 +148,24 @@ def interruptible(main, prog, kept):
         return 130
 
 
+def savefig_whole(fig, path, **kw):
+    """``fig.savefig(path, **kw)`` whole or not at all: into a temporary file
+    beside it (the same extension, which picks the format), renamed over it
+    once written; on any failure (a full disk, Ctrl-C) the temporary file is
+    removed and the exception goes on, and ``path`` is as it was."""
+    root, ext = os.path.splitext(path)
+    tmp = "%s.tmp%d%s" % (root, os.getpid(), ext)
+    try:
+        fig.savefig(tmp, **kw)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
 def write_whole(path, text, prog):
     """Writes ``text`` to ``path`` whole or not at all: into a temporary file
     beside it, flushed to the disk, then renamed over it, so that a full disk,

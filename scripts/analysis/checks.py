@@ -16,4 +16,4 @@ folder_in, file_in, file_out, folder_out = _impl.folder_in, _impl.file_in, _impl
 plain_name, at_least, positive, executable = _impl.plain_name, _impl.at_least, _impl.positive, _impl.executable
 finite = _impl.finite
 MAX_INPUT_BYTES, interruptible, kind_of = _impl.MAX_INPUT_BYTES, _impl.interruptible, _impl.kind_of
-write_whole = _impl.write_whole
+write_whole, savefig_whole = _impl.write_whole, _impl.savefig_whole

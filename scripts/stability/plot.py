@@ -144,12 +144,5 @@ ax.set_xlabel("dt / (m_ss / (2 eta))   (m_ss = 0.5)")
 ax.set_title("dashpots: dt against m_eff / eta")
 ax.legend(fontsize=7, loc="lower left")
 fig.tight_layout()
-tmp = "%s.tmp%d.png" % (OUT, os.getpid())
-try:
-    fig.savefig(tmp, dpi=90)
-    os.replace(tmp, OUT)
-except BaseException:
-    if os.path.exists(tmp):
-        os.unlink(tmp)
-    raise
+checks.savefig_whole(fig, OUT, dpi=90)
 print(OUT)
