@@ -85,32 +85,18 @@ class Pool:
             self.stopping = True
             ps = list(self.live)
 
-        def send(p, sig):
+        # its worker thread reaps each one: this thread reads /proc, never waits
+        def running(p):
+            return p.returncode is None and processes.alive(p.pid)
+
+        for p in ps:
             try:
-                os.killpg(p.pid, sig)
+                os.killpg(p.pid, signal.SIGINT)
             except ProcessLookupError:
                 pass
-
-        for p in ps:
-            send(p, signal.SIGINT)
         deadline = time.monotonic() + grace
-        while time.monotonic() < deadline and any(p.returncode is None and _alive(p) for p in ps):
+        while time.monotonic() < deadline and any(running(p) for p in ps):
             time.sleep(0.05)
         for p in ps:
-            if p.returncode is None and _alive(p):
-                for pid in processes.descendants(p.pid):
-                    try:
-                        os.kill(pid, signal.SIGKILL)
-                    except ProcessLookupError:
-                        pass
-                send(p, signal.SIGKILL)
-
-
-def _alive(p):
-    """Whether p's process is still there and not a zombie (its worker
-    thread reaps it; this thread must not wait on it too)."""
-    try:
-        with open("/proc/%d/stat" % p.pid) as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return False
+            if running(p):
+                processes.kill_tree(p.pid, group=True)

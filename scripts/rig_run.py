@@ -59,15 +59,13 @@ def summarise(bag, out_dir, wall):
             "phi", "drag_force", "grains.n", "intruder.diameter", "seed", "drive.mode")}
     if d.vel_t.size:
         # the scene's run.transient (auto or absent: MSER-5), as report.py's Run
-        setting = bagio.scene_value(scene, "run.transient") if scene else None
-        setting = float(setting) if isinstance(setting, (int, float)) and not isinstance(setting, bool) else None
-        V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, setting)
+        V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, bagio.transient_setting(scene))
         s.update(mean_speed=V, speed_stderr=err, transient=tr, speed_samples=int(d.vel_t.size),
                  sim_time=float(d.vel_t[-1] - d.vel_t[0]))
         # one sample every 1/output.velocity_rate of sim time: those missing between the first and the
         # last are what the node's publish queue or rosbag dropped (a pace they could not keep up with)
-        rate = bagio.scene_value(scene, "output.velocity_rate") if scene else None
-        if isinstance(rate, (int, float)) and not isinstance(rate, bool) and rate > 0:
+        rate = bagio.number(bagio.scene_value(scene, "output.velocity_rate")) if scene else None
+        if rate is not None and rate > 0:
             expected = int(round((d.vel_t[-1] - d.vel_t[0]) * rate)) + 1
             s["speed_samples_missing"] = max(0, expected - int(d.vel_t.size))
         if d.wrench_t.size and tr is not None and math.isfinite(tr):

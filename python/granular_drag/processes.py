@@ -49,6 +49,36 @@ def descendants(pid):
     return out
 
 
+def alive(pid):
+    """Whether process ``pid`` is there and not a zombie (ended, not yet
+    reaped): /proc's state, which a thread that must not reap it can read."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+def kill_tree(pid, group=False):
+    """SIGKILL to ``pid`` (with ``group``, to its process group) and to every
+    process below it, found first: roslaunch's master and nodes are in
+    sessions of their own, so a kill of roslaunch or its group alone leaves
+    them running, orphaned."""
+    below = descendants(pid)
+    try:
+        if group:
+            os.killpg(pid, signal.SIGKILL)
+        else:
+            os.kill(pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    for c in below:
+        try:
+            os.kill(c, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
 def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
     """Ends the subprocess.Popen ``p`` if it still runs: ``sig`` (SIGINT by
     default) to it, or with ``group`` to its process group (a process
@@ -56,9 +86,7 @@ def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
     seconds while it runs (roslaunch swallows a SIGINT that lands in its
     log-disk check, "Press Ctrl-C to interrupt", and goes on launching),
     then, if it has not ended within ``grace`` seconds, SIGKILL to it and to
-    every process below it (roslaunch's master and nodes are in sessions of
-    their own: a kill of roslaunch or of its group alone leaves them running,
-    orphaned).  A piped stdout is drained while waiting (a full pipe would
+    every process below it (``kill_tree``).  A piped stdout is drained while waiting (a full pipe would
     block the shutdown).  Returns the exit status, or None for a process
     that had ended already."""
     if p.poll() is not None:
@@ -90,12 +118,6 @@ def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
             return p.returncode
         except subprocess.TimeoutExpired:
             send(sig)
-    below = descendants(p.pid)
-    send(signal.SIGKILL)
-    for pid in below:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+    kill_tree(p.pid, group)
     p.wait()
     return p.returncode

@@ -243,6 +243,19 @@ def summary_complete(path: str) -> bool:
     return bool(s) and s.get("complete") is True
 
 
+def number(x) -> Optional[float]:
+    """x as a float where it is a JSON number (a bool is not one), else None:
+    what every reader of a summary or scene applies to a value it did not
+    write itself."""
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else None
+
+
+def transient_setting(scene: Optional[dict]) -> Optional[float]:
+    """The scene's run.transient [t0] for drag_law.steady_speed: a number, or
+    None for auto, absent or no scene (MSER-5 then finds the transient)."""
+    return number(scene_value(scene, "run.transient")) if scene else None
+
+
 def scene_value(scene: dict, dotted: str, default=None):
     """scene_value(scene, 'intruder.diameter') with a default for absent or 'auto'."""
     cur = scene
@@ -266,8 +279,8 @@ def grain_intruder_en(summary: dict) -> Optional[float]:
     summary = summary or {}
     table = {}
     en = summary.get("e_n")
-    if isinstance(en, (int, float)) and not isinstance(en, bool):
-        return float(en)
+    if number(en) is not None:
+        return number(en)
     if isinstance(en, dict):
         table.update({k: v for k, v in en.items() if isinstance(v, (int, float))})
     pt = summary.get("pair_types")

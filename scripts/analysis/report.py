@@ -116,13 +116,12 @@ class Run:
         # the tool computed from the same series by the same definition.
         scene = data.scene()
         if data.vel_t.size:
-            tr = bagio.scene_value(scene, "run.transient")
-            setting = float(tr) if isinstance(tr, (int, float)) and not isinstance(tr, bool) else None
-            self.V, self.V_err, self.transient = drag_law.steady_speed(data.vel_t, data.vel_x, setting)
+            self.V, self.V_err, self.transient = drag_law.steady_speed(data.vel_t, data.vel_x,
+                                                                       bagio.transient_setting(scene))
         else:
             def num(key):
-                x = summary.get(key)
-                return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else math.nan
+                x = bagio.number(summary.get(key))
+                return math.nan if x is None else x
             self.V, self.V_err, tr = num("mean_speed"), num("speed_stderr"), num("transient")
             self.transient = tr if math.isfinite(tr) else None
         self.e_n = bagio.grain_intruder_en(summary)
@@ -236,18 +235,18 @@ def analyse_drag(runs, v_min, n_boot, e_t_arg, rng):
     return out
 
 
-def surface_profile(r, smoothed=True):
-    """One run's sigma_rr(theta) after its transient, smoothed (or as
-    measured): (theta, profile) or None."""
+def surface_profile(r):
+    """One run's sigma_rr(theta) after its transient, as measured: (theta,
+    profile) or None."""
     t_min = r.transient if r.transient is not None else -math.inf
     prof = surface_stress.average_frames(r.data.surface, t_min)
-    if prof is None:
-        prof = surface_stress.average_frames(r.data.surface)
-    if prof is None or not smoothed:
-        return prof
-    # smooth over the angle the paper's 2 d coarse-graining spans at r = D/2
-    # (w / (D/2) rad): the contact forces on the intruder are a few dozen
-    # spikes, Eq. 4's field at r = D/2 is not
+    return prof if prof is not None else surface_stress.average_frames(r.data.surface)
+
+
+def smoothed(r, prof):
+    """prof (surface_profile's) smoothed over the angle the paper's 2 d
+    coarse-graining spans at r = D/2 (w / (D/2) rad): the contact forces on
+    the intruder are a few dozen spikes, Eq. 4's field at r = D/2 is not."""
     return prof[0], surface_stress.smooth_periodic(prof[0], prof[1], SURFACE_SMOOTHING_W / (0.5 * r.D))
 
 
@@ -262,6 +261,7 @@ def unloaded_profiles(runs):
         if abs(r.D - 10.0) < 1e-9 and r.F == 0:
             p = surface_profile(r)
             if p is not None:
+                p = smoothed(r, p)
                 acc[_phi_key(r.phi)].append(p[1])
                 per_seed[(_phi_key(r.phi), r.seed)] = p[1]
     return {pk: np.mean(np.array(v), axis=0) for pk, v in acc.items()}, per_seed
@@ -283,12 +283,12 @@ def analyse_surface(runs, drag, v_min, n_boot, rng, unloaded=None):
             continue
         prof = surface_profile(r)
         if prof is not None:
-            theta_p, sm = prof
+            theta_p, sm = smoothed(r, prof)
             if unloaded is not None:
                 means, per_seed = unloaded
                 sm = sm - per_seed.get((_phi_key(r.phi), r.seed), means[_phi_key(r.phi)])
             groups[(_phi_key(r.phi), r.F)].append((theta_p, sm))
-            raw[(_phi_key(r.phi), r.F)].append(surface_profile(r, smoothed=False)[1])
+            raw[(_phi_key(r.phi), r.F)].append(prof[1])
     points = []
     for (pk, F), profs in sorted(groups.items()):
         theta = profs[0][0]

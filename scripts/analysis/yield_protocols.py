@@ -90,7 +90,7 @@ def load(dirs, log=sys.stderr.write):
 
 
 def _is_num(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+    return bagio.number(x) is not None
 
 
 def _num(x):

@@ -49,12 +49,7 @@ def comm(pid):
         return None
 
 
-def alive(pid):
-    try:
-        with open("/proc/%d/stat" % pid) as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
+alive = processes.alive
 
 
 class Interrupted:
