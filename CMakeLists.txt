@@ -18,7 +18,7 @@ if(GD_WERROR)
 endif()
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs diagnostic_msgs
+  roscpp rosbag roslz4 std_msgs std_srvs geometry_msgs visualization_msgs diagnostic_msgs
   diagnostic_updater rosgraph_msgs tf2_ros message_generation actionlib actionlib_msgs dynamic_reconfigure)
 find_package(yaml-cpp REQUIRED)
 
@@ -35,7 +35,7 @@ generate_dynamic_reconfigure_options(cfg/Rig.cfg)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES granular_drag_core granular_drag_io
-  CATKIN_DEPENDS message_runtime roscpp rosbag std_msgs std_srvs geometry_msgs visualization_msgs
+  CATKIN_DEPENDS message_runtime roscpp rosbag roslz4 std_msgs std_srvs geometry_msgs visualization_msgs
                  diagnostic_msgs diagnostic_updater rosgraph_msgs tf2_ros actionlib actionlib_msgs dynamic_reconfigure)
 
 # Three layers, one-way (docs/ARCHITECTURE.md):
@@ -132,6 +132,12 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME sim_tool COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/tools/test_sim_tool.py)
   set_tests_properties(sim_tool PROPERTIES TIMEOUT 600
     ENVIRONMENT "GD_SIM=$<TARGET_FILE:granular_drag_sim>;GD_SOURCE=${CMAKE_CURRENT_SOURCE_DIR}")
+  # the ROS shell's own unit tests (the bag writer against rosbag::Bag)
+  file(GLOB GD_ROS_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_unit/test_*.cpp)
+  catkin_add_gtest(granular_drag_ros_unit_tests tests/unit/main.cpp ${GD_ROS_UNIT_TESTS})
+  target_link_libraries(granular_drag_ros_unit_tests granular_drag_ros)
+  gd_flags(granular_drag_ros_unit_tests)
+  add_dependencies(tests granular_drag_ros_unit_tests)
   include(cmake/tests_extra.cmake)
   include(cmake/python_tests.cmake)
   include(cmake/layering.cmake)

@@ -16,6 +16,7 @@
   <build_depend>yaml-cpp</build_depend>
   <depend>roscpp</depend>
   <depend>rosbag</depend>
+  <depend>roslz4</depend>
   <depend>std_msgs</depend>
   <depend>std_srvs</depend>
   <depend>geometry_msgs</depend>

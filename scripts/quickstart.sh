@@ -47,16 +47,19 @@ build() {
 }
 
 # The unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer
-# (engine, scene parser, observables), in their own build folder.
+# (engine, scene parser, observables; the bag writer), in their own build folder.
 sanitized_unit_tests() {
   local b=${BUILD_DIR}-asan
   mkdir -p "$b/devel/lib/python3/dist-packages"
   cmake -S . -B "$b" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGD_SANITIZE=ON \
     -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON -DGD_WERROR=ON >/dev/null
-  cmake --build "$b" --target granular_drag_unit_tests -j"$JOBS"
+  cmake --build "$b" --target granular_drag_unit_tests granular_drag_ros_unit_tests -j"$JOBS"
   echo "== unit tests under ASan + UBSan"
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    "$b/devel/lib/granular_drag/granular_drag_unit_tests" --gtest_brief=1
+  local t
+  for t in granular_drag_unit_tests granular_drag_ros_unit_tests; do
+    ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      "$b/devel/lib/granular_drag/$t" --gtest_brief=1
+  done
 }
 
 source_devel() {

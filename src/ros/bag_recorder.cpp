@@ -1,6 +1,5 @@
 #include "granular_drag/ros/bag_recorder.h"
 
-#include <rosbag/exceptions.h>
 #include <sys/resource.h>
 #include <sys/statvfs.h>
 
@@ -25,14 +24,10 @@ std::string mib(uint64_t b) {
 }  // namespace
 
 BagRecorder::BagRecorder(const std::string& path, const std::string& scene_yaml, bool compress)
-    : bag_(std::make_unique<rosbag::Bag>()), path_(path), active_(path + ".active") {
-  try {
-    bag_->open(active_, rosbag::bagmode::Write);
-  } catch (const rosbag::BagException& e) {
-    throw std::runtime_error("cannot open bag '" + active_ + "' for writing: " + e.what());
-  }
-  if (compress) bag_->setCompression(rosbag::compression::LZ4);
-  bag_->setChunkThreshold(kChunkBytes);
+    : path_(path), active_(path + ".active") {
+  bag_ = std::make_unique<BagWriter>(active_,
+                                     compress ? BagWriter::Compression::kLz4 : BagWriter::Compression::kNone,
+                                     kChunkBytes);  // throws BagWriteError, a runtime_error naming the file
   last_chunk_ = std::chrono::steady_clock::now();
   open_ = true;
   write(topics::kScene, simTime(0), toSceneMsg(scene_yaml));
@@ -49,14 +44,14 @@ uint64_t BagRecorder::headroom() const {
   // one chunk (written when it closes) + the index: one 12-byte entry per
   // message, connection and chunk records; generous factors; + what may be
   // written before the next check
-  return 2ull * bag_->getChunkThreshold() + 32ull * messages_ + (256u << 10) + kRoomCheckBytes;
+  return 2ull * bag_->chunkThreshold() + 32ull * messages_ + (256u << 10) + kRoomCheckBytes;
 }
 
 // Throws (after closing the bag) when the room left is below the headroom;
 // checks only when the next write takes the bag kRoomCheckBytes past the
 // size at the last check.
 void BagRecorder::checkRoom(uint64_t next_bytes) {
-  const uint64_t size = bag_->getSize();
+  const uint64_t size = bag_->size();
   if (messages_ > 0 && size + next_bytes <= room_checked_at_ + kRoomCheckBytes)
     return;  // the first always checks
   room_checked_at_ = size;
@@ -69,8 +64,8 @@ void BagRecorder::checkRoom(uint64_t next_bytes) {
     room = std::min(room, lim > size ? lim - size : 0);
   }
   if (room < headroom()) {
-    const size_t n = messages_;
     close();
+    const size_t n = messages_;
     throw std::runtime_error(
         "bag '" + active_ + "': disk full (" + mib(room) + " left for it, " + mib(headroom()) +
         " needed to go on and still close it): recording stopped after " + std::to_string(n) +
@@ -79,6 +74,7 @@ void BagRecorder::checkRoom(uint64_t next_bytes) {
 }
 
 void BagRecorder::failWrite(const std::string& why) {
+  messages_ = bag_->messages();  // the failed chunk's messages are dropped
   const size_t n = messages_;
   std::string state;
   try {
@@ -95,21 +91,19 @@ template <class M>
 void BagRecorder::write(const char* topic, const ros::Time& stamp, const M& m) {
   if (!open_) return;
   checkRoom(ros::serialization::serializationLength(m));
-  // A chunk is written when it passes the threshold; a threshold of 0 for one
-  // message closes the open chunk after it, so at least every kChunkSeconds.
+  // A chunk is written when it passes the threshold, and closed after this
+  // message when the last one closed kChunkSeconds ago.
   const auto now = std::chrono::steady_clock::now();
-  const bool flush = std::chrono::duration<double>(now - last_chunk_).count() >= kChunkSeconds;
   try {
-    if (flush) bag_->setChunkThreshold(0);
     bag_->write(topic, stamp, m);
-    if (flush) {
-      bag_->setChunkThreshold(kChunkBytes);
+    if (std::chrono::duration<double>(now - last_chunk_).count() >= kChunkSeconds) {
+      bag_->closeChunk();
       last_chunk_ = now;
     }
-  } catch (const rosbag::BagException& e) {
+  } catch (const BagWriteError& e) {
     failWrite(e.what());
   }
-  ++messages_;
+  messages_ = bag_->messages();
 }
 
 void BagRecorder::intruder(const IntruderSample& s) {
@@ -131,13 +125,7 @@ void BagRecorder::stress(const StressWindow& w) {
 void BagRecorder::close() {
   if (!open_) return;
   open_ = false;
-  try {
-    bag_->close();
-  } catch (...) {
-    // the Bag's destructor would try again and throw: leak it instead
-    (void)bag_.release();
-    throw;
-  }
+  bag_->close();  // throws BagWriteError; the file then stays PATH.active, whole chunks, reindexable
   if (std::rename(active_.c_str(), path_.c_str()) != 0)
     throw std::runtime_error("bag closed as '" + active_ + "' but renaming it to '" + path_ + "' failed");
 }

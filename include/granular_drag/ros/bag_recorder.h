@@ -1,6 +1,7 @@
 // Bag recording for the headless tool: writes every result the scheduler
-// hands out (core/scheduler.h) into a rosbag, stamped in sim time, with the same topics and
-// types the node publishes.  close() (also from the destructor) writes the
+// hands out (core/scheduler.h) into a rosbag (through ros/bag_writer.h, the
+// file rosbag::Bag writes at a fraction of its cost), stamped in sim time,
+// with the same topics and types the node publishes.  close() (also from the destructor) writes the
 // index, so a run stopped by Ctrl-C leaves a bag `rosbag info` reads as is.
 //
 // Full disk: the recorder checks the room left for the bag (free space of
@@ -11,17 +12,17 @@
 // the index and one check interval is left, it stops: the bag is closed
 // (indexed, readable as is) and write() throws std::runtime_error saying so.
 // A write that fails anyway (the disk filled between two checks) is reported
-// the same way, with the bag closed if the index still fits.
+// the same way, with the bag closed if the index still fits (the failed
+// chunk's messages dropped: the bag holds whole chunks).
 //
 // SIGKILL (or a power cut): the bag is written as `PATH.active` and renamed
 // to PATH only once closed and indexed (as `rosbag record` does), so a bag
-// under its final name is always complete.  Chunks are small (kChunkBytes)
-// and one is closed at least every kChunkSeconds of wall time while messages
-// come, so `rosbag reindex PATH.active` recovers all but the last few
-// seconds of a killed run (README, "Recovering a killed run").
+// under its final name is always complete.  Chunks are small (kChunkBytes),
+// each goes to the file whole, and one is closed at least every
+// kChunkSeconds of wall time while messages come, so `rosbag reindex
+// PATH.active` recovers all but the last few seconds of a killed run
+// (README, "Recovering a killed run").
 #pragma once
-
-#include <rosbag/bag.h>
 
 #include <chrono>
 #include <cstdint>
@@ -29,6 +30,7 @@
 #include <string>
 
 #include "granular_drag/core/scheduler.h"
+#include "granular_drag/ros/bag_writer.h"
 
 namespace granular_drag {
 
@@ -55,9 +57,7 @@ class BagRecorder {
   void write(const char* topic, const ros::Time& stamp, const M& m);
   void checkRoom(uint64_t next_bytes);
   [[noreturn]] void failWrite(const std::string& why);
-  // unique_ptr: after a close that failed (no room for the index) the Bag is
-  // released, not destroyed, because its destructor would retry and throw.
-  std::unique_ptr<rosbag::Bag> bag_;
+  std::unique_ptr<BagWriter> bag_;
   std::string path_, active_;  // the final name, and PATH.active while recording
   bool open_ = false;
   std::chrono::steady_clock::time_point last_chunk_;
