@@ -44,7 +44,7 @@ uint64_t BagRecorder::headroom() const {
   // one chunk (written when it closes) + the index: one 12-byte entry per
   // message, connection and chunk records; generous factors; + what may be
   // written before the next check
-  return 2ull * bag_->chunkThreshold() + 32ull * messages_ + (256u << 10) + kRoomCheckBytes;
+  return 2ull * bag_->chunkThreshold() + 32ull * bag_->messages() + (256u << 10) + kRoomCheckBytes;
 }
 
 // Throws (after closing the bag) when the room left is below the headroom;
@@ -52,7 +52,7 @@ uint64_t BagRecorder::headroom() const {
 // size at the last check.
 void BagRecorder::checkRoom(uint64_t next_bytes) {
   const uint64_t size = bag_->size();
-  if (messages_ > 0 && size + next_bytes <= room_checked_at_ + kRoomCheckBytes)
+  if (bag_->messages() > 0 && size + next_bytes <= room_checked_at_ + kRoomCheckBytes)
     return;  // the first always checks
   room_checked_at_ = size;
   uint64_t room = UINT64_MAX;
@@ -65,7 +65,7 @@ void BagRecorder::checkRoom(uint64_t next_bytes) {
   }
   if (room < headroom()) {
     close();
-    const size_t n = messages_;
+    const size_t n = bag_->messages();
     throw std::runtime_error(
         "bag '" + active_ + "': disk full (" + mib(room) + " left for it, " + mib(headroom()) +
         " needed to go on and still close it): recording stopped after " + std::to_string(n) +
@@ -74,8 +74,7 @@ void BagRecorder::checkRoom(uint64_t next_bytes) {
 }
 
 void BagRecorder::failWrite(const std::string& why) {
-  messages_ = bag_->messages();  // the failed chunk's messages are dropped
-  const size_t n = messages_;
+  const size_t n = bag_->messages();  // the failed chunk's messages are dropped
   std::string state;
   try {
     close();
@@ -103,7 +102,6 @@ void BagRecorder::write(const char* topic, const ros::Time& stamp, const M& m) {
   } catch (const BagWriteError& e) {
     failWrite(e.what());
   }
-  messages_ = bag_->messages();
 }
 
 void BagRecorder::intruder(const IntruderSample& s) {

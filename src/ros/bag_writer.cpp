@@ -75,7 +75,7 @@ BagWriter::BagWriter(const std::string& path, Compression compression, uint32_t 
   }
   scratch_.clear();
   raw(scratch_, kVersionLine, kHeaderPos);
-  headerRecord(scratch_);
+  headerRecord(scratch_, 0);  // index_pos 0: unindexed until close()
   try {
     put(scratch_.data(), scratch_.size());
   } catch (...) {
@@ -127,11 +127,11 @@ void BagWriter::connectionRecord(std::vector<uint8_t>& b, uint32_t conn) const {
   closeHeader(b, h);
 }
 
-void BagWriter::headerRecord(std::vector<uint8_t>& b) const {
+void BagWriter::headerRecord(std::vector<uint8_t>& b, uint64_t index_pos) const {
   const size_t h = openHeader(b);
   field(b, "chunk_count", static_cast<uint32_t>(chunks_.size()));
   field(b, "conn_count", static_cast<uint32_t>(conns_.size()));
-  field(b, "index_pos", index_pos_);
+  field(b, "index_pos", index_pos);
   field(b, "op", kOpBagHeader);
   closeHeader(b, h);
   const auto len = static_cast<uint32_t>(b.size() - h);
@@ -203,7 +203,8 @@ void BagWriter::closeChunk() {
   // the chunk record's header and data length
   scratch_.clear();
   size_t h = openHeader(scratch_);
-  field(scratch_, "compression", std::string(compression_ == Compression::kLz4 ? "lz4" : "none"));
+  const char* kind = compression_ == Compression::kLz4 ? "lz4" : "none";
+  field(scratch_, "compression", kind, std::strlen(kind));
   field(scratch_, "op", kOpChunk);
   field(scratch_, "size", static_cast<uint32_t>(chunk_.size()));
   closeHeader(scratch_, h);
@@ -252,7 +253,7 @@ void BagWriter::closeChunk() {
 void BagWriter::close() {
   if (fd_ < 0) return;
   closeChunk();
-  index_pos_ = offset_;
+  const uint64_t index_pos = offset_;
   scratch_.clear();
   for (uint32_t id = 0; id < conns_.size(); ++id) connectionRecord(scratch_, id);
   for (const Chunk& c : chunks_) {
@@ -267,15 +268,10 @@ void BagWriter::close() {
     u32(scratch_, static_cast<uint32_t>(4 * c.counts.size()));
     raw(scratch_, c.counts.data(), 4 * c.counts.size());
   }
-  try {
-    put(scratch_.data(), scratch_.size());
-  } catch (...) {
-    index_pos_ = 0;
-    throw;
-  }
+  put(scratch_.data(), scratch_.size());
   // the header, now with the index's position (the same length as before)
   scratch_.clear();
-  headerRecord(scratch_);
+  headerRecord(scratch_, index_pos);
   const ssize_t w = ::pwrite(fd_, scratch_.data(), scratch_.size(), static_cast<off_t>(kHeaderPos));
   if (w != static_cast<ssize_t>(scratch_.size())) fail(w < 0 ? errno : EIO, "writing its header");
   const int fd = fd_;
@@ -294,14 +290,13 @@ void BagWriter::put(const uint8_t* a, size_t na, const uint8_t* b, size_t nb, co
     if (w <= 0) fail(w < 0 ? errno : EIO, "writing it");
     offset_ += static_cast<uint64_t>(w);
     left -= static_cast<size_t>(w);
-    for (size_t done = static_cast<size_t>(w); done > 0 && first < 3;) {  // a short write: skip what went
-      const size_t k = std::min(done, v[first].iov_len);
-      v[first].iov_base = static_cast<uint8_t*>(v[first].iov_base) + k;
-      v[first].iov_len -= k;
-      done -= k;
-      if (v[first].iov_len == 0) ++first;
+    // a short write: skip the buffers that went whole, then into the next
+    auto done = static_cast<size_t>(w);
+    while (first < 3 && done >= v[first].iov_len) done -= v[first++].iov_len;
+    if (first < 3) {
+      v[first].iov_base = static_cast<uint8_t*>(v[first].iov_base) + done;
+      v[first].iov_len -= done;
     }
-    while (first < 3 && v[first].iov_len == 0) ++first;
   }
 }
 

@@ -13,7 +13,6 @@
 #include <csignal>
 #include <cstdio>
 #include <fstream>
-#include <functional>
 #include <iterator>
 #include <string>
 #include <vector>
@@ -33,20 +32,15 @@ std::vector<char> bytes(const std::string& path) {
   return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
 }
 
-// One scripted recording, played into either writer: three types on four
-// topics, messages from 60 bytes to ~80 KB (past the threshold alone),
-// chunks closed by the threshold and by hand, one stamp out of order.
-struct Ops {
-  std::function<void(const std::string&, const ros::Time&, const geometry_msgs::TwistStamped&)> twist;
-  std::function<void(const std::string&, const ros::Time&, const StressGrid&)> grid;
-  std::function<void(const std::string&, const ros::Time&, const std_msgs::String&)> text;
-  std::function<void()> close_chunk;
-};
-
-void script(const Ops& o) {
+// One scripted recording, played into either writer through `put(topic,
+// stamp, msg)` and `close_chunk()`: three types on four topics, messages
+// from 60 bytes to ~80 KB (past the threshold alone), chunks closed by the
+// threshold and by hand, one stamp out of order.
+template <class Put, class CloseChunk>
+void script(Put put, CloseChunk close_chunk) {
   std_msgs::String scene;
   scene.data = "phi: 0.8\nseed: 1\n";
-  o.text("scene", ros::TIME_MIN, scene);
+  put("scene", ros::TIME_MIN, scene);
   for (int k = 0; k < 400; ++k) {
     ros::Time t(k * 0.25 + 0.001);
     geometry_msgs::TwistStamped v;
@@ -54,19 +48,19 @@ void script(const Ops& o) {
     v.header.frame_id = "bed";
     v.twist.linear.x = 0.01 * k;
     v.twist.angular.z = -1e-3 * k;
-    o.twist("intruder/velocity", t, v);
+    put("intruder/velocity", t, v);
     v.twist.linear.y = k;
-    o.twist("intruder/wrench", t, v);
+    put("intruder/wrench", t, v);
     if (k % 50 == 49) {
       StressGrid g;
       g.header.stamp = t;
       g.nx = 55;
       g.ny = 20;
       for (int i = 0; i < 55 * 20 * 8; ++i) g.contact_xx.push_back(1e-3 * i + k);
-      o.grid("stress_grid", t, g);
+      put("stress_grid", t, g);
     }
-    if (k % 97 == 3) o.close_chunk();
-    if (k == 123) o.twist("intruder/velocity", ros::Time(k * 0.25 - 3.0), v);  // out of order
+    if (k % 97 == 3) close_chunk();
+    if (k == 123) put("intruder/velocity", ros::Time(k * 0.25 - 3.0), v);  // out of order
   }
 }
 
@@ -76,15 +70,12 @@ void writeBoth(rosbag::compression::CompressionType rc, BagWriter::Compression g
   ref.open(a, rosbag::bagmode::Write);
   ref.setCompression(rc);
   ref.setChunkThreshold(threshold);
-  script({[&](auto& t, auto& s, auto& m) { ref.write(t, s, m); },
-          [&](auto& t, auto& s, auto& m) { ref.write(t, s, m); },
-          [&](auto& t, auto& s, auto& m) { ref.write(t, s, m); },
-          [&] { ref.setChunkThreshold(threshold); }});  // closes the open chunk
+  script([&](const std::string& t, const ros::Time& s, const auto& m) { ref.write(t, s, m); },
+         [&] { ref.setChunkThreshold(threshold); });  // closes the open chunk
   ref.close();
   BagWriter w(b, gc, threshold);
-  script({[&](auto& t, auto& s, auto& m) { w.write(t, s, m); },
-          [&](auto& t, auto& s, auto& m) { w.write(t, s, m); },
-          [&](auto& t, auto& s, auto& m) { w.write(t, s, m); }, [&] { w.closeChunk(); }});
+  script([&](const std::string& t, const ros::Time& s, const auto& m) { w.write(t, s, m); },
+         [&] { w.closeChunk(); });
   EXPECT_EQ(w.messages(), 1u + 800u + 8u + 1u);
   w.close();
   EXPECT_FALSE(w.isOpen());

@@ -47,7 +47,7 @@ class BagRecorder {
   void intruder(const IntruderSample& s);
   void stress(const StressWindow& w);
   void close();
-  size_t messages() const { return messages_; }
+  size_t messages() const { return bag_->messages(); }
   const std::string& activePath() const { return active_; }
   // Bytes the recorder keeps free for closing the bag (index, last chunk).
   uint64_t headroom() const;
@@ -61,7 +61,6 @@ class BagRecorder {
   std::string path_, active_;  // the final name, and PATH.active while recording
   bool open_ = false;
   std::chrono::steady_clock::time_point last_chunk_;
-  size_t messages_ = 0;
   uint64_t room_checked_at_ = 0;  // the bag's size at the last room check
 };
 

@@ -98,7 +98,7 @@ class BagWriter {
   void put(const uint8_t* a, size_t na, const uint8_t* b = nullptr, size_t nb = 0, const uint8_t* c = nullptr,
            size_t nc = 0);
   [[noreturn]] void fail(int err, const char* doing);
-  void headerRecord(std::vector<uint8_t>& b) const;
+  void headerRecord(std::vector<uint8_t>& b, uint64_t index_pos) const;
   void connectionRecord(std::vector<uint8_t>& b, uint32_t conn) const;
 
   std::string path_;
@@ -107,7 +107,6 @@ class BagWriter {
   uint32_t threshold_;
   uint64_t offset_ = 0;       // bytes written to the file
   uint64_t good_offset_ = 0;  // the end of the last whole chunk and its index
-  uint64_t index_pos_ = 0;
   size_t messages_ = 0, messages_stored_ = 0;
   std::vector<Connection> conns_;
   std::vector<Chunk> chunks_;
