@@ -264,6 +264,10 @@ class BenchCli(unittest.TestCase):
                      "--time = 5.0 is out of range: valid >= 100")
         self.refused(py("node_overhead.py", "--seconds", "1e30"), "--seconds = 1e+30 is out of range: valid (0, 86400]")
 
+    def test_lockstep_ranges(self):
+        self.refused(py("lockstep.py", "--interrupts", "-1"), "--interrupts = -1 is out of range: valid >= 0")
+        self.refused(py("lockstep.py", "--periods", "0"), "--periods = 0 is out of range: valid >= 1")
+
     def test_stress_sampling_window(self):
         self.need(SIM)
         self.refused(py("stress_sampling.py", "--window", "0.1", "--dense", "1", "--time", "30", "--transient", "5"),
