@@ -243,11 +243,11 @@ def summary_complete(path: str) -> bool:
     return bool(s) and s.get("complete") is True
 
 
-def number(x) -> Optional[float]:
-    """x as a float where it is a JSON number (a bool is not one), else None:
-    what every reader of a summary or scene applies to a value it did not
-    write itself."""
-    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else None
+def number(x, default: Optional[float] = None) -> Optional[float]:
+    """x as a float where it is a JSON number (a bool is not one), else
+    default: what every reader of a summary or scene applies to a value it
+    did not write itself."""
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else default
 
 
 def transient_setting(scene: Optional[dict]) -> Optional[float]:
@@ -280,7 +280,7 @@ def grain_intruder_en(summary: dict) -> Optional[float]:
     table = {}
     en = summary.get("e_n")
     if number(en) is not None:
-        return number(en)
+        return float(en)
     if isinstance(en, dict):
         table.update({k: v for k, v in en.items() if isinstance(v, (int, float))})
     pt = summary.get("pair_types")

@@ -120,8 +120,7 @@ class Run:
                                                                        bagio.transient_setting(scene))
         else:
             def num(key):
-                x = bagio.number(summary.get(key))
-                return math.nan if x is None else x
+                return bagio.number(summary.get(key), math.nan)
             self.V, self.V_err, tr = num("mean_speed"), num("speed_stderr"), num("transient")
             self.transient = tr if math.isfinite(tr) else None
         self.e_n = bagio.grain_intruder_en(summary)

@@ -94,7 +94,7 @@ def _is_num(x):
 
 
 def _num(x):
-    return float(x) if _is_num(x) else math.nan
+    return bagio.number(x, math.nan)
 
 
 def moving(summary, protocol, v_min):
