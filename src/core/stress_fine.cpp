@@ -153,12 +153,33 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.nfy = g.ny * M + 2 * margin + 1;
   const double inv_w2 = 1.0 / (w * w), step2 = std::exp(-2.0 * h * h * inv_w2);
   buildAxis(f.nfx, f.pad_x, f.delta, g.nx, periodic, h, inv_w2, step2, rc, f.lo_x, f.w_x);
-  f.ix_x.assign(f.w_x.size(), 0);  // the coarse column of each x weight: wrapped, or 0 where the weight is 0
-  for (int j = 0; j < f.nfx; ++j) {
-    for (int q = 0; q < f.span; ++q) {
-      const int n = f.lo_x[j] + q;
-      f.ix_x[static_cast<size_t>(j) * f.span + q] =
-          periodic ? ((n % g.nx) + g.nx) % g.nx : (n >= 0 && n < g.nx ? n : 0);
+  // the gather lists of the x pass: for each coarse column, the fine columns
+  // that reach it (wrapped where periodic) and their weights, in ascending
+  // fine column, the order in which the scatter this replaced added them.
+  // Left out: zero weights (a cut grid's nodes past its edge) and, where
+  // periodic, the ghost columns (all zero once folded onto their partners).
+  {
+    const int period = g.nx * M;
+    std::vector<std::vector<std::pair<int, double>>> by_col(g.nx);
+    for (int jx = 0; jx < f.nfx; ++jx) {
+      const int p = jx - f.pad_x;
+      if (periodic && (p < 0 || p >= period)) continue;
+      for (int q = 0; q < f.span; ++q) {
+        const double w = f.w_x[static_cast<size_t>(jx) * f.span + q];
+        const int n = f.lo_x[jx] + q;
+        if (w == 0.0 || (!periodic && (n < 0 || n >= g.nx))) continue;
+        by_col[periodic ? ((n % g.nx) + g.nx) % g.nx : n].push_back({jx, w});
+      }
+    }
+    f.xg_start.assign(g.nx + 1, 0);
+    f.xg_col.clear();
+    f.xg_w.clear();
+    for (int ix = 0; ix < g.nx; ++ix) {
+      for (const auto& cw : by_col[ix]) {
+        f.xg_col.push_back(cw.first);
+        f.xg_w.push_back(cw.second);
+      }
+      f.xg_start[ix + 1] = static_cast<int>(f.xg_col.size());
     }
   }
   buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
@@ -180,7 +201,6 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.used_c.assign(f.nfy, 0);
   f.used_k.assign(f.nfy, 0);
   f.rows.assign(static_cast<size_t>(g.ny) * f.nfx * 4, 0.0);
-  f.orow.assign(static_cast<size_t>(g.nx) * 4, 0.0);
 }
 
 // Zeroes fine row jy of an accumulator if it is marked used, and unmarks it.
@@ -189,6 +209,34 @@ inline void zeroUsedRow(const FineStressGrid& f, double* acc, std::vector<char>&
   const size_t rowlen = static_cast<size_t>(f.nfx) * 4;
   std::fill(acc + jy * rowlen, acc + (jy + 1) * rowlen, 0.0);
   used[jy] = 0;
+}
+
+// The x pass of B coarse rows iy0 .. iy0 + B - 1 of the y pass's result
+// (f.rows, scaled): each output node the sum over its gather list.
+template <int B>
+__attribute__((always_inline)) inline void gatherRows(const FineStressGrid& f, const StressGridSpec& g,
+                                                      int iy0, std::vector<double>* out[4]) {
+  const size_t rowlen = static_cast<size_t>(f.nfx) * 4;
+  const double* __restrict r = f.rows.data() + static_cast<size_t>(iy0) * rowlen;
+  const int* __restrict col = f.xg_col.data();
+  const double* __restrict wt = f.xg_w.data();
+  double *o0 = out[0]->data(), *o1 = out[1]->data(), *o2 = out[2]->data(), *o3 = out[3]->data();
+  for (int ix = 0; ix < g.nx; ++ix) {
+    V4 a[B];
+    for (V4& v : a) v = (V4){0.0, 0.0, 0.0, 0.0};
+    for (int e = f.xg_start[ix]; e < f.xg_start[ix + 1]; ++e) {
+      const double w = wt[e];
+      const double* t = r + static_cast<size_t>(col[e]) * 4;
+      for (int b = 0; b < B; ++b) a[b] += w * *reinterpret_cast<const V4*>(t + b * rowlen);
+    }
+    for (int b = 0; b < B; ++b) {
+      const size_t at = static_cast<size_t>(iy0 + b) * g.nx + ix;
+      o0[at] = a[b][0];
+      o1[at] = a[b][1];
+      o2[at] = a[b][2];
+      o3[at] = a[b][3];
+    }
+  }
 }
 
 // Smooths one fine accumulator into four coarse arrays, times `scale`:
@@ -259,39 +307,19 @@ GD_SIMD_CLONES void smoothFine(const FineStressGrid& f, const StressGridSpec& g,
       }
     }
   }
-  // x pass, one coarse row at a time into an interleaved scratch row (a
-  // node's 4 components side by side: one vector multiply and add per
-  // weight, wrapped or not), then split into the four outputs.  Each node's
-  // sum is over the fine columns in the same order as a per-component loop.
+  // x pass, gathered: each coarse node's sum over the fine columns that
+  // reach it (xg_*, ascending, as the scatter this replaced added them: the
+  // same bits), B coarse rows at a time, so that B independent sums are in
+  // flight (one sum alone waits on its adds' latency; the scatter's
+  // read-modify-writes of the output row waited on its stores).  The rows
+  // are scaled by 1 / h^2 first (the same product a term t * inv_area).
   const double inv_area = 1.0 / (g.cell * g.cell);
-  double* orow = f.orow.data();
-  for (int iy = 0; iy < g.ny; ++iy) {
-    std::fill(f.orow.begin(), f.orow.end(), 0.0);
-    const double* r = f.rows.data() + iy * rowlen;
-    for (int jx = 0; jx < nfx; ++jx) {
-      const double* t = r + jx * 4;
-      if (t[0] == 0.0 && t[1] == 0.0 && t[2] == 0.0 && t[3] == 0.0) continue;
-      const V4 tv = {t[0] * inv_area, t[1] * inv_area, t[2] * inv_area, t[3] * inv_area};
-      const double* wx = f.w_x.data() + static_cast<size_t>(jx) * span;
-      const int lo = f.lo_x[jx];
-      if (lo >= 0 && lo + span <= g.nx) {  // the window inside the row, unwrapped: contiguous
-        V4* o = reinterpret_cast<V4*>(orow + 4 * lo);
-        for (int q = 0; q < span; ++q) o[q] += wx[q] * tv;
-        continue;
-      }
-      const int* ix = f.ix_x.data() + static_cast<size_t>(jx) * span;  // wrapped or clamped (weight 0)
-      for (int q = 0; q < span; ++q) *reinterpret_cast<V4*>(orow + 4 * ix[q]) += wx[q] * tv;
-    }
-    const size_t base = static_cast<size_t>(iy) * g.nx;
-    double *o0 = out[0]->data() + base, *o1 = out[1]->data() + base, *o2 = out[2]->data() + base,
-           *o3 = out[3]->data() + base;
-    for (int ix = 0; ix < g.nx; ++ix) {
-      o0[ix] = orow[4 * ix];
-      o1[ix] = orow[4 * ix + 1];
-      o2[ix] = orow[4 * ix + 2];
-      o3[ix] = orow[4 * ix + 3];
-    }
-  }
+  for (size_t k = 0; k < static_cast<size_t>(g.ny) * rowlen; ++k) f.rows[k] *= inv_area;
+  int iy = 0;
+  for (; iy + 8 <= g.ny; iy += 8) gatherRows<8>(f, g, iy, out);
+  for (; iy + 4 <= g.ny; iy += 4) gatherRows<4>(f, g, iy, out);
+  for (; iy + 2 <= g.ny; iy += 2) gatherRows<2>(f, g, iy, out);
+  for (; iy < g.ny; ++iy) gatherRows<1>(f, g, iy, out);
 }
 
 void clearFine(const FineStressGrid& f) {

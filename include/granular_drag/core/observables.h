@@ -78,7 +78,11 @@ struct FineStressGrid {
   // normalised weights (the exact deposit's, at the fine node)
   std::vector<int> lo_x, lo_y;
   std::vector<double> w_x, w_y;
-  std::vector<int> ix_x;  // coarse column of each x weight (wrapped; 0 where the weight is 0)
+  // the x weights by coarse column (the x pass's gather): column ix takes
+  // fine columns xg_col[e] with weights xg_w[e], e in xg_start[ix] ..
+  // xg_start[ix + 1] - 1, in ascending fine column (nonzero weights only)
+  std::vector<int> xg_start, xg_col;
+  std::vector<double> xg_w;
   // accumulated raw terms, 4 interleaved components (xx, xy, yx, yy) per
   // fine node, row-major (jy * nfx + jx) * 4
   // (mutable: averagedInto() deposits the snapshots still batched first)
@@ -94,7 +98,6 @@ struct FineStressGrid {
   mutable std::vector<char> used_c, used_k;
   mutable std::vector<const double*> y_src;  // and one coarse row's fine rows and their weights
   mutable std::vector<double> y_w;
-  mutable std::vector<double> orow;  // and one coarse row, nx x 4
   // snapshots whose terms are not yet on the grid: one bucket per key =
   // 2 band + part (band: 8 fine rows; part 0 contact, 1 kinetic), each term
   // fx, fy, tensor (6 doubles), appended in snapshot order.  The buckets
