@@ -129,6 +129,36 @@ void buildAxis(int nf, int pad, double delta, int ncoarse, bool periodic, double
   }
 }
 
+// Builds the gather lists of the x pass: for each coarse column, the fine columns
+// that reach it (wrapped where periodic) and their weights, in ascending
+// fine column, the order in which the scatter this replaced added them.
+// Left out: zero weights (a cut grid's nodes past its edge) and, where
+// periodic, the ghost columns (all zero once folded onto their partners).
+void buildGather(FineStressGrid& f, const StressGridSpec& g, bool periodic) {
+  const int period = g.nx * f.M;
+  std::vector<std::vector<std::pair<int, double>>> by_col(g.nx);
+  for (int jx = 0; jx < f.nfx; ++jx) {
+    const int p = jx - f.pad_x;
+    if (periodic && (p < 0 || p >= period)) continue;
+    for (int q = 0; q < f.span; ++q) {
+      const double w = f.w_x[static_cast<size_t>(jx) * f.span + q];
+      const int n = f.lo_x[jx] + q;
+      if (w == 0.0 || (!periodic && (n < 0 || n >= g.nx))) continue;
+      by_col[periodic ? ((n % g.nx) + g.nx) % g.nx : n].push_back({jx, w});
+    }
+  }
+  f.xg_start.assign(g.nx + 1, 0);
+  f.xg_col.clear();
+  f.xg_w.clear();
+  for (int ix = 0; ix < g.nx; ++ix) {
+    for (const auto& cw : by_col[ix]) {
+      f.xg_col.push_back(cw.first);
+      f.xg_w.push_back(cw.second);
+    }
+    f.xg_start[ix + 1] = static_cast<int>(f.xg_col.size());
+  }
+}
+
 // (Re)builds the fine grid for spec g when it or the box changed, else
 // leaves it as it is (StressField::reset zeroes the accumulators for a new
 // window).  Allocates only when the spec or the box changes.
@@ -153,35 +183,7 @@ void prepareFine(FineStressGrid& f, const StressGridSpec& g, bool periodic, doub
   f.nfy = g.ny * M + 2 * margin + 1;
   const double inv_w2 = 1.0 / (w * w), step2 = std::exp(-2.0 * h * h * inv_w2);
   buildAxis(f.nfx, f.pad_x, f.delta, g.nx, periodic, h, inv_w2, step2, rc, f.lo_x, f.w_x);
-  // the gather lists of the x pass: for each coarse column, the fine columns
-  // that reach it (wrapped where periodic) and their weights, in ascending
-  // fine column, the order in which the scatter this replaced added them.
-  // Left out: zero weights (a cut grid's nodes past its edge) and, where
-  // periodic, the ghost columns (all zero once folded onto their partners).
-  {
-    const int period = g.nx * M;
-    std::vector<std::vector<std::pair<int, double>>> by_col(g.nx);
-    for (int jx = 0; jx < f.nfx; ++jx) {
-      const int p = jx - f.pad_x;
-      if (periodic && (p < 0 || p >= period)) continue;
-      for (int q = 0; q < f.span; ++q) {
-        const double w = f.w_x[static_cast<size_t>(jx) * f.span + q];
-        const int n = f.lo_x[jx] + q;
-        if (w == 0.0 || (!periodic && (n < 0 || n >= g.nx))) continue;
-        by_col[periodic ? ((n % g.nx) + g.nx) % g.nx : n].push_back({jx, w});
-      }
-    }
-    f.xg_start.assign(g.nx + 1, 0);
-    f.xg_col.clear();
-    f.xg_w.clear();
-    for (int ix = 0; ix < g.nx; ++ix) {
-      for (const auto& cw : by_col[ix]) {
-        f.xg_col.push_back(cw.first);
-        f.xg_w.push_back(cw.second);
-      }
-      f.xg_start[ix + 1] = static_cast<int>(f.xg_col.size());
-    }
-  }
+  buildGather(f, g, periodic);
   buildAxis(f.nfy, f.pad_y, f.delta, g.ny, false, h, inv_w2, step2, rc, f.lo_y, f.w_y);
   const size_t n = static_cast<size_t>(f.nfx) * f.nfy * 4;
   // 8 doubles of slack: the accumulators start on a cache line, so no
