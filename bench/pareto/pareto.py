@@ -224,7 +224,7 @@ def main():
     ap.add_argument("--jobs", type=int, default=2, help="accuracy runs at a time")
     ap.add_argument("--reps", type=int, default=3, help="timing rounds")
     ap.add_argument("--timing-time", default="300", help="t0 per timing run, (0, 1e6]")
-    ap.add_argument("--bench", default=os.path.join(ROOT, "build-perf/devel/lib/granular_drag/granular_drag_bench"))
+    ap.add_argument("--bench", default=os.path.join(ROOT, "build/devel/lib/granular_drag/granular_drag_bench"))
     ap.add_argument("--out", default=os.path.join(ROOT, "docs"))
     ap.add_argument("--n", help="grains, [1, 2e7] (default 2000; timing, report: the cache's)")
     ap.add_argument("--force", help="F_drag, [-0.1, 0.1] (default 0.05; timing, report: the cache's)")
@@ -264,7 +264,8 @@ def main():
         check_accuracy(ap, ov["accuracy"], "--overlay '%s'" % a.overlay,
                        [SETTINGS[0]["name"]] + [n for n in (runs or {}) if n != SETTINGS[0]["name"]])
     if a.phase != "report":
-        checks.executable(ap, a.bench, "--bench", "build it: docs/PERFORMANCE.md, first lines")
+        checks.executable(ap, a.bench, "--bench",
+                          "build it: bash scripts/quickstart.sh run (or cmake --build build --target granular_drag_bench)")
     cache = os.path.join(a.out, "perf_pareto.json")
     if os.path.exists(a.out) and not os.path.isdir(a.out):
         ap.error("--out '%s' exists and is not a folder" % a.out)
