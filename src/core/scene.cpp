@@ -125,7 +125,8 @@ const std::vector<SceneParam>& sceneParams() {
         "may run on is a warning (the extra threads only wait)"},
        FIELD(compute.threads)},
       {{"sleep.enabled", P::Bool, "-", oneOf({"true", "false"}),
-        "put resting grains to sleep: skipped until their force exceeds mu_b m g (docs/PERFORMANCE.md)"},
+        "put resting grains to sleep: skipped until their force exceeds mu_b m g (needs bottom.law = static; "
+        "docs/PERFORMANCE.md)"},
        FIELD(sleep.enabled)},
       {{"sleep.velocity", P::Double, "d/t0", closed(0, 1),
         "speed (and a|w|) below which a grain may fall asleep"},
@@ -143,7 +144,8 @@ const std::vector<SceneParam>& sceneParams() {
       {{"drive.velocity", P::Double, "d/t0", closed(-10, 10), "prescribed v_x in velocity mode"},
        FIELD(drive.velocity)},
       {{"drive.schedule", P::String, "t0:kn d", anyValue(),
-        "drag force over time, \"t1:F1, t2:F2, ...\" (force mode; empty: the constant drag_force; "
+        "drag force over time, \"t1:F1, t2:F2, ...\": at most 1000 knots, times >= 0 and increasing, each "
+        "force in drag_force's range, at most 4096 characters (force mode; empty: the constant drag_force; "
         "core/drive_schedule.h)"},
        FIELD(drive.schedule)},
       {{"drive.schedule_shape", P::Enum, "-", oneOf({"steps", "linear"}),

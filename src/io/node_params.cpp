@@ -138,7 +138,8 @@ std::vector<NodeParam> makeTable() {
   }
   t.push_back(num(
       "sync_period", &NodeParams::sync_period, "t0", "0 or (0, 1e6]", 0, false, 1e6, false, true,
-      "sync mode's control period: the intruder topics go out once per period; 0: 1/`output.velocity_rate`"));
+      "sync mode's control period: the intruder topics go out once per period; 0: 1/`output.velocity_rate`; "
+      "in sync mode a period below one step (dt, `~dt`) is refused at start-up"));
   t.back().shown_default = "0 (1/`output.velocity_rate`)";
   t.push_back(num("sync_timeout", &NodeParams::sync_timeout, "wall s", "(0, 1e6]", 0, true, 1e6, false, false,
                   "sync mode: a period starts without a command after this long (a WARN at most every 5 s)"));

@@ -367,6 +367,7 @@ void validateSceneFile(const SceneFile& sf) {
   const double dt = sc.derived.dt;
   for (const auto& [key, rate] :
        {std::pair<const char*, double>{"output.velocity_rate", sf.run.velocity_rate},
+        {"output.stress_rate", sf.run.stress_rate},
         {"output.stress_sample_rate", sf.run.stress_sample_rate}}) {
     if (rate * dt > 1.0 + 1e-12) {
       char buf[320];

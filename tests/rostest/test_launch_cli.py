@@ -172,6 +172,9 @@ class LaunchCliTest(unittest.TestCase):
                           ("frame_prefix:=bad name!", "invalid parameter ~frame_prefix = 'bad name!': "
                                                       "not a valid ROS name")):
             self.assertRefused(run_to_exit(arg), [must], arg)
+        # a control period shorter than one step (dt = 0.0891 t0 in the paper scene)
+        self.assertRefused(run_to_exit("sync_mode:=true", "sync_period:=0.01"),
+                           ["invalid parameter ~sync_period = 0.01: below one step: at least dt = 0.0891043 t0"])
 
     def test_record_to_a_bad_path_ends_the_launch(self):
         # a recording that cannot start does not leave the rig running unrecorded

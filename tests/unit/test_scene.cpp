@@ -148,6 +148,18 @@ TEST(SceneFile, RatesAboveOnePerStepAreRefused) {
   sf.run.velocity_rate = 2.0;
   sf.run.stress_sample_rate = 2.0 * per_step;
   EXPECT_NE(errorOf([&] { validateSceneFile(sf); }).find("output.stress_sample_rate"), std::string::npos);
+  // the message rate too, which a coarse step brings inside the key's range [0, 10] (the scheduler
+  // would deliver one window a step, quietly fewer than asked)
+  sf.run.stress_sample_rate = 1.0;
+  sf.scene.dt_fraction = 0.08;
+  sc = sf.scene;
+  sc.derive();
+  ASSERT_LT(1.0 / sc.derived.dt, 10.0);
+  sf.run.stress_rate = 0.99 / sc.derived.dt;
+  validateSceneFile(sf);
+  sf.run.stress_rate = 10.0;
+  const std::string err2 = errorOf([&] { validateSceneFile(sf); });
+  EXPECT_NE(err2.find("output.stress_rate = 10 is above one per step"), std::string::npos) << err2;
 }
 
 TEST(SceneFile, DumpRoundTrips) {

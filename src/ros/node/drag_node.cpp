@@ -117,10 +117,25 @@ bool DragNode::readScene(SceneFile& sf, std::vector<std::string>& given) {
   return true;
 }
 
+// A control period is a whole number of steps (the scheduler stops at most
+// once a step): one shorter than a step is refused, as the scene's rates
+// above one per step are (validateSceneFile), naming the limit.
+bool DragNode::checkSyncPeriod(double dt) const {
+  if (!p_.sync_mode || p_.sync_period <= 0 || p_.sync_period >= dt * (1.0 - 1e-12)) return true;
+  ROS_FATAL("invalid parameter ~sync_period = %g: below one step: at least dt = %.6g t0 with this scene",
+            p_.sync_period, dt);
+  return false;
+}
+
 bool DragNode::init() {
   if (!readParams()) return false;
   std::vector<std::string> given;
   if (!readScene(sf_, given)) return false;
+  if (p_.resume_from.empty()) {  // before packing (a resumed run's dt is its checkpoint's: below)
+    Scene sc = sf_.scene;
+    sc.derive();
+    if (!checkSyncPeriod(sc.derived.dt)) return false;
+  }
   // The packing's hook (core/packing.h), polled every few ms: it stops when
   // the node shuts down (Ctrl-C, SIGTERM, rosnode kill) and logs progress
   // every 3 wall s.  The engine keeps it for reset's packings, so it owns
@@ -206,6 +221,7 @@ bool DragNode::init() {
   rs.max_advance_steps = static_cast<uint64_t>(p_.max_step_count);
   rs.sync_mode = p_.sync_mode;
   rs.sync_timeout = p_.sync_timeout;
+  if (!checkSyncPeriod(engine->dt())) return false;
   OutputRates rates = outputRates(sf_.run);
   if (p_.sync_mode) {  // a control period ends on each intruder sample
     if (p_.sync_period > 0) rates.velocity_rate = 1.0 / p_.sync_period;

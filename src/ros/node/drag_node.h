@@ -54,6 +54,7 @@ class DragNode : private RigOutput {
  private:
   bool readParams();
   bool readScene(SceneFile& sf, std::vector<std::string>& given);
+  bool checkSyncPeriod(double dt) const;
   void advertise();
 
   // RigOutput: on the sim thread; each result becomes a publish job
