@@ -72,7 +72,8 @@ void Engine::checkEnergy() {
   const double put_in = std::fabs(L.work_in) + L.initial;
   const double res = std::fabs(L.residual());
   const double floor = 1e-6 * s_.mobileEnd();
-  if (res > floor && res > scene_.health.max_energy_residual * put_in) {
+  // (a residual that is not finite fails too: NaN compares false)
+  if (!std::isfinite(res) || (res > floor && res > scene_.health.max_energy_residual * put_in)) {
     char buf[256];
     std::snprintf(
         buf, sizeof buf,

@@ -82,7 +82,8 @@ const std::vector<SceneParam>& sceneParams() {
        FIELD(intruder.mass)},
       {{"contact.kn", P::Double, "kn", openClosed(0, 1e6), "normal spring"}, FIELD(contact.kn)},
       // dt is set by kn; a stiffer tangential spring is unstable (docs/STABILITY.md)
-      {{"contact.kt", P::Double, "kn", between({0}, true, {2, "contact.kn"}, false), "tangential spring"},
+      {{"contact.kt", P::Double, "kn", between({1e-6, "contact.kn"}, false, {2, "contact.kn"}, false),
+        "tangential spring (below 1e-6 kn the ledger's tangential energy Ft^2/(2 kt) loses its precision)"},
        FIELD(contact.kt)},
       {{"contact.e_n", P::Double, "-", openClosed(0, 1),
         "small-small restitution (eta_n derived from it); checked while contact.eta_n is auto",

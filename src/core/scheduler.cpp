@@ -25,7 +25,14 @@ void Scheduler::Stream::advance(uint64_t step) {
   if (period <= 0) return;
   do {
     ++k;
-    next = static_cast<uint64_t>(std::ceil(static_cast<double>(k) * period / dt - 1e-9));
+    // a period of more steps than a uint64 counts (a rate of ~1e-18 /t0 or
+    // less, inside the keys' ranges) is never due: the cast would wrap
+    const double at = std::ceil(static_cast<double>(k) * period / dt - 1e-9);
+    if (!(at < 1.8e19)) {
+      next = kNever;
+      return;
+    }
+    next = static_cast<uint64_t>(at);
   } while (next <= step);
 }
 

@@ -167,6 +167,17 @@ std::FILE* openTempFile(const std::string& tmp, const char* what) {
   return f;
 }
 
+std::string resolveOutputLink(const std::string& path, const char* what) {
+  struct stat st;
+  if (path.empty() || ::lstat(path.c_str(), &st) != 0 || !S_ISLNK(st.st_mode)) return path;
+  std::error_code ec;
+  const std::filesystem::path target = std::filesystem::canonical(path, ec);
+  if (ec)
+    throw FileError(std::string(what) + " '" + path + "' is a symbolic link that leads to no file (" +
+                    ec.message() + "): name the file itself");
+  return target.string();
+}
+
 bool sameFile(const std::string& a, const std::string& b) {
   struct stat sa, sb;
   if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0)

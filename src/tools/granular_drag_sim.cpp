@@ -6,6 +6,7 @@
 // once.  Inputs are checked (regular file, size) before they are parsed,
 // outputs before packing starts (docs/STABILITY.md).
 #include <ros/time.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -42,13 +43,24 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 extern "C" void onSignal(int) {
-  if (g_stop.exchange(true)) _exit(130);  // the second signal: now
+  if (g_stop.exchange(true)) {  // the second signal: now, saying what is left (write(2): signal-safe)
+    static const char msg[] =
+        "\ngranular_drag_sim: a second signal: stopped at once; a bag being written is left as PATH.active "
+        "(rosbag reindex reads it), a checkpoint or summary being written as PATH.tmp (incomplete: remove "
+        "it)\n";
+    if (::write(2, msg, sizeof msg - 1) < 0) {
+    }
+    _exit(130);
+  }
 }
 
 // The work a run may take without --force (docs/STABILITY.md).
 constexpr double kMaxParticleSteps = 1e12;  // ~1 day at 1e7 particle-steps/s
 constexpr double kBytesPerParticle =
     400;  // state, list, history, packing copies (measured ~200 while packing)
+// a stress grid cell: 8 components in the field, the window handed out and
+// the message written (3 x 64 B), and the fast method's smoothing scratch
+constexpr double kBytesPerStressCell = 256;
 
 std::string pairTypesJson(const Scene& sc) {
   std::string o = "{";
@@ -83,18 +95,28 @@ LoadProgress loadHook(bool quiet) {
 }
 
 // Every output before any work: a run never ends unable to save itself,
-// and no output overwrites an input or another output (the second writer
-// would silently destroy the first's file).  0, or the exit status.
-int checkOutputs(const Args& args) {
+// and no output overwrites an input or another output, or the file another
+// output is written to first (its staging name: a bag's PATH.active, the
+// others' PATH.tmp): the second writer would silently destroy the first's
+// file.  An output named through a symbolic link is written at its target.
+// 0, or the exit status.
+int checkOutputs(Args& args) {
   struct Named {
     const char* option;
-    const std::string& path;
+    std::string& path;
+    const char* staging;
   };
-  const Named outs[] = {{"--bag", args.bag},
-                        {"--summary", args.summary},
-                        {"--checkpoint", args.checkpoint},
-                        {"--write-packing", args.packing}};
-  const Named ins[] = {{"--scene", args.scene}, {"--resume", args.resume}};
+  const Named outs[] = {{"--bag", args.bag, ".active"},
+                        {"--summary", args.summary, ".tmp"},
+                        {"--checkpoint", args.checkpoint, ".tmp"},
+                        {"--write-packing", args.packing, ".tmp"}};
+  try {
+    for (const Named& o : outs) o.path = resolveOutputLink(o.path, o.option);
+  } catch (const FileError& e) {
+    std::cerr << "granular_drag_sim: " << e.what() << "\n";
+    return 3;
+  }
+  const Named ins[] = {{"--scene", args.scene, ""}, {"--resume", args.resume, ""}};
   for (size_t i = 0; i < std::size(outs); ++i) {
     if (outs[i].path.empty()) continue;
     for (const Named& in : ins)
@@ -103,15 +125,30 @@ int checkOutputs(const Args& args) {
                   << in.option << " reads: it would be overwritten; name another output\n";
         return 2;
       }
-    for (size_t j = 0; j < i; ++j)
-      if (!outs[j].path.empty() && sameFile(outs[i].path, outs[j].path)) {
+    for (size_t j = 0; j < std::size(outs); ++j) {
+      if (j == i || outs[j].path.empty()) continue;
+      if (j < i && sameFile(outs[i].path, outs[j].path)) {
         std::cerr << "granular_drag_sim: " << outs[j].option << " and " << outs[i].option
                   << " name one file ('" << outs[i].path << "'): each output needs its own\n";
         return 2;
       }
+      const std::string staged = outs[j].path + outs[j].staging;
+      if (sameFile(outs[i].path, staged)) {
+        std::cerr << "granular_drag_sim: " << outs[i].option << " '" << outs[i].path << "' is the file "
+                  << outs[j].option << " is written to first ('" << staged
+                  << "'): it would be overwritten; name another output\n";
+        return 2;
+      }
+    }
   }
   try {
     if (!args.bag.empty()) checkOutputPath(args.bag, "bag", ".active");
+    // a bag an interrupted run left (SIGKILL, power loss) is a recoverable
+    // record: not overwritten by the next run
+    if (struct stat st; !args.bag.empty() && ::stat((args.bag + ".active").c_str(), &st) == 0)
+      throw FileError("bag '" + args.bag + "': '" + args.bag +
+                      ".active' exists, a bag an interrupted run left (rosbag reindex recovers it): move or "
+                      "remove it first");
     if (!args.summary.empty()) checkOutputPath(args.summary, "summary");
     if (!args.checkpoint.empty()) checkOutputPath(args.checkpoint, "checkpoint");
     if (!args.packing.empty()) checkOutputPath(args.packing, "packing file");
@@ -128,6 +165,8 @@ int run(int argc, char** argv) {
   // first of all, so that loading and packing are interruptible too
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
+  std::signal(SIGHUP, onSignal);  // a closed terminal: stop as on Ctrl-C, closing the outputs
+  std::signal(SIGPIPE, SIG_IGN);  // a closed progress pipe (| head): writes fail, the run goes on
   std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit: writes fail (EFBIG) and are reported, not fatal
   Args args;
   SceneFile sf;
@@ -184,7 +223,10 @@ int run(int argc, char** argv) {
     const double n = sf.scene.grains.n + 1.0;
     const double steps = sf.run.time / derived.derived.dt;
     const double work = n * steps;
-    const double mem = n * kBytesPerParticle, avail = memAvailableBytes();
+    const double cells = sf.run.stress_rate > 0 ? std::ceil(derived.derived.Lx / sf.run.stress_cell) *
+                                                      std::ceil(derived.derived.Ly / sf.run.stress_cell)
+                                                : 0.0;
+    const double mem = n * kBytesPerParticle + cells * kBytesPerStressCell, avail = memAvailableBytes();
     char msg[512];
     if (!(work <= kMaxParticleSteps)) {
       std::snprintf(
@@ -201,9 +243,10 @@ int run(int argc, char** argv) {
     if (std::isfinite(avail) && mem > avail) {
       std::snprintf(
           msg, sizeof msg,
-          "the scene's %.0f particles need about %.2f GiB (%.0f B each), more than the %.2f GiB available "
-          "(/proc/meminfo MemAvailable): lower grains.n or give --force",
-          n, mem / 1073741824.0, kBytesPerParticle, avail / 1073741824.0);
+          "the scene's %.0f particles and %.3g stress grid cells need about %.2f GiB (%.0f B a particle, "
+          "%.0f B a cell), more than the %.2f GiB available (/proc/meminfo MemAvailable): lower grains.n, "
+          "raise output.stress_cell (or output.stress_rate = 0), or give --force",
+          n, cells, mem / 1073741824.0, kBytesPerParticle, kBytesPerStressCell, avail / 1073741824.0);
       if (!args.force) {
         std::cerr << "granular_drag_sim: " << msg << "\n";
         return 2;
@@ -301,6 +344,9 @@ int run(int argc, char** argv) {
   const auto run0 = std::chrono::steady_clock::now();
   std::string error;
   bool health_failure = false;  // else an error is writing an output (exit 3)
+  // every failure is reported, not only the first (a bag that failed does
+  // not hide what became of the checkpoint)
+  const auto addError = [&error](const std::string& what) { error += (error.empty() ? "" : "; ") + what; };
   // Steps per advance() capped so that one takes ~kSliceSeconds of wall time
   // whatever the output rates: a stop request is seen within ~0.1 s.
   constexpr double kSliceSeconds = 0.05;
@@ -346,15 +392,19 @@ int run(int argc, char** argv) {
     try {
       bag->close();
     } catch (const std::exception& ex) {
-      if (error.empty()) error = ex.what();
+      if (error.find(ex.what()) == std::string::npos) addError(ex.what());
     }
   }
 
-  if (!args.checkpoint.empty() && !health_failure) {
-    try {
-      saveCheckpoint(e, scene_yaml, args.checkpoint);
-    } catch (const std::exception& ex) {
-      if (error.empty()) error = ex.what();
+  if (!args.checkpoint.empty()) {
+    if (health_failure) {
+      addError("no final checkpoint written to '" + args.checkpoint + "': the state failed its health check");
+    } else {
+      try {
+        saveCheckpoint(e, scene_yaml, args.checkpoint);
+      } catch (const std::exception& ex) {
+        addError(ex.what());
+      }
     }
   }
   const EnergyLedger L = e.energy();

@@ -414,6 +414,47 @@ class Hostile(InTempDir):
             self.assertNotIn("preparing packing", r.stderr)
             os.remove(tmp) if kind == "a FIFO" else os.rmdir(tmp)
 
+    def test_staging_names_and_left_bags_are_not_overwritten(self):
+        # an output named as another's staging file ran to exit 0 and lost the bag (the checkpoint
+        # renamed over run.bag) or the packing file; a bag an earlier, killed run left was overwritten
+        bag = os.path.join(self.dir, "q.bag")
+        base = ["--scene", SCENE] + SMALL + ["--time", "2", "--quiet"]
+        r = self.refused(base + ["--bag", bag, "--checkpoint", bag + ".active"], 2,
+                         "--checkpoint '%s.active' is the file --bag is written to first" % bag)
+        self.assertNotIn("preparing packing", r.stderr)
+        ck = os.path.join(self.dir, "c.ck")
+        self.refused(base + ["--write-packing", ck + ".tmp", "--checkpoint", ck], 2,
+                     "--write-packing '%s.tmp' is the file --checkpoint is written to first" % ck)
+        with open(bag + ".active", "w") as f:
+            f.write("a bag a killed run left")
+        self.refused(base + ["--bag", bag], 3, "'%s.active' exists, a bag an interrupted run left" % bag)
+        with open(bag + ".active") as f:
+            self.assertEqual(f.read(), "a bag a killed run left")
+
+    def test_an_output_through_a_symbolic_link_is_written_at_its_target(self):
+        # the temporary file was renamed over the link: the link became a file, its target untouched
+        target = os.path.join(self.dir, "target.json")
+        link = os.path.join(self.dir, "link.json")
+        with open(target, "w") as f:
+            f.write("{}")
+        os.symlink("target.json", link)
+        r = run(["--scene", SCENE] + SMALL + ["--time", "1", "--quiet", "--summary", link])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.islink(link))
+        self.assertGreater(load(target)["steps"], 0)
+        dangling = os.path.join(self.dir, "dangling.json")
+        os.symlink("nowhere/x.json", dangling)
+        self.refused(["--scene", SCENE] + SMALL + ["--time", "1", "--summary", dangling], 3,
+                     "--summary '%s' is a symbolic link that leads to no file" % dangling)
+
+    def test_a_rate_too_small_to_come_due_runs_and_stops(self):
+        # a period beyond 2^64 steps (inside the keys' ranges) looped forever before the first step,
+        # deaf to SIGINT
+        r = run(["--scene", SCENE] + SMALL + ["--time", "1", "--quiet", "--summary", self.summary,
+                 "--set", "output.velocity_rate=1e-300", "--set", "output.stress_rate=1e-19"], timeout=60)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(load(self.summary)["speed_samples"], 0)
+
     def test_options_that_would_be_dropped_are_refused(self):
         self.refused([], 2, "no options given", "usage: granular_drag_sim")
         self.refused(["--scene", SCENE, "--scene", SCENE], 2, "--scene is given twice")

@@ -141,7 +141,7 @@ TEST(SceneKeys, MessagesNameKeyValueAndRange) {
   const SceneFile def;
   EXPECT_EQ(errorOf(def, "phi", "0.95"), "phi = 0.95 is out of range: valid (0.05, 0.835]");
   EXPECT_EQ(errorOf(def, "contact.kt", "3"),
-            "contact.kt = 3 is out of range: valid (0, 2 contact.kn] = (0, 2]");
+            "contact.kt = 3 is out of range: valid [1e-6 contact.kn, 2 contact.kn] = [1e-06, 2]");
   EXPECT_EQ(errorOf(def, "walls.spacing", "0.4"),
             "walls.spacing = 0.4 is out of range: valid [0.5 walls.diameter, walls.diameter] = [0.5, 1]");
   EXPECT_EQ(errorOf(def, "run.transient", "2000"),

@@ -83,6 +83,13 @@ void checkOutputPath(const std::string& path, const char* what, const char* stag
 // `what`, tmp and the reason.
 std::FILE* openTempFile(const std::string& tmp, const char* what);
 
+// An output path that is a symbolic link, resolved to the file it leads to
+// (other paths unchanged).  Outputs are written through a temporary file
+// renamed over the path: renamed over the link, that would replace the link
+// with a file and leave its target as it was.  Throws FileError naming
+// `what` for a link that leads to no file.
+std::string resolveOutputLink(const std::string& path, const char* what);
+
 // Two names of one file (the same inode, or the same absolute path with
 // symbolic links resolved as far as they exist).
 bool sameFile(const std::string& a, const std::string& b);
