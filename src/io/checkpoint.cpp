@@ -316,11 +316,14 @@ struct CheckpointIO {
   }
 };
 
-void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::string& path) {
+void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::string& given) {
   // Every caller's path is checked here, the node's save_checkpoint requests
   // included: the write goes to path.tmp and is renamed over path, which
-  // would replace a device or FIFO (as root, /dev/null) with a regular file.
+  // would replace a device or FIFO (as root, /dev/null) with a regular file,
+  // and a symbolic link with a file (so a link is followed to its target).
+  std::string path;
   try {
+    path = resolveOutputLink(given, "checkpoint");
     checkOutputPath(path, "checkpoint");
   } catch (const FileError& ex) {
     throw CheckpointError(ex.what());
