@@ -365,6 +365,12 @@ void validateSceneFile(const SceneFile& sf) {
   Scene sc = sf.scene;
   sc.derive();
   const double dt = sc.derived.dt;
+  if (sf.run.time < dt) {  // it ran no step and reported the run complete
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "run.time = %g is below one step: at least dt = %.6g t0 with this scene",
+                  sf.run.time, dt);
+    throw SceneError(buf);
+  }
   for (const auto& [key, rate] :
        {std::pair<const char*, double>{"output.velocity_rate", sf.run.velocity_rate},
         {"output.stress_rate", sf.run.stress_rate},

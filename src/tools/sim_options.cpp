@@ -40,17 +40,30 @@ Args parse(int argc, char** argv) {
   Args a;
   // an empty value (--bag "$UNSET") is refused like a missing one: it would
   // otherwise mean "no bag" and a run would record nothing without a word
+  // and so is an option where a value belongs (--bag --quiet wrote a bag
+  // named "--quiet"), and "-" for a file (it named a file "-", not stdout)
   auto need = [&](int& i) -> std::string {
     if (i + 1 >= argc) throw SceneError(std::string(argv[i]) + " needs a value\n" + kUsage);
-    if (argv[i + 1][0] == '\0')
-      throw SceneError(std::string(argv[i]) + " needs a value, not an empty string");
+    const std::string v = argv[i + 1];
+    if (v.empty()) throw SceneError(std::string(argv[i]) + " needs a value, not an empty string");
+    if (v.size() > 2 && v.compare(0, 2, "--") == 0 &&
+        std::string(kUsage).find("  " + v + " ") != std::string::npos)
+      throw SceneError(std::string(argv[i]) + " needs a value, not the option '" + v +
+                       "' (a file of that name: ./" + v + ")");
     return argv[++i];
+  };
+  auto file = [&](int i) {
+    const std::string opt = argv[i];
+    if (i + 1 < argc && std::string(argv[i + 1]) == "-")
+      throw SceneError(
+          opt + " '-': standard input and output are not supported: name a file (./- for one named -)");
   };
   // no options at all: the usage, not a 2000 t0 run of the built-in scene
   if (argc <= 1) throw SceneError(std::string("no options given\n") + kUsage);
   // an output or input given twice: the first would be dropped without a word
   auto once = [&](int& i, std::string& field) {
     const std::string opt = argv[i];
+    file(i);
     const std::string v = need(i);
     if (!field.empty())
       throw SceneError(opt + " is given twice ('" + field + "', '" + v + "'): give it once");

@@ -58,6 +58,17 @@ class BadInput(unittest.TestCase):
         r = run(["--scene", SCENE, "--bag"])
         self.assertEqual(r.returncode, 2)
         self.assertIn("--bag needs a value", r.stderr)
+        # an option where the value belongs wrote a bag named "--quiet"; "-" a file named "-"
+        r = run(["--scene", SCENE, "--bag", "--quiet"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--bag needs a value, not the option '--quiet'", r.stderr)
+        r = run(["--scene", SCENE, "--summary", "-"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--summary '-': standard input and output are not supported", r.stderr)
+        # a run shorter than one step ran none and said "complete"
+        r = run(["--scene", SCENE, "--time", "0.01"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("run.time = 0.01 is below one step: at least dt = 0.0891043 t0", r.stderr)
 
     def test_checkpoint_every_needs_a_checkpoint_and_a_finite_time(self):
         r = run(["--scene", SCENE, "--checkpoint-every", "10"])  # would save nothing
