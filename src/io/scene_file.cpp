@@ -237,12 +237,22 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
     if (!seen.insert(k).second) throw SceneError(origin + ": duplicate key '" + full + "'");
     const YAML::Node& v = kv.second;
     if (v.IsMap()) {
+      if (const Entry* e = find(full))  // phi: {a: 1}
+        throw SceneError(origin + ": " + full + " must be a scalar, not a mapping: valid " +
+                         rangeText(*e->spec));
       if (!isGroup(full))
         throw SceneError(origin + ": unknown key '" + full + "' (a mapping): valid keys are " + validKeys());
       walk(v, full, sf, origin, depth + 1);
       continue;
     }
     const Entry* e = find(full);
+    if (!e && isGroup(full)) {  // grains: 5, grains: ~, grains: []
+      std::string keys;
+      for (const auto& k : sceneKeys())
+        if (k.key.rfind(full + ".", 0) == 0) keys += (keys.empty() ? "" : ", ") + k.key;
+      throw SceneError(origin + ": '" + full + "' is a group of keys (" + keys +
+                       "): give them as a mapping under it, not a value");
+    }
     if (!e) throw SceneError(origin + ": unknown key '" + full + "': valid keys are " + validKeys());
     if (v.IsSequence())
       throw SceneError(origin + ": " + full + " must be a scalar, not a list: valid " + rangeText(*e->spec));

@@ -83,6 +83,15 @@ TEST(SceneFile, ParsesNestedKeysAndOverrides) {
 TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
   EXPECT_NE(errorOf([] { parseSceneYaml("phii: 0.8"); }).find("unknown key 'phii'"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("grains:\n  nn: 3"); }).find("grains.nn"), std::string::npos);
+  // a group given a value, and a key given a mapping, say which (both read "unknown key")
+  for (const char* doc : {"grains: 5", "grains: ~", "grains: []"})
+    EXPECT_NE(errorOf([&] {
+                parseSceneYaml(doc);
+              }).find("'grains' is a group of keys (grains.n, grains.size_ratio, grains.small_fraction)"),
+              std::string::npos)
+        << doc;
+  EXPECT_NE(errorOf([] { parseSceneYaml("phi: {a: 1}"); }).find("phi must be a scalar, not a mapping"),
+            std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("phi: abc"); }).find("phi = 'abc' is not a number"),
             std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("grains:\n  n: 2.5"); }).find("integer"), std::string::npos);
