@@ -227,11 +227,17 @@ struct CheckpointIO {
           throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour rows)");
       c.finite(nl.x_at_build_, "the neighbour list's x at build");
       c.finite(nl.y_at_build_, "the neighbour list's y at build");
+      c.finite(nl.history, "a tangential stretch");
       if (nl.start[0] != 0 || static_cast<uint64_t>(nl.start[n]) != np)
         throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour rows)");
       for (uint64_t k = 0; k < np; ++k)
         if (nl.nbr[k] < 0 || static_cast<size_t>(nl.nbr[k]) >= n)
           throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour index)");
+      for (size_t i = 0; i + 1 < nl.start.size(); ++i)  // a particle paired with itself
+        for (int64_t k = nl.start[i]; k < nl.start[i + 1]; ++k)
+          if (static_cast<size_t>(nl.nbr[k]) == i)
+            throw CheckpointError("checkpoint '" + r.path + "' is corrupt (particle " + std::to_string(i) +
+                                  " listed as its own neighbour)");
     }
     const bool buffers = r.pod<uint8_t>() != 0;
     std::vector<double> pfx, pfy, pft;

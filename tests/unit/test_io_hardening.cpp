@@ -301,6 +301,34 @@ TEST_F(EditedCheckpoint, CutShortOrFlippedIsNamedAsSuch) {
   EXPECT_NE(flipped.find("corrupt or truncated"), std::string::npos) << flipped;
 }
 
+// The neighbour list (after the 15 double arrays and the species bytes):
+// a NaN tangential stretch and a particle paired with itself were accepted
+// (the first poisons every later force, the second reads as an overlap of
+// a whole diameter "between particles 0 and 0").
+TEST_F(EditedCheckpoint, NeighbourListEdits) {
+  const size_t start_at = xAt(0) - 8 + 15 * (8 + 8 * n) + 8 + n;  // start: u64 + (n + 1) int32
+  const size_t nbr_at = start_at + 8 + 4 * (n + 1);               // nbr: u64 + np int32
+  uint64_t np;
+  std::memcpy(&np, &bytes[nbr_at], 8);
+  ASSERT_GT(np, 0u);
+  ASSERT_LT(nbr_at + 8 + 4 * np + 8 + 8 * np, bytes.size());
+  const size_t hist_at = nbr_at + 8 + 4 * np + 8;  // history: u64 + np doubles
+  std::string b = bytes;
+  putDouble(b, hist_at + 8 * (np / 2), NAN);
+  EXPECT_NE(refusal(b).find("a tangential stretch"), std::string::npos) << refusal(b);
+  // the first pair of the first row with a neighbour, made a self-pair
+  int32_t row = 0, k0 = 0, k1 = 0;
+  for (; row < static_cast<int32_t>(n); ++row) {
+    std::memcpy(&k0, &bytes[start_at + 8 + 4 * row], 4);
+    std::memcpy(&k1, &bytes[start_at + 8 + 4 * (row + 1)], 4);
+    if (k1 > k0) break;
+  }
+  ASSERT_LT(row, static_cast<int32_t>(n));
+  b = bytes;
+  std::memcpy(&b[nbr_at + 8 + 4 * k0], &row, 4);
+  EXPECT_NE(refusal(b).find("listed as its own neighbour"), std::string::npos) << refusal(b);
+}
+
 TEST_F(EditedCheckpoint, CountsBeyondTheFile) {
   std::string b = bytes;
   const uint64_t huge = 1ull << 40;
