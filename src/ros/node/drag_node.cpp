@@ -221,7 +221,7 @@ bool DragNode::init() {
   rs.max_advance_steps = static_cast<uint64_t>(p_.max_step_count);
   rs.sync_mode = p_.sync_mode;
   rs.sync_timeout = p_.sync_timeout;
-  if (!checkSyncPeriod(engine->dt())) return false;
+  if (!p_.resume_from.empty() && !checkSyncPeriod(engine->dt())) return false;  // a fresh run: checked above
   OutputRates rates = outputRates(sf_.run);
   if (p_.sync_mode) {  // a control period ends on each intruder sample
     if (p_.sync_period > 0) rates.velocity_rate = 1.0 / p_.sync_period;
