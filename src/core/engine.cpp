@@ -49,18 +49,35 @@ void Engine::configureFromScene() {
   schedule_on_ = !schedule_.empty();
   if (schedule_on_) drag_force_ = schedule_.forceAt(s_.time);
   drive_velocity_ = scene_.drive.velocity;
+  sleep_on_ = scene_.sleep.enabled;
+  nl_.setIncremental(sleep_on_);  // sleepers stay put: rebuild around the movers (neighbors.h)
+  nl_.setTrackCarry(sleep_on_);   // and their pairs' stored forces follow the list (forces.cpp)
+  configureThreads();
+}
+
+void Engine::configureThreads() {
 #ifdef _OPENMP
   nt_ = scene_.compute.threads;
 #else
   nt_ = 1;  // built without OpenMP: the serial loops (same results)
 #endif
-  sleep_on_ = scene_.sleep.enabled;
-  nl_.setIncremental(sleep_on_);  // sleepers stay put: rebuild around the movers (neighbors.h)
-  nl_.setTrackCarry(sleep_on_);   // and their pairs' stored forces follow the list (forces.cpp)
   buffered_ = nt_ > 1 || sleep_on_;
   slabs_ = nt_ > 1 && !sleep_on_;
   nt_run_ = nt_;
   nl_.setThreads(nt_);
+}
+
+// A resumed run on another machine (io/checkpoint.h): the thread count is
+// not physics, the results are the same bits.  A sleeping bed stays
+// buffered whatever the count, so its stored pair forces (which carry the
+// sleepers' forces) are kept; without sleep every step fills the buffers
+// afresh, so a change of kernel only has to rebuild them, and the slabs.
+void Engine::setThreads(int threads) {
+  scene_.compute.threads = threads;
+  const bool was_buffered = buffered_;
+  configureThreads();
+  if (buffered_ != was_buffered) pairs_for_rebuild_ = -1;
+  slabs_for_rebuild_ = -1;
 }
 
 void Engine::reset(uint64_t seed) {

@@ -233,11 +233,20 @@ struct CheckpointIO {
       for (uint64_t k = 0; k < np; ++k)
         if (nl.nbr[k] < 0 || static_cast<size_t>(nl.nbr[k]) >= n)
           throw CheckpointError("checkpoint '" + r.path + "' is corrupt (neighbour index)");
-      for (size_t i = 0; i + 1 < nl.start.size(); ++i)  // a particle paired with itself
-        for (int64_t k = nl.start[i]; k < nl.start[i + 1]; ++k)
-          if (static_cast<size_t>(nl.nbr[k]) == i)
-            throw CheckpointError("checkpoint '" + r.path + "' is corrupt (particle " + std::to_string(i) +
-                                  " listed as its own neighbour)");
+      // A half list's rows hold j > i in ascending order (neighbors.h), so a
+      // particle paired with itself, a pair listed twice or in both rows
+      // (forces counted twice) breaks the order: refused, not integrated.
+      for (size_t i = 0; i + 1 < nl.start.size(); ++i)
+        for (int64_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+          const size_t j = static_cast<size_t>(nl.nbr[k]);
+          const std::string at = "checkpoint '" + r.path + "' is corrupt (particle " + std::to_string(i);
+          if (j == i) throw CheckpointError(at + " listed as its own neighbour)");
+          if (j < i)
+            throw CheckpointError(at + " lists " + std::to_string(j) +
+                                  ": a row holds only higher indices, each pair once)");
+          if (k > nl.start[i] && nl.nbr[k] <= nl.nbr[k - 1])
+            throw CheckpointError(at + " lists " + std::to_string(j) + " twice or out of order)");
+        }
     }
     const bool buffers = r.pod<uint8_t>() != 0;
     std::vector<double> pfx, pfy, pft;
@@ -412,7 +421,7 @@ Resumed resumeRun(const std::string& path, const std::vector<std::string>& overr
   const std::string saved = dumpSceneYaml(out.scene);
   for (const std::string& o : overrides) {
     const std::string key = o.substr(0, o.find('='));
-    if (key.rfind("run.", 0) == 0 || key.rfind("output.", 0) == 0) {
+    if (key.rfind("run.", 0) == 0 || key.rfind("output.", 0) == 0 || key.rfind("compute.", 0) == 0) {
       applyOverride(out.scene, o);
       continue;
     }
@@ -421,11 +430,13 @@ Resumed resumeRun(const std::string& path, const std::vector<std::string>& overr
     if (dumpSceneYaml(probe) != saved)
       throw SceneError(
           key + " = " + o.substr(o.find('=') + 1) +
-          " differs from the checkpoint's: a resumed run keeps the checkpoint's physics; only run.* and "
-          "output.* keys may change");
+          " differs from the checkpoint's: a resumed run keeps the checkpoint's physics; only run.*, "
+          "output.* and compute.* keys may change");
   }
   validateSceneFile(out.scene);
   out.engine = std::move(r.engine);
+  if (out.scene.scene.compute.threads != out.engine->scene().compute.threads)
+    out.engine->setThreads(out.scene.scene.compute.threads);
   return out;
 }
 

@@ -170,9 +170,9 @@ std::vector<NodeParam> makeTable() {
            "unset (`rig1` in namespace `/rig1`, empty in `/`)"));
   t.push_back(text(
       "resume_from", &NodeParams::resume_from, "a checkpoint file", {},
-      "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*` and "
-      "`output.*` (other keys only to the checkpoint's values); a bad file is a FATAL naming it; a large "
-      "one logs `loading checkpoint: ...` every 3 wall s and a shutdown stops the load",
+      "start from this checkpoint: its physics, state and drive; `~scene` keys may change `run.*`, "
+      "`output.*` and `compute.*` (other keys only to the checkpoint's values); a bad file is a FATAL "
+      "naming it; a large one logs `loading checkpoint: ...` every 3 wall s and a shutdown stops the load",
       "unset"));
   t.push_back(
       text("wait_for_subscribers", &NodeParams::wait_for_subscribers, "topic names, space-separated", {},

@@ -186,7 +186,7 @@ int run(int argc, char** argv) {
     }
     if (!args.resume.empty()) {
       // the one resume policy (io/checkpoint.h): physics from the checkpoint,
-      // --set may change run.* and output.* keys
+      // --set may change run.*, output.* and compute.* keys
       if (!args.quiet) std::cerr << "loading checkpoint " << args.resume << "\n";
       Resumed r = resumeRun(args.resume, args.sets, loadHook(args.quiet));
       sf = std::move(r.scene);

@@ -236,10 +236,15 @@ class Runs(InTempDir):
         self.assertEqual(straight["step_count"], n_total)
         self.assertEqual(resumed["state_hash"], straight["state_hash"])
         self.assertEqual(resumed["intruder_x"], straight["intruder_x"])
+        # on another thread count (a bigger machine) the same bits
+        r = run(["--resume", ck, "--time", repr((n_total - n1) * dt), "--set", "compute.threads=2",
+                 "--summary", self.summary, "--quiet"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(load(self.summary)["state_hash"], straight["state_hash"])
         # physics cannot change on resume; a damaged checkpoint is refused
         r = run(["--resume", ck, "--set", "phi=0.7"])
         self.assertEqual(r.returncode, 2)
-        self.assertIn("only run.* and output.*", r.stderr)
+        self.assertIn("only run.*, output.* and compute.*", r.stderr)
         with open(ck, "r+b") as f:
             f.seek(100)
             f.write(b"garbage")

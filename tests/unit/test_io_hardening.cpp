@@ -327,6 +327,29 @@ TEST_F(EditedCheckpoint, NeighbourListEdits) {
   b = bytes;
   std::memcpy(&b[nbr_at + 8 + 4 * k0], &row, 4);
   EXPECT_NE(refusal(b).find("listed as its own neighbour"), std::string::npos) << refusal(b);
+  // a lower index (the first row past the intruder's with a neighbour): the
+  // pair would be counted from the other row too
+  for (row = 1; row < static_cast<int32_t>(n); ++row) {
+    std::memcpy(&k0, &bytes[start_at + 8 + 4 * row], 4);
+    std::memcpy(&k1, &bytes[start_at + 8 + 4 * (row + 1)], 4);
+    if (k1 > k0) break;
+  }
+  ASSERT_LT(row, static_cast<int32_t>(n));
+  b = bytes;
+  const int32_t lower = row - 1;
+  std::memcpy(&b[nbr_at + 8 + 4 * k0], &lower, 4);
+  EXPECT_NE(refusal(b).find("a row holds only higher indices"), std::string::npos) << refusal(b);
+  // the same neighbour twice in a row (its force applied twice): the first
+  // row with two neighbours, its second entry set to its first
+  for (row = 0; row < static_cast<int32_t>(n); ++row) {
+    std::memcpy(&k0, &bytes[start_at + 8 + 4 * row], 4);
+    std::memcpy(&k1, &bytes[start_at + 8 + 4 * (row + 1)], 4);
+    if (k1 > k0 + 1) break;
+  }
+  ASSERT_LT(row, static_cast<int32_t>(n));
+  b = bytes;
+  std::memcpy(&b[nbr_at + 8 + 4 * (k0 + 1)], &b[nbr_at + 8 + 4 * k0], 4);
+  EXPECT_NE(refusal(b).find("twice or out of order"), std::string::npos) << refusal(b);
 }
 
 TEST_F(EditedCheckpoint, CountsBeyondTheFile) {

@@ -1,6 +1,6 @@
-// The one resume policy (io/checkpoint.h resumeRun): run.* and output.* keys
-// may change, any other key only to the checkpoint's own value, and a
-// damaged file is a CheckpointError.
+// The one resume policy (io/checkpoint.h resumeRun): run.*, output.* and
+// compute.* keys may change, any other key only to the checkpoint's own
+// value, and a damaged file is a CheckpointError.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -49,9 +49,37 @@ TEST(Resume, RefusesAChangedPhysicsKeyNamingIt) {
     FAIL() << "a changed grains.n was accepted";
   } catch (const SceneError& e) {
     EXPECT_NE(std::string(e.what()).find("grains.n = 300"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("only run.* and output.*"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("only run.*, output.* and compute.*"), std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(resumeRun(path, {"output.velocity_rate=-1"}), SceneError);  // validated like a new run
+  std::remove(path.c_str());
+}
+
+// A run checkpointed on one thread count and resumed on another (a bigger
+// machine, or a smaller one) continues with the same bits as the run that
+// never stopped: the slab kernel from the serial one and back, through the
+// list rebuilds of 1500 steps, with the ledger on.
+TEST(Resume, TakesAnotherThreadCountAndKeepsTheBits) {
+  const std::string path = std::string(::testing::TempDir()) + "gd_resume_threads.ckpt";
+  for (const auto& [saved, resumed] : {std::pair<int, int>{1, 2}, {2, 1}, {2, 3}}) {
+    SceneFile sf;
+    sf.scene.grains.n = 1500;
+    sf.scene.drag_force = 0.05;
+    sf.scene.compute.threads = saved;
+    Engine e(sf.scene);
+    e.enableLedger(true);
+    e.step(500);
+    saveCheckpoint(e, dumpSceneYaml(sf), path);
+    e.step(1500);
+    Resumed r = resumeRun(path, {"compute.threads=" + std::to_string(resumed)});
+    EXPECT_EQ(r.scene.scene.compute.threads, resumed);
+    EXPECT_EQ(r.engine->scene().compute.threads, resumed);
+    r.engine->step(1500);
+    EXPECT_EQ(r.engine->stateHash(), e.stateHash()) << saved << " -> " << resumed << " threads";
+    EXPECT_EQ(r.engine->energy().dissipated_normal, e.energy().dissipated_normal);
+    EXPECT_GT(e.profile().rebuilds, 3);
+  }
   std::remove(path.c_str());
 }
 

@@ -149,6 +149,9 @@ class Engine {
   bool ledgerEnabled() const { return ledger_on_; }
 
   const Scene& scene() const { return scene_; }
+  // compute.threads between steps (a resumed run on another machine): the
+  // results are the same bits for any count (engine.cpp).
+  void setThreads(int threads);
   // The hook reset()'s packings poll (Scene::packing.progress), e.g. for an
   // engine restored from a checkpoint, whose scene came without one.
   void setPackingProgress(std::function<bool(const PackingProgress&)> hook) {
@@ -227,6 +230,7 @@ class Engine {
   template <bool Friction, bool Ledger>
   void stepTeamAs(int n, bool record_last);
   void applyDriveConstraint();
+  void configureThreads();                  // nt_ and the kernels from scene_.compute.threads
   double bottomFrictionLimit(int i) const;  // largest static bottom friction force on grain i
 
   // forces.cpp: the force phase

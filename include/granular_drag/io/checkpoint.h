@@ -67,10 +67,12 @@ Restored loadCheckpoint(const std::string& path, const LoadProgress& progress = 
 //   - The engine comes from the checkpoint: physics, state, drive (mode and
 //     command), ledger.  Its scene is the checkpoint's, parsed once.
 //   - `overrides` ("key=value", the key table's keys) are applied over the
-//     checkpoint's scene: run.* and output.* keys freely; any other key only
-//     to the value the checkpoint already has (so a launch file that
-//     reloads the run's own scene passes), else SceneError naming the key
-//     and both values, "only run.* and output.* keys may change".
+//     checkpoint's scene: run.*, output.* and compute.* keys freely (a
+//     thread count is not physics: Engine::setThreads, the same bits); any
+//     other key only to the value the checkpoint already has (so a launch
+//     file that reloads the run's own scene passes), else SceneError naming
+//     the key and both values, "only run.*, output.* and compute.* keys may
+//     change".
 //   - The result is validated like a new run's scene (SceneError).
 // File problems throw CheckpointError.
 struct Resumed {
