@@ -264,6 +264,7 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
     } catch (const SceneError& err) {
       throw SceneError(origin + ": " + err.what());
     }
+    ++sf.keys_in_file;
   }
 }
 
@@ -397,6 +398,7 @@ void validateSceneFile(const SceneFile& sf) {
 
 SceneFile parseSceneYaml(const std::string& text, const std::string& origin) {
   SceneFile sf;
+  sf.keys_in_file = 0;
   scanYaml(text, origin);
   YAML::Node root;
   try {

@@ -215,6 +215,9 @@ int run(int argc, char** argv) {
 
   if (const std::string w = sceneWarnings(sf); !w.empty())
     std::cerr << "granular_drag_sim: warning: " << w << "\n";
+  if (sf.keys_in_file == 0)
+    std::cerr << "granular_drag_sim: warning: scene file " << args.scene
+              << " sets no key (it is empty, only comments or {}): every key takes its default\n";
 
   // Absurd work or memory: refused with the estimate unless --force.
   {

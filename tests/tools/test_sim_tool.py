@@ -471,6 +471,19 @@ class Hostile(InTempDir):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(load(self.summary)["speed_samples"], 0)
 
+    def test_a_scene_file_that_sets_no_key_is_warned_of(self):
+        # empty, only comments, {}: every default runs, which a truncated file also looks like
+        for i, text in enumerate(["", "# nothing here\n", "{}\n"]):
+            path = os.path.join(self.dir, "empty%d.yaml" % i)
+            with open(path, "w") as f:
+                f.write(text)
+            r = run(["--scene", path] + SMALL + ["--time", "1", "--quiet", "--summary", self.summary])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("scene file %s sets no key" % path, r.stderr)
+        r = run(["--scene", SCENE] + SMALL + ["--time", "1", "--quiet", "--summary", self.summary])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertNotIn("sets no key", r.stderr)
+
     def test_options_that_would_be_dropped_are_refused(self):
         self.refused([], 2, "no options given", "usage: granular_drag_sim")
         self.refused(["--scene", SCENE, "--scene", SCENE], 2, "--scene is given twice")

@@ -32,6 +32,10 @@ struct RunConfig {
 struct SceneFile {
   Scene scene;
   RunConfig run;
+  // Keys the parsed YAML set (parseSceneYaml); -1: not parsed from text.  A
+  // scene file that sets none (empty, only comments, `{}`) runs every
+  // default: the tool warns, since a truncated file looks the same.
+  int keys_in_file = -1;
 };
 
 // The run's keys (run.*, output.*), declared once like the scene's
