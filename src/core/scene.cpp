@@ -142,7 +142,8 @@ const std::vector<SceneParam>& sceneParams() {
         oneOf({toString(DriveMode::Force), toString(DriveMode::Velocity), toString(DriveMode::Held)}),
         "how the intruder is driven"},
        FIELD(drive.mode)},
-      {{"drive.velocity", P::Double, "d/t0", closed(-10, 10), "prescribed v_x in velocity mode"},
+      {{"drive.velocity", P::Double, "d/t0", closed(-10, 10),
+        "prescribed v_x in velocity mode (a value other than 0 in another mode is never read: a warning)"},
        FIELD(drive.velocity)},
       {{"drive.schedule", P::String, "t0:kn d", anyValue(),
         "drag force over time, \"t1:F1, t2:F2, ...\": at most 1000 knots, times >= 0 and increasing, each "

@@ -350,13 +350,24 @@ std::string sceneKeysMarkdown() {
 }
 
 std::string sceneWarnings(const SceneFile& sf) {
+  std::string w;
+  // a prescribed speed (default 0) that the drive mode never reads: the
+  // user meant a velocity-driven run and got a force-driven one
+  if (sf.scene.drive.velocity != 0 && sf.scene.drive.mode != DriveMode::Velocity) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "drive.velocity = %g has no effect with drive.mode = %s: set drive.mode = velocity to "
+                  "prescribe it",
+                  sf.scene.drive.velocity, toString(sf.scene.drive.mode));
+    w = buf;
+  }
   cpu_set_t set;
   CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof set, &set) != 0) return "";
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return w;
   const int cores = CPU_COUNT(&set);
-  if (sf.scene.compute.threads <= cores) return "";
-  return "compute.threads = " + std::to_string(sf.scene.compute.threads) + " is more than the " +
-         std::to_string(cores) + (cores == 1 ? " core" : " cores") +
+  if (sf.scene.compute.threads <= cores) return w;
+  return (w.empty() ? "" : w + "; ") + "compute.threads = " + std::to_string(sf.scene.compute.threads) +
+         " is more than the " + std::to_string(cores) + (cores == 1 ? " core" : " cores") +
          " this process may run on: the extra threads only wait on each other, so the run is slower "
          "(its results are the same bits); set compute.threads <= " +
          std::to_string(cores);

@@ -140,6 +140,21 @@ TEST(SceneFile, MoreThreadsThanCoresIsAWarning) {
   EXPECT_NE(w.find("set compute.threads <= " + std::to_string(cores)), std::string::npos) << w;
 }
 
+TEST(SceneFile, AVelocityOutsideVelocityModeIsAWarning) {
+  SceneFile sf;
+  sf.scene.drive.velocity = 0.05;  // force mode, the default: never read
+  EXPECT_EQ(sceneWarnings(sf),
+            "drive.velocity = 0.05 has no effect with drive.mode = force: set drive.mode = velocity to "
+            "prescribe it");
+  sf.scene.drive.mode = DriveMode::Held;
+  EXPECT_NE(sceneWarnings(sf).find("drive.mode = held"), std::string::npos);
+  sf.scene.drive.mode = DriveMode::Velocity;  // read
+  EXPECT_EQ(sceneWarnings(sf), "");
+  sf.scene.drive.mode = DriveMode::Force;
+  sf.scene.drive.velocity = 0;  // the default
+  EXPECT_EQ(sceneWarnings(sf), "");
+}
+
 TEST(SceneFile, RatesAboveOnePerStepAreRefused) {
   SceneFile sf;
   Scene sc = sf.scene;

@@ -69,11 +69,12 @@ void setKey(SceneFile& sf, const std::string& key, const std::string& value);
 std::string dumpSceneYaml(const SceneFile& sf);
 // Validate scene and run config (throws SceneError).
 void validateSceneFile(const SceneFile& sf);
-// What a valid scene will still do badly on this machine, as one sentence
-// for a warning, or "": compute.threads above the cores this process may
-// run on (sched_getaffinity: taskset and cpusets count), where the extra
-// threads only wait on each other (measured at N = 2e4 on 2 cores: 64
-// threads 3x, 1024 threads 40x the run time of one; the same bits).
+// What a valid scene will still do badly or not as meant, as a line for a
+// warning ("; " between its parts), or "": a drive.velocity other than 0
+// outside velocity mode (never read); compute.threads above the cores this
+// process may run on (sched_getaffinity: taskset and cpusets count), where
+// the extra threads only wait on each other (measured at N = 2e4 on 2
+// cores: 64 threads 3x, 1024 threads 40x the run time of one; the same bits).
 std::string sceneWarnings(const SceneFile& sf);
 
 }  // namespace granular_drag
