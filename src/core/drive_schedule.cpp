@@ -48,9 +48,9 @@ double number(const std::string& text, const std::string& tok, const char* what)
 }
 
 std::string trim(const std::string& s) {
-  const auto a = s.find_first_not_of(" \t");
+  const auto a = s.find_first_not_of(" \t\r\n");  // a YAML block scalar ends in a newline
   if (a == std::string::npos) return "";
-  const auto b = s.find_last_not_of(" \t");
+  const auto b = s.find_last_not_of(" \t\r\n");
   return s.substr(a, b - a + 1);
 }
 

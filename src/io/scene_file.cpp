@@ -415,7 +415,7 @@ SceneFile parseSceneYaml(const std::string& text, const std::string& origin) {
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw SceneError(origin + ": not valid YAML: " + e.what());
+    throw SceneError(origin + ": not valid YAML: " + e.what() + yamlTabHint(text, e.mark.line));
   }
   if (root.IsNull()) return sf;  // empty file: all defaults
   try {

@@ -4,6 +4,7 @@
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <sstream>
 
 #include "granular_drag/io/scene_file.h"
@@ -63,6 +64,21 @@ class ScanLimits : public YAML::EventHandler {
 
 }  // namespace
 
+// yaml-cpp reports a tab in an indentation as "illegal map value" or the
+// like, a line or two on: name the first line, up to the error's, that is
+// indented with a tab (YAML indents with spaces only).
+std::string yamlTabHint(const std::string& text, int error_line) {
+  size_t pos = 0;
+  for (int line = 0; line <= error_line && pos < text.size(); ++line) {
+    const size_t end = std::min(text.find('\n', pos), text.size());
+    const size_t lead = text.find_first_not_of(' ', pos);
+    if (lead < end && text[lead] == '\t')
+      return " (line " + std::to_string(line + 1) + " is indented with a tab: YAML indents with spaces only)";
+    pos = end + 1;
+  }
+  return "";
+}
+
 void scanYaml(const std::string& text, const std::string& origin) {
   std::istringstream in(text);
   YAML::Parser parser(in);
@@ -71,7 +87,7 @@ void scanYaml(const std::string& text, const std::string& origin) {
     if (parser.HandleNextDocument(limits) && parser.HandleNextDocument(limits))
       throw SceneError(origin + ": more than one YAML document: a scene file is one");
   } catch (const YAML::Exception& e) {
-    throw SceneError(origin + ": not valid YAML: " + e.what());
+    throw SceneError(origin + ": not valid YAML: " + e.what() + yamlTabHint(text, e.mark.line));
   }
 }
 

@@ -14,4 +14,9 @@ namespace granular_drag {
 // nodes, anchors and aliases, more than one document, invalid YAML).
 void scanYaml(const std::string& text, const std::string& origin);
 
+// " (line N is indented with a tab: ...)" for the first line up to
+// error_line (0-based, YAML::Mark::line) that is, else "": yaml-cpp's own
+// message for a tab ("illegal map value") does not say so.
+std::string yamlTabHint(const std::string& text, int error_line);
+
 }  // namespace granular_drag

@@ -38,6 +38,11 @@ TEST(DriveSchedule, ParsesKnotsAndEvaluatesBothShapes) {
   const DriveSchedule ramp = parseDriveSchedule("0:0, 100:0.04", true, 0.5);
   EXPECT_DOUBLE_EQ(ramp.forceAt(25), 0.01);  // a knot at t = 0 replaces drag_force
   EXPECT_TRUE(parseDriveSchedule("  ", false, 0.0).empty());
+  // a YAML block scalar (`schedule: |`) keeps its line breaks and ends in one
+  const DriveSchedule block = parseDriveSchedule("0:0.01,\n10:0.02,\r\n20:0.03\n", false, 0.0);
+  ASSERT_EQ(block.knots.size(), 3u);
+  EXPECT_EQ(block.forceAt(15), 0.02);
+  EXPECT_EQ(block.forceAt(25), 0.03);
 }
 
 TEST(DriveSchedule, RefusesBadTextNamingWhy) {

@@ -98,6 +98,13 @@ TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
   EXPECT_NE(errorOf([] { parseSceneYaml("phi: [1, 2]"); }).find("scalar"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("phi: 0.8\n  bad: : :"); }).find("YAML"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("- 1\n- 2"); }).find("mapping"), std::string::npos);
+  // yaml-cpp's "illegal map value" for a tab in an indentation, with the line named
+  EXPECT_NE(errorOf([] {
+              parseSceneYaml("phi: 0.8\ngrains:\n\tn: 300\n");
+            }).find("line 3 is indented with a tab: YAML indents with spaces only"),
+            std::string::npos)
+      << errorOf([] { parseSceneYaml("phi: 0.8\ngrains:\n\tn: 300\n"); });
+  EXPECT_EQ(errorOf([] { parseSceneYaml("phi: 0.8\n  bad: : :"); }).find("tab"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("drive:\n  mode: fly"); }).find("drive.mode"), std::string::npos);
   EXPECT_NE(errorOf([] { parseSceneYaml("seed: -3"); }).find("seed"), std::string::npos);
   SceneFile sf;
