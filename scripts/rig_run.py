@@ -22,6 +22,7 @@ Needs the package built and build/devel/setup.bash sourced (the quick start
 does both).
 """
 import argparse
+import fcntl
 import json
 import math
 import os
@@ -129,6 +130,16 @@ def main(argv=None):
         ap.error("--real-time-factor = %g is out of range: valid 0 (as fast as possible) or (0, 1e6]"
                  % a.real_time_factor)
     out = checks.folder_out(ap, os.path.abspath(a.out), "--out")
+    # one run a folder: a second rig_run on the same --out (another terminal,
+    # a second quick start) removed this one's bag below and recorded over it
+    # (both bags unreadable).  The lock is the kernel's: a killed run holds
+    # none, so nothing is left to clean up.
+    lock = open(os.path.join(out, ".rig_run.lock"), "w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        ap.error("--out '%s' is in use by another rig_run (it holds %s): wait for it to end, or choose "
+                 "another --out" % (out, lock.name))
     bag = os.path.join(out, "run.bag")
     shot = os.path.join(out, "rviz.png")
     for f in (bag, bag + ".active", shot, os.path.join(out, "summary.json")):

@@ -181,6 +181,16 @@ class CliChecks(unittest.TestCase):
         os.mkdir(os.path.join(self.tmp, "run.bag"))  # an output's name taken by a folder
         self.refused(run("rig_run.py", "--out", self.tmp), "output '%s' is a folder" % os.path.join(self.tmp, "run.bag"))
         os.rmdir(os.path.join(self.tmp, "run.bag"))
+        # a folder another rig_run is recording into: refused, its files left alone
+        import fcntl
+        with open(os.path.join(self.tmp, ".rig_run.lock"), "w") as held:
+            fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            with open(os.path.join(self.tmp, "run.bag"), "w") as f:
+                f.write("being recorded")
+            self.refused(run("rig_run.py", "--out", self.tmp), "--out '%s' is in use by another rig_run" % self.tmp)
+            with open(os.path.join(self.tmp, "run.bag")) as f:
+                self.assertEqual(f.read(), "being recorded")
+        os.remove(os.path.join(self.tmp, "run.bag"))
         # not built or setup.bash not sourced: one line saying so, not an ImportError's traceback
         path = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if "devel" not in p]
         r = subprocess.run([sys.executable, os.path.join(SCRIPTS, "rig_run.py"), "--out", self.tmp],
