@@ -403,6 +403,12 @@ int run(int argc, char** argv) {
     if (health_failure) {
       addError("no final checkpoint written to '" + args.checkpoint + "': the state failed its health check");
     } else {
+      // a large bed's checkpoint takes a second or more (2e6 grains: ~360 MB,
+      // 1-1.7 s here), after Ctrl-C too: say what the wait is
+      const double bytes = 180.0 * e.state().size();
+      if (!args.quiet && bytes > 64e6)
+        std::fprintf(stderr, "granular_drag_sim: writing the final checkpoint %s (~%.0f MB)\n",
+                     args.checkpoint.c_str(), bytes / 1e6);
       try {
         saveCheckpoint(e, scene_yaml, args.checkpoint);
       } catch (const std::exception& ex) {
