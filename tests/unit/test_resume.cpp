@@ -59,14 +59,21 @@ TEST(Resume, RefusesAChangedPhysicsKeyNamingIt) {
 // A run checkpointed on one thread count and resumed on another (a bigger
 // machine, or a smaller one) continues with the same bits as the run that
 // never stopped: the slab kernel from the serial one and back, through the
-// list rebuilds of 1500 steps, with the ledger on.
+// list rebuilds of 1500 steps, with the ledger on, and a sleeping bed.
 TEST(Resume, TakesAnotherThreadCountAndKeepsTheBits) {
   const std::string path = std::string(::testing::TempDir()) + "gd_resume_threads.ckpt";
-  for (const auto& [saved, resumed] : {std::pair<int, int>{1, 2}, {2, 1}, {2, 3}}) {
+  struct Case {
+    int saved, resumed;
+    bool sleep;  // a sleeping bed keeps its buffered kernel and stored pair forces
+  };
+  for (const auto& [saved, resumed, sleep] :
+       {Case{1, 2, false}, {2, 1, false}, {2, 3, false}, {1, 2, true}}) {
     SceneFile sf;
     sf.scene.grains.n = 1500;
     sf.scene.drag_force = 0.05;
     sf.scene.compute.threads = saved;
+    sf.scene.sleep.enabled = sleep;
+    sf.scene.sleep.time = 2.0;
     Engine e(sf.scene);
     e.enableLedger(true);
     e.step(500);
@@ -76,7 +83,12 @@ TEST(Resume, TakesAnotherThreadCountAndKeepsTheBits) {
     EXPECT_EQ(r.scene.scene.compute.threads, resumed);
     EXPECT_EQ(r.engine->scene().compute.threads, resumed);
     r.engine->step(1500);
-    EXPECT_EQ(r.engine->stateHash(), e.stateHash()) << saved << " -> " << resumed << " threads";
+    EXPECT_EQ(r.engine->stateHash(), e.stateHash())
+        << saved << " -> " << resumed << " threads, sleep " << sleep;
+    EXPECT_EQ(r.engine->sleepingCount(), e.sleepingCount());
+    if (sleep) {
+      EXPECT_GT(e.sleepingCount(), 0);
+    }
     EXPECT_EQ(r.engine->energy().dissipated_normal, e.energy().dissipated_normal);
     EXPECT_GT(e.profile().rebuilds, 3);
   }
