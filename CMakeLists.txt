@@ -101,7 +101,8 @@ set_target_properties(granular_drag_ros PROPERTIES POSITION_INDEPENDENT_CODE ON)
 gd_flags(granular_drag_ros)
 
 # ---------------------------------------------------------------- headless tool
-add_executable(granular_drag_sim src/tools/granular_drag_sim.cpp src/tools/progress.cpp src/tools/sim_options.cpp)
+add_executable(granular_drag_sim src/tools/granular_drag_sim.cpp src/tools/progress.cpp src/tools/sim_checks.cpp
+               src/tools/sim_options.cpp)
 target_link_libraries(granular_drag_sim granular_drag_ros)
 gd_flags(granular_drag_sim)
 

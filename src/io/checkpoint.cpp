@@ -236,16 +236,19 @@ struct CheckpointIO {
       // A half list's rows hold j > i in ascending order (neighbors.h), so a
       // particle paired with itself, a pair listed twice or in both rows
       // (forces counted twice) breaks the order: refused, not integrated.
+      const auto badRow = [&](size_t i, const std::string& why) {
+        return CheckpointError("checkpoint '" + r.path + "' is corrupt (particle " + std::to_string(i) + why +
+                               ")");
+      };
       for (size_t i = 0; i + 1 < nl.start.size(); ++i)
         for (int64_t k = nl.start[i]; k < nl.start[i + 1]; ++k) {
           const size_t j = static_cast<size_t>(nl.nbr[k]);
-          const std::string at = "checkpoint '" + r.path + "' is corrupt (particle " + std::to_string(i);
-          if (j == i) throw CheckpointError(at + " listed as its own neighbour)");
+          if (j == i) throw badRow(i, " listed as its own neighbour");
           if (j < i)
-            throw CheckpointError(at + " lists " + std::to_string(j) +
-                                  ": a row holds only higher indices, each pair once)");
+            throw badRow(i,
+                         " lists " + std::to_string(j) + ": a row holds only higher indices, each pair once");
           if (k > nl.start[i] && nl.nbr[k] <= nl.nbr[k - 1])
-            throw CheckpointError(at + " lists " + std::to_string(j) + " twice or out of order)");
+            throw badRow(i, " lists " + std::to_string(j) + " twice or out of order");
         }
     }
     const bool buffers = r.pod<uint8_t>() != 0;

@@ -6,7 +6,6 @@
 // once.  Inputs are checked (regular file, size) before they are parsed,
 // outputs before packing starts (docs/STABILITY.md).
 #include <ros/time.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,7 +16,6 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
-#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -35,6 +33,7 @@
 #include "granular_drag/ros/bag_recorder.h"
 #include "granular_drag/ros/ros_conversions.h"
 #include "progress.h"
+#include "sim_checks.h"
 #include "sim_options.h"
 
 using namespace granular_drag;
@@ -53,14 +52,6 @@ extern "C" void onSignal(int) {
     _exit(130);
   }
 }
-
-// The work a run may take without --force (docs/STABILITY.md).
-constexpr double kMaxParticleSteps = 1e12;  // ~1 day at 1e7 particle-steps/s
-constexpr double kBytesPerParticle =
-    400;  // state, list, history, packing copies (measured ~200 while packing)
-// a stress grid cell: 8 components in the field, the window handed out and
-// the message written (3 x 64 B), and the fast method's smoothing scratch
-constexpr double kBytesPerStressCell = 256;
 
 std::string pairTypesJson(const Scene& sc) {
   std::string o = "{";
@@ -92,71 +83,6 @@ LoadProgress loadHook(bool quiet) {
     }
     return true;
   };
-}
-
-// Every output before any work: a run never ends unable to save itself,
-// and no output overwrites an input or another output, or the file another
-// output is written to first (its staging name: a bag's PATH.active, the
-// others' PATH.tmp): the second writer would silently destroy the first's
-// file.  An output named through a symbolic link is written at its target.
-// 0, or the exit status.
-int checkOutputs(Args& args) {
-  struct Named {
-    const char* option;
-    std::string& path;
-    const char* staging;
-  };
-  const Named outs[] = {{"--bag", args.bag, ".active"},
-                        {"--summary", args.summary, ".tmp"},
-                        {"--checkpoint", args.checkpoint, ".tmp"},
-                        {"--write-packing", args.packing, ".tmp"}};
-  try {
-    for (const Named& o : outs) o.path = resolveOutputLink(o.path, o.option);
-  } catch (const FileError& e) {
-    std::cerr << "granular_drag_sim: " << e.what() << "\n";
-    return 3;
-  }
-  const Named ins[] = {{"--scene", args.scene, ""}, {"--resume", args.resume, ""}};
-  for (size_t i = 0; i < std::size(outs); ++i) {
-    if (outs[i].path.empty()) continue;
-    for (const Named& in : ins)
-      if (!in.path.empty() && sameFile(outs[i].path, in.path)) {
-        std::cerr << "granular_drag_sim: " << outs[i].option << " '" << outs[i].path << "' is the file "
-                  << in.option << " reads: it would be overwritten; name another output\n";
-        return 2;
-      }
-    for (size_t j = 0; j < std::size(outs); ++j) {
-      if (j == i || outs[j].path.empty()) continue;
-      if (j < i && sameFile(outs[i].path, outs[j].path)) {
-        std::cerr << "granular_drag_sim: " << outs[j].option << " and " << outs[i].option
-                  << " name one file ('" << outs[i].path << "'): each output needs its own\n";
-        return 2;
-      }
-      const std::string staged = outs[j].path + outs[j].staging;
-      if (sameFile(outs[i].path, staged)) {
-        std::cerr << "granular_drag_sim: " << outs[i].option << " '" << outs[i].path << "' is the file "
-                  << outs[j].option << " is written to first ('" << staged
-                  << "'): it would be overwritten; name another output\n";
-        return 2;
-      }
-    }
-  }
-  try {
-    if (!args.bag.empty()) checkOutputPath(args.bag, "bag", ".active");
-    // a bag an interrupted run left (SIGKILL, power loss) is a recoverable
-    // record: not overwritten by the next run
-    if (struct stat st; !args.bag.empty() && ::stat((args.bag + ".active").c_str(), &st) == 0)
-      throw FileError("bag '" + args.bag + "': '" + args.bag +
-                      ".active' exists, a bag an interrupted run left (rosbag reindex recovers it): move or "
-                      "remove it first");
-    if (!args.summary.empty()) checkOutputPath(args.summary, "summary");
-    if (!args.checkpoint.empty()) checkOutputPath(args.checkpoint, "checkpoint");
-    if (!args.packing.empty()) checkOutputPath(args.packing, "packing file");
-  } catch (const FileError& e) {
-    std::cerr << "granular_drag_sim: " << e.what() << "\n";
-    return 3;
-  }
-  return 0;
 }
 
 }  // namespace
@@ -219,43 +145,8 @@ int run(int argc, char** argv) {
     std::cerr << "granular_drag_sim: warning: scene file " << args.scene
               << " sets no key (it is empty, only comments or {}): every key takes its default\n";
 
-  // Absurd work or memory: refused with the estimate unless --force.
-  {
-    Scene derived = sf.scene;  // a resumed scene is not derived yet
-    derived.derive();
-    const double n = sf.scene.grains.n + 1.0;
-    const double steps = sf.run.time / derived.derived.dt;
-    const double work = n * steps;
-    const double cells = sf.run.stress_rate > 0 ? std::ceil(derived.derived.Lx / sf.run.stress_cell) *
-                                                      std::ceil(derived.derived.Ly / sf.run.stress_cell)
-                                                : 0.0;
-    const double mem = n * kBytesPerParticle + cells * kBytesPerStressCell, avail = memAvailableBytes();
-    char msg[512];
-    if (!(work <= kMaxParticleSteps)) {
-      std::snprintf(
-          msg, sizeof msg,
-          "the run needs %.3g steps of %.0f particles = %.3g particle-steps (dt = %.3g t0, run.time = %.6g "
-          "t0), more than the limit of %.0e (about %.3g days at 1e7 particle-steps/s): check dt_fraction, "
-          "masses and run.time, or give --force",
-          steps, n, work, derived.derived.dt, sf.run.time, kMaxParticleSteps, work / 1e7 / 86400);
-      if (!args.force) {
-        std::cerr << "granular_drag_sim: " << msg << "\n";
-        return 2;
-      }
-    }
-    if (std::isfinite(avail) && mem > avail) {
-      std::snprintf(
-          msg, sizeof msg,
-          "the scene's %.0f particles and %.3g stress grid cells need about %.2f GiB (%.0f B a particle, "
-          "%.0f B a cell), more than the %.2f GiB available (/proc/meminfo MemAvailable): lower grains.n, "
-          "raise output.stress_cell (or output.stress_rate = 0), or give --force",
-          n, cells, mem / 1073741824.0, kBytesPerParticle, kBytesPerStressCell, avail / 1073741824.0);
-      if (!args.force) {
-        std::cerr << "granular_drag_sim: " << msg << "\n";
-        return 2;
-      }
-    }
-  }
+  // absurd work or memory: refused with the estimate unless --force
+  if (const int rc = checkBudget(sf, args.force)) return rc;
 
   ros::Time::init();
 
@@ -405,7 +296,7 @@ int run(int argc, char** argv) {
     } else {
       // a large bed's checkpoint takes a second or more (2e6 grains: ~360 MB,
       // 1-1.7 s here), after Ctrl-C too: say what the wait is
-      const double bytes = 180.0 * e.state().size();
+      const double bytes = kCheckpointBytesPerParticle * e.state().size();
       if (!args.quiet && bytes > 64e6)
         std::fprintf(stderr, "granular_drag_sim: writing the final checkpoint %s (~%.0f MB)\n",
                      args.checkpoint.c_str(), bytes / 1e6);

@@ -40,6 +40,10 @@ struct CheckpointError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A checkpoint's size a particle, about (the arrays, the list and its
+// history; measured 176 B on the paper scene): for a caller's estimate.
+constexpr double kCheckpointBytesPerParticle = 180;
+
 // Writes to path.tmp then renames: a checkpoint is never half written.
 // Throws CheckpointError naming the path and why when it is not a place for
 // a file (checkOutputPath: a folder, device or FIFO, a missing or read-only
