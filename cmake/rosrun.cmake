@@ -1,4 +1,4 @@
-# rosrun granular_drag granular_drag_node / granular_drag_sim (issue 11, item 8).
+# rosrun granular_drag granular_drag_node / granular_drag_sim / pi_speed.py (issue 11, item 8).
 # rosrun looks in the package's catkin libexec dirs (devel/lib/granular_drag)
 # and below the package folder, but skips every path under <package>/build/
 # (its `! -regex ".*$pkgdir\/build\/.*"`), and the default devel space is
@@ -24,5 +24,6 @@ if(CATKIN_ENABLE_TESTING AND GD_ROSRUN_OK)
            COMMAND /bin/bash -c "source '${CATKIN_DEVEL_PREFIX}/setup.bash' && \
 rosrun granular_drag granular_drag_sim --help | grep -q -- --scene && \
 test \"$(rosrun --prefix echo granular_drag granular_drag_node)\" -ef '$<TARGET_FILE:granular_drag_node>' && \
-test \"$(rosrun --prefix echo granular_drag granular_drag_sim)\" -ef '$<TARGET_FILE:granular_drag_sim>'")
+test \"$(rosrun --prefix echo granular_drag granular_drag_sim)\" -ef '$<TARGET_FILE:granular_drag_sim>' && \
+test \"$(rosrun --prefix echo granular_drag pi_speed.py)\" -ef '${CMAKE_CURRENT_SOURCE_DIR}/examples/pi_speed.py'")
 endif()

@@ -18,8 +18,9 @@
 # for what it leaves open (docs/physics.md, README "Scene parameters").
 phi: 0.80                 # (paper) area fraction of grains + intruder in the free area
 drag_force: 0.035       # F_drag [kn d].  The paper's Fig. 6 uses 0.025 = 1.39 F_Y (its F_Y = 0.018); here
-                        # F_Y from rest is 0.026 (docs/VALIDATION.md), so 0.025 sits on the threshold
-                        # and the intruder stops after ~2000 t0: 0.035 = 1.35 F_Y keeps the paper's
+                        # F_Y from rest is 0.0225 +- 0.0025 (docs/VALIDATION.md; 0.026 over the sensitivity
+                        # table's 2 seeds), so 0.025 sits on the threshold and the intruder stops
+                        # after ~2000 t0: 0.035 = 1.56 F_Y (1.35 x 0.026) keeps the paper's
                         # F/F_Y and its moving regime with velocity drops (mean_speed 1.5e-2).
 seed: 1
 dt_fraction: 0.04       # dt = t_c/25 of the small-small pair: the cheapest setting within tolerance (docs/PERFORMANCE.md, "Run time against error")

@@ -15,8 +15,8 @@ results/<name>/sensitivity.json: a list of {choice, value, set, F_Y_075,
 F_Y_080, F_Y_stopping_075, ..., theta0, ...}.  report.py copies it into
 results.json ("sensitivity") when given --sensitivity.
 
-    scripts/sensitivity.py --name sens            # every variant below, ~15 min on 2 cores (~760 runs)
-    scripts/sensitivity.py --name sens --only reference paper
+    scripts/sensitivity.py --name sens            # every variant below: 784 runs, ~22 min on 2 cores
+    scripts/sensitivity.py --name sens --only reference pergrain   # the reference and the paper reading
 Resumable: complete runs are skipped (sweep.py).
 """
 import argparse
