@@ -61,13 +61,21 @@ def mser5_truncation(v: np.ndarray) -> int:
     nb = v.size // 5
     if nb < 4:
         return 0
-    bm = _batch_means(v, nb, 5)
+    bm = _batch_means(v, nb, 5).tolist()
+    # every tail's deviations in one pass from the end (Welford's update),
+    # as the C++ does, step for step: O(nb); walking down, <= keeps the
+    # smallest d on a tie
     best, best_d = math.inf, 0
-    for d in range(nb // 2 + 1):
-        rest = bm[d:]
-        m = rest.size
-        crit = _seqsum((rest - _seqmean(rest)) ** 2) / (float(m) * m)
-        if crit < best:
+    mu = ss = 0.0
+    for d in range(nb - 1, -1, -1):
+        m = nb - d
+        dev = bm[d] - mu
+        mu += dev / float(m)
+        ss += dev * (bm[d] - mu)
+        if d > nb // 2:
+            continue
+        crit = ss / (float(m) * m)
+        if crit <= best:
             best, best_d = crit, d
     return best_d * 5
 

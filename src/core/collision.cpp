@@ -2,12 +2,24 @@
 #include "granular_drag/core/collision.h"
 
 #include <cmath>
+#include <cstdint>
 
 #include "granular_drag/core/engine.h"
 
 namespace granular_drag {
 
-BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed, double angle) {
+namespace {
+// The approach gap and the time limit of one collision, and its speed in
+// meanTangentialRestitution.
+constexpr double kGapFraction = 0.1;  // of the smaller diameter
+constexpr double kEtSpeed = 0.02;
+double collisionTimeLimit(const Scene& sc, double eta_n, double gap, double speed) {
+  return 100.0 * collisionTime(sc.contact.kn, eta_n, 0.5) + 10 * gap / speed;
+}
+}  // namespace
+
+BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed, double angle,
+                                        const std::function<bool()>& cancelled) {
   // A tiny scene: particle a is the one grain (diameter d1), particle b is
   // the intruder (diameter d2, free: force mode with no drag, no bottom
   // friction since g = 0), so any size ratio can be studied, grain-intruder
@@ -43,7 +55,7 @@ BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2,
   // impact parameter sets the angle between the relative velocity and the
   // line of centres at first contact.
   const double R = s.radius[a] + s.radius[b];
-  const double gap = 0.1 * std::min(d1, d2);
+  const double gap = kGapFraction * std::min(d1, d2);
   const double ya = 0.0;
   s.x[b] = 0.0;
   s.y[b] = ya;
@@ -76,10 +88,13 @@ BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2,
   bool touched = false;
   double t_begin = 0, t_end = 0, max_ov = 0;
   double ov_prev = -gap, t_prev = 0;
-  const double max_time =
-      100.0 * collisionTime(sc.contact.kn, e.scene().derived.eta_n, 0.5) + 10 * gap / speed;
+  const double max_time = collisionTimeLimit(sc, e.scene().derived.eta_n, gap, speed);
   double nx = 0, ny = 0;
-  while (e.time() < max_time) {
+  for (uint64_t k = 1; e.time() < max_time; ++k) {
+    if (cancelled && k % 1024 == 0 && cancelled()) {
+      const double nan = std::nan("");
+      return BinaryCollision{nan, nan, nan, nan, nan};
+    }
     normal(nx, ny);
     if (!touched) rel(nx, ny, vn0, vt0);  // velocities just before contact
     e.step(1);
@@ -121,13 +136,23 @@ namespace granular_drag {
 // Impact parameters uniform over the collision cross-section (grains
 // arriving ballistically and uniformly, as Eq. 3's model assumes):
 // sin(angle) = b/R, b = (k + 1/2)/K.
-double meanTangentialRestitution(const Scene& base, double d1, double d2, int K) {
+double meanTangentialRestitution(const Scene& base, double d1, double d2, int K,
+                                 const std::function<bool()>& cancelled) {
   double s = 0;
   for (int k = 0; k < K; ++k) {
     const double b = (k + 0.5) / K;
-    s += simulateBinaryCollision(base, d1, d2, 0.02, std::asin(b)).e_t;
+    s += simulateBinaryCollision(base, d1, d2, kEtSpeed, std::asin(b), cancelled).e_t;
+    if (std::isnan(s)) return s;
   }
   return s / K;
+}
+
+double meanTangentialRestitutionSteps(const Scene& base, double d1, double d2, int K) {
+  Scene sc = base;
+  sc.derive();
+  const double gap = kGapFraction * std::min(d1, d2);
+  const double t_c = collisionTime(sc.contact.kn, sc.derived.eta_n, 0.5);  // inf if overdamped
+  return K * std::ceil((gap / kEtSpeed + (std::isfinite(t_c) ? 2.0 * t_c : 0.0)) / sc.derived.dt);
 }
 
 }  // namespace granular_drag

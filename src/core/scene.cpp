@@ -256,6 +256,14 @@ void Scene::validate() const {
   if (!sched.empty() && drive.mode != DriveMode::Force)
     throw SceneError(std::string("drive.schedule is set but drive.mode = ") + toString(drive.mode) +
                      ": a force schedule needs drive.mode = force");
+  // The packing leaves overlaps up to packing.max_overlap: a health bound at
+  // or below it would stop the run at its first check, blaming the contacts.
+  if (health.max_overlap <= packing.max_overlap)
+    throw SceneError(
+        "health.max_overlap = " + fmt(health.max_overlap) +
+        " d is not above packing.max_overlap = " + fmt(packing.max_overlap) +
+        " d: the packing itself leaves overlaps up to that, so the health check would stop the run "
+        "at once; raise health.max_overlap or lower packing.max_overlap");
   // Sleeping freezes a grain whose force stays below its static friction:
   // only the static law has one.
   if (sleep.enabled && bottom.law != BottomLaw::Static)

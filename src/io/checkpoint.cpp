@@ -339,10 +339,14 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
   // included: the write goes to path.tmp and is renamed over path, which
   // would replace a device or FIFO (as root, /dev/null) with a regular file,
   // and a symbolic link with a file (so a link is followed to its target).
+  // Room for this checkpoint (its estimated size, with a quarter to spare),
+  // not the 1 MiB every output's first check asks for: a small bed's
+  // checkpoint fits where a bag has filled the disk.  Refused (as on any
+  // failure), the file already at path is left as it was.
   std::string path;
   try {
     path = resolveOutputLink(given, "checkpoint");
-    checkOutputPath(path, "checkpoint");
+    checkOutputPath(path, "checkpoint", ".tmp", checkpointBytes(e.state().size(), scene_yaml.size()));
   } catch (const FileError& ex) {
     throw CheckpointError(ex.what());
   }

@@ -129,15 +129,28 @@ void discardTempFile(std::FILE* f, const std::string& tmp) {
   std::remove(tmp.c_str());
 }
 
-std::FILE* openTempFile(const std::string& tmp, const char* what) {
-  const std::string name = std::string(what) + " '" + tmp + "'";
+int openOutputFd(const std::string& path, const std::string& what) {
+  const std::string name = what + " '" + path + "'";
+  // A symbolic link or a second name of another file (a hard link) left or
+  // planted where this file is written: the name is removed, not followed,
+  // so the file it leads to is left as it was and this one is written.
+  if (struct stat ls;
+      ::lstat(path.c_str(), &ls) == 0 && (S_ISLNK(ls.st_mode) || (S_ISREG(ls.st_mode) && ls.st_nlink > 1)))
+    ::unlink(path.c_str());
   // O_NONBLOCK: a FIFO without a reader fails (ENXIO) instead of waiting
-  // for one forever; the type is checked before anything is emptied
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_NONBLOCK | O_CLOEXEC, 0666);
+  // for one forever; O_NOFOLLOW: a link planted since fails (ELOOP);
+  // nothing is emptied (no O_TRUNC) before the type and the link count are
+  // checked
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_NONBLOCK | O_NOFOLLOW | O_CLOEXEC, 0666);
   if (fd < 0) {
     const int e = errno;
     struct stat st;
-    if (::stat(tmp.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
+    if (::lstat(path.c_str(), &st) == 0 && S_ISLNK(st.st_mode))
+      throw FileError(
+          "cannot write " + name +
+          ": it is a symbolic link, and a file written first is never written through one (remove "
+          "it)");
+    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
       throw FileError("cannot write " + name + ": it exists and is " + kindOf(st.st_mode) +
                       ", not a regular file (remove it)");
     throw FileError("cannot write " + name + ": " + std::strerror(e));
@@ -153,16 +166,26 @@ std::FILE* openTempFile(const std::string& tmp, const char* what) {
     throw FileError("cannot write " + name + ": it exists and is " + kindOf(st.st_mode) +
                     ", not a regular file (remove it)");
   }
+  if (st.st_nlink > 1) {
+    ::close(fd);
+    throw FileError("cannot write " + name + ": it is a hard link (" + std::to_string(st.st_nlink) +
+                    " names), and emptying it would empty the other file too (remove it)");
+  }
   if (::ftruncate(fd, 0) != 0 || ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK) != 0) {
     const int e = errno;
     ::close(fd);
     throw FileError("cannot write " + name + ": " + std::strerror(e));
   }
+  return fd;
+}
+
+std::FILE* openTempFile(const std::string& tmp, const char* what) {
+  const int fd = openOutputFd(tmp, what);
   std::FILE* f = ::fdopen(fd, "w");
   if (!f) {
     const int e = errno;
     ::close(fd);
-    throw FileError("cannot write " + name + ": " + std::strerror(e));
+    throw FileError("cannot write " + std::string(what) + " '" + tmp + "': " + std::strerror(e));
   }
   return f;
 }
@@ -188,14 +211,20 @@ bool sameFile(const std::string& a, const std::string& b) {
   return !ea && !eb && ca == cb;
 }
 
-void checkOutputPath(const std::string& path, const char* what, const char* staging) {
+void checkOutputPath(const std::string& path, const char* what, const char* staging, uint64_t need_bytes) {
   const std::string name = std::string(what) + " '" + path + "'";
   if (staging && *staging) {
     const std::string s = path + staging;
     struct stat st;
-    if (::lstat(s.c_str(), &st) == 0 && !S_ISREG(st.st_mode))
-      throw FileError(name + " cannot be written: '" + s + "', where it is written first, exists and is " +
-                      kindOf(st.st_mode) + ", not a regular file (remove it)");
+    if (::lstat(s.c_str(), &st) == 0) {
+      if (!S_ISREG(st.st_mode))
+        throw FileError(name + " cannot be written: '" + s + "', where it is written first, exists and is " +
+                        (S_ISLNK(st.st_mode) ? std::string("a symbolic link") : kindOf(st.st_mode)) +
+                        ", not a regular file (remove it)");
+    } else if (errno != ENOENT) {  // e.g. a name that is one suffix too long (ENAMETOOLONG)
+      throw FileError(name + " cannot be written: '" + s +
+                      "', where it is written first: " + std::strerror(errno));
+    }
   }
   if (path.empty()) throw FileError(std::string(what) + ": the path is empty");
   if (path.back() == '/') throw FileError(name + " names a directory, not a file");
@@ -226,9 +255,12 @@ void checkOutputPath(const std::string& path, const char* what, const char* stag
   struct statvfs fs;
   if (::statvfs(dir.c_str(), &fs) == 0) {
     const uint64_t room = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
-    if (room < kMinFreeBytes)
+    if (room < need_bytes)
       throw FileError(name + " cannot be written: " + std::to_string(room >> 10) + " KiB free in '" + dir +
-                      "', less than the minimum of " + mib(kMinFreeBytes));
+                      "', less than " +
+                      (need_bytes == kMinFreeBytes
+                           ? "the minimum of " + mib(kMinFreeBytes)
+                           : "the ~" + std::to_string((need_bytes + 1023) >> 10) + " KiB it needs"));
   }
 }
 

@@ -4,8 +4,11 @@
 #include <sched.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <map>
@@ -62,12 +65,23 @@ std::string validKeys() {
   return s;
 }
 
-// A value as a message shows it: at most 80 characters (a 10 MB line in a
-// scene file was echoed whole).
-std::string shown(const std::string& v) {
-  constexpr size_t kMax = 80;
-  if (v.size() <= kMax) return v;
-  return v.substr(0, kMax) + "... (" + std::to_string(v.size()) + " characters)";
+// "unknown key 'K': [did you mean X? ]valid keys are ...": X is the key K
+// names but for case and blanks (grains.N, ' phi'), or one at most 2 edits
+// away and fewer than half its letters (grain.n).
+std::string unknownKey(const std::string& key, const char* what = "") {
+  std::string folded;
+  for (char c : key)
+    if (!std::isspace(static_cast<unsigned char>(c))) folded += static_cast<char>(std::tolower(c));
+  const Entry* best = nullptr;
+  size_t best_d = 3;
+  if (key.size() <= 64)
+    for (const auto& e : table()) {
+      const size_t d = folded == e.key() ? 0 : editDistance(key, e.key());
+      if (d < best_d && 2 * d < std::strlen(e.key())) best = &e, best_d = d;
+    }
+  return "unknown key '" + shown(key) + "'" + what + ": " +
+         (best ? "did you mean " + std::string(best->key()) + "? " : std::string()) + "valid keys are " +
+         validKeys();
 }
 
 [[noreturn]] void typeError(const Entry& e, const std::string& v, const char* what) {
@@ -234,14 +248,13 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
       throw SceneError(origin + ": a key is not a string");
     }
     const std::string full = prefix.empty() ? k : prefix + "." + k;
-    if (!seen.insert(k).second) throw SceneError(origin + ": duplicate key '" + full + "'");
+    if (!seen.insert(k).second) throw SceneError(origin + ": duplicate key '" + shown(full) + "'");
     const YAML::Node& v = kv.second;
     if (v.IsMap()) {
       if (const Entry* e = find(full))  // phi: {a: 1}
         throw SceneError(origin + ": " + full + " must be a scalar, not a mapping: valid " +
                          rangeText(*e->spec));
-      if (!isGroup(full))
-        throw SceneError(origin + ": unknown key '" + full + "' (a mapping): valid keys are " + validKeys());
+      if (!isGroup(full)) throw SceneError(origin + ": " + unknownKey(full, " (a mapping)"));
       walk(v, full, sf, origin, depth + 1);
       continue;
     }
@@ -253,7 +266,7 @@ void walk(const YAML::Node& node, const std::string& prefix, SceneFile& sf, cons
       throw SceneError(origin + ": '" + full + "' is a group of keys (" + keys +
                        "): give them as a mapping under it, not a value");
     }
-    if (!e) throw SceneError(origin + ": unknown key '" + full + "': valid keys are " + validKeys());
+    if (!e) throw SceneError(origin + ": " + unknownKey(full));
     if (v.IsSequence())
       throw SceneError(origin + ": " + full + " must be a scalar, not a list: valid " + rangeText(*e->spec));
     std::string text = v.IsNull() ? std::string(e->type() == T::String ? "" : "auto") : v.Scalar();
@@ -315,6 +328,27 @@ static const char* typeName(ParamType t) {
       return "string";
   }
   return "?";
+}
+
+std::string shown(const std::string& v) {
+  constexpr size_t kMax = 80;
+  if (v.size() <= kMax) return v;
+  return v.substr(0, kMax) + "... (" + std::to_string(v.size()) + " characters)";
+}
+
+size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
 }
 
 const std::vector<KeyInfo>& sceneKeys() {
@@ -438,7 +472,7 @@ SceneFile loadSceneFile(const std::string& path) {
 
 void setKey(SceneFile& sf, const std::string& key, const std::string& value) {
   const Entry* e = find(key);
-  if (!e) throw SceneError("unknown key '" + key + "': valid keys are " + validKeys());
+  if (!e) throw SceneError(unknownKey(key));
   assign(sf, *e, value);
 }
 

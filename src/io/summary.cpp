@@ -40,14 +40,21 @@ SteadyStats steadyState(const std::vector<double>& t, const std::vector<double>&
     if (nb >= 4) {
       std::vector<double> bm(nb);
       for (size_t k = 0; k < nb; ++k) bm[k] = mean(v, 5 * k, 5 * k + 5);
+      // The deviations of every tail bm[d..nb) in one pass from the end
+      // (Welford's update, one batch mean at a time): O(nb), where a
+      // two-pass sum per d was O(nb^2), ~20 s for 1e6 samples.  Walking
+      // down, `<=` keeps the smallest d on a tie.
       double best = std::numeric_limits<double>::infinity();
       size_t best_d = 0;
-      for (size_t d = 0; d <= nb / 2; ++d) {
+      double mu = 0, ss = 0;
+      for (size_t d = nb; d-- > 0;) {
         const size_t m = nb - d;
-        double mu = mean(bm, d, nb), ss = 0;
-        for (size_t k = d; k < nb; ++k) ss += (bm[k] - mu) * (bm[k] - mu);
-        double crit = ss / (static_cast<double>(m) * m);
-        if (crit < best) {
+        const double dev = bm[d] - mu;
+        mu += dev / static_cast<double>(m);
+        ss += dev * (bm[d] - mu);
+        if (d > nb / 2) continue;
+        const double crit = ss / (static_cast<double>(m) * m);
+        if (crit <= best) {
           best = crit;
           best_d = d;
         }

@@ -11,6 +11,8 @@
 #include <cstring>
 #include <numeric>
 
+#include "granular_drag/io/file_checks.h"
+
 namespace granular_drag {
 
 namespace {
@@ -64,14 +66,12 @@ void closeHeader(std::vector<uint8_t>& b, size_t at) {
 
 BagWriter::BagWriter(const std::string& path, Compression compression, uint32_t chunk_threshold)
     : path_(path), compression_(compression), threshold_(chunk_threshold) {
-  // O_NONBLOCK: a FIFO there fails at once instead of waiting for a reader;
-  // anything but a regular file is refused (the header is rewritten in place)
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NONBLOCK, 0666);
-  if (fd_ < 0) throw BagWriteError("cannot open bag '" + path + "' for writing: " + std::strerror(errno));
-  struct stat st;
-  if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd_);
-    throw BagWriteError("cannot open bag '" + path + "' for writing: not a regular file");
+  // a regular file, reached through no symbolic link and with no other
+  // name, emptied only then; a FIFO fails at once (file_checks.h)
+  try {
+    fd_ = openOutputFd(path, "bag");
+  } catch (const FileError& e) {
+    throw BagWriteError(e.what());
   }
   scratch_.clear();
   raw(scratch_, kVersionLine, kHeaderPos);

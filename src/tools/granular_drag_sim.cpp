@@ -85,6 +85,17 @@ LoadProgress loadHook(bool quiet) {
   };
 }
 
+// 0 if what went to stdout is all there (a full disk, a closed stdout or
+// /dev/full would lose it without a word), else 3 after saying so.
+int stdoutWritten(const char* what) {
+  std::cout.flush();
+  if (std::cout) return 0;
+  std::cerr << "granular_drag_sim: writing " << what
+            << " to stdout failed (closed, a full disk or a file-size "
+            << "limit?)\n";
+  return 3;
+}
+
 }  // namespace
 
 int run(int argc, char** argv) {
@@ -102,7 +113,7 @@ int run(int argc, char** argv) {
     if (args.list_keys) {
       for (const auto& k : sceneKeys())
         std::cout << k.key << "\t" << k.type << "\t" << k.units << "\t" << k.range << "\t" << k.help << "\n";
-      return 0;
+      return stdoutWritten("the key list");
     }
     if (!args.resume.empty() && !args.scene.empty())
       throw SceneError("--resume takes the scene from the checkpoint: drop --scene");
@@ -136,17 +147,23 @@ int run(int argc, char** argv) {
   }
   if (args.print_scene) {
     std::cout << dumpSceneYaml(sf);
-    return 0;
+    return stdoutWritten("the scene");
   }
 
   if (const std::string w = sceneWarnings(sf); !w.empty())
     std::cerr << "granular_drag_sim: warning: " << w << "\n";
+  if (!args.drag_force.empty() && sf.scene.drive.mode != DriveMode::Force)
+    std::cerr << "granular_drag_sim: warning: --drag-force " << args.drag_force
+              << " has no effect with drive.mode = " << toString(sf.scene.drive.mode)
+              << (sf.scene.drive.mode == DriveMode::Velocity ? " (the intruder moves at drive.velocity)"
+                                                             : " (the intruder is held in place)")
+              << "; the summary's drag_force is that unused value\n";
   if (sf.keys_in_file == 0)
     std::cerr << "granular_drag_sim: warning: scene file " << args.scene
               << " sets no key (it is empty, only comments or {}): every key takes its default\n";
 
   // absurd work or memory: refused with the estimate unless --force
-  if (const int rc = checkBudget(sf, args.force)) return rc;
+  if (const int rc = checkBudget(sf, args)) return rc;
 
   ros::Time::init();
 
@@ -277,6 +294,7 @@ int run(int argc, char** argv) {
   }
   const double run_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - run0).count();
   const uint64_t steps = e.stepCount() - step0;
+  const bool stopped_stepping = g_stop;
   progress.finish(static_cast<double>(steps), g_stop ? "interrupted" : "");
   const size_t bag_messages = bag ? bag->messages() : 0;
   // run.transient counts from the run's start, as run.time does (on
@@ -303,7 +321,7 @@ int run(int argc, char** argv) {
       try {
         saveCheckpoint(e, scene_yaml, args.checkpoint);
       } catch (const std::exception& ex) {
-        addError(ex.what());
+        if (error.find(ex.what()) == std::string::npos) addError(ex.what());  // a periodic save's, once
       }
     }
   }
@@ -317,7 +335,7 @@ int run(int argc, char** argv) {
   j.num("phi", e.achievedPhi());
   j.num("drag_force", e.dragForce());
   j.str("drive_mode", toString(e.driveMode()));
-  j.num("seed", static_cast<double>(sc.seed));
+  j.raw("seed", std::to_string(sc.seed));  // an integer: a double would round seeds above 2^53
   j.num("n_grains", sc.grains.n);
   j.num("intruder_diameter", sc.intruder.diameter);
   j.num("dt", e.dt());
@@ -353,23 +371,31 @@ int run(int argc, char** argv) {
   {
     // its two-grain runs are guarded by the scene's health bounds too: a
     // tight health.max_overlap may stop them (then e_t is unknown, not a crash)
+    // (and a stop request: then e_t is NaN, and "interrupted" says why)
     double e_t = NAN;
     try {
-      e_t = meanTangentialRestitution(sc, 1.0, sc.intruder.diameter);
+      if (!g_stop)
+        e_t = meanTangentialRestitution(sc, 1.0, sc.intruder.diameter, 16, [] { return g_stop.load(); });
     } catch (const std::exception&) {
     }
     j.num("e_t", e_t);
   }
+  // interrupted: a stop request cut something (the stepping, or e_t after
+  // it); complete: every step ran and every output was written
   j.boolean("interrupted", g_stop.load());
-  j.boolean("complete", !g_stop && error.empty() && steps == total_steps);
+  j.boolean("complete", !stopped_stepping && error.empty() && steps == total_steps);
   if (!error.empty()) j.str("error", error);
   if (!args.summary.empty()) {
     try {
       j.writeAtomically(args.summary);
     } catch (const std::exception& ex) {
-      // the results are not lost: the summary goes to stdout
+      // the results are not lost: the summary goes to stdout (if that
+      // fails too, the summary still goes to stderr below, unless --quiet)
       std::cout << j.text() << std::flush;
-      std::cerr << "granular_drag_sim: " << ex.what() << ": the summary is on stdout instead\n";
+      std::cerr << "granular_drag_sim: " << ex.what()
+                << (std::cout ? ": the summary is on stdout instead\n"
+                              : ", and writing it to stdout failed too: it follows here\n");
+      if (!std::cout) std::cerr << j.text();
       if (!error.empty()) std::cerr << "granular_drag_sim: " << error << "\n";
       return 3;
     }

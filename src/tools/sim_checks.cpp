@@ -9,6 +9,8 @@
 #include <iterator>
 #include <string>
 
+#include "granular_drag/core/collision.h"
+#include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/file_checks.h"
 
 namespace granular_drag {
@@ -21,6 +23,9 @@ constexpr double kBytesPerParticle =
 // a stress grid cell: 8 components in the field, the window handed out and
 // the message written (3 x 64 B), and the fast method's smoothing scratch
 constexpr double kBytesPerStressCell = 256;
+// an intruder sample kept for the summary: time, x, v_x (3 doubles), and as
+// much again while the vectors grow
+constexpr double kBytesPerIntruderSample = 48;
 
 }  // namespace
 
@@ -89,24 +94,44 @@ int checkOutputs(Args& args) {
   return 0;
 }
 
-int checkBudget(const SceneFile& sf, bool force) {
+int checkBudget(const SceneFile& sf, const Args& args) {
+  const bool force = args.force;
   Scene derived = sf.scene;  // a resumed scene is not derived yet
   derived.derive();
+  if (args.checkpoint_every > 0 && args.checkpoint_every < derived.derived.dt) {
+    std::cerr << "granular_drag_sim: --checkpoint-every " << args.checkpoint_every
+              << " t0 is shorter than one step (dt = " << derived.derived.dt
+              << " t0): give a sim time of at least one step\n";
+    return 2;
+  }
   const double n = sf.scene.grains.n + 1.0;
   const double steps = sf.run.time / derived.derived.dt;
-  const double work = n * steps;
+  // and the summary's e_t: 16 two-grain collisions at the scene's dt
+  const double et_work = 2.0 * meanTangentialRestitutionSteps(derived, 1.0, derived.intruder.diameter);
+  const double work = n * steps + et_work;
   const double cells = sf.run.stress_rate > 0 ? std::ceil(derived.derived.Lx / sf.run.stress_cell) *
                                                     std::ceil(derived.derived.Ly / sf.run.stress_cell)
                                               : 0.0;
-  const double mem = n * kBytesPerParticle + cells * kBytesPerStressCell, avail = memAvailableBytes();
+  // room for the checkpoint (a full disk is found now, not after the run)
+  if (!args.checkpoint.empty()) {
+    try {
+      checkOutputPath(args.checkpoint, "checkpoint", ".tmp", checkpointBytes(static_cast<size_t>(n), 0));
+    } catch (const FileError& e) {
+      std::cerr << "granular_drag_sim: " << e.what() << "\n";
+      return 3;
+    }
+  }
+  const double samples = sf.run.time * sf.run.velocity_rate;
+  const double mem = n * kBytesPerParticle + cells * kBytesPerStressCell + samples * kBytesPerIntruderSample,
+               avail = memAvailableBytes();
   char msg[512];
   if (!(work <= kMaxParticleSteps)) {
     std::snprintf(
         msg, sizeof msg,
-        "the run needs %.3g steps of %.0f particles = %.3g particle-steps (dt = %.3g t0, run.time = %.6g "
-        "t0), more than the limit of %.0e (about %.3g days at 1e7 particle-steps/s): check dt_fraction, "
-        "masses and run.time, or give --force",
-        steps, n, work, derived.derived.dt, sf.run.time, kMaxParticleSteps, work / 1e7 / 86400);
+        "the run needs %.3g steps of %.0f particles and %.3g for e_t's two-grain collisions = %.3g "
+        "particle-steps (dt = %.3g t0, run.time = %.6g t0), more than the limit of %.0e (about %.3g days at "
+        "1e7 particle-steps/s): check dt_fraction, masses and run.time, or give --force",
+        steps, n, et_work, work, derived.derived.dt, sf.run.time, kMaxParticleSteps, work / 1e7 / 86400);
     if (!force) {
       std::cerr << "granular_drag_sim: " << msg << "\n";
       return 2;
@@ -115,10 +140,12 @@ int checkBudget(const SceneFile& sf, bool force) {
   if (std::isfinite(avail) && mem > avail) {
     std::snprintf(
         msg, sizeof msg,
-        "the scene's %.0f particles and %.3g stress grid cells need about %.2f GiB (%.0f B a particle, "
-        "%.0f B a cell), more than the %.2f GiB available (/proc/meminfo MemAvailable): lower grains.n, "
-        "raise output.stress_cell (or output.stress_rate = 0), or give --force",
-        n, cells, mem / 1073741824.0, kBytesPerParticle, kBytesPerStressCell, avail / 1073741824.0);
+        "the scene's %.0f particles, %.3g stress grid cells and %.3g intruder samples need about %.2f GiB "
+        "(%.0f B a particle, %.0f B a cell, %.0f B a sample), more than the %.2f GiB available "
+        "(/proc/meminfo MemAvailable): lower grains.n, raise output.stress_cell (or output.stress_rate = 0), "
+        "lower output.velocity_rate or run.time, or give --force",
+        n, cells, samples, mem / 1073741824.0, kBytesPerParticle, kBytesPerStressCell,
+        kBytesPerIntruderSample, avail / 1073741824.0);
     if (!force) {
       std::cerr << "granular_drag_sim: " << msg << "\n";
       return 2;

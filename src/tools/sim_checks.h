@@ -12,7 +12,9 @@ namespace granular_drag {
 
 // Resolves outputs named through a symbolic link to their target (in args).
 int checkOutputs(Args& args);
-// The scene's particle-steps and memory (particles and stress grid cells).
-int checkBudget(const SceneFile& sf, bool force);
+// The scene's particle-steps and memory (particles, intruder samples and
+// stress grid cells; refused above the limits unless args.force), and a
+// --checkpoint-every shorter than one step.
+int checkBudget(const SceneFile& sf, const Args& args);
 
 }  // namespace granular_drag

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "granular_drag/core/scene.h"
+#include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {
 
@@ -13,7 +14,8 @@ const char* const kUsage =
     "usage: granular_drag_sim --scene FILE [options]\n"
     "  --scene FILE        scene YAML (config/paper_phi080.yaml, config/paper_phi075.yaml);\n"
     "                      without it the built-in scene (the keys' defaults, --list-keys)\n"
-    "  --set KEY=VALUE     override a scene key (repeatable), e.g. --set grains.n=500\n"
+    "  --set KEY=VALUE     override a scene key (repeatable; a key set twice, also through\n"
+    "                      the three options below, takes the later value), e.g. --set grains.n=500\n"
     "  --drag-force F      same as --set drag_force=F   [kn d]\n"
     "  --time T            same as --set run.time=T     [t0]\n"
     "  --seed S            same as --set seed=S\n"
@@ -70,15 +72,24 @@ Args parse(int argc, char** argv) {
       throw SceneError(opt + " is given twice ('" + field + "', '" + v + "'): give it once");
     field = v;
   };
+  // a value option given twice: the first would be dropped without a word
+  std::string seen_value_opts;
+  auto one = [&](const std::string& opt) {
+    if (seen_value_opts.find(" " + opt + " ") != std::string::npos)
+      throw SceneError(opt + " is given twice: give it once (or --set its key, whose later value wins)");
+    seen_value_opts += " " + opt + " ";
+  };
   for (int i = 1; i < argc; ++i) {
     std::string s = argv[i];
+    if (s == "--drag-force" || s == "--time" || s == "--seed" || s == "--checkpoint-every") one(s);
     if (s == "--scene")
       once(i, a.scene);
     else if (s == "--set")
       a.sets.push_back(need(i));
-    else if (s == "--drag-force")
-      a.sets.push_back("drag_force=" + need(i));
-    else if (s == "--time")
+    else if (s == "--drag-force") {
+      a.drag_force = need(i);
+      a.sets.push_back("drag_force=" + a.drag_force);
+    } else if (s == "--time")
       a.sets.push_back("run.time=" + need(i));
     else if (s == "--seed")
       a.sets.push_back("seed=" + need(i));
@@ -94,10 +105,14 @@ Args parse(int argc, char** argv) {
       once(i, a.resume);
     else if (s == "--checkpoint-every") {
       const std::string v = need(i);
+      // decimal only, as the scene keys read numbers: no blank, no hex, no
+      // inf or nan spelt out, and no denormal (1e-310: a checkpoint every step)
+      const bool decimal = v.find_first_not_of("0123456789.eE+-") == std::string::npos;
       char* end = nullptr;
-      a.checkpoint_every = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(a.checkpoint_every > 0) || !std::isfinite(a.checkpoint_every))
-        throw SceneError("--checkpoint-every = '" + v + "' is not valid: a sim time > 0 [t0]");
+      const double t = decimal ? std::strtod(v.c_str(), &end) : NAN;
+      if (!decimal || end != v.c_str() + v.size() || !(t > 0) || !std::isfinite(t) || !std::isnormal(t))
+        throw SceneError("--checkpoint-every = '" + v + "' is not valid: a sim time > 0 [t0], in decimal");
+      a.checkpoint_every = t;
     } else if (s == "--quiet")
       a.quiet = true;
     else if (s == "--force")
@@ -112,7 +127,7 @@ Args parse(int argc, char** argv) {
       std::cout << kUsage;
       std::exit(0);
     } else {
-      throw SceneError("unknown option '" + s + "'\n" + kUsage);
+      throw SceneError("unknown option '" + shown(s) + "'\n" + kUsage);
     }
   }
   if (a.checkpoint_every > 0 && a.checkpoint.empty())  // it would save nothing, without a word

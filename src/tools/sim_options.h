@@ -16,6 +16,7 @@ struct Args {
   double checkpoint_every = 0;
   std::vector<std::string> sets;  // every --set, --drag-force, --time, --seed as "key=value", in order
   bool quiet = false, print_scene = false, list_keys = false, compress = false, force = false;
+  std::string drag_force;  // --drag-force's value, if given (warned of where the drive mode ignores it)
 };
 
 // -h / --help prints kUsage and exits 0.

@@ -491,6 +491,56 @@ class Hostile(InTempDir):
         self.refused(["--scene", SCENE, "--compress"], 2, "--compress needs --bag PATH")
         self.refused(["--scene", SCENE, "--time", "0x10"], 2, "run.time = '0x10' is not a decimal number")
 
+    def test_value_options_given_twice_or_malformed_are_refused(self):
+        # the first value was dropped without a word; --checkpoint-every read hex, blanks and denormals
+        for opt, a, b in (("--time", "5", "10"), ("--drag-force", "0.01", "0.05"), ("--seed", "1", "2")):
+            self.refused(["--scene", SCENE, opt, a, opt, b], 2, opt + " is given twice")
+        ck = os.path.join(self.dir, "c.ck")
+        for bad in ("0x10", " 5", "1e-310", "5x", "nan"):
+            self.refused(["--scene", SCENE, "--checkpoint", ck, "--checkpoint-every", bad], 2,
+                         "--checkpoint-every = '%s' is not valid" % bad)
+        self.refused(["--scene", SCENE] + SMALL + ["--checkpoint", ck, "--checkpoint-every", "1e-300"], 2,
+                     "shorter than one step")
+        self.assertFalse(os.path.exists(ck))
+
+    def test_unknown_keys_and_options_are_named_short_with_a_suggestion(self):
+        self.refused(["--scene", SCENE, "--set", "grain.n=5"], 2, "did you mean grains.n?")
+        r = self.refused(["--scene", SCENE, "--set", "k" * 100000 + "=1"], 2, "(100000 characters)")
+        self.assertLess(len(r.stderr), 4000)
+        r = self.refused(["--" + "k" * 100000], 2, "unknown option", "(100002 characters)")
+        self.assertLess(len(r.stderr), 6000)
+
+    def test_a_staging_name_too_long_is_refused_before_the_run(self):
+        # the name fits, PATH.tmp does not: the whole run was done, then its checkpoint lost
+        ck = os.path.join(self.dir, "a" * 252)
+        self.refused(["--scene", SCENE] + SMALL + ["--time", "200", "--checkpoint", ck, "--summary", self.summary],
+                     3, "where it is written first")
+        self.assertEqual(os.listdir(self.dir), [])  # nothing ran: no summary either
+
+    def test_the_summary_seed_is_exact_and_stdout_is_checked(self):
+        r = run(["--scene", SCENE] + SMALL + ["--seed", "9007199254740993", "--time", "1", "--quiet", "--summary",
+                 self.summary])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(load(self.summary)["seed"], 9007199254740993)  # a double rounded it to ...992
+        with open("/dev/full", "w") as full:
+            for opt in ("--print-scene", "--list-keys"):
+                p = subprocess.run([SIM, "--scene", SCENE, opt], stdout=full, stderr=subprocess.PIPE, text=True,
+                                   timeout=60)
+                self.assertEqual(p.returncode, 3, opt)
+                self.assertIn("to stdout failed", p.stderr)
+
+    def test_a_drag_force_the_drive_mode_ignores_is_warned_of(self):
+        r = run(["--scene", SCENE] + SMALL + ["--set", "drive.mode=velocity", "--set", "drive.velocity=0.01",
+                 "--drag-force", "0.09", "--time", "1", "--quiet"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("--drag-force 0.09 has no effect with drive.mode = velocity", r.stderr)
+
+    def test_intruder_samples_count_in_the_memory_estimate(self):
+        # 5.5e9 samples kept for the summary (~260 GB): refused, naming them, not grown until the machine swaps
+        self.refused(["--scene", SCENE, "--set", "grains.n=100", "--set", "intruder.diameter=2",
+                      "--set", "output.velocity_rate=11", "--time", "5e8"], 2, "intruder samples",
+                     "output.velocity_rate")
+
     def test_transient_counts_from_the_resume(self):
         # run.transient on --resume: from the checkpoint's time, as run.time is (it was compared with
         # absolute times: every value below the checkpoint's time was a no-op)
@@ -580,6 +630,24 @@ class Hostile(InTempDir):
         time.sleep(3.0)
         self.stop_by(p, signal.SIGINT)
         self.assertTrue(load(self.summary)["interrupted"])
+
+    def test_sigint_during_the_summarys_e_t_is_heard_and_the_run_stays_complete(self):
+        # e_t's 16 two-grain collisions after the run (~10 s at dt = 2e-6 t_c) did not poll for a stop
+        p = subprocess.Popen([SIM, "--scene", SCENE] + SMALL +
+                             ["--set", "dt_fraction=2e-6", "--time", "1e-4", "--summary", self.summary],
+                             stderr=subprocess.PIPE, text=True)
+        # the summary's e_t begins once the steps are done: the progress line says "100.0%"
+        seen = ""
+        while "100.0%" not in seen:
+            line = p.stderr.readline()
+            self.assertTrue(line, "the tool ended before its run was done: " + seen)
+            seen += line
+        time.sleep(0.5)
+        self.stop_by(p, signal.SIGINT)
+        s = load(self.summary)
+        self.assertTrue(s["interrupted"])
+        self.assertTrue(s["complete"], s)  # every step ran
+        self.assertIsNone(s["e_t"])
 
     def test_sigterm_during_packing_is_prompt_and_packing_talks(self):
         p = subprocess.Popen([SIM, "--scene", SCENE, "--set", "grains.n=200000", "--time", "1"],

@@ -158,6 +158,51 @@ TEST(OutputFiles, TheStagingFileIsCheckedAndNeverBlocks) {
   std::remove(tmp.c_str());
 }
 
+// A link left or planted where a file is written first (PATH.tmp, a bag's
+// PATH.active) is removed, not followed: the file it leads to stays as it
+// was (it was overwritten, or emptied through a hard link).  A staging name
+// that is too long, and a file system without room for what the caller says
+// the file needs, are found before any work.
+TEST(OutputFiles, LinksAtTheStagingNameAreRemovedNotFollowed) {
+  const std::string victim = tmpPath("gd_victim.txt"), tmp = tmpPath("gd_linked.json.tmp");
+  auto text = [](const std::string& path) {
+    std::ifstream in(path);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  for (const bool hard : {false, true}) {
+    std::ofstream(victim) << "precious";
+    std::remove(tmp.c_str());
+    ASSERT_EQ(hard ? ::link(victim.c_str(), tmp.c_str()) : ::symlink(victim.c_str(), tmp.c_str()), 0);
+    std::FILE* f = openTempFile(tmp, "summary");
+    std::fputs("new", f);
+    std::fclose(f);
+    EXPECT_EQ(text(victim), "precious") << (hard ? "hard link" : "symbolic link");
+    EXPECT_EQ(text(tmp), "new");
+    struct stat st;
+    ASSERT_EQ(::lstat(tmp.c_str(), &st), 0);
+    EXPECT_TRUE(S_ISREG(st.st_mode));
+    EXPECT_EQ(st.st_nlink, 1u);
+    const int fd = openOutputFd(tmp, "bag");  // a regular file of its own: emptied and reused
+    ::close(fd);
+    EXPECT_EQ(text(tmp), "");
+  }
+  std::remove(tmp.c_str());
+  std::remove(victim.c_str());
+  // a name that fits, whose staging name does not (NAME_MAX 255)
+  const std::string dir = ::testing::TempDir(), longest = dir + std::string(253, 'a');
+  EXPECT_NE(
+      errorOf<FileError>([&] { checkOutputPath(longest, "checkpoint"); }).find("where it is written first"),
+      std::string::npos);
+  EXPECT_NE(errorOf<FileError>([&] { checkOutputPath(longest, "bag", ".active"); }).find("too long"),
+            std::string::npos);
+  EXPECT_NO_THROW(checkOutputPath(dir + std::string(251, 'a'), "checkpoint"));
+  // room: what the caller needs, not the 1 MiB minimum, when it says so
+  EXPECT_NE(errorOf<FileError>([&] {
+              checkOutputPath(tmpPath("gd_room.ck"), "checkpoint", ".tmp", uint64_t{1} << 62);
+            }).find("KiB it needs"),
+            std::string::npos);
+}
+
 // Two names of one file: the tool refuses an output that is its input or
 // another output (the second writer destroyed the first's file).
 TEST(OutputFiles, SameFileSeesThroughNamesAndLinks) {

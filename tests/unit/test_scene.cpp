@@ -129,6 +129,39 @@ TEST(SceneFile, RejectsUnknownKeysWrongTypesAndBadYaml) {
 // refused by validation, naming the key, its value and the limit 1/dt.
 // More threads than the cores the process may run on is valid (the same
 // bits) but slow: a warning names the key, both counts and the bound.
+// An unknown key names the key it is near (case, blanks, or at most two
+// edits), and a key of a megabyte is not echoed whole.
+TEST(SceneFile, UnknownKeysGetASuggestionAndAreShownShort) {
+  auto set = [](const std::string& k) {
+    return errorOf([&] {
+      SceneFile sf;
+      setKey(sf, k, "5");
+    });
+  };
+  EXPECT_NE(set("grain.n").find("unknown key 'grain.n': did you mean grains.n?"), std::string::npos);
+  EXPECT_NE(set("grains.N").find("did you mean grains.n?"), std::string::npos);
+  EXPECT_NE(set(" phi").find("did you mean phi?"), std::string::npos);
+  EXPECT_EQ(set("frobnicate").find("did you mean"), std::string::npos);
+  EXPECT_NE(errorOf([] { parseSceneYaml("grains:\n  nn: 3"); }).find("did you mean grains.n?"),
+            std::string::npos);
+  const std::string huge = set(std::string(1000000, 'k'));
+  EXPECT_NE(huge.find("(1000000 characters)"), std::string::npos);
+  EXPECT_LT(huge.size(), 4000u);
+  EXPECT_LT(errorOf([] { parseSceneYaml("? " + std::string(100000, 'k') + "\n: 1\n"); }).size(), 4000u);
+}
+
+// A health bound at or below the packing's own tolerance stopped the run
+// at its first check, blaming the contacts (exit 4): now refused up front.
+TEST(Scene, AHealthOverlapBoundBelowThePackingsIsRefused) {
+  Scene sc;
+  sc.health.max_overlap = 5e-5;
+  const std::string why = errorOf([&] { sc.validate(); });
+  EXPECT_NE(why.find("health.max_overlap"), std::string::npos) << why;
+  EXPECT_NE(why.find("packing.max_overlap"), std::string::npos) << why;
+  sc.health.max_overlap = 2e-4;
+  EXPECT_NO_THROW(sc.validate());
+}
+
 TEST(SceneFile, MoreThreadsThanCoresIsAWarning) {
   cpu_set_t set;
   CPU_ZERO(&set);

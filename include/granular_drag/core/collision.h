@@ -5,6 +5,8 @@
 // Coulomb-capped tangential spring-dashpot with kt = kn, eta_t = eta_n).
 #pragma once
 
+#include <functional>
+
 #include "granular_drag/core/scene.h"
 
 namespace granular_drag {
@@ -21,11 +23,21 @@ struct BinaryCollision {
 // density; d2 may be the intruder's size) with relative speed `speed` at
 // impact angle `angle` between the relative velocity and the line of centres
 // at contact (0: head-on), with bottom friction and gravity off.
-// `base` supplies the contact parameters and dt_fraction.
-BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed, double angle);
+// `base` supplies the contact parameters and dt_fraction.  `cancelled`, if
+// given, is asked every 1024 steps; when it says true the collision stops
+// and every field is NaN.
+BinaryCollision simulateBinaryCollision(const Scene& base, double d1, double d2, double speed, double angle,
+                                        const std::function<bool()>& cancelled = {});
 
 // e_t averaged over impact parameters uniform in [0, R) (K collisions): the
-// value Eq. 3's collision model needs, for grain d1 on body d2.
-double meanTangentialRestitution(const Scene& base, double d1, double d2, int K = 16);
+// value Eq. 3's collision model needs, for grain d1 on body d2.  NaN if
+// `cancelled` stopped it.
+double meanTangentialRestitution(const Scene& base, double d1, double d2, int K = 16,
+                                 const std::function<bool()>& cancelled = {});
+
+// About the steps meanTangentialRestitution takes (each collision: the
+// approach gap at its speed, then about two contact times): for the tool's
+// work estimate.
+double meanTangentialRestitutionSteps(const Scene& base, double d1, double d2, int K = 16);
 
 }  // namespace granular_drag

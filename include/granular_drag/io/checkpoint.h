@@ -43,6 +43,12 @@ struct CheckpointError : std::runtime_error {
 // A checkpoint's size a particle, about (the arrays, the list and its
 // history; measured 176 B on the paper scene): for a caller's estimate.
 constexpr double kCheckpointBytesPerParticle = 180;
+// The room to ask for a checkpoint of n particles: that estimate and a
+// quarter more, the scene text and 64 kB of headers.
+inline uint64_t checkpointBytes(size_t n, size_t scene_bytes) {
+  return static_cast<uint64_t>(1.25 * kCheckpointBytesPerParticle * static_cast<double>(n)) + scene_bytes +
+         (uint64_t{64} << 10);
+}
 
 // Writes to path.tmp then renames: a checkpoint is never half written.
 // Throws CheckpointError naming the path and why when it is not a place for

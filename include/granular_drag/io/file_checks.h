@@ -13,7 +13,7 @@
 // not exist, is not a directory or cannot take a new file (a probe file is
 // created and removed: this also catches read-only mounts and /proc, where
 // access() says yes to root), or whose file system has less than
-// kMinFreeBytes free.
+// kMinFreeBytes free (or the bytes the caller says the file needs).
 #pragma once
 
 #include <cstdint>
@@ -76,11 +76,18 @@ std::string readInputFile(const std::string& path, const char* what, uint64_t ma
 // (".tmp", a bag's ".active"): if one is there and is no regular file (a
 // folder, a FIFO that would block the open), that is refused too, before
 // any work.
-void checkOutputPath(const std::string& path, const char* what, const char* staging = ".tmp");
+void checkOutputPath(const std::string& path, const char* what, const char* staging = ".tmp",
+                     uint64_t need_bytes = kMinFreeBytes);
 
-// Opens tmp for writing, created or emptied: without blocking on a FIFO
-// and only if it is (or becomes) a regular file.  Throws FileError naming
-// `what`, tmp and the reason.
+// Opens path for writing (a file descriptor), created or emptied: without
+// blocking on a FIFO, never through a symbolic link, and only if it is (or
+// becomes) a regular file with no other name: a symbolic or hard link found
+// there is removed first (its target is left alone), so what is written or
+// emptied is never a file outside the outputs, even one linked there while
+// the run went on.  Throws FileError "cannot write NAME: why", NAME being
+// `what` and the path.
+int openOutputFd(const std::string& path, const std::string& what);
+// The same, as a stdio stream (the staging file PATH.tmp of an atomic write).
 std::FILE* openTempFile(const std::string& tmp, const char* what);
 
 // An output path that is a symbolic link, resolved to the file it leads to

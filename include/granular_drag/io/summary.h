@@ -24,7 +24,8 @@ namespace granular_drag {
 //     n mod 5 samples takes no part); with nb < 4, i0 = 0; otherwise the d
 //     in 0..floor(nb/2) that minimises
 //       sum_{k>=d} (b_k - mean_{k>=d} b)^2 / (nb - d)^2
-//     (the smallest such d on a tie), and i0 = 5 d.
+//     (the smallest such d on a tie), and i0 = 5 d; the sums of every
+//     tail in one pass from the end (Welford's update), O(n).
 //  2. transient = t[i0], samples m = n - i0.
 //  3. mean = the mean of all m samples v[i0..n).
 //  4. stderr: B = min(20, m) batches of L = floor(m/B) consecutive samples
