@@ -161,15 +161,38 @@ void StressField::reset(const StressGridSpec& sp, StressMethod m) {
   reset(sp);
 }
 
-bool StressField::fastActive() const {
-  if (method != StressMethod::kFast) return false;
-  const int M = fineFactor(spec);
-  if (M == 0) return false;
-  const int rc = std::min(kMaxHalf, static_cast<int>(std::ceil(3.0 * spec.kernel_width / spec.cell)));
-  const size_t margin = static_cast<size_t>((rc + 1) * M + 3);
-  const size_t n = (static_cast<size_t>(spec.nx) * M + 2 * margin + 1) *
-                   (static_cast<size_t>(spec.ny) * M + 2 * margin + 1);
-  return n <= kMaxFineNodes;
+namespace {
+// The deposit window's half width in cells (axisWeights), and the fine
+// grid's nodes (0: the fast method does not apply: the exact deposit).
+int halfWindow(const StressGridSpec& g) {
+  return std::min(kMaxHalf, static_cast<int>(std::ceil(3.0 * g.kernel_width / g.cell)));
+}
+double fineNodes(const StressGridSpec& g) {
+  const int M = fineFactor(g);
+  if (M == 0) return 0;
+  const size_t margin = static_cast<size_t>((halfWindow(g) + 1) * M + 3);
+  const size_t n =
+      (static_cast<size_t>(g.nx) * M + 2 * margin + 1) * (static_cast<size_t>(g.ny) * M + 2 * margin + 1);
+  return n <= kMaxFineNodes ? static_cast<double>(n) : 0;
+}
+}  // namespace
+
+bool StressField::fastActive() const { return method == StressMethod::kFast && fineNodes(spec) > 0; }
+
+StressCost stressCost(const StressGridSpec& g, StressMethod m, double terms) {
+  const double span = 2.0 * halfWindow(g) + 2, cells = static_cast<double>(g.nx) * g.ny;
+  const double fine = m == StressMethod::kFast ? fineNodes(g) : 0;
+  StressCost c;
+  if (fine > 0) {
+    // the x pass reaches span coarse columns from every fine node, the y pass
+    // span M fine rows into every coarse node; both grids, 4 components
+    c.per_snapshot = terms * 9 * 4;
+    c.per_window = 2 * 4 * span * (fine + cells * fineFactor(g));
+  } else {
+    c.per_snapshot = terms * span * span * 4;
+    c.per_window = cells * 8;
+  }
+  return c;
 }
 
 void StressField::accumulate(const Engine& e) {

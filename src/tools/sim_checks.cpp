@@ -3,6 +3,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -10,6 +11,7 @@
 #include <string>
 
 #include "granular_drag/core/collision.h"
+#include "granular_drag/core/observables.h"
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/file_checks.h"
 
@@ -26,6 +28,13 @@ constexpr double kBytesPerStressCell = 256;
 // an intruder sample kept for the summary: time, x, v_x (3 doubles), and as
 // much again while the vectors grow
 constexpr double kBytesPerIntruderSample = 48;
+// the stress grid's multiply-adds (core::stressCost) per particle-step of
+// the limit: a particle-step is ~100 ns on one core (1e7/s), a deposit's
+// or smoothing's multiply-add ~1 ns
+constexpr double kStressOpsPerParticleStep = 100;
+// terms a stress snapshot deposits per grain: its contacts (~1.25 a grain
+// in the paper scene, each counted once) and the grain itself
+constexpr double kStressTermsPerGrain = 2.3;
 
 }  // namespace
 
@@ -108,7 +117,21 @@ int checkBudget(const SceneFile& sf, const Args& args) {
   const double steps = sf.run.time / derived.derived.dt;
   // and the summary's e_t: 16 two-grain collisions at the scene's dt
   const double et_work = 2.0 * meanTangentialRestitutionSteps(derived, 1.0, derived.intruder.diameter);
-  const double work = n * steps + et_work;
+  // and the stress grid, computed where a bag records it (the scheduler's
+  // default method, on the whole box)
+  double stress_work = 0;
+  if (!args.bag.empty() && sf.run.stress_rate > 0) {
+    StressGridSpec g;
+    g.cell = sf.run.stress_cell;
+    g.kernel_width = sf.run.kernel_width;
+    g.nx = static_cast<int>(std::min(2e9, std::ceil(derived.derived.Lx / g.cell)));
+    g.ny = static_cast<int>(std::min(2e9, std::ceil(derived.derived.Ly / g.cell)));
+    const StressCost c = stressCost(g, StressMethod::kFast, kStressTermsPerGrain * n);
+    stress_work = (sf.run.time * sf.run.stress_sample_rate * c.per_snapshot +
+                   sf.run.time * sf.run.stress_rate * c.per_window) /
+                  kStressOpsPerParticleStep;
+  }
+  const double work = n * steps + et_work + stress_work;
   const double cells = sf.run.stress_rate > 0 ? std::ceil(derived.derived.Lx / sf.run.stress_cell) *
                                                     std::ceil(derived.derived.Ly / sf.run.stress_cell)
                                               : 0.0;
@@ -124,14 +147,16 @@ int checkBudget(const SceneFile& sf, const Args& args) {
   const double samples = sf.run.time * sf.run.velocity_rate;
   const double mem = n * kBytesPerParticle + cells * kBytesPerStressCell + samples * kBytesPerIntruderSample,
                avail = memAvailableBytes();
-  char msg[512];
+  char msg[768];
   if (!(work <= kMaxParticleSteps)) {
     std::snprintf(
         msg, sizeof msg,
-        "the run needs %.3g steps of %.0f particles and %.3g for e_t's two-grain collisions = %.3g "
-        "particle-steps (dt = %.3g t0, run.time = %.6g t0), more than the limit of %.0e (about %.3g days at "
-        "1e7 particle-steps/s): check dt_fraction, masses and run.time, or give --force",
-        steps, n, et_work, work, derived.derived.dt, sf.run.time, kMaxParticleSteps, work / 1e7 / 86400);
+        "the run needs %.3g steps of %.0f particles, %.3g for e_t's two-grain collisions and %.3g for the "
+        "stress grid = %.3g particle-steps (dt = %.3g t0, run.time = %.6g t0), more than the limit of %.0e "
+        "(about %.3g days at 1e7 particle-steps/s): check dt_fraction, masses and run.time (and "
+        "output.stress_cell, output.kernel_width and the stress rates), or give --force",
+        steps, n, et_work, stress_work, work, derived.derived.dt, sf.run.time, kMaxParticleSteps,
+        work / 1e7 / 86400);
     if (!force) {
       std::cerr << "granular_drag_sim: " << msg << "\n";
       return 2;

@@ -535,6 +535,14 @@ class Hostile(InTempDir):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertIn("--drag-force 0.09 has no effect with drive.mode = velocity", r.stderr)
 
+    def test_the_stress_grid_counts_in_the_work_limit(self):
+        # a kernel of 20 d on cells of 0.1 d (both inside their ranges): each snapshot spreads every term
+        # over 1202 x 1202 nodes, ~25 s a step deaf to Ctrl-C, and the work check counted the steps only
+        big = ["--set", "grains.n=20000", "--set", "output.stress_rate=10", "--set", "output.stress_sample_rate=11",
+               "--set", "output.stress_cell=0.1", "--set", "output.kernel_width=20", "--time", "200"]
+        self.refused(["--scene", SCENE] + big + ["--bag", self.bag], 2, "for the stress grid", "output.kernel_width")
+        self.assertFalse(os.path.exists(self.bag + ".active"))
+
     def test_intruder_samples_count_in_the_memory_estimate(self):
         # 5.5e9 samples kept for the summary (~260 GB): refused, naming them, not grown until the machine swaps
         self.refused(["--scene", SCENE, "--set", "grains.n=100", "--set", "intruder.diameter=2",

@@ -137,6 +137,23 @@ TEST(StressFast, FastIsInEffectAtTheDefaultsAndFallsBackWhenUnresolved) {
   EXPECT_FALSE(f.fastActive());
 }
 
+// The work estimate the tool's limit reads follows the method in effect:
+// 9 fine nodes x 4 components a term where kFast applies, the exact
+// window's (2 rc + 2)^2 x 4 where it falls back (here w < h/2: rc = 2).
+TEST(StressFast, TheCostEstimateFollowsTheMethodInEffect) {
+  StressGridSpec g;
+  g.nx = g.ny = 50;
+  g.cell = 1.0;
+  g.kernel_width = 2.0;
+  const StressCost fast = stressCost(g, StressMethod::kFast, 1000);
+  EXPECT_EQ(fast.per_snapshot, 1000.0 * 36);
+  EXPECT_GT(fast.per_window, 0);
+  const StressCost exact = stressCost(g, StressMethod::kExact, 1000);
+  EXPECT_EQ(exact.per_snapshot, 1000.0 * 14 * 14 * 4);  // rc = ceil(3 w / h) = 6
+  g.kernel_width = 0.4;
+  EXPECT_EQ(stressCost(g, StressMethod::kFast, 1000).per_snapshot, 1000.0 * 6 * 6 * 4);  // ceil(1.2) = 2
+}
+
 TEST(StressFast, OtherResolvedSettingsStayWithinTarget) {
   // coarser and finer cells, a wider kernel, and an intruder-frame grid
   // (not periodic: cut at all four edges)

@@ -143,6 +143,16 @@ struct StressField {
   void averageInto(StressField& out, bool consume) const;
 };
 
+// About the multiply-adds a StressField of method m on spec g takes, for a
+// caller's work estimate (the tool's limit): one snapshot of `terms`
+// contacts and moving grains, and one published window.  kFast: 3 x 3 fine
+// nodes of 4 components a term, and the separable smoothing of both fine
+// grids; kExact (or kFast where it falls back): (2 rc + 2)^2 nodes a term.
+struct StressCost {
+  double per_snapshot = 0, per_window = 0;
+};
+StressCost stressCost(const StressGridSpec& g, StressMethod m, double terms);
+
 // The total virial of one snapshot: sum over contacts of r_a F_b and over
 // particles of m v_a v_b; [xx, xy, yx, yy].  Used to check the grid.
 std::array<double, 4> totalContactVirial(const Engine& e);
