@@ -79,7 +79,11 @@
   <!-- Master loss (README): when the master is restarted under it, the node logs a FATAL and exits with
        status 2, and required="true" ends this launch.  respawn="true" would not help on its own: the new
        master has none of the parameters this file set, so start the launch again instead. -->
-  <node pkg="granular_drag" type="granular_drag_node" name="$(arg node_name)" output="screen" required="true">
+  <!-- clear_params: what an earlier launch left under ~ on a long-lived master (a
+       record:=true run's ~wait_for_subscribers, a bad ~frame_prefix, ~scene keys) does
+       not carry over into this run -->
+  <node pkg="granular_drag" type="granular_drag_node" name="$(arg node_name)" output="screen" required="true"
+        clear_params="true">
     <rosparam command="load" file="$(arg scene)" ns="scene"/>
     <rosparam if="$(eval arg('scene_overrides') != '')" command="load" file="$(arg scene_overrides)" ns="scene"/>
     <param if="$(eval arg('drag_force') != '')" name="scene/drag_force" type="double" value="$(arg drag_force)"/>

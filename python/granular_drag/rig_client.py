@@ -16,6 +16,7 @@ import math
 import time
 
 import actionlib
+import rosgraph
 import rospy
 from std_srvs.srv import Trigger
 
@@ -68,12 +69,23 @@ def _state(r):
                     i.fx, i.fy, i.torque, i.mode, i.command, -i.fx)
 
 
+def _provider(service):
+    """The name of the node that offers `service` (a resolved name), from the master."""
+    _, _, services = rosgraph.Master(rospy.get_name()).getSystemState()
+    for name, nodes in services:
+        if name == service and nodes:
+            return nodes[0]
+    raise RigError("no node offers %s" % service)
+
+
 class RigClient:
     """The rig's services in namespace `ns` ("" = this node's namespace).
 
-    node: the rig node's name (for its ~dt parameter)."""
+    node: the rig node's name (for its ~dt parameter); None: the node that
+    offers the step service, whatever it is named (drag.launch names it
+    granular_drag, a plain rosrun granular_drag_node)."""
 
-    def __init__(self, ns="", node="granular_drag", timeout=60.0):
+    def __init__(self, ns="", node=None, timeout=60.0):
         self.ns = (ns.rstrip("/") + "/") if ns else ""
         for name in ("step", "reset", "save_checkpoint", "pause", "resume"):
             try:
@@ -87,7 +99,11 @@ class RigClient:
         self._save = rospy.ServiceProxy(self.ns + "save_checkpoint", SaveCheckpoint)
         self._pause = rospy.ServiceProxy(self.ns + "pause", Trigger)
         self._resume = rospy.ServiceProxy(self.ns + "resume", Trigger)
-        self.dt = rospy.get_param(self.ns + node + "/dt")
+        if node is None:
+            node = _provider(rospy.resolve_name(self.ns + "step"))
+            self.dt = rospy.get_param(node + "/dt")
+        else:
+            self.dt = rospy.get_param(self.ns + node + "/dt")
         self.commands_sent = 0   # step calls that carried a command (and succeeded)
         self.steps_called = 0
         self._last = None

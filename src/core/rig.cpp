@@ -109,7 +109,9 @@ RigReply RigController::resume() {
   return onSim([this] {
     if (!health_error_.empty())  // it would stop again on the same step
       return RigReply{false, "the health guard stopped the rig (" + health_error_ +
-                                 "): call reset to start afresh\n" + info()};
+                                 "): call reset to start afresh (a new packing; reset keeps the drive, so "
+                                 "send a gentler command before resume)\n" +
+                                 info()};
     cancelAdvance("resume");
     paused_ = false;
     sync_deadline_ = wallNow() + p_.sync_timeout;
@@ -291,11 +293,42 @@ void RigController::applyCommands() {
 
 // n steps over the scheduler's stops; paced: hold the real-time factor;
 // until_intruder: stop after the stop that hands out an intruder sample
-// (returns true then).
+// (returns true then).  It also returns early, between two stops or, paced,
+// out of its wait for the wall clock, when a request is queued: at a low
+// real-time factor a stretch is minutes of wall time (rtf 0.02: a step of
+// the default scene is 4.5 s), and pause, reset, save_checkpoint or a
+// parameter change waited it out.  Nothing is lost: the pacing is by
+// target time, and the sim loop serves the request and goes on.
 bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
   Engine& e = *engine_;
   bool sample = false;
+  const auto requested = [this] { return stop_ || !requests_.empty(); };  // under req_mu_
+  bool stepped = false;
   while (n > 0 && !stop_) {
+    // Paced: first wait until the sim time reached is due on the wall
+    // clock, so that a call that follows an interrupted wait does not run
+    // ahead.
+    if (paced && p_.real_time_factor > 0) {
+      const double now = wallNow();
+      const double target = pace_wall0_ + (e.time() - pace_sim0_) / p_.real_time_factor;
+      if (target > now) {
+        out_.flush(now, true);  // nothing waits while the sim sleeps
+        const auto until = std::chrono::steady_clock::time_point(
+            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                std::chrono::duration<double>(target)));
+        std::unique_lock<std::mutex> lk(req_mu_);
+        if (req_cv_.wait_until(lk, until, requested)) break;  // a request (or stop) first
+      } else if (now - target > 0.5) {                        // cannot keep up: do not burst to catch up
+        pace_wall0_ = now;
+        pace_sim0_ = e.time();
+      }
+    }
+    // a queued request ends the call after its first stop (every call makes
+    // progress however many requests come)
+    if (stepped) {
+      std::lock_guard<std::mutex> lk(req_mu_);
+      if (requested()) break;
+    }
     // a display draws a few tens of frames a second: snapshots closer than
     // 1/marker_max_wall_rate of wall time are skipped (as fast as possible,
     // marker_rate alone would ask for thousands a second)
@@ -311,7 +344,9 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
     } catch (const HealthError& err) {
       // The engine stopped itself: pause, report, keep serving requests
       // (reset clears it).  Nothing of this stop is handed out.
-      out_.log(RigLog::Error, std::string(err.what()) + "; the rig is paused (call reset to start afresh)");
+      out_.log(RigLog::Error, std::string(err.what()) +
+                                  "; the rig is paused (call reset to start afresh (a new packing; reset "
+                                  "keeps the drive, so send a gentler command before resume))");
       paused_ = true;
       health_error_ = err.what();
       updateStats(wallNow(), true);
@@ -320,10 +355,11 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
     }
     n -= ev.steps;
     const double now = wallNow();  // one reading for the tick, the stats and the pacing
-    // The stop's messages carry its sim time: /clock gets there first, so
-    // that a subscriber is not handed a message stamped after its own ROS
-    // time (rosbag record's receipt times included).  The wall cap thins
-    // only the ticks between outputs.
+    // The stop's messages carry its sim time: /clock is published first.
+    // (That is all a publisher can do: ROS 1 carries each topic over its
+    // own connection, so a subscriber may still handle a message before the
+    // tick sent ahead of it; README, "/clock".)  The wall cap thins only the
+    // ticks between outputs.
     if (ev.intruder || ev.stress || ev.marker) {
       if (last_clock_sim_ < e.time()) clockAt(now);
     } else if (ev.clock) {
@@ -344,17 +380,7 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
     applyCommands();  // the watchdog
     updateStats(now);
     if (until_intruder && sample) n = 0;  // the sync period ends on its sample
-    if (paced && p_.real_time_factor > 0) {
-      const double target = pace_wall0_ + (e.time() - pace_sim0_) / p_.real_time_factor;
-      if (target > now) {
-        out_.flush(now, true);  // nothing waits while the sim sleeps
-        std::this_thread::sleep_for(std::chrono::duration<double>(target - now));
-        continue;
-      } else if (now - target > 0.5) {  // cannot keep up: do not burst to catch up
-        pace_wall0_ = now;
-        pace_sim0_ = e.time();
-      }
-    }
+    stepped = true;
     out_.flush(now, false);
   }
   out_.flush(wallNow(), true);

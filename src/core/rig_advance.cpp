@@ -57,7 +57,9 @@ std::future<RigAdvanceResult> RigController::advanceAsync(uint64_t k, const RigC
       if (!bad.empty()) return refuse(bad);
       if (adv_) return refuse("another advance is running (cancel it, or pause)");
       if (!health_error_.empty())
-        return refuse("the health guard stopped the rig (" + health_error_ + "): call reset to start afresh");
+        return refuse("the health guard stopped the rig (" + health_error_ +
+                      "): call reset to start afresh (a new packing; reset keeps the drive, so send a "
+                      "gentler command before resume)");
       if (!paused_) return refuse("not paused: call pause first");
       Engine& e = *engine_;
       applyCommands();  // what came by topic first: the advance's own command wins
@@ -99,12 +101,16 @@ RigAdvanceResult RigController::advance(uint64_t k, const RigCommand& cmd,
 }
 
 // Sync mode, between two periods: waits (serving requests) until a command
-// came after the last period's end, or the timeout.
+// came after the last period's end, or the timeout -- but never before the
+// first command of all: the rig does not move while a controller connects,
+// however long that takes (it had advanced a period every ~sync_timeout
+// from start-up).
 bool RigController::syncWait() {
+  const bool commanded = cmd_seq_ != 0;
   {
     std::unique_lock<std::mutex> lk(req_mu_);
     const auto ready = [this] { return stop_ || !requests_.empty() || cmd_seq_ != sync_seen_seq_; };
-    const double left = sync_deadline_ - wallNow();
+    const double left = commanded ? sync_deadline_ - wallNow() : 0.1;
     if (!ready() && left > 0) req_cv_.wait_for(lk, std::chrono::duration<double>(std::min(left, 0.1)), ready);
     if (stop_ || !requests_.empty()) return false;
   }
@@ -113,7 +119,7 @@ bool RigController::syncWait() {
     return true;
   }
   const double now = wallNow();
-  if (now < sync_deadline_) {
+  if (!commanded || now < sync_deadline_) {
     updateStats(now);
     return false;
   }

@@ -81,8 +81,10 @@ std::vector<NodeParam> makeTable() {
       false,
       "cap on the timed `/clock` messages per wall second (as Gazebo's `pub_clock_frequency`): as fast as "
       "possible, ticks closer than its inverse are left out"));
-  t.push_back(num("marker_rate", &NodeParams::marker_rate, "1/t0", "(0, 1e3]", 0, true, 1e3, false, false,
-                  "`particles` rate (upper bound)"));
+  t.push_back(
+      num("marker_rate", &NodeParams::marker_rate, "1/t0", "(0, 1e3]", 0, true, 1e3, false, false,
+          "`particles` rate, as the nearest whole number of steps (5 at dt = 0.0891 t0: every 2 steps, "
+          "5.6 /t0), thinned further by `~marker_max_wall_rate`"));
   t.push_back(
       num("marker_max_wall_rate", &NodeParams::marker_max_wall_rate, "Hz (wall)", "(0, 1e3]", 0, true, 1e3,
           false, false,
@@ -111,8 +113,11 @@ std::vector<NodeParam> makeTable() {
                   false,
                   "accepted \\|drag_force\\|; at most the scene's `drag_force` range (the health guard's "
                   "bound, docs/STABILITY.md)"));
-  t.push_back(num("max_drag_velocity", &NodeParams::max_drag_velocity, "d/t0", "(0, 10]", 0, true, 10, false,
-                  false, "accepted \\|drag_velocity\\|; at most the scene's `drive.velocity` range"));
+  t.push_back(
+      num("max_drag_velocity", &NodeParams::max_drag_velocity, "d/t0", "(0, 10]", 0, true, 10, false, false,
+          "accepted \\|drag_velocity\\|; at most the scene's `drive.velocity` range (at 0.3 d/t0 and "
+          "above the intruder runs into grains faster than they give way and the health guard stops the "
+          "rig: docs/STABILITY.md)"));
   {
     NodeParam k = base("start_paused", T::Bool, "-", "", "start paused (use `step` / `resume`)");
     k.b = &NodeParams::start_paused;
@@ -141,8 +146,10 @@ std::vector<NodeParam> makeTable() {
       "sync mode's control period: the intruder topics go out once per period; 0: 1/`output.velocity_rate`; "
       "in sync mode a period below one step (dt, `~dt`) is refused at start-up"));
   t.back().shown_default = "0 (1/`output.velocity_rate`)";
-  t.push_back(num("sync_timeout", &NodeParams::sync_timeout, "wall s", "(0, 1e6]", 0, true, 1e6, false, false,
-                  "sync mode: a period starts without a command after this long (a WARN at most every 5 s)"));
+  t.push_back(num(
+      "sync_timeout", &NodeParams::sync_timeout, "wall s", "(0, 1e6]", 0, true, 1e6, false, false,
+      "sync mode: a period starts without a command after this long, once a first command came (a WARN at "
+      "most every 5 s)"));
   t.push_back(
       text("checkpoint_path", &NodeParams::checkpoint_path, "", {},
            "file `save_checkpoint` writes when its request's `path` is empty; the default is one file per "

@@ -9,6 +9,7 @@ import contextlib
 import csv
 import io
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -44,6 +45,22 @@ class ControllersTest(unittest.TestCase):
         self.assertGreater(table[-1][1], 0.002)
         for F, v in table[:-1]:
             self.assertLessEqual(v, 0.002, "F = %g flowed below the reported yield force" % F)
+
+    def test_the_readmes_pi_controller_runs(self):
+        # the README's ten-line PI controller, as a user pastes it (its 2000 periods cut to 150): it clamped
+        # F at 0.5, above every ~max_drag_force the rig accepts, and stopped with RigError once I grew
+        readme = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "README.md")
+        with open(readme) as f:
+            text = f.read()
+        start = text.index("```python\nimport rospy\nfrom granular_drag.rig_client import RigClient, force")
+        code = text[start + len("```python\n"):text.index("```", start + 3)]
+        clamp = float(re.search(r"F = min\(([0-9.]+),", code).group(1))
+        self.assertLessEqual(clamp, rospy.get_param("/granular_drag/max_drag_force", 0.1))
+        self.assertIn("range(2000)", code)
+        code = code.replace("range(2000)", "range(150)") + "\nprint('final speed', (s.x - prev.x) / (s.sim_time - prev.sim_time))\n"
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG_S)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        self.assertIn("final speed", p.stdout)
 
     def test_velocity_drag_logs_the_load_cell(self):
         path = os.path.join(self.tmp, "drag.csv")

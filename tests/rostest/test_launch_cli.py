@@ -176,6 +176,31 @@ class LaunchCliTest(unittest.TestCase):
         self.assertRefused(run_to_exit("sync_mode:=true", "sync_period:=0.01"),
                            ["invalid parameter ~sync_period = 0.01: below one step: at least dt = 0.0891043 t0"])
 
+    def test_an_earlier_launchs_parameters_do_not_carry_over(self):
+        # drag.launch clears the node's private parameters: on a long-lived master, what a launch before
+        # left there (here a bad ~frame_prefix and a record:=true run's ~wait_for_subscribers) had stopped
+        # the next launch with a FATAL, or held its rig for the subscribers of a recorder it no longer starts
+        port = free_port()
+        env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port)
+        core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        try:
+            t_end = time.time() + HANG_S
+            while ros_cmd(port, "rosparam", "set", "/granular_drag/frame_prefix", "a%b").returncode != 0:
+                self.assertLess(time.time(), t_end, "no master")
+                time.sleep(0.5)
+            self.assertEqual(ros_cmd(port, "rosparam", "set", "/granular_drag/wait_for_subscribers",
+                                     "[intruder/velocity]").returncode, 0)
+            p = roslaunch("scene_overrides:=" + SMALL, port=port)
+            try:
+                self.assertTrue(wait_sim_time(port, 5), "the rig did not run")
+            finally:
+                out = stop(p)
+            self.assertNotIn("frame_prefix", out)
+            self.assertNotIn("waiting for the subscribers", out)
+        finally:
+            kill_launch(core)
+
     def test_record_to_a_bad_path_ends_the_launch(self):
         # a recording that cannot start does not leave the rig running unrecorded
         out = run_to_exit("scene_overrides:=" + SMALL, "record:=true",

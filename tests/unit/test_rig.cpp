@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -346,6 +347,40 @@ TEST(Rig, PacingNeverRunsAheadOfTheRealTimeFactor) {
   EXPECT_GT(sim, 0.0);
   // an upper bound only (a loaded machine runs slower, never faster), plus one stretch
   EXPECT_LE(sim, 2.0 * wall + 32 * dt);
+}
+
+// At a low real-time factor a step is minutes of wall time (rtf 1e-3: one
+// step of dt = 0.09 t0 is ~90 s): a request (pause, resume, reset, a tune)
+// and a stop are answered out of the pacing wait, not after the 32-step
+// stretch it is part of (hours here).  The 60 s are a hang guard only.
+TEST(Rig, RequestsAndStopAreAnsweredOutOfThePacingWait) {
+  auto e = smallBed();
+  const double dt = e->dt();
+  Recorder out;
+  RigSettings s;
+  s.real_time_factor = 1e-3;
+  RigController rig(std::move(e), everyStep(dt), s, out);
+  rig.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // in the first step's wait by now
+  auto answered = [](std::future<RigReply>& f) {
+    return f.wait_for(std::chrono::seconds(60)) == std::future_status::ready;
+  };
+  auto pause = std::async(std::launch::async, [&] { return rig.pause(); });
+  ASSERT_TRUE(answered(pause)) << "pause waited for the paced stretch";
+  EXPECT_TRUE(pause.get().ok);
+  EXPECT_LE(rig.stats().step, 1u);
+  auto resume = std::async(std::launch::async, [&] { return rig.resume(); });
+  ASSERT_TRUE(answered(resume));
+  EXPECT_TRUE(resume.get().ok);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  auto reset = std::async(std::launch::async, [&] { return rig.reset(3); });
+  ASSERT_TRUE(answered(reset)) << "reset waited for the paced stretch";
+  EXPECT_TRUE(reset.get().ok);
+  auto stopped = std::async(std::launch::async, [&] {
+    rig.stop();
+    return RigReply{true, ""};
+  });
+  ASSERT_TRUE(answered(stopped)) << "stop waited for the paced stretch";
 }
 
 TEST(Rig, StressWindowsOnlyWhileWanted) {

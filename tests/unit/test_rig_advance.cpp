@@ -248,7 +248,7 @@ TEST(RigAdvance, SyncModeAdvancesOnePeriodPerCommand) {
   EXPECT_EQ(out.samples(), 10u);
 }
 
-TEST(RigAdvance, SyncModeTimesOutLoggedAndCounted) {
+TEST(RigAdvance, SyncModeTimesOutLoggedAndCountedOnlyAfterTheFirstCommand) {
   Quiet out;
   RigSettings s;
   s.real_time_factor = 0;
@@ -256,6 +256,12 @@ TEST(RigAdvance, SyncModeTimesOutLoggedAndCounted) {
   s.sync_timeout = 0.05;
   RigController rig(bed(), rates(2.0), s, out);
   rig.start();
+  // no timeout before the first command: the rig stands still however long
+  // its controller takes to connect
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(rig.stats().step, 0u);
+  EXPECT_EQ(rig.stats().sync_timeouts, 0u);
+  ASSERT_TRUE(rig.command(DriveMode::Force, 0.001));  // then silence: a period every ~sync_timeout
   const auto t0 = std::chrono::steady_clock::now();
   while (rig.stats().sync_timeouts < 3) {
     ASSERT_LT(seconds(t0), 60.0) << "hang guard";

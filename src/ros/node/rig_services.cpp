@@ -86,12 +86,15 @@ RigServices::~RigServices() {
 bool RigServices::onStep(Step::Request& req, Step::Response& res) {
   RigCommand cmd;
   const std::string bad = toRigCommand(req.command, cmd);
+  // a command the rig cannot read (an unknown mode) is refused with the
+  // rig's state as it is, as every other refusal is: the rig's own refusal
+  // of 0 steps carries it (nothing runs), under this message
+  RigAdvanceResult r = bad.empty() ? rig_.advance(req.steps, cmd) : rig_.advance(0, RigCommand{});
   if (!bad.empty()) {
-    res.success = false;
-    res.message = bad;
-    return true;
+    r.ok = false;
+    const size_t info = r.message.find('\n');  // the rig's state, after its own reason
+    r.message = bad + (info == std::string::npos ? std::string() : r.message.substr(info));
   }
-  const RigAdvanceResult r = rig_.advance(req.steps, cmd);
   res.success = r.ok;
   res.message = r.message;
   res.sim_time = r.sim_time;
