@@ -21,7 +21,7 @@ drag_force: 0.035       # F_drag [kn d].  The paper's Fig. 6 uses 0.025 = 1.39 F
                         # F_Y from rest is 0.0225 +- 0.0025 (docs/VALIDATION.md; 0.026 over the sensitivity
                         # table's 2 seeds), so 0.025 sits on the threshold and the intruder stops
                         # after ~2000 t0: 0.035 = 1.56 F_Y (1.35 x 0.026) keeps the paper's
-                        # F/F_Y and its moving regime with velocity drops (mean_speed 1.5e-2).
+                        # F/F_Y and its moving regime (mean_speed 1.5e-2; its drops at phi 0.80: docs/VALIDATION.md).
 seed: 1
 dt_fraction: 0.04       # dt = t_c/25 of the small-small pair: the cheapest setting within tolerance (docs/PERFORMANCE.md, "Run time against error")
 grains:

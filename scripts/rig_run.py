@@ -161,10 +161,13 @@ def main(argv=None):
     os.makedirs(env["ROS_LOG_DIR"], exist_ok=True)
     os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_HOME", "ROS_LOG_DIR")})
     args = ["roslaunch", "-p", str(port), "granular_drag", "drag.launch", "scene:=" + os.path.abspath(a.scene),
-            "start_paused:=true", "record:=true", "bag:=" + bag, "real_time_factor:=%g" % a.real_time_factor]
+            "start_paused:=true", "record:=true", "bag:=" + bag, "real_time_factor:=%g" % a.real_time_factor,
+            # the node's save_checkpoint default: in this run's folder, not the ROS_HOME all main jobs share
+            "checkpoint_path:=" + os.path.join(out, "granular_drag.ckpt")]
     if not a.no_rviz:
         args += ["rviz:=true", "headless:=true", "screenshot:=" + shot, "screenshot_delay:=8"]
-    log_path = os.path.join(env["ROS_LOG_DIR"], "rig_run_launch.log")
+    # one log per launch (its master's port): two main jobs into two --out folders share ROS_HOME
+    log_path = os.path.join(env["ROS_LOG_DIR"], "rig_run_launch.%d.log" % port)
     log = open(log_path, "w")
     launch = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     print("== rig: roslaunch granular_drag drag.launch (log: %s)" % log_path, flush=True)
@@ -257,7 +260,7 @@ def main(argv=None):
                 rig.pause()
             except Exception:  # noqa: BLE001 - the bag is closed below in any case
                 pass
-        if not a.no_rviz:
+        if not a.no_rviz and not run_cut:  # a Ctrl-C'd run does not wait for its screenshot
             try:
                 for _ in range(300):  # the screenshot comes screenshot_delay s after rviz starts
                     if os.path.exists(shot) or launch.poll() is not None:
@@ -274,8 +277,11 @@ def main(argv=None):
               flush=True)
         return 130
     finally:
-        stop(launch, group=True, grace=60)
+        stop(launch, group=True, grace=60)  # and what it left running (processes.stop)
         log.close()
+        # a screenshot rviz took after a Ctrl-C while the rig started shows no run: not left as if it did
+        if not started and os.path.exists(shot) and os.path.getmtime(shot) >= t0:
+            os.remove(shot)
     wall = time.time() - t0
     for _ in range(50):  # rosbag renames run.bag.active when it has closed it
         if os.path.exists(bag):

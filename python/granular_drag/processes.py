@@ -49,6 +49,16 @@ def descendants(pid):
     return out
 
 
+def _start_time(pid):
+    """The start time of ``pid`` (clock ticks since boot; /proc's field 22),
+    or None: with the pid, it names one process even after its pid is reused."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            return int(f.read().rsplit(")", 1)[1].split()[19])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def alive(pid):
     """Whether process ``pid`` is there and not a zombie (ended, not yet
     reaped): /proc's state, which a thread that must not reap it can read."""
@@ -87,8 +97,12 @@ def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
     log-disk check, "Press Ctrl-C to interrupt", and goes on launching),
     then, if it has not ended within ``grace`` seconds, SIGKILL to it and to
     every process below it (``kill_tree``).  A piped stdout is drained while waiting (a full pipe would
-    block the shutdown).  Returns the exit status, or None for a process
-    that had ended already."""
+    block the shutdown).  Every process seen below it while it stopped and
+    still running once it has ended is stopped too (SIGINT, then SIGKILL
+    after 5 s): roslaunch interrupted while it starts can exit without
+    stopping the master it started in a session of its own ("ProcessMonitor
+    shutdown failed"), which then ran on, orphaned.  Returns the exit
+    status, or None for a process that had ended already."""
     if p.poll() is not None:
         return None
 
@@ -110,14 +124,49 @@ def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
         except ValueError:  # its pipe closed by the caller already: nothing to drain
             p.wait(timeout=t)
 
+    seen = {}  # pid: start time, of everything below p while it stops
+
+    def look():
+        for c in descendants(p.pid):
+            seen.setdefault(c, _start_time(c))
+
+    def left():
+        return [c for c, t0 in seen.items() if t0 is not None and _start_time(c) == t0 and alive(c)]
+
     deadline = time.monotonic() + grace
+    look()
     send(sig)
-    while time.monotonic() < deadline:
-        try:
-            wait(min(again, deadline - time.monotonic()))
-            return p.returncode
+    next_send = time.monotonic() + again
+    while True:
+        now = time.monotonic()
+        if now >= deadline:
+            look()
+            kill_tree(p.pid, group)
+            p.wait()
+            break
+        try:  # in short slices, so that what it starts meanwhile is seen (a master that comes up late)
+            wait(max(0.01, min(0.2, deadline - now)))
+            break
         except subprocess.TimeoutExpired:
-            send(sig)
-    kill_tree(p.pid, group)
-    p.wait()
+            if p.poll() is not None:  # ended; its pipe held open by what it left running
+                break
+            look()
+            if time.monotonic() >= next_send:
+                send(sig)
+                next_send = time.monotonic() + again
+    orphans = left()
+    for c in orphans:
+        try:
+            os.kill(c, signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    t_end = time.monotonic() + 5.0
+    while orphans and time.monotonic() < t_end:
+        time.sleep(0.1)
+        orphans = left()
+    for c in orphans:
+        try:
+            os.kill(c, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
     return p.returncode

@@ -25,7 +25,9 @@ _spec.loader.exec_module(processes)
 # "swallow": the first SIGINT is swallowed (as roslaunch does in its log-disk
 # check), the second ends it; "spawn": ignores SIGINT and starts an "ignore"
 # grandchild in a session of its own (as roslaunch starts its nodes), whose
-# pid it writes to mark.pid.
+# pid it writes to mark.pid; "orphan": starts an "int" grandchild in a
+# session of its own and, on SIGINT, exits at once without stopping it (as
+# roslaunch interrupted while it starts can leave its master).
 CHILD = r'''
 import signal, subprocess, sys, time
 mode, mark = sys.argv[1], sys.argv[2]
@@ -37,9 +39,9 @@ def on_int(*_):
     open(mark, "w").write("sigint")
     sys.exit(3)
 signal.signal(signal.SIGINT, signal.SIG_IGN if mode in ("ignore", "spawn") else on_int)
-if mode == "spawn":
-    g = subprocess.Popen([sys.executable, "-c", sys.argv[3], "ignore", mark + ".g", sys.argv[3]],
-                         start_new_session=True)
+if mode in ("spawn", "orphan"):
+    g = subprocess.Popen([sys.executable, "-c", sys.argv[3], "ignore" if mode == "spawn" else "int", mark + ".g",
+                          sys.argv[3]], start_new_session=True)
     open(mark + ".pid", "w").write(str(g.pid))
 if mode == "chatty":
     sys.stdout.write("x" * (1 << 20))  # more than a pipe holds: blocks until read
@@ -123,6 +125,24 @@ class Processes(unittest.TestCase):
                 break
             time.sleep(0.05)
         self.assertFalse(alive(grandchild), "the grandchild in its own session was left running")
+
+    def test_what_it_leaves_running_when_it_ends_is_stopped_too(self):
+        # roslaunch Ctrl-C'd while it starts: "ProcessMonitor shutdown failed", and its master ran on
+        p = self.child("orphan", stdout=subprocess.PIPE)
+        self.assertEqual(p.stdout.readline().strip(), "ready")
+        with open(self.mark + ".pid") as f:
+            grandchild = int(f.read())
+        self.addCleanup(lambda: alive(grandchild) and os.kill(grandchild, signal.SIGKILL))
+        self.wait_file(self.mark + ".pid")
+        time.sleep(0.5)  # the grandchild's own SIGINT handler is in place
+        self.assertEqual(processes.stop(p, grace=60), 3)  # its own exit, not SIGKILL
+        for _ in range(600):  # hang guard
+            if not alive(grandchild):
+                break
+            time.sleep(0.05)
+        self.assertFalse(alive(grandchild), "the grandchild it left in its own session was left running")
+        with open(self.mark + ".g") as f:
+            self.assertEqual(f.read(), "sigint")  # SIGINT first, as to everything stop() ends
 
     def test_a_full_pipe_is_drained(self):
         # unread, the child blocks in its write and never reaches its handler
