@@ -29,6 +29,7 @@ def main(argv=None):
     for opt, v in (("--f-step", a.f_step), ("--f-max", a.f_max), ("--hold", a.hold), ("--v-yield", a.v_yield)):
         checks.positive(ap, v, opt)
     checks.at_least(ap, a.f_start, 0, "--f-start")
+    checks.seed(ap, a.seed, "--seed")
     if a.f_max < a.f_start:
         ap.error("--f-max = %g is below --f-start = %g" % (a.f_max, a.f_start))
     if a.summary:

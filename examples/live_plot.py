@@ -9,6 +9,7 @@ ships neither rqt_plot nor PlotJuggler).
 --save: no window (Agg); collects --duration t0 of sim time of messages,
 writes the PNG and exits (a wall-clock --timeout guards a silent rig)."""
 import argparse
+import os
 import sys
 import threading
 import time
@@ -80,6 +81,12 @@ def main(argv=None):
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib import rcsetup
+    from matplotlib.backend_bases import FigureCanvasBase
+    if a.save:  # the format is the extension's: one matplotlib cannot write failed after the data was taken
+        ext = os.path.splitext(a.save)[1].lower().lstrip(".")
+        if ext not in FigureCanvasBase.get_supported_filetypes():
+            ap.error("--save '%s': '.%s' is no image format matplotlib writes (%s)" % (
+                a.save, ext, ", ".join(sorted(FigureCanvasBase.get_supported_filetypes()))))
     if not a.save and matplotlib.get_backend().lower() not in {b.lower() for b in rcsetup.interactive_bk}:
         # plt.show() would return at once with a warning, having shown nothing
         ap.error("no window can be shown (matplotlib backend '%s': DISPLAY unset or no GUI toolkit): "
@@ -96,7 +103,7 @@ def main(argv=None):
         while s.span() < a.duration and time.time() < end and not rospy.is_shutdown():
             time.sleep(0.1)
         draw(fig, axes, s, None)
-        fig.savefig(a.save, dpi=100)
+        checks.savefig_whole(fig, a.save, dpi=100)  # whole or not at all
         n = len(s.copy()[0])
         print("wrote %s (%d samples, %.3g t0)" % (a.save, n, s.span()))
         return 0 if n > 1 else 1

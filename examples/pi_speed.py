@@ -39,8 +39,11 @@ def main(argv=None):
         checks.positive(ap, v, opt)
     for opt, v in (("--kp", a.kp), ("--ki", a.ki)):
         checks.at_least(ap, v, 0, opt)
-    if not 0 <= a.transient < a.duration:
-        ap.error("--transient = %g must lie in [0, --duration = %g)" % (a.transient, a.duration))
+    if not a.period <= a.duration:
+        ap.error("--duration = %g is shorter than one --period = %g" % (a.duration, a.period))
+    if not 0 <= a.transient <= a.duration - a.period:  # at least one period left for the mean
+        ap.error("--transient = %g must lie in [0, --duration - --period = %g]" % (a.transient, a.duration - a.period))
+    checks.seed(ap, a.seed, "--seed")
     for opt, path in (("--csv", a.csv), ("--summary", a.summary)):
         if path:
             checks.file_out(ap, path, opt)

@@ -126,7 +126,7 @@ def main(argv=None):
     checks.file_in(ap, a.scene, "--scene")
     checks.positive(ap, a.time, "--time")
     checks.positive(ap, a.target, "--target")
-    if a.real_time_factor < 0 or a.real_time_factor > 1e6:
+    if not 0 <= a.real_time_factor <= 1e6:  # NaN too
         ap.error("--real-time-factor = %g is out of range: valid 0 (as fast as possible) or (0, 1e6]"
                  % a.real_time_factor)
     out = checks.folder_out(ap, os.path.abspath(a.out), "--out")
@@ -134,6 +134,7 @@ def main(argv=None):
     # a second quick start) removed this one's bag below and recorded over it
     # (both bags unreadable).  The lock is the kernel's: a killed run holds
     # none, so nothing is left to clean up.
+    checks.file_out(ap, os.path.join(out, ".rig_run.lock"), "lock file")  # a FIFO there blocked the open
     lock = open(os.path.join(out, ".rig_run.lock"), "w")
     try:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -144,14 +145,16 @@ def main(argv=None):
     shot = os.path.join(out, "rviz.png")
     for f in (bag, bag + ".active", shot, os.path.join(out, "summary.json")):
         checks.file_out(ap, f, "output")  # a folder or device of that name: refused before the work
-        if os.path.exists(f):
-            os.remove(f)  # a stale output of an earlier run is never taken for this one's
 
     try:
         from granular_drag.processes import free_port, stop  # the devel space's package (quickstart sources it)
     except ImportError:
         sys.exit("rig_run: the granular_drag Python package is not on the path: build the package and source "
                  "build/devel/setup.bash first (bash scripts/quickstart.sh run does both)")
+    for f in (bag, bag + ".active", shot, os.path.join(out, "summary.json")):
+        if os.path.exists(f):
+            os.remove(f)  # a stale output of an earlier run is never taken for this one's (only now: a
+            # run that cannot start, as above, leaves the earlier one's results as they were)
     env = dict(os.environ)
     port = free_port()
     env["ROS_MASTER_URI"] = "http://localhost:%d" % port
@@ -311,6 +314,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    from analysis import checks as _checks
+    _checks.stop_on_sigterm()  # kill / systemd: the launch stopped as on Ctrl-C (it was left running)
     try:
         sys.exit(main())
     except RuntimeError as e:  # the rig or rosbag did not come up: say why, no traceback

@@ -23,6 +23,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -142,7 +143,11 @@ def sweep(args, out, phi, forces, seeds, time, extra):
     except KeyboardInterrupt:
         # the sweep got the same Ctrl-C and ends its runs itself (each tool
         # writes its interrupted summary); it is waited for, not killed as
-        # subprocess.run would kill it after 0.25 s
+        # subprocess.run would kill it after 0.25 s.  A SIGTERM reached this
+        # process alone: the sweep is told (once: a second SIGINT would end
+        # its tools at once)
+        if checks.was_terminated():
+            proc.send_signal(signal.SIGINT)
         try:
             proc.wait(timeout=120)
         except subprocess.TimeoutExpired:
@@ -211,7 +216,7 @@ def main(argv=None):
         try:
             with open(out_path) as f:
                 rows = json.load(f)
-        except ValueError as e:
+        except (ValueError, RecursionError) as e:  # RecursionError: nested too deep
             ap.error("earlier '%s' is not JSON (%s): move it away to start afresh" % (out_path, e))
         if not (isinstance(rows, list) and all(isinstance(r, dict) for r in rows)):
             ap.error("earlier '%s' is not a list of rows (objects): move it away to start afresh" % out_path)
@@ -244,9 +249,7 @@ def main(argv=None):
             row["F_Y_ramp_075"], row["F_Y_ramp_080"], row["F_Y_fit_075"], row["F_Y_fit_080"], t0))
         order = {v[0]: i for i, v in enumerate(VARIANTS)}
         rows.sort(key=lambda r: order.get(r.get("id"), len(order)))
-        with open(out_path + ".tmp", "w") as f:
-            json.dump(rows, f, indent=1)
-        os.replace(out_path + ".tmp", out_path)
+        checks.write_whole(out_path, json.dumps(rows, indent=1), "sensitivity")  # a full disk: one line, 3
     return 0
 
 

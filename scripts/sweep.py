@@ -72,13 +72,46 @@ def _num(x):
 def schedule_text(template, F):
     """drive.schedule for force F: the template with {F} replaced, e.g.
     '0:0.06, 500:{F}' (step-down) or '0:0, 3000:{F}' (a ramp to F)."""
-    if "{F}" not in template:
-        raise SystemExit("sweep.py: --schedule needs {F} in it (the grid's force), e.g. '0:0.06, 500:{F}'")
+    if "{F}" not in template:  # an option error: the usage's status 2
+        sys.stderr.write("sweep.py: error: --schedule needs {F} in it (the grid's force), e.g. '0:0.06, 500:{F}'\n")
+        raise SystemExit(2)
     return template.replace("{F}", _num(F))
 
 
 # a regular file only, size-capped (a FIFO there had blocked the sweep)
 summary_complete = bagio.summary_complete
+
+
+def run_complete(d):
+    """A run folder holds a finished run: its summary says complete and its
+    bag is whole (a truncated or missing bag under a complete summary was
+    skipped for good, and report.py then left the run out)."""
+    return summary_complete(os.path.join(d, "summary.json")) and bagio.bag_problem(os.path.join(d, "run.bag")) is None
+
+
+# what sets the grid itself: --set may not change it (the tool takes the
+# later value, so every folder held another run than its name says)
+GRID_KEYS = {"phi": "--phi", "drag_force": "--force", "seed": "--seeds / --seed-list",
+             "intruder.diameter": "--D"}
+# the options every run of a sweep folder was made with (sweep.json): a
+# resume with others would skip the complete runs and label them wrongly
+RUN_OPTIONS = ("time", "set", "schedule", "schedule_shape", "scene_sha256")
+
+
+def file_sha256(path):
+    import hashlib
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def changed_options(sweep_dir, manifest):
+    """The run options that differ from the sweep.json already in sweep_dir
+    (only those it records: older manifests have fewer)."""
+    old = bagio.load_summary(os.path.join(sweep_dir, "sweep.json"))  # the same guarded JSON read
+    if not old:
+        return []
+    return ["%s %s -> %s" % (k, json.dumps(old[k]), json.dumps(manifest[k]))
+            for k in RUN_OPTIONS if k in old and old[k] != manifest[k]]
 
 
 def distinct(ap, values, what):
@@ -227,6 +260,18 @@ def main(argv=None):
     for s in args.seed_list or []:
         checks.at_least(p, s, 0, "--seed-list")
     checks.at_least(p, args.jobs, 1, "--jobs")
+    seeds = args.seed_list or [args.first_seed + args.seeds - 1]
+    if max(seeds) > 2 ** 64 - 1:
+        p.error("seed %d is above the tool's largest, 2^64 - 1" % max(seeds))
+    for s in args.set:
+        key = s.split("=", 1)[0].strip()
+        if key in GRID_KEYS:
+            p.error("--set %s: %s is the grid's own (%s), one value per run folder: set it there" %
+                    (s, key, GRID_KEYS[key]))
+        if key == "run.time" and args.time is not None:
+            p.error("--set %s and --time: give run.time once" % s)
+        if key in ("drive.schedule", "drive.schedule_shape") and args.schedule:
+            p.error("--set %s and --schedule: give the schedule once" % s)
     checks.positive(p, args.time, "--time")
     for opt, vs in (("--phi", args.phi), ("--force", args.force), ("--D", args.D)):
         for v in vs:
@@ -241,7 +286,7 @@ def main(argv=None):
     have_sim = os.path.isfile(args.sim) and os.access(args.sim, os.X_OK)  # a folder is X_OK too
     if have_sim:
         preflight(p, runs)
-    pending = [r for r in runs if not summary_complete(os.path.join(r["dir"], "summary.json"))]
+    pending = [r for r in runs if not run_complete(r["dir"])]
     nice = not args.no_nice
 
     if args.print_commands:
@@ -259,11 +304,15 @@ def main(argv=None):
     checks.folder_out(p, sweep_dir, "sweep folder")
     manifest = dict(name=args.name, phi=args.phi, force=args.force, D=args.D,
                     seeds=sorted({r["seed"] for r in runs}), time=args.time, set=args.set,
-                    scene=os.path.abspath(args.scene), sim=os.path.abspath(args.sim),
+                    schedule=args.schedule, schedule_shape=args.schedule_shape if args.schedule else None,
+                    scene=os.path.abspath(args.scene), scene_sha256=file_sha256(args.scene),
+                    sim=os.path.abspath(args.sim),
                     argv=sys.argv if argv is None else ["sweep.py"] + list(argv))
-    with open(os.path.join(sweep_dir, "sweep.json.tmp"), "w") as f:
-        json.dump(manifest, f, indent=1)
-    os.replace(os.path.join(sweep_dir, "sweep.json.tmp"), os.path.join(sweep_dir, "sweep.json"))
+    changed = changed_options(sweep_dir, manifest)
+    if changed and len(pending) < len(runs):
+        p.error("%s holds runs made with other options (%s): a resume would skip them as if made with these; "
+                "give another --name, or remove the folder to redo them" % (sweep_dir, "; ".join(changed)))
+    checks.write_whole(os.path.join(sweep_dir, "sweep.json"), json.dumps(manifest, indent=1), "sweep")
 
     prog = Progress(len(runs), len(runs) - len(pending), args.jobs)
     prog.draw("resuming: %d complete" % (len(runs) - len(pending)) if len(pending) < len(runs) else "")
@@ -284,7 +333,11 @@ def main(argv=None):
                     os.remove(os.path.join(r["dir"], f))
                 except FileNotFoundError:
                     pass
-            log = open(os.path.join(r["dir"], "run.log"), "w")
+            log_path = os.path.join(r["dir"], "run.log")
+            kind = checks.kind_of(log_path) if os.path.lexists(log_path) else None
+            if kind:  # a FIFO there blocked the open, and the sweep with it, for good
+                raise OSError("%s is %s, not a regular file" % (log_path, kind))
+            log = open(log_path, "w")
         except OSError as e:
             failures.append((name, "its folder cannot be prepared: %s" % e))
             prog.update(False, time.time() - t, name + " FAILED")
@@ -302,7 +355,7 @@ def main(argv=None):
             rc = proc.wait()
             with lock:
                 procs.pop(proc.pid, None)
-        ok = rc == 0 and summary_complete(os.path.join(r["dir"], "summary.json"))
+        ok = rc == 0 and run_complete(r["dir"])
         if not ok and not stop.is_set():
             failures.append((name, "rc %d: see %s" % (rc, os.path.join(r["dir"], "run.log"))))
         prog.update(ok, time.time() - t, name + ("" if ok else " FAILED rc=%d" % rc))

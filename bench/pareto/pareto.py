@@ -183,7 +183,7 @@ def load_cache(ap, path):
             data = json.load(f)
         if not isinstance(data, dict):
             raise ValueError("not an object")
-    except (OSError, ValueError) as e:
+    except (OSError, ValueError, RecursionError) as e:  # RecursionError: nested too deep
         ap.error("the cache '%s' is no perf_pareto.json (%s): remove it or give another --out" % (path, e))
     return data
 

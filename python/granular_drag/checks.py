@@ -11,6 +11,7 @@ whole or not at all).
 """
 import math
 import os
+import signal
 import sys
 
 # Large enough for any results.json or summary this project writes; what is
@@ -52,6 +53,13 @@ def file_in(ap, path, what, max_bytes=MAX_INPUT_BYTES):
     if size > max_bytes:
         ap.error("%s '%s' is %d bytes, above the %d this command reads" % (what, path, size, max_bytes))
     return path
+
+
+def seed(ap, v, what):
+    """A seed the rig takes: [0, 2^64 - 1] (one beyond failed in the service
+    call, after the rig had been touched)."""
+    if not 0 <= v <= 2 ** 64 - 1:
+        ap.error("%s = %d is out of range: valid [0, 2^64 - 1]" % (what, v))
 
 
 def file_out(ap, path, what):
@@ -135,12 +143,37 @@ def executable(ap, path, what, hint="build first"):
     return path
 
 
+# Set when SIGTERM (kill, systemd) ended the command: unlike a terminal's
+# Ctrl-C it reached this process alone, so what it started must be told.
+terminated = False
+
+
+def _on_term(signum, frame):
+    global terminated
+    terminated = True
+    raise KeyboardInterrupt
+
+
+def was_terminated():
+    """Whether SIGTERM (not a terminal's Ctrl-C) raised the KeyboardInterrupt."""
+    return terminated
+
+
+def stop_on_sigterm():
+    """SIGTERM as Ctrl-C: a KeyboardInterrupt (``terminated`` set), so that
+    the command's own Ctrl-C handling stops what it started and cleans up
+    (SIGTERM's default ended it at once, its children and staging folders
+    left behind).  From the main thread."""
+    signal.signal(signal.SIGTERM, _on_term)
+
+
 def interruptible(main, prog, kept):
-    """main()'s exit status; Ctrl-C (SIGINT: KeyboardInterrupt) ends the
-    command with one line saying what it keeps and status 130, as the
-    headless tool does, instead of a traceback.  ``kept`` is that: "nothing
-    written: results.json is written at the end", "complete runs are kept:
-    rerun to resume"."""
+    """main()'s exit status; Ctrl-C (SIGINT: KeyboardInterrupt) or SIGTERM
+    ends the command with one line saying what it keeps and status 130, as
+    the headless tool does, instead of a traceback.  ``kept`` is that:
+    "nothing written: results.json is written at the end", "complete runs
+    are kept: rerun to resume"."""
+    stop_on_sigterm()
     try:
         return main()
     except KeyboardInterrupt:
@@ -164,6 +197,21 @@ def savefig_whole(fig, path, **kw):
         except OSError:
             pass
         raise
+
+
+def strict_json(o):
+    """o with NaN and inf as None, numpy scalars as Python numbers and keys
+    as strings, so that json.dumps(..., allow_nan=False) writes strict JSON
+    (NaN and Infinity are not JSON)."""
+    if isinstance(o, dict):
+        return {str(k): strict_json(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [strict_json(v) for v in o]
+    if type(o).__module__ == "numpy" and getattr(o, "ndim", None) == 0:  # a numpy scalar
+        o = o.item()
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    return o
 
 
 def write_whole(path, text, prog):

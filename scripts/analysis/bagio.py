@@ -232,9 +232,44 @@ def load_summary(path: str) -> Optional[dict]:
     try:
         with open(path) as f:
             s = json.load(f)
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # RecursionError: nested too deep ('[' x 200000)
         return None
     return s if isinstance(s, dict) else None
+
+
+def bag_problem(path: str) -> Optional[str]:
+    """Why the bag at path is not a whole, indexed rosbag 2.0, from its first
+    bytes alone (no rosbag import): missing, not a regular file, no version
+    line, no index (an interrupted run: index_pos 0) or one beyond the end
+    (cut short); None where it looks whole."""
+    problem = regular_file_problem(path)
+    if problem:
+        return problem
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096)
+        size = os.path.getsize(path)
+    except OSError as e:
+        return "cannot be read (%s)" % e.strerror
+    version = b"#ROSBAG V2.0\n"
+    if not head.startswith(version) or len(head) < len(version) + 4:
+        return "is not a rosbag 2.0 file"
+    hlen = int.from_bytes(head[len(version):len(version) + 4], "little")
+    fields, i = head[len(version) + 4:len(version) + 4 + hlen], 0
+    index_pos = None
+    while i + 4 <= len(fields):
+        flen = int.from_bytes(fields[i:i + 4], "little")
+        name, _, value = fields[i + 4:i + 4 + flen].partition(b"=")
+        if name == b"index_pos" and len(value) == 8:
+            index_pos = int.from_bytes(value, "little")
+        i += 4 + flen
+    if index_pos is None:
+        return "has no file header (not a rosbag 2.0 file)"
+    if index_pos == 0:
+        return "is unindexed (an interrupted run)"
+    if index_pos >= size:
+        return "is cut short (its index lies beyond its %d bytes)" % size
+    return None
 
 
 def summary_complete(path: str) -> bool:

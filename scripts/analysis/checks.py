@@ -17,3 +17,4 @@ plain_name, at_least, positive, executable = _impl.plain_name, _impl.at_least, _
 finite = _impl.finite
 MAX_INPUT_BYTES, interruptible, kind_of = _impl.MAX_INPUT_BYTES, _impl.interruptible, _impl.kind_of
 write_whole, savefig_whole = _impl.write_whole, _impl.savefig_whole
+stop_on_sigterm, was_terminated, strict_json = _impl.stop_on_sigterm, _impl.was_terminated, _impl.strict_json

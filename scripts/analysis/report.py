@@ -177,10 +177,14 @@ def _load_run(d, want_grid, log, parse_run_name):
         log("skip %s: %s" % (d, e))
         return None
     if p is None:
-        phi = float(bagio.scene_value(scene, "phi", summ.get("phi", math.nan)))
-        F = float(summ.get("drag_force", bagio.scene_value(scene, "drag_force", math.nan)))
-        D = float(bagio.scene_value(scene, "intruder.diameter", 10.0))
-        seed = int(summ.get("seed", bagio.scene_value(scene, "seed", 0)))
+        try:  # a summary's values may be of any JSON type (null, a string): skipped with the reason
+            phi = float(bagio.scene_value(scene, "phi", summ.get("phi", math.nan)))
+            F = float(summ.get("drag_force", bagio.scene_value(scene, "drag_force", math.nan)))
+            D = float(bagio.scene_value(scene, "intruder.diameter", 10.0))
+            seed = int(summ.get("seed", bagio.scene_value(scene, "seed", 0)))
+        except (TypeError, ValueError) as e:
+            log("skip %s: its summary's phi, drag_force or seed is not a number (%s)" % (d, e))
+            return None
     else:
         phi, F, D, seed = p
     try:
@@ -707,19 +711,6 @@ def _json_default(o):
     return str(o)
 
 
-def _finite(o):
-    """NaN/inf -> None, so results.json is strict JSON."""
-    if isinstance(o, dict):
-        return {str(k): _finite(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_finite(v) for v in o]
-    if isinstance(o, (float, np.floating)):
-        return float(o) if math.isfinite(o) else None
-    if isinstance(o, np.integer):
-        return int(o)
-    return o
-
-
 def main(argv=None):
     here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -737,7 +728,7 @@ def main(argv=None):
     for d in args.results:
         checks.folder_in(p, d, "results folder")
     checks.positive(p, args.v_min, "--v-min")
-    checks.at_least(p, args.n_boot, 0, "--n-boot")
+    checks.at_least(p, args.n_boot, 2, "--n-boot")  # a spread needs two replicates (0 crashed the stress fit)
     checks.positive(p, args.field_force, "--field-force")
     checks.positive(p, args.trace_force, "--trace-force")
     checks.at_least(p, args.bins_per_decade, 1, "--bins-per-decade")
@@ -749,7 +740,7 @@ def main(argv=None):
         try:  # read now, not after the bags: a bad file must not cost the whole load
             with open(args.sensitivity) as f:
                 args.sensitivity_data = json.load(f)
-        except (OSError, ValueError) as e:
+        except (OSError, ValueError, RecursionError) as e:  # RecursionError: nested too deep
             p.error("--sensitivity '%s' is not readable JSON: %s" % (args.sensitivity, e))
         d = args.sensitivity_data
         if not (isinstance(d, list) and all(isinstance(r, dict) for r in d)):
@@ -775,10 +766,13 @@ def main(argv=None):
     try:
         res = build_results(runs, argparse.Namespace(**dict(vars(args), out=staging)))
         with open(os.path.join(staging, "results.json"), "w") as f:
-            json.dump(_finite(json.loads(json.dumps(res, default=_json_default))), f, indent=1, allow_nan=False)
+            json.dump(checks.strict_json(json.loads(json.dumps(res, default=_json_default))), f, indent=1, allow_nan=False)
         made = sorted(os.listdir(staging), key=lambda n: (n == "results.json", n))
         for name in made:
             os.replace(os.path.join(staging, name), os.path.join(out, name))
+    except OSError as e:  # a full disk: one line and the tool's status for an output (--out as it was)
+        sys.stderr.write("report: cannot write the report into %s: %s (--out left as it was)\n" % (out, e.strerror or e))
+        return 3
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     sys.stderr.write("report: wrote %s (and %s)\n" % (os.path.join(out, "results.json"),

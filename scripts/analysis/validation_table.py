@@ -172,7 +172,7 @@ def main():
     try:
         with open(a.results) as f:
             res = json.load(f)
-    except ValueError as e:
+    except (ValueError, RecursionError) as e:  # RecursionError: nested too deep
         ap.error("results '%s' is not JSON: %s" % (a.results, e))
     if not isinstance(res, (dict, list)):
         ap.error("results '%s' is not report.py's results.json nor sensitivity.py's list" % a.results)

@@ -212,7 +212,8 @@ def main(argv=None):
                 proto, pk, "%.4g" % v if v is not None else "-", "%.2g" % u if u is not None else "-",
                 e.get("bracket", e.get("per_seed"))))
     if a.json:
-        checks.write_whole(a.json, json.dumps(res, indent=1) + "\n", "yield_protocols")
+        # strict JSON: a NaN or inf (a seed that never moved) is null
+        checks.write_whole(a.json, json.dumps(checks.strict_json(res), indent=1, allow_nan=False) + "\n", "yield_protocols")
     return 0
 
 

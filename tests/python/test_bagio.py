@@ -80,6 +80,31 @@ class TestBagIO(unittest.TestCase):
         self.assertAlmostEqual(bagio.grain_intruder_en({"e_n": {"large-intruder": 0.6, "x": 0.1}}), 0.6)
         self.assertIsNone(bagio.grain_intruder_en({}))
 
+    def test_bag_problem_reads_the_file_header_alone(self):
+        # sweep.py's check of a complete run's bag: whole and indexed, or why not
+        with tempfile.TemporaryDirectory() as d:
+            good = os.path.join(d, "run.bag")
+            synthbag.write_bag(good, velocity=[(0.5 * k, 0.01) for k in range(400)], scene_yaml="phi: 0.8\n")
+            self.assertIsNone(bagio.bag_problem(good))
+            self.assertIn("cannot be read", bagio.bag_problem(os.path.join(d, "none.bag")))
+            cut = os.path.join(d, "cut.bag")
+            with open(good, "rb") as f, open(cut, "wb") as g:
+                g.write(f.read(2000))
+            self.assertIn("is cut short", bagio.bag_problem(cut))
+            junk = os.path.join(d, "junk.bag")
+            with open(junk, "w") as f:
+                f.write("not a bag at all")
+            self.assertIn("not a rosbag 2.0 file", bagio.bag_problem(junk))
+            self.assertIn("a folder", bagio.bag_problem(d))
+
+    def test_a_summary_nested_too_deep_is_unreadable_not_a_crash(self):
+        with tempfile.TemporaryDirectory() as d:
+            deep = os.path.join(d, "summary.json")
+            with open(deep, "w") as f:
+                f.write("[" * 200000)
+            self.assertIsNone(bagio.load_summary(deep))  # RecursionError was a traceback in every reader
+            self.assertFalse(bagio.summary_complete(deep))
+
     def test_hostile_files_are_refused_not_read(self):
         """A FIFO would block the read and /dev/zero never end it: a summary
         that is not a regular file (or is huge) is None, a bag that is not one

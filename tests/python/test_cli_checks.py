@@ -177,6 +177,12 @@ class CliChecks(unittest.TestCase):
         self.refused(run("rig_run.py", "--scene", "/nonexistent.yaml"), "--scene '/nonexistent.yaml' does not exist")
         self.refused(run("rig_run.py", "--real-time-factor", "-2", "--out", self.tmp),
                      "--real-time-factor = -2 is out of range")
+        self.refused(run("rig_run.py", "--real-time-factor", "nan", "--out", self.tmp),
+                     "--real-time-factor = nan is out of range")
+        os.mkfifo(os.path.join(self.tmp, ".rig_run.lock"))  # the lock's open blocked for good
+        self.refused(run("rig_run.py", "--out", self.tmp), "lock file '%s' is not a regular file"
+                     % os.path.join(self.tmp, ".rig_run.lock"))
+        os.remove(os.path.join(self.tmp, ".rig_run.lock"))
         self.refused(run("rig_run.py", "--out", "/dev/null"), "--out '/dev/null' exists and is not a folder")
         os.mkdir(os.path.join(self.tmp, "run.bag"))  # an output's name taken by a folder
         self.refused(run("rig_run.py", "--out", self.tmp), "output '%s' is a folder" % os.path.join(self.tmp, "run.bag"))
@@ -200,6 +206,14 @@ class CliChecks(unittest.TestCase):
         self.assertIn("rig_run: the granular_drag Python package is not on the path: build the package and "
                       "source build/devel/setup.bash first", r.stderr)
         self.assertNotIn("Traceback", r.stderr)
+        # ... and an earlier run's results stay: nothing was run to replace them
+        with open(os.path.join(self.tmp, "summary.json"), "w") as f:
+            f.write("{}")
+        r = subprocess.run([sys.executable, os.path.join(SCRIPTS, "rig_run.py"), "--out", self.tmp],
+                           capture_output=True, text=True, timeout=120,
+                           env=dict(os.environ, PYTHONPATH=os.pathsep.join(path)))
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertTrue(os.path.exists(os.path.join(self.tmp, "summary.json")))
 
     def test_results_are_written_whole_or_not_at_all(self):
         # checks.write_whole: a full disk (here a file-size limit) leaves the earlier file as it was

@@ -31,7 +31,11 @@ FAKE = textwrap.dedent("""\
     if os.environ.get("FAKE_FAIL_SET") in sets and "phi=0.8" in sets:
         sys.stderr.write("granular_drag_sim: the health guard stopped the run\\n")
         sys.exit(4)
-    open(opt("--bag"), "w").close()
+    # a bag whose file header says it is indexed (sweep.py reads no more of it)
+    field = b"index_pos=" + (200).to_bytes(8, "little")
+    header = len(field).to_bytes(4, "little") + field
+    with open(opt("--bag"), "wb") as b:
+        b.write(b"#ROSBAG V2.0\\n" + len(header).to_bytes(4, "little") + header + bytes(4) + bytes(300))
     json.dump({"complete": True, "last_half_speed": 1.0 if F > 0.015 else 0.0}, open(opt("--summary"), "w"))
     """)
 

@@ -38,7 +38,11 @@ FAKE = textwrap.dedent("""\
     seed = int(opt("--seed"))
     if seed == int(os.environ.get("FAKE_FAIL_SEED", "-1")):
         sys.exit(3)
-    open(opt("--bag"), "w").close()
+    # a bag whose file header says it is indexed (sweep.py reads no more of it)
+    field = b"index_pos=" + (200).to_bytes(8, "little")
+    header = len(field).to_bytes(4, "little") + field
+    with open(opt("--bag"), "wb") as b:
+        b.write(b"#ROSBAG V2.0\\n" + len(header).to_bytes(4, "little") + header + bytes(4) + bytes(300))
     json.dump({"complete": True, "seed": seed, "drag_force": float(opt("--drag-force")), "sets": sets},
               open(opt("--summary"), "w"))
     """)
@@ -103,6 +107,44 @@ class TestSweep(unittest.TestCase):
         calls = self.calls()
         self.assertEqual(len(calls), 13)
         self.assertEqual(calls[-1][calls[-1].index("--seed") + 1], "2")
+
+    def test_a_resume_with_other_options_is_refused_and_a_damaged_bag_redone(self):
+        self.assertEqual(sweep.main(self.base), 0)
+        self.assertEqual(len(self.calls()), 12)
+        # other run options over complete runs: they would be skipped as if made with these
+        for changed, said in ((["--time", "7"], "time 5.0 -> 7.0"),
+                              (["--set", "contact.e_n=0.5"], "contact.e_n=0.5"),
+                              (["--schedule", "0:0.06, 500:{F}"], "schedule null")):
+            args = [a for a in self.base]
+            if changed[0] == "--time":
+                args[args.index("--time") + 1] = changed[1]
+            else:
+                args += changed
+            r = self.command(*args)
+            self.refused(r, "")
+            self.assertIn("holds runs made with other options", r.stderr)
+            self.assertIn(said, r.stderr)
+        self.assertEqual(len(self.calls()), 12)  # nothing ran
+        # a complete summary over a cut or missing bag: the run is redone (report.py would leave it out)
+        d1 = os.path.join(self.tmp.name, "t", sweep.run_name(0.8, 0.02, 10.0, 1))
+        d2 = os.path.join(self.tmp.name, "t", sweep.run_name(0.8, 0.02, 10.0, 2))
+        with open(os.path.join(d1, "run.bag"), "r+b") as f:
+            f.truncate(100)
+        os.remove(os.path.join(d2, "run.bag"))
+        self.assertEqual(sweep.main(self.base), 0)
+        calls = self.calls()
+        self.assertEqual(len(calls), 14)
+        self.assertEqual(sorted(c[c.index("--seed") + 1] for c in calls[12:]), ["1", "2"])
+
+    def test_the_grid_keys_are_not_set_twice(self):
+        for extra, said in ((["--set", "phi=0.7"], "--set phi=0.7: phi is the grid's own (--phi)"),
+                            (["--set", "drag_force=0.02"], "--set drag_force=0.02: drag_force is the grid's own (--force)"),
+                            (["--set", "seed=4"], "--set seed=4: seed is the grid's own"),
+                            (["--set", "intruder.diameter=5"], "--set intruder.diameter=5: intruder.diameter is the"),
+                            (["--set", "run.time=3"], "--set run.time=3 and --time"),
+                            (["--first-seed", str(2 ** 64 - 2)], "seed %d is above the tool's largest" % (2 ** 64))):
+            self.refused(self.command(*(self.base + extra)), said)
+        self.assertEqual(self.calls(), [])
 
     def test_failure_is_reported_and_redone(self):
         os.environ["FAKE_FAIL_SEED"] = "3"

@@ -79,7 +79,15 @@ class ControllersTest(unittest.TestCase):
         missing = os.path.join(self.tmp, "no_such_dir", "x.csv")
         for name, args, must in (
                 ("pi_speed.py", ["--duration", "0"], "--duration = 0.0 is out of range: valid > 0"),
-                ("pi_speed.py", ["--transient", "2000"], "--transient = 2000 must lie in [0, --duration = 1000)"),
+                ("pi_speed.py", ["--transient", "2000"], "--transient = 2000 must lie in [0, --duration - --period"),
+                # no period left for the mean: an IndexError, or a NaN mean force, after the run
+                ("pi_speed.py", ["--duration", "1e-12"], "--duration = 1e-12 is shorter than one --period"),
+                ("pi_speed.py", ["--duration", "1", "--transient", "0.99"], "--transient = 0.99 must lie in"),
+                # a seed the rig's reset cannot take: a SerializationError after the rig was paused
+                ("pi_speed.py", ["--seed", "-1"], "--seed = -1 is out of range: valid [0, 2^64 - 1]"),
+                ("force_ramp.py", ["--seed", str(2 ** 64)], "--seed = %d is out of range" % 2 ** 64),
+                # a format matplotlib does not write: a ValueError once the data had been taken
+                ("live_plot.py", ["--save", os.path.join(self.tmp, "plot.txt")], "is no image format matplotlib"),
                 ("pi_speed.py", ["--csv", missing], "--csv '%s' cannot be written: its folder" % missing),
                 ("force_ramp.py", ["--f-step", "0"], "--f-step = 0.0 is out of range"),
                 ("force_ramp.py", ["--f-start", "0.05", "--f-max", "0.01"], "--f-max = 0.01 is below --f-start"),
