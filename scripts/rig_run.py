@@ -84,9 +84,10 @@ def summarise(bag, out_dir, wall):
     import rosbag
     with rosbag.Bag(bag) as b:
         info = b.get_type_and_topic_info()
-        span = max(1e-9, b.get_end_time() - b.get_start_time())  # bag times are sim time [t0]
+        span = b.get_end_time() - b.get_start_time()  # bag times are sim time [t0]
         s["messages"] = {t: v.message_count for t, v in info.topics.items()}
-        s["rates_per_t0"] = {t: v.message_count / span for t, v in info.topics.items()}
+        # null for a bag shorter than a message period: no rate to give (a span clamped to 1e-9 said 1e9)
+        s["rates_per_t0"] = {t: v.message_count / span if span > 0 else None for t, v in info.topics.items()}
     if d.vel_t.size:
         import matplotlib
         matplotlib.use("Agg")

@@ -286,6 +286,9 @@ def main(argv=None):
     have_sim = os.path.isfile(args.sim) and os.access(args.sim, os.X_OK)  # a folder is X_OK too
     if have_sim:
         preflight(p, runs)
+    elif args.dry_run or args.print_commands:  # no tool to check the grid with: said, not hidden
+        sys.stderr.write("sweep.py: --sim '%s' is not an executable: the grid and --set were not checked\n"
+                         % args.sim)
     pending = [r for r in runs if not run_complete(r["dir"])]
     nice = not args.no_nice
 
@@ -358,7 +361,8 @@ def main(argv=None):
         ok = rc == 0 and run_complete(r["dir"])
         if not ok and not stop.is_set():
             failures.append((name, "rc %d: see %s" % (rc, os.path.join(r["dir"], "run.log"))))
-        prog.update(ok, time.time() - t, name + ("" if ok else " FAILED rc=%d" % rc))
+        cut = not ok and stop.is_set()  # interrupted, not failed: redone on the rerun
+        prog.update(ok or cut, time.time() - t, name + ("" if ok else " interrupted" if cut else " FAILED rc=%d" % rc))
 
     def on_signal(signum, frame):
         stop.set()

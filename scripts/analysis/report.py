@@ -408,6 +408,11 @@ def analyse_drops(runs, v_min, n_boot, rng, bins_per_decade):
                 groups=groups, group_peaks=group_peaks, bins_per_decade=bins_per_decade)
 
 
+# every figure a report can make (build_results), by name in --out
+FIGURES = ("fig2_drag_law.png", "fig4_surface_stress.png", "fig5_stress_field.png", "fig6_velocity.png",
+           "fig7_velocity_drops.png")
+
+
 # ------------------------------------------------------------------ figures
 def _plt():
     import matplotlib
@@ -746,6 +751,7 @@ def main(argv=None):
         if not (isinstance(d, list) and all(isinstance(r, dict) for r in d)):
             p.error("--sensitivity '%s' is not a list of rows (JSON objects), which sensitivity.py writes"
                     % args.sensitivity)
+    out_existed = os.path.isdir(args.out)
     checks.folder_out(p, args.out, "--out")
 
     def want_grid(phi, F, D):
@@ -756,6 +762,11 @@ def main(argv=None):
     if not runs:  # an empty report would overwrite a real one
         sys.stderr.write("report: no complete runs under %s: nothing to report, %s left as it was\n"
                          % (", ".join(args.results), os.path.join(args.out, "results.json")))
+        if not out_existed:  # the folder the check made for it: not left behind, empty
+            try:
+                os.rmdir(args.out)
+            except OSError:
+                pass
         return 1
     # The figures and results.json are made in a folder of their own inside
     # --out and moved into place together at the end (results.json last), so
@@ -770,6 +781,11 @@ def main(argv=None):
         made = sorted(os.listdir(staging), key=lambda n: (n == "results.json", n))
         for name in made:
             os.replace(os.path.join(staging, name), os.path.join(out, name))
+        # an earlier report's figure this one did not make (its analysis had no data now) would sit
+        # beside a results.json that does not list it
+        for name in FIGURES:
+            if name not in made and os.path.isfile(os.path.join(out, name)):
+                os.remove(os.path.join(out, name))
     except OSError as e:  # a full disk: one line and the tool's status for an output (--out as it was)
         sys.stderr.write("report: cannot write the report into %s: %s (--out left as it was)\n" % (out, e.strerror or e))
         return 3

@@ -46,6 +46,8 @@ ROWS = [
 
 
 def fmt(x):
+    if isinstance(x, int) and not isinstance(x, bool):
+        x = float(x) if abs(x) < 1e308 else math.inf  # an integer beyond a double (1 and 400 zeros)
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"
     return "%.3g" % x
@@ -183,16 +185,19 @@ def main():
     if not a.doc:
         print(t)
         return 0
-    with open(a.doc) as f:
-        doc = f.read()
+    try:
+        with open(a.doc, encoding="utf-8") as f:
+            doc = f.read()
+    except UnicodeDecodeError as e:
+        ap.error("--doc '%s' is not UTF-8 text (%s)" % (a.doc, e))
     begin, end = "<!-- results:%s:begin -->" % a.name, "<!-- results:%s:end -->" % a.name
     pat = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
     if not pat.search(doc):
-        sys.exit("%s has no %s ... %s markers" % (a.doc, begin, end))
+        ap.error("--doc '%s' has no %s ... %s markers" % (a.doc, begin, end))
     doc = pat.sub(lambda m: begin + "\n" + t + "\n" + end, doc)
     checks.write_whole(a.doc, doc, "validation_table")  # a full disk never leaves the document cut
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(checks.interruptible(main, "validation_table", "nothing written: --doc is rewritten at the end"))

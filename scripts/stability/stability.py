@@ -33,6 +33,9 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from analysis import checks  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 SCENE = os.path.join(ROOT, "config", "paper_phi080.yaml")
@@ -198,8 +201,12 @@ def report(outdir):
     groups = {}
     for name in sorted(os.listdir(outdir)):
         if name.endswith(".jsonl") and not name.startswith("long_series"):
-            with open(os.path.join(outdir, name)) as f:
-                groups[name[:-6]] = [json.loads(l) for l in f if l.strip()]
+            try:
+                with open(os.path.join(outdir, name)) as f:
+                    groups[name[:-6]] = [json.loads(l) for l in f if l.strip()]
+            except (OSError, ValueError, RecursionError) as e:  # a record cut by a kill, or not ours
+                sys.exit("stability: %s is not this script's records (%s): move it away or rerun its group"
+                         % (os.path.join(outdir, name), e))
     for g, rows in groups.items():
         print(f"\n#### {g}\n")
         print("| case | outcome | dt [t0] | steps | max_overlap [d] | energy_residual | note |")
@@ -227,7 +234,16 @@ def main():
     ap.add_argument("--long-every", type=int, default=10000)
     ap.add_argument("--report", action="store_true")
     a = ap.parse_args()
-    os.makedirs(a.out, exist_ok=True)
+    # before any work (python/granular_drag/checks.py, as every command)
+    if not 0 < a.timeout < float("inf"):  # NaN too
+        ap.error("--timeout = %g is out of range: valid > 0, finite [wall s]" % a.timeout)
+    checks.at_least(ap, a.long_steps, 1, "--long-steps")
+    checks.at_least(ap, a.long_every, 1, "--long-every")
+    if a.report:
+        checks.folder_in(ap, a.out, "--out")
+    else:
+        checks.folder_out(ap, a.out, "--out")
+        checks.executable(ap, a.sim, "--sim", "build first, or --sim / GD_SIM")
     if a.report:
         report(a.out)
         return
@@ -266,4 +282,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(checks.interruptible(main, "stability", "each case's record is appended when it ends: rerun to go on"))
