@@ -154,19 +154,18 @@ def stop(p, group=False, grace=60.0, sig=signal.SIGINT, again=2.0):
             if time.monotonic() >= next_send:
                 send(sig)
                 next_send = time.monotonic() + again
+    def signal_all(pids, s):
+        for c in pids:
+            try:
+                os.kill(c, s)
+            except ProcessLookupError:
+                pass
+
     orphans = left()
-    for c in orphans:
-        try:
-            os.kill(c, signal.SIGINT)
-        except ProcessLookupError:
-            pass
+    signal_all(orphans, signal.SIGINT)
     t_end = time.monotonic() + 5.0
     while orphans and time.monotonic() < t_end:
         time.sleep(0.1)
         orphans = left()
-    for c in orphans:
-        try:
-            os.kill(c, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+    signal_all(orphans, signal.SIGKILL)
     return p.returncode
