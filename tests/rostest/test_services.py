@@ -72,7 +72,9 @@ class ServicesTest(unittest.TestCase):
         ok, r, msg = self.rig.call("reset", seed=7)
         self.assertTrue(ok, msg)
         self.assertEqual(int(r["seed"]), 7)
-        self.assertGreaterEqual(float(r["sim_time"]), t_before)
+        # (t_before is /clock's, a ROS time rounded to the nanosecond: a reset served at once, at the
+        # time of the last tick, can read up to 0.5 ns below it)
+        self.assertGreaterEqual(float(r["sim_time"]), t_before - 1e-9)
         d1 = self.rig.diagnostics_at(float(r["sim_time"]) + 10.0)  # published after the reset
         self.assertEqual(int(d1["resets"]), int(d0["resets"]) + 1)
         for name, ts in (("/clock", [m.clock.to_sec() for m in self.rig.clock.snapshot()]),
