@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "granular_drag/io/message_text.h"
 #include "granular_drag/io/scene_file.h"
 
 namespace granular_drag {

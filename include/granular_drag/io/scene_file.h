@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "granular_drag/core/scene.h"
+#include "granular_drag/io/message_text.h"
 
 namespace granular_drag {
 
@@ -54,11 +55,6 @@ struct KeyInfo {
   std::string default_value, meaning;
 };
 const std::vector<KeyInfo>& sceneKeys();
-// A value, key or option as a message shows it: at most 80 characters (a
-// 10 MB line in a scene file, or a 1 MB key, was echoed whole).
-std::string shown(const std::string& v);
-// Levenshtein distance, for "did you mean" (names are short).
-size_t editDistance(const std::string& a, const std::string& b);
 // README.md's "Scene parameters" table (markdown), generated from sceneKeys();
 // tests/unit/test_scene_keys.cpp fails when README.md differs from it.
 std::string sceneKeysMarkdown();
