@@ -47,13 +47,13 @@ def interrupt_latencies(tries):
     import rospy
     from std_srvs.srv import Trigger
     from granular_drag.msg import AdvanceAction, AdvanceGoal, DriveCommand
-    from granular_drag.rig_client import RigError, wait_for_action
+    from granular_drag.rig_client import RigError, wait_for_action, wait_for_server
     from granular_drag.srv import Reset, Step
     keep = DriveCommand(mode=DriveCommand.KEEP)
     pause = rospy.ServiceProxy("pause", Trigger)
     reset = rospy.ServiceProxy("reset", Reset)
     ac = actionlib.SimpleActionClient("advance", AdvanceAction)
-    if not ac.wait_for_server(rospy.Duration(60.0)):
+    if not wait_for_server(ac, 60.0):
         raise RigError("no advance action server")
 
     def step_then(interrupt):

@@ -3,7 +3,7 @@
 ratio of two variants measured side by side (alternating) in one run.
 
     bench/user_costs.py [--build build] [--reps 3] [--quick] [--skip stress,node,threads,sleep]
-                        [--out docs/perf_user_costs.md]
+                        [--out docs/perf_user_costs.md [--append]]
 
 Rows (each one ratio; the variants of a row alternate, rep by rep):
 
@@ -33,7 +33,8 @@ every run (reps 1, shorter times) to check the script itself.
 Ctrl-C stops the row's command (its own session: bench/node_overhead.py
 stops its roslaunch, master and node; stress_cost.sh its sim) and ends with
 one line and exit status 130; --out is written whole at the end, or not at
-all.  A relative --build is taken from the folder the command is run in.
+all.  With --append the new table goes after what --out holds, as a section
+of its own (docs/perf_user_costs.md keeps every earlier run that way).  A relative --build is taken from the folder the command is run in.
 """
 import argparse
 import os
@@ -77,6 +78,13 @@ def bench_line(out):
     sys.exit("user_costs: no data line in the bench output:\n" + out[-2000:])
 
 
+def shown(path):
+    """A path as the table's command column shows it: from the checkout's
+    root where it lies inside it (the commands run there), else whole."""
+    rel = os.path.relpath(path, ROOT)
+    return path if rel.startswith("..") else rel
+
+
 def stress_row(a):
     t = 200 if a.quick else 1000
     out = sh(["bash", "bench/stress_cost.sh", "--sim", a.sim, "--reps", str(a.reps), "--time", str(t)])
@@ -86,13 +94,14 @@ def stress_row(a):
     off = statistics.median(float(y) for _, y in rounds)
     return [("default bag run, stress grid on / off (user CPU)", f"{m.group(1)} (range {m.group(2)}-{m.group(3)})",
              f"on {on:.2f} s, off {off:.2f} s, {t} t0, {a.reps} rounds",
-             f"bench/stress_cost.sh --reps {a.reps} --time {t}")]
+             f"bench/stress_cost.sh --sim {shown(a.sim)} --reps {a.reps} --time {t}")]
 
 
 def node_row(a):
     secs = 5 if a.quick else 20
+    t = "300" if a.quick else "2000"
     out = sh(["/usr/bin/python3", "bench/node_overhead.py", "--build", a.build, "--reps", str(a.reps), "--seconds",
-              str(secs), "--time", "300" if a.quick else "2000", "--idle", "--bag"])
+              str(secs), "--time", t, "--idle", "--bag"])
     num = r"([0-9][0-9.eE+-]*[0-9])"
     sub = re.search(r"^node/tool median " + num, out, re.M)
     idle = re.search(r"^without subscribers: node/tool median " + num, out, re.M)
@@ -101,14 +110,15 @@ def node_row(a):
     if not (sub and idle and bag):
         sys.exit("user_costs: node_overhead.py printed no medians:\n" + out[-2000:])
     s, i, b = float(sub.group(1)), float(idle.group(1)), float(bag.group(1))
-    cmd = f"bench/node_overhead.py --reps {a.reps} --seconds {secs} --idle --bag"
+    common = f"bench/node_overhead.py --build {shown(a.build)} --reps {a.reps} --seconds {secs} --time {t} --idle"
+    cmd = common + " --bag"
     rows = [("node, every topic subscribed / no subscribers (time per step)", f"{i / s:.3f}",
              f"node rate subscribed {s:.3f}, idle {i:.3f} of the pure tool", cmd),
             ("node subscribed / the tool writing a bag with the same observables (time per step)", f"{1 / b:.3f}",
              "publishing's own cost", cmd)]
     # the issue's own row: only the topics that make the node compute the stress grid
     out = sh(["/usr/bin/python3", "bench/node_overhead.py", "--build", a.build, "--reps", str(a.reps), "--seconds",
-              str(secs), "--time", "300" if a.quick else "2000", "--idle", "--topics", "stress"])
+              str(secs), "--time", t, "--idle", "--topics", "stress"])
     sys.stderr.write(out)
     m = re.search(r"^time per step, subscribed \(stress\) / none: median " + num + r" \(range " + num + "-" + num,
                   out, re.M)
@@ -116,7 +126,7 @@ def node_row(a):
         sys.exit("user_costs: node_overhead.py --topics stress printed no median:\n" + out[-2000:])
     rows.append(("node, stress topics (stress_grid, surface_stress, stress_markers) subscribed / none (time per step)",
                  f"{float(m.group(1)):.3f}", f"range {m.group(2)}-{m.group(3)}",
-                 f"bench/node_overhead.py --reps {a.reps} --seconds {secs} --idle --topics stress"))
+                 common + " --topics stress"))
     return rows
 
 
@@ -182,12 +192,23 @@ def main():
     ap.add_argument("--quick", action="store_true", help="short runs, 1 rep: checks the script, not the speeds")
     ap.add_argument("--skip", default="", help="comma list of rows to skip: stress,node,threads,sleep")
     ap.add_argument("--out", help="also write the table (markdown) here")
+    ap.add_argument("--append", action="store_true",
+                    help="add the table to --out's end as a new section instead of replacing the file "
+                         "(how docs/perf_user_costs.md keeps its earlier runs)")
     a = ap.parse_args()
     if a.quick:
         a.reps = 1
     checks.at_least(ap, a.reps, 1, "--reps")
     if a.out:
         checks.file_out(ap, a.out, "--out")
+    elif a.append:
+        ap.error("--append needs --out")
+    before = ""
+    if a.append and os.path.exists(a.out):
+        # read before the rows run: a file that cannot be read is refused
+        # now, not after half an hour of measurements
+        with open(checks.file_in(ap, a.out, "--out (with --append)"), encoding="utf-8", errors="replace") as f:
+            before = f.read()
     unknown = set(s for s in a.skip.split(",") if s) - {"stress", "node", "threads", "sleep"}
     if unknown:
         ap.error("--skip: unknown row(s) %s: valid stress, node, threads, sleep" % ", ".join(sorted(unknown)))
@@ -200,7 +221,7 @@ def main():
     skip = set(s for s in a.skip.split(",") if s)
     head = (f"bench/user_costs.py --reps {a.reps}{' --quick' if a.quick else ''}: "
             f"{time.strftime('%Y-%m-%d %H:%M %Z')}, host {os.uname().nodename}, {os.cpu_count()} cpus")
-    lines = [f"# {head}", "", "| what | ratio | detail | load before, after | command |", "|---|---|---|---|---|"]
+    lines = [f"{'##' if before else '#'} {head}", "", "| what | ratio | detail | load before, after | command |", "|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
     for name, fn in (("stress", stress_row), ("node", node_row), ("threads", threads_row), ("sleep", sleep_row)):
         if name in skip:
@@ -213,7 +234,8 @@ def main():
             lines.append(line)
             print(line, flush=True)
     if a.out:
-        checks.write_whole(a.out, "\n".join(lines) + "\n", "user_costs")
+        checks.write_whole(a.out, (before.rstrip("\n") + "\n\n" if before else "") + "\n".join(lines) + "\n",
+                           "user_costs")
     return 0
 
 

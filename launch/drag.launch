@@ -33,8 +33,10 @@
   <!-- true: rviz runs on a virtual X display (Xvfb), for servers and screenshots -->
   <arg name="headless" default="false"/>
   <arg name="record" default="false"/>
-  <!-- bag file written when record is true (a relative path is relative to ROS_HOME) -->
-  <arg name="bag" default="granular_drag.bag"/>
+  <!-- bag file written when record is true (a relative path is relative to ROS_HOME).  Empty: one per
+       rig, from the namespace and node_name as the checkpoint's (granular_drag.bag; rig1.granular_drag.bag
+       in namespace rig1).  A bag another launch is recording ends this launch (scripts/record_bag.sh) -->
+  <arg name="bag" default=""/>
   <!-- true: every node runs on sim time (the ROS time of /clock) -->
   <arg name="use_sim_time" default="true"/>
   <!-- true: this rig publishes /clock.  With several rigs on one master exactly one sets it
@@ -127,5 +129,8 @@
        Required: a recording asked for that cannot start (a directory that does not exist, no permission)
        ends the launch instead of leaving the rig running unrecorded. -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" required="true"
-        args="-O $(arg bag) $(arg recorded_topics)"/>
+        launch-prefix="$(find granular_drag)/scripts/record_bag.sh" args="$(arg recorded_topics)">
+    <env name="GD_BAG" value="$(arg bag)"/>
+    <env name="GD_NODE" value="$(arg node_name)"/>
+  </node>
 </launch>

@@ -13,6 +13,7 @@ before the first of the k steps, and the reply is the state after the last.
 Commands: force(F) [kn d], velocity(v) [d/t0], held(), or None (keep the drive)."""
 import collections
 import math
+import threading
 import time
 
 import actionlib
@@ -38,6 +39,23 @@ def wait_for_action(client, timeout=None):
             return False
         time.sleep(0.01)
     return True
+
+
+def wait_for_server(client, timeout=60.0):
+    """Waits up to `timeout` wall seconds for an action client's server; True once connected.
+
+    actionlib's own wait_for_server(timeout) counts ROS time as well: its
+    deadline is taken at the ROS time of the call, which is 0 before the
+    first /clock arrives, so the first /clock (thousands of t0 on a rig
+    that has run) ended the wait at once, before the connection was made;
+    and on a paused rig, whose /clock stands still, the deadline never
+    comes.  Its wait without a timeout ends only on a connection or at
+    shutdown: it runs in a thread here, timed by the wall clock."""
+    done = []
+    t = threading.Thread(target=lambda: done.append(client.wait_for_server()), daemon=True)
+    t.start()
+    t.join(timeout)
+    return bool(done and done[0])
 
 
 class RigError(RuntimeError):
@@ -135,11 +153,18 @@ class RigClient:
         timeout: wall seconds (None: wait as long as it takes)."""
         if self._action is None:
             self._action = actionlib.SimpleActionClient(self.ns + "advance", AdvanceAction)
-            if not self._action.wait_for_server(rospy.Duration(60.0)):
-                raise RigError("no advance action server")
+            if not wait_for_server(self._action, 60.0):
+                self._action = None
+                raise RigError("no advance action server within 60 s (wall time)")
         cmd = command if command is not None else DriveCommand(mode=DriveCommand.KEEP)
         self._action.send_goal(AdvanceGoal(steps=int(k), command=cmd), feedback_cb=feedback)
-        wait_for_action(self._action, timeout)
+        if not wait_for_action(self._action, timeout):
+            # the goal would go on running, and every step after it be refused
+            # ("another advance is running"): cancelled, and its end awaited
+            self._action.cancel_goal()
+            wait_for_action(self._action, 60.0)
+            raise RigError("advance: no result within %g s (wall time); the goal was cancelled" % timeout
+                           if timeout is not None else "advance: stopped at shutdown")
         r = self._action.get_result()
         if r is None or not r.success:
             raise RigError(r.message if r else "advance: no result")

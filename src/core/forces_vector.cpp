@@ -75,9 +75,9 @@ __attribute__((always_inline)) inline void lawPassOf(
   for (int k = k0; k < k1; ++k) {
     const int i = own[k], j = nbr[k];
     const int b = k - k0;  // the chunk's buffers
-    // pairs.h's preamble (wrapDx as a select)
-    const double dx0 = x[i] - x[j];
-    const double dx = dx0 > halfLx ? dx0 - Lx : dx0 < -halfLx ? dx0 + Lx : dx0;
+    // pairs.h's preamble, over the list's flat pair arrays (own/nbr) instead
+    // of its rows: a loop GCC vectorises
+    const double dx = wrapDx(x[i] - x[j], Lx, halfLx);
     const double dy = y[i] - y[j];
     const double ai = rad[i], aj = rad[j];
     const double cut = ai + aj;
@@ -95,9 +95,9 @@ __attribute__((always_inline)) inline void lawPassOf(
     }
     if constexpr (Ledger) {
       // ledgerPair's and separatePair's shares (contact.h), kept per pair
-      const double lost =
-          Friction ? -e.pf.ft * e.v_t * dt - 0.5 * c.kt * (e.pf.xi * e.pf.xi - xi_old * xi_old) : 0.0;
-      const double sep = Friction ? 0.5 * c.kt * xi_old * xi_old : 0.0;
+      // and chosen by selects
+      const double lost = Friction ? tangentialLoss(c, dt, e, xi_old) : 0.0;
+      const double sep = Friction ? releasedSpringEnergy(c, xi_old) : 0.0;
       pdn[b] = touching ? e.pf.p_n * dt : 0.0;
       pdt[b] = touching && !e.pf.sliding ? lost : 0.0;
       pds[b] = touching ? (e.pf.sliding ? lost : 0.0) : sep;

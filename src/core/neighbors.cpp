@@ -237,8 +237,7 @@ void NeighborList::appendRow(const State& s, int i, std::vector<int32_t>& out) c
     for (int k = cell_start_[cells[q]], ke = cell_start_[cells[q] + 1]; k < ke; ++k) {
       // no branch on the candidate (j > i is a coin toss in i's own cell)
       const int j = items[k];
-      const double dx0 = xi - x[j];
-      const double dx = dx0 > halfLx ? dx0 - Lx : dx0 < -halfLx ? dx0 + Lx : dx0;  // wrapDx
+      const double dx = wrapDx(xi - x[j], Lx, halfLx);
       const double dy = yi - y[j];
       const double cut = ai + rad[j] + skin;
       row[m] = j;

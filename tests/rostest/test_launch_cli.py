@@ -205,8 +205,57 @@ class LaunchCliTest(unittest.TestCase):
         # a recording that cannot start does not leave the rig running unrecorded
         out = run_to_exit("scene_overrides:=" + SMALL, "record:=true",
                           "bag:=" + os.path.join(self.tmp, "no_such_dir", "run.bag"))
-        self.assertIn("Error opening file", out)
+        self.assertIn("record_bag: cannot write the bag " + os.path.join(self.tmp, "no_such_dir", "run.bag.active"),
+                      out)
         self.assertRegex(out, r"REQUIRED process \[record-\d+\] has died")
+
+    def test_rigs_in_namespaces_record_bags_of_their_own(self):
+        # two rigs with record:=true in other namespaces, one master and one ROS_HOME: each bag is
+        # named by its rig's namespace (they had both written granular_drag.bag, interleaved into a
+        # bag neither could read), and a third launch naming a bag being recorded ends, saying whose
+        port = free_port()
+        env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port, ROS_HOME=self.tmp)
+        core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        rigs, logs = [], []
+        try:
+            t_end = time.time() + HANG_S
+            while ros_cmd(port, "rosparam", "list").returncode != 0:  # one master for all, up first
+                self.assertLess(time.time(), t_end, "no master")
+                time.sleep(0.5)
+            for ns, clock in (("rigA", "true"), ("rigB", "false")):
+                rigs.append(subprocess.Popen(
+                    ["roslaunch", "-p", str(port), "granular_drag", "drag.launch", "scene_overrides:=" + SMALL,
+                     "record:=true", "real_time_factor:=20", "publish_clock:=" + clock],
+                    env=dict(env, ROS_NAMESPACE=ns), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+                logs.append(Lines(rigs[-1]))
+            self.assertTrue(wait_sim_time(port, 20), "the rigs did not run")
+            third = subprocess.run(
+                ["roslaunch", "-p", str(port), "granular_drag", "drag.launch", "scene_overrides:=" + SMALL,
+                 "record:=true", "bag:=rigA.granular_drag.bag", "node_name:=other", "publish_clock:=false"],
+                env=dict(env, ROS_NAMESPACE="rigC"), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                timeout=HANG_S)
+            self.assertIn("record_bag: rigA.granular_drag.bag is being recorded by another rig's launch", third.stdout)
+            self.assertRegex(third.stdout, r"REQUIRED process \[rigC/record-\d+\] has died")
+            for r in rigs:
+                r.send_signal(signal.SIGINT)
+            for r in rigs:
+                r.wait(timeout=60)
+            outs = [log.text() for log in logs]
+        finally:
+            for r in rigs:
+                if r.poll() is None:
+                    kill_launch(r)
+            kill_launch(core)
+        for ns, out in zip(("rigA", "rigB"), outs):
+            with rosbag.Bag(os.path.join(self.tmp, ns + ".granular_drag.bag")) as b:
+                frames = set()
+                for _, m, _ in b.read_messages(topics=["/tf"]):
+                    frames.update(t.child_frame_id for t in m.transforms)
+                n = b.get_message_count(topic_filters=["intruder/velocity"])
+            self.assertGreater(n, 0, out)
+            self.assertIn(ns + "/intruder", frames, out)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "granular_drag.bag")))
 
     def test_main_job_with_a_refused_scene_says_why(self):
         # scripts/rig_run.py (the quick start's main job): the node's FATAL, in one message, exit 1

@@ -10,6 +10,7 @@ printed here for the log and measured by bench/lockstep.py; the wall-clock
 limits here are hang guards only."""
 import os
 import stat
+import subprocess
 import sys
 import threading
 import time
@@ -24,7 +25,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from rig import HANG_S, Rig, wait_until  # noqa: E402
 
 from granular_drag.msg import AdvanceAction, AdvanceGoal, DriveCommand  # noqa: E402
-from granular_drag.rig_client import RigClient, RigError, force, velocity, wait_for_action  # noqa: E402
+from granular_drag.rig_client import (RigClient, RigError, force, velocity, wait_for_action,  # noqa: E402
+                                      wait_for_server)
 from granular_drag.srv import Step  # noqa: E402
 
 HUGE = 1000000000  # ~max_step_count in lockstep.test: days of stepping
@@ -140,7 +142,7 @@ class LockstepTest(unittest.TestCase):
 
     def test_5_advance_action_feedback_and_cancel(self):
         ac = actionlib.SimpleActionClient("advance", AdvanceAction)
-        self.assertTrue(ac.wait_for_server(rospy.Duration(60)))
+        self.assertTrue(wait_for_server(ac, 60.0))
         fb = []
         ac.send_goal(AdvanceGoal(steps=HUGE, command=DriveCommand(mode=DriveCommand.FORCE, value=0.0)),
                      feedback_cb=lambda f: fb.append((f.steps_done, f.sim_time, f.speed)))
@@ -153,7 +155,7 @@ class LockstepTest(unittest.TestCase):
         with self.assertRaises(RigError):
             self.client.step(None, 1)
         other = actionlib.SimpleActionClient("advance", AdvanceAction)
-        self.assertTrue(other.wait_for_server(rospy.Duration(60)))
+        self.assertTrue(wait_for_server(other, 60.0))
         other.send_goal(AdvanceGoal(steps=5, command=DriveCommand(mode=DriveCommand.KEEP)))
         self.assertTrue(wait_for_action(other, HANG_S))
         self.assertEqual(other.get_state(), actionlib.GoalStatus.REJECTED)
@@ -246,7 +248,7 @@ class LockstepTest(unittest.TestCase):
 
         def client(k):
             ac = actionlib.SimpleActionClient("advance", AdvanceAction)
-            if not ac.wait_for_server(rospy.Duration(60)):
+            if not wait_for_server(ac, 60.0):
                 with lock:
                     ends["other"].append("no server")
                 return
@@ -276,6 +278,30 @@ class LockstepTest(unittest.TestCase):
         d = wait_until(lambda: (lambda d: int(d["advances"]) >= d0 + ends["ok"] and d)(self.rig.diagnostics()),
                        HANG_S, "the diagnostics to count the advances")
         self.assertEqual(int(d["advances"]), d0 + ends["ok"])
+
+    def test_8_a_fresh_client_advances_at_once_and_a_timed_out_advance_is_cancelled(self):
+        # RigClient.advance straight after init_node: actionlib's own wait_for_server took its deadline
+        # at ROS time 0 (no /clock yet), so the first /clock, here past 60 t0, ended the wait before the
+        # connection and advance raised "no advance action server" (4 of 4 tries of the audit); and an
+        # advance that timed out left its goal running, so every step after it was refused
+        s = self.client.step(None, self.client.steps_for(70.0))
+        self.assertGreater(s.sim_time, 60.0)
+        child = (
+            "import rospy\n"
+            "from granular_drag.rig_client import RigClient, RigError, velocity\n"
+            "rospy.init_node('fresh_client', anonymous=True)\n"
+            "rig = RigClient()\n"
+            "print('steps_done', rig.advance(20, velocity(0.01)).steps_done)\n"
+            "try:\n"
+            "    rig.advance(%d, None, timeout=0.5)\n"
+            "except RigError as e:\n"
+            "    print('refused:', e)\n"
+            "print('then', rig.step(None, 3).steps_done)\n" % HUGE)
+        r = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=HANG_S)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertIn("steps_done 20\n", r.stdout)
+        self.assertIn("refused: advance: no result within 0.5 s (wall time); the goal was cancelled", r.stdout)
+        self.assertIn("then 3\n", r.stdout)
 
 
 if __name__ == "__main__":

@@ -19,10 +19,12 @@
 //   force on i  = F_n n + F_t t;  on j the opposite
 //   torque on i = -a_i F_t;  torque on j = -a_j F_t
 //
-// Everything here is inline and templated on Friction only: both force
-// kernels (src/core/forces.cpp) call evaluatePair, so every pair is
-// evaluated with the same operations in the same order whatever the kernel
-// or the thread count (bitwise the same forces).
+// Everything here is inline and templated on Friction only: every force
+// kernel (forces.cpp's serial and buffered ones, forces_slabs.cpp's, and
+// forces_vector.cpp's vectorised law pass) calls evaluatePair and takes the
+// ledger's shares from tangentialLoss and releasedSpringEnergy, so every
+// pair is evaluated with the same operations in the same order whatever
+// the kernel or the thread count (bitwise the same forces and ledger).
 #pragma once
 
 #include <cmath>
@@ -105,16 +107,31 @@ inline PairEval evaluatePair(const ContactParams& c, double dt, double dx, doubl
   return e;
 }
 
-// The ledger's share of one pair in contact (docs/physics.md, "Energy
-// ledger"): the normal dashpot, and the tangential energy lost this step
-// (work taken from the motion minus what the spring stored), booked as
-// sliding or as tangential dashpot.
+// The tangential energy one pair in contact lost this step: the work taken
+// from the motion, -F_t v_t dt, minus what the spring stored,
+// 1/2 kt (xi^2 - xi_old^2) (docs/physics.md, "Energy ledger"); xi_old is
+// e.xi_old, passed apart so that the vectorised pass gives its register
+// copy.  always_inline, as the next one: left to GCC, the vectorised pass
+// with the ledger ran 2.4 % slower (the same bits; granular_drag_bench
+// --ledger, 5 alternating rounds).
+__attribute__((always_inline)) inline double tangentialLoss(const ContactParams& c, double dt,
+                                                            const PairEval& e, double xi_old) {
+  return -e.pf.ft * e.v_t * dt - 0.5 * c.kt * (e.pf.xi * e.pf.xi - xi_old * xi_old);
+}
+
+// The energy a released tangential spring held, 1/2 kt xi^2.
+__attribute__((always_inline)) inline double releasedSpringEnergy(const ContactParams& c, double xi) {
+  return 0.5 * c.kt * xi * xi;
+}
+
+// The ledger's share of one pair in contact: the normal dashpot, and the
+// tangential loss, booked as sliding or as tangential dashpot.
 template <bool Friction>
 inline void ledgerPair(const ContactParams& c, double dt, const PairEval& e, double& d_n, double& d_t,
                        double& d_s) {
   d_n += e.pf.p_n * dt;
   if constexpr (Friction) {
-    const double lost = -e.pf.ft * e.v_t * dt - 0.5 * c.kt * (e.pf.xi * e.pf.xi - e.xi_old * e.xi_old);
+    const double lost = tangentialLoss(c, dt, e, e.xi_old);
     if (e.pf.sliding)
       d_s += lost;
     else
@@ -127,7 +144,7 @@ inline void ledgerPair(const ContactParams& c, double dt, const PairEval& e, dou
 template <bool Friction, bool Ledger>
 inline void separatePair(const ContactParams& c, double& xi, double& d_s) {
   if constexpr (Friction) {
-    if constexpr (Ledger) d_s += 0.5 * c.kt * xi * xi;
+    if constexpr (Ledger) d_s += releasedSpringEnergy(c, xi);
     xi = 0.0;
   }
 }

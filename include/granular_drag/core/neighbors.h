@@ -33,12 +33,16 @@
 
 namespace granular_drag {
 
-// Minimum-image separation in a box periodic in x.
-inline double wrapDx(double dx, double Lx) {
-  if (dx > 0.5 * Lx) return dx - Lx;
-  if (dx < -0.5 * Lx) return dx + Lx;
-  return dx;
+// Minimum-image separation in a box periodic in x, given half the box
+// width too.  Written as a select, so a loop that calls it stays
+// branch-free and vectorises (the vectorised law pass, the list build's
+// rows); every minimum image of the engine is this function.
+inline double wrapDx(double dx, double Lx, double halfLx) {
+  return dx > halfLx ? dx - Lx : dx < -halfLx ? dx + Lx : dx;
 }
+
+// The same with half the width taken here (0.5 Lx is exact).
+inline double wrapDx(double dx, double Lx) { return wrapDx(dx, Lx, 0.5 * Lx); }
 
 class NeighborList {
  public:

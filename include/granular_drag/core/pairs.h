@@ -1,9 +1,12 @@
 // The one loop over the pairs of the neighbour list.
 //
-// Every pass over the pairs (both force kernels, the contact records, the
-// overlap guard, the elastic energy, the largest overlap, the state hash,
-// the packing's relaxation) goes through forEachPairInRow, so the
-// minimum-image preamble is written once:
+// Every pass over the pairs (the serial, buffered and slab force kernels,
+// the contact records, the overlap guard, the elastic energy, the largest
+// overlap, the state hash, the packing's relaxation) goes through
+// forEachPairInRow, so the minimum-image preamble is written once.  The one
+// exception is the vectorised kernel's law pass (forces_vector.cpp), which
+// walks the list's flat pair arrays in a loop GCC vectorises; it computes
+// the same preamble with the same functions:
 //   dx = wrap_x(x_i - x_j)  (periodic in x, neighbors.h wrapDx)
 //   dy = y_i - y_j          (walls bound y)
 //   cut = a_i + a_j,  r2 = dx^2 + dy^2,  in contact iff r2 < cut^2

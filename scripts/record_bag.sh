@@ -1,0 +1,44 @@
+#!/bin/bash
+# drag.launch's recorder: the launch-prefix of its `rosbag record` node.
+#
+#   GD_BAG=NAME GD_NODE=NODE scripts/record_bag.sh RECORD ARGS...
+#
+# Runs RECORD (rosbag record) as `RECORD -O BAG ARGS...` after two things
+# roslaunch cannot do itself:
+#  * An empty NAME is one bag per rig, named like the default checkpoint
+#    (README, "Many rigs on one master"): NODE.bag in the root namespace
+#    (granular_drag.bag), rig1.NODE.bag in namespace /rig1, a.b.NODE.bag in
+#    /a/b.  roslaunch gives every node its namespace in ROS_NAMESPACE, a
+#    <group ns> or an include's ns as well as the caller's ROS_NAMESPACE.
+#  * One bag file, one recorder.  Two recorders of one file (two rigs whose
+#    launches name the same bag, in one ROS_HOME) interleaved their chunks
+#    into a bag neither could read.  This holds a lock on BAG.active, the
+#    file rosbag writes until it closes, for as long as RECORD runs (the
+#    descriptor passes to it through exec); a second recorder of the same
+#    file finds the lock, says whose bag it is and exits 1, and drag.launch's
+#    recorder is required, so that launch ends instead of running
+#    unrecorded.  Opening for append changes nothing of the first one's bag.
+# A relative BAG is relative to the node's working folder, ROS_HOME, as
+# rosbag's own -O is.  SIGINT reaches RECORD itself (exec), which closes
+# the bag.
+set -u
+bag="${GD_BAG:-}"
+if [ -z "$bag" ]; then
+  ns="${ROS_NAMESPACE:-}"
+  ns="${ns#/}"
+  ns="${ns%/}"
+  bag="${ns:+${ns//\//.}.}${GD_NODE:-granular_drag}.bag"
+fi
+case "$bag" in *.bag) ;; *) bag="$bag.bag" ;; esac  # rosbag adds .bag itself: lock the file it writes
+if ! exec 9>>"$bag.active"; then
+  echo "record_bag: cannot write the bag $bag.active in $(pwd) (a missing folder or no permission)" >&2
+  exit 1
+fi
+if ! flock -n 9; then
+  echo "record_bag: $bag is being recorded by another rig's launch right now (its $bag.active is locked," \
+       "in $(pwd)); give this launch its own bag:=NAME, or let each rig's namespace name it (bag empty)" >&2
+  exit 1
+fi
+cmd="$1"
+shift
+exec "$cmd" -O "$bag" "$@"
