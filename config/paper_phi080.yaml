@@ -11,8 +11,10 @@
 #                                intruder creep at V ~ 0.5 F below any threshold
 #                                (measured), against the paper's "the object
 #                                cannot move for F < F_Y".
-# With it the stopping-protocol yield forces agree with the paper's within
-# 2 sigma (0.010 and 0.019 against 0.011 and 0.018).
+# With it the yield forces of 3000 t0 runs agree with the paper's within
+# 2 sigma (stopping: 0.0095 and 0.0203 against 0.011 and 0.018); at phi =
+# 0.80 the threshold rises in longer runs (0.024 in 10^4 t0, 0.026 in
+# 3x10^4: docs/VALIDATION.md, "Run length").
 # Reduced units: d = 1 (small grain), m = 1 (small grain), kn = 1.
 # Keys the paper gives are marked (paper); the others are our documented defaults
 # for what it leaves open (docs/physics.md, README "Scene parameters").

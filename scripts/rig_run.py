@@ -61,7 +61,10 @@ def summarise(bag, out_dir, wall):
     if d.vel_t.size:
         # the scene's run.transient (auto or absent: MSER-5), as report.py's Run
         V, err, tr = drag_law.steady_speed(d.vel_t, d.vel_x, bagio.transient_setting(scene))
-        s.update(mean_speed=V, speed_stderr=err, transient=tr, speed_samples=int(d.vel_t.size),
+        # speed_samples: those the mean is over, after the transient, as the tool's summary
+        # (VALIDATION_METHODS.md: m = n - i0); it was every sample of the bag
+        after = int(d.vel_t.size) if not math.isfinite(tr) else int(sum(1 for ti in d.vel_t if ti >= tr))
+        s.update(mean_speed=V, speed_stderr=err, transient=tr, speed_samples=after,
                  sim_time=float(d.vel_t[-1] - d.vel_t[0]))
         # one sample every 1/output.velocity_rate of sim time: those missing between the first and the
         # last are what the node's publish queue or rosbag dropped (a pace they could not keep up with)
