@@ -137,6 +137,7 @@ if(CATKIN_ENABLE_TESTING)
   file(GLOB GD_ROS_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/ros_unit/test_*.cpp)
   catkin_add_gtest(granular_drag_ros_unit_tests tests/unit/main.cpp ${GD_ROS_UNIT_TESTS})
   target_link_libraries(granular_drag_ros_unit_tests granular_drag_ros)
+  add_dependencies(granular_drag_ros_unit_tests ${PROJECT_NAME}_gencfg)  # test_rig_config.cpp reads RigConfig.h
   gd_flags(granular_drag_ros_unit_tests)
   add_dependencies(tests granular_drag_ros_unit_tests)
   include(cmake/tests_extra.cmake)

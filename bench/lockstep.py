@@ -11,9 +11,9 @@ that each interrupt stops the call, this measures how soon, since a test
 of a wall-clock duration flakes on a loaded machine).
 
     source build/devel/setup.bash
-    python3 bench/lockstep.py                        # the paper scene, periods of 1, 6 and 56 steps
-    python3 bench/lockstep.py --scene-overrides tests/rostest/small_scene.yaml --periods 3000
-    python3 bench/lockstep.py --periods 1 --steps 1 --free-wall 1 --interrupts 20   # mostly the latencies
+    bench/lockstep.py                        # the paper scene, periods of 1, 6 and 56 steps
+    bench/lockstep.py --scene-overrides tests/rostest/small_scene.yaml --periods 3000
+    bench/lockstep.py --periods 1 --steps 1 --free-wall 1 --interrupts 20   # mostly the latencies
 
 It starts its own roslaunch (drag.launch, start_paused, real_time_factor 0)
 on a free port and stops it at the end; Ctrl-C stops it too and ends with

@@ -45,21 +45,22 @@
   <!-- tf frames <frame_prefix>/bed and <frame_prefix>/intruder; "auto": the tf_prefix parameter,
        else the namespace without the leading / (plain bed / intruder in the root namespace) -->
   <arg name="frame_prefix" default="auto"/>
-  <!-- node parameters (README, "The ROS rig") -->
-  <arg name="real_time_factor" default="1.0"/>
-  <arg name="clock_rate" default="10.0"/>
-  <arg name="clock_max_wall_rate" default="1000.0"/>
-  <arg name="marker_max_wall_rate" default="30.0"/>
-  <arg name="marker_rate" default="5.0"/>
-  <arg name="marker_color" default="speed"/>
-  <arg name="stress_marker_component" default="pressure"/>
-  <arg name="command_timeout" default="0.0"/>
-  <arg name="start_paused" default="false"/>
+  <!-- node parameters (README, "The ROS rig"); empty: the node's own default, declared once in the
+       node (src/io/node_params.cpp), not here -->
+  <arg name="real_time_factor" default=""/>
+  <arg name="clock_rate" default=""/>
+  <arg name="clock_max_wall_rate" default=""/>
+  <arg name="marker_max_wall_rate" default=""/>
+  <arg name="marker_rate" default=""/>
+  <arg name="marker_color" default=""/>
+  <arg name="stress_marker_component" default=""/>
+  <arg name="command_timeout" default=""/>
+  <arg name="start_paused" default=""/>
   <!-- lockstep and sync mode (README, "Lockstep control") -->
-  <arg name="max_step_count" default="10000000"/>
-  <arg name="sync_mode" default="false"/>
-  <arg name="sync_period" default="0.0"/>
-  <arg name="sync_timeout" default="1.0"/>
+  <arg name="max_step_count" default=""/>
+  <arg name="sync_mode" default=""/>
+  <arg name="sync_period" default=""/>
+  <arg name="sync_timeout" default=""/>
   <!-- checkpoints: file the save_checkpoint service writes (empty: one per node, from its name, e.g.
        granular_drag.ckpt, rig1.granular_drag.ckpt in namespace rig1); a checkpoint to start from (empty: a new packing) -->
   <arg name="checkpoint_path" default=""/>
@@ -90,19 +91,19 @@
     <rosparam if="$(eval arg('scene_overrides') != '')" command="load" file="$(arg scene_overrides)" ns="scene"/>
     <param if="$(eval arg('drag_force') != '')" name="scene/drag_force" type="double" value="$(arg drag_force)"/>
     <param if="$(eval arg('stress_rate') != '')" name="scene/output/stress_rate" type="double" value="$(arg stress_rate)"/>
-    <param name="real_time_factor" type="double" value="$(arg real_time_factor)"/>
-    <param name="clock_rate" type="double" value="$(arg clock_rate)"/>
-    <param name="clock_max_wall_rate" type="double" value="$(arg clock_max_wall_rate)"/>
-    <param name="marker_max_wall_rate" type="double" value="$(arg marker_max_wall_rate)"/>
-    <param name="marker_rate" type="double" value="$(arg marker_rate)"/>
-    <param name="marker_color" type="str" value="$(arg marker_color)"/>
-    <param name="stress_marker_component" type="str" value="$(arg stress_marker_component)"/>
-    <param name="command_timeout" type="double" value="$(arg command_timeout)"/>
-    <param name="start_paused" type="bool" value="$(arg start_paused)"/>
-    <param name="max_step_count" type="int" value="$(arg max_step_count)"/>
-    <param name="sync_mode" type="bool" value="$(arg sync_mode)"/>
-    <param name="sync_period" type="double" value="$(arg sync_period)"/>
-    <param name="sync_timeout" type="double" value="$(arg sync_timeout)"/>
+    <param if="$(eval arg('real_time_factor') != '')" name="real_time_factor" type="double" value="$(arg real_time_factor)"/>
+    <param if="$(eval arg('clock_rate') != '')" name="clock_rate" type="double" value="$(arg clock_rate)"/>
+    <param if="$(eval arg('clock_max_wall_rate') != '')" name="clock_max_wall_rate" type="double" value="$(arg clock_max_wall_rate)"/>
+    <param if="$(eval arg('marker_max_wall_rate') != '')" name="marker_max_wall_rate" type="double" value="$(arg marker_max_wall_rate)"/>
+    <param if="$(eval arg('marker_rate') != '')" name="marker_rate" type="double" value="$(arg marker_rate)"/>
+    <param if="$(eval arg('marker_color') != '')" name="marker_color" type="str" value="$(arg marker_color)"/>
+    <param if="$(eval arg('stress_marker_component') != '')" name="stress_marker_component" type="str" value="$(arg stress_marker_component)"/>
+    <param if="$(eval arg('command_timeout') != '')" name="command_timeout" type="double" value="$(arg command_timeout)"/>
+    <param if="$(eval arg('start_paused') != '')" name="start_paused" type="bool" value="$(arg start_paused)"/>
+    <param if="$(eval arg('max_step_count') != '')" name="max_step_count" type="int" value="$(arg max_step_count)"/>
+    <param if="$(eval arg('sync_mode') != '')" name="sync_mode" type="bool" value="$(arg sync_mode)"/>
+    <param if="$(eval arg('sync_period') != '')" name="sync_period" type="double" value="$(arg sync_period)"/>
+    <param if="$(eval arg('sync_timeout') != '')" name="sync_timeout" type="double" value="$(arg sync_timeout)"/>
     <param if="$(eval arg('checkpoint_path') != '')" name="checkpoint_path" type="str" value="$(arg checkpoint_path)"/>
     <param name="publish_clock" type="bool" value="$(arg publish_clock)"/>
     <param if="$(eval arg('frame_prefix') != 'auto')" name="frame_prefix" type="str" value="$(arg frame_prefix)"/>

@@ -19,13 +19,16 @@
 <launch>
   <arg name="scene" default="$(find granular_drag)/config/paper_phi080.yaml"/>
   <arg name="scene_overrides" default=""/>
-  <arg name="real_time_factor" default="1.0"/>
+  <arg name="real_time_factor" default=""/>
   <!-- the one rig that publishes /clock: rig1 or rig2 -->
   <arg name="clock_rig" default="rig1"/>
+  <!-- clock_rig must name one of the two rigs (any other name left both without /clock): roslaunch
+       stops on this line with "invalid literal for int() ... 'clock_rig must be rig1 or rig2, not X'" -->
+  <arg name="clock_rig_checked" value="$(eval clock_rig if clock_rig in ('rig1', 'rig2') else int('clock_rig must be rig1 or rig2, not ' + clock_rig))"/>
   <arg name="drag_force1" default=""/>
   <arg name="drag_force2" default=""/>
   <arg name="record" default="false"/>
-  <arg name="start_paused" default="false"/>
+  <arg name="start_paused" default=""/>
 
   <group ns="rig1">
     <include file="$(find granular_drag)/launch/drag.launch">
@@ -33,7 +36,7 @@
       <arg name="scene_overrides" value="$(arg scene_overrides)"/>
       <arg name="real_time_factor" value="$(arg real_time_factor)"/>
       <arg name="drag_force" value="$(arg drag_force1)"/>
-      <arg name="publish_clock" value="$(eval arg('clock_rig') == 'rig1')"/>
+      <arg name="publish_clock" value="$(eval arg('clock_rig_checked') == 'rig1')"/>
       <arg name="record" value="$(arg record)"/>
       <arg name="bag" value="rig1.bag"/>
       <arg name="start_paused" value="$(arg start_paused)"/>
@@ -45,7 +48,7 @@
       <arg name="scene_overrides" value="$(arg scene_overrides)"/>
       <arg name="real_time_factor" value="$(arg real_time_factor)"/>
       <arg name="drag_force" value="$(arg drag_force2)"/>
-      <arg name="publish_clock" value="$(eval arg('clock_rig') == 'rig2')"/>
+      <arg name="publish_clock" value="$(eval arg('clock_rig_checked') == 'rig2')"/>
       <arg name="record" value="$(arg record)"/>
       <arg name="bag" value="rig2.bag"/>
       <arg name="start_paused" value="$(arg start_paused)"/>

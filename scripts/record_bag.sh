@@ -19,10 +19,14 @@
 #    recorder is required, so that launch ends instead of running
 #    unrecorded.  Opening for append changes nothing of the first one's bag.
 # A relative BAG is relative to the node's working folder, ROS_HOME, as
-# rosbag's own -O is.  SIGINT reaches RECORD itself (exec), which closes
-# the bag.
+# rosbag's own -O is.  RECORD runs as a child: SIGINT and SIGTERM (what
+# roslaunch sends) are passed on to it, it closes the bag, and an empty
+# BAG.active that only this lock made (a launch stopped before rosbag
+# wrote anything: Ctrl-C while packing) is removed, not left as an
+# unreadable bag.  A NAME that is a folder or a device is refused.
 set -u
-bag="${GD_BAG:-}"
+given="${GD_BAG:-}"
+bag="$given"
 if [ -z "$bag" ]; then
   ns="${ROS_NAMESPACE:-}"
   ns="${ns#/}"
@@ -30,6 +34,24 @@ if [ -z "$bag" ]; then
   bag="${ns:+${ns//\//.}.}${GD_NODE:-granular_drag}.bag"
 fi
 case "$bag" in *.bag) ;; *) bag="$bag.bag" ;; esac  # rosbag adds .bag itself: lock the file it writes
+for p in "$given" "$bag"; do
+  if [ -n "$p" ] && [ -e "$p" ] && [ ! -f "$p" ]; then
+    if [ -d "$p" ]; then
+      echo "record_bag: bag:=$given names $p, a folder: give a file's name, e.g. bag:=${p%/}/run.bag" >&2
+    else
+      echo "record_bag: bag:=$given names $p, which is not a regular file (a device or FIFO): give a file's name" >&2
+    fi
+    exit 1
+  fi
+done
+dir=$(dirname -- "$bag")
+case "$(cd "$dir" 2>/dev/null && pwd -P)" in
+  /dev | /dev/* | /proc | /proc/* | /sys | /sys/*)
+    echo "record_bag: the bag $bag would be written in $dir, a folder of devices or kernel files: give a file elsewhere" >&2
+    exit 1 ;;
+esac
+made=0
+[ -e "$bag.active" ] || made=1
 if ! exec 9>>"$bag.active"; then
   echo "record_bag: cannot write the bag $bag.active in $(pwd) (a missing folder or no permission)" >&2
   exit 1
@@ -41,4 +63,16 @@ if ! flock -n 9; then
 fi
 cmd="$1"
 shift
-exec "$cmd" -O "$bag" "$@"
+"$cmd" -O "$bag" "$@" &
+child=$!
+trap 'kill -INT $child 2>/dev/null' INT
+trap 'kill -TERM $child 2>/dev/null' TERM
+while :; do
+  wait $child
+  rc=$?
+  kill -0 $child 2>/dev/null || break  # a signal ended the wait, not the child: wait again
+done
+if [ "$made" = 1 ] && [ -f "$bag.active" ] && [ ! -s "$bag.active" ]; then
+  rm -f -- "$bag.active"
+fi
+exit $rc

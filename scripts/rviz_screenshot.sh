@@ -21,22 +21,53 @@ SIZE=1280x720
 
 if [ "${1:-}" = "--headless-exec" ]; then
   shift
+  for tool in xvfb-run Xvfb xauth; do
+    command -v "$tool" >/dev/null || {
+      echo "rviz_screenshot: $tool is not installed (apt-get install -y xvfb xauth): headless rviz needs a virtual X display" >&2
+      exit 1
+    }
+  done
+  # rviz's pid, so that a stop reaches rviz before its X server: a SIGINT to
+  # the whole group stopped Xvfb first, and rviz, its X connection broken,
+  # died without leaving the master ("/rviz" stayed registered, and the next
+  # record:=true launch on that master waited 30 s for its subscriptions)
+  pidfile=$(mktemp "${TMPDIR:-/tmp}/gd_rviz.XXXXXX")
   # setsid: rviz, xvfb-run and Xvfb form one process group of ours, stopped together.
-  setsid xvfb-run -a -s "-screen 0 ${SIZE}x24" bash -c '
+  GD_RVIZ_PIDFILE=$pidfile setsid xvfb-run -a -s "-screen 0 ${SIZE}x24" bash -c '
     "$@" &
     rv=$!
+    echo $rv > "$GD_RVIZ_PIDFILE"
+    shot=
     if [ -n "${GD_RVIZ_SHOT:-}" ]; then
       (
         sleep "${GD_RVIZ_SHOT_DELAY:-10}"
         part="${GD_RVIZ_SHOT%.png}.part.png"
         import -window root "$part" && mv -f "$part" "$GD_RVIZ_SHOT"
       ) &
+      shot=$!
     fi
-    wait $rv' rviz_headless "$@" &
+    wait $rv
+    rc=$?
+    # a screenshot still waiting would outlive rviz and grab whatever X server takes the display next
+    [ -n "$shot" ] && kill $shot 2>/dev/null
+    exit $rc' rviz_headless "$@" &
   child=$!
-  trap 'kill -INT -- -$child 2>/dev/null; sleep 1; kill -TERM -- -$child 2>/dev/null; exit 0' INT TERM
+  stop_all() {
+    rv=$(cat "$pidfile" 2>/dev/null)
+    if [ -n "$rv" ] && kill -INT "$rv" 2>/dev/null; then
+      for _ in $(seq 50); do kill -0 "$rv" 2>/dev/null || break; sleep 0.1; done  # rviz leaves the master
+    fi
+    kill -INT -- -$child 2>/dev/null
+    sleep 1
+    kill -TERM -- -$child 2>/dev/null
+    rm -f "$pidfile"
+    exit 0
+  }
+  trap stop_all INT TERM
   wait $child
-  exit $?
+  rc=$?
+  rm -f "$pidfile"
+  exit $rc
 fi
 
 PKG="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -313,11 +313,16 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
       const double target = pace_wall0_ + (e.time() - pace_sim0_) / p_.real_time_factor;
       if (target > now) {
         out_.flush(now, true);  // nothing waits while the sim sleeps
+        // a second at most, then the target again: at a tiny real-time
+        // factor (1e-12) the target is 1e12 s away, beyond the clock's
+        // nanoseconds, and the wait had overflowed into none at all (the rig
+        // ran as fast as it could)
+        const double wake = std::min(target, now + 1.0);
         const auto until = std::chrono::steady_clock::time_point(
-            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                std::chrono::duration<double>(target)));
+            std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wake)));
         std::unique_lock<std::mutex> lk(req_mu_);
         if (req_cv_.wait_until(lk, until, requested)) break;  // a request (or stop) first
+        if (wake < target) continue;                           // not due yet
       } else if (now - target > 0.5) {                        // cannot keep up: do not burst to catch up
         pace_wall0_ = now;
         pace_sim0_ = e.time();

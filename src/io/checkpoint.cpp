@@ -1,6 +1,7 @@
 // Checkpoint and restart (see checkpoint.h).
 #include "granular_drag/io/checkpoint.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -334,6 +335,26 @@ struct CheckpointIO {
   }
 };
 
+// A checkpoint replaces only an earlier checkpoint or an empty file.  The
+// node's save_checkpoint takes any path a caller sends: one call had put a
+// checkpoint over the bag being recorded (its BAG.active, which rosbag then
+// renamed over BAG: the whole recording lost), over the scene file, and
+// through /dev/stdout over the node's own log.  Whatever else is there is
+// some other program's file, and the caller is told what it begins with.
+static void refuseReplacingOtherFile(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return;  // nothing there (or unreadable: the write's own checks decide)
+  char head[sizeof kMagic] = {};
+  const ssize_t n = ::read(fd, head, sizeof head);
+  ::close(fd);
+  if (n <= 0 || (n >= 6 && std::memcmp(head, kMagic, 6) == 0)) return;
+  std::string begins;
+  for (ssize_t i = 0; i < n; ++i) begins += (head[i] >= 32 && head[i] < 127) ? head[i] : '.';
+  throw CheckpointError("checkpoint '" + path + "' exists and is not a checkpoint (it begins '" + begins +
+                        "'): a checkpoint replaces only an earlier checkpoint or an empty file; remove it "
+                        "or choose another path");
+}
+
 void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::string& given) {
   // Every caller's path is checked here, the node's save_checkpoint requests
   // included: the write goes to path.tmp and is renamed over path, which
@@ -350,6 +371,7 @@ void saveCheckpoint(const Engine& e, const std::string& scene_yaml, const std::s
   } catch (const FileError& ex) {
     throw CheckpointError(ex.what());
   }
+  refuseReplacingOtherFile(path);
   const std::string tmp = path + ".tmp";
   std::FILE* f = nullptr;
   try {

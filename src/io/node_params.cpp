@@ -125,14 +125,16 @@ std::vector<NodeParam> makeTable() {
     t.push_back(k);
   }
   // a floor: at 1e-6 s the diagnostics timer alone took a whole core and a
-  // pause call 2 s to be answered
-  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", ">= 0.01", 0.01, false, kInf,
-                  true, false, "`/diagnostics` period"));
+  // pause call 2 s to be answered; a ceiling: ROS durations hold 2^31 s,
+  // and 3e9 aborted the node ("Duration is out of dual 32-bit range")
+  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", "[0.01, 1e6]", 0.01, false, 1e6,
+                  false, false, "`/diagnostics` period"));
   t.push_back(integer("publish_queue", &NodeParams::publish_queue, "messages", ">= 10", 10,
                       "publish jobs buffered before the oldest is dropped (counted)"));
   t.push_back(
       integer("max_step_count", &NodeParams::max_step_count, "steps", ">= 1", 1,
-              "bound on K of one `step` call or `advance` goal; a larger one is refused naming the bound"));
+              "bound on K of one `step` call or `advance` goal; a larger one is refused naming the bound. An "
+              "XML-RPC int: at most 2147483647 (2^31 - 1), above which roslaunch itself fails"));
   {
     NodeParam k =
         base("sync_mode", T::Bool, "-", "",

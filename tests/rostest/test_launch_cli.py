@@ -365,10 +365,17 @@ class LaunchCliTest(unittest.TestCase):
         big = os.path.join(self.tmp, "big.yaml")
         with open(big, "w") as f:
             f.write("grains:\n  n: 500000\n")
-        text = self.sigint_after(roslaunch("scene_overrides:=" + big), "packing: ")
+        bag = os.path.join(self.tmp, "packing.bag")
+        text = self.sigint_after(roslaunch("scene_overrides:=" + big, "record:=true", "bag:=" + bag), "packing: ")
         self.assertIn("shut down while packing: nothing was simulated", text)
         self.assertNotIn("grains ready", text)
         self.assertNotIn("escalating", text)
+        # the recorder leaves a bag rosbag reads, or none: never an unreadable .active (its lock had
+        # left an empty one when rosbag had not written yet)
+        self.assertFalse(os.path.exists(bag + ".active"), os.listdir(self.tmp))
+        if os.path.exists(bag):
+            with rosbag.Bag(bag) as b:
+                self.assertEqual(b.get_message_count(), 0)
 
     def test_sigint_while_waiting_for_subscribers(self):
         # a topic nobody subscribes to: the rig waits (saying so) and Ctrl-C ends the wait at its

@@ -329,3 +329,41 @@ TEST(Checkpoint, SavingOverAFifoOrFolderIsRefusedAndLeavesItAlone) {
   EXPECT_NE(stat((fifo + ".tmp").c_str(), &tmp), 0) << "a .tmp was left";
   std::remove(fifo.c_str());
 }
+
+// A checkpoint replaces only an earlier checkpoint or an empty file: the
+// node's save_checkpoint had written over the bag being recorded (its
+// .active), the scene file and, through /dev/stdout, its own log.  Another
+// program's file is refused, named with what it begins with, and left as
+// it was.
+TEST(Checkpoint, SavingOverAnotherProgramsFileIsRefusedAndLeavesItAlone) {
+  const SceneFile sf = smallBed();
+  Engine a(sf.scene);
+  const std::string bag = tmpPath("gd_ckpt_over.bag.active");
+  const std::string text = "#ROSBAG V2.0\nsome recording";
+  {
+    std::FILE* f = std::fopen(bag.c_str(), "wb");
+    ASSERT_TRUE(f);
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+  }
+  try {
+    saveCheckpoint(a, dumpSceneYaml(sf), bag);
+    ADD_FAILURE() << "saved over the bag";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("checkpoint '" + bag +
+                                         "' exists and is not a checkpoint (it begins "
+                                         "'#ROSBAG '"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(readBytes(bag), text);
+  // an empty file and an earlier checkpoint are replaced
+  const std::string ck = tmpPath("gd_ckpt_over.ckpt");
+  std::fclose(std::fopen(ck.c_str(), "wb"));
+  saveCheckpoint(a, dumpSceneYaml(sf), ck);
+  a.step();
+  saveCheckpoint(a, dumpSceneYaml(sf), ck);
+  EXPECT_EQ(loadCheckpoint(ck).engine->stepCount(), a.stepCount());
+  std::remove(bag.c_str());
+  std::remove(ck.c_str());
+}

@@ -383,6 +383,25 @@ TEST(Rig, RequestsAndStopAreAnsweredOutOfThePacingWait) {
   ASSERT_TRUE(answered(stopped)) << "stop waited for the paced stretch";
 }
 
+// A tiny real-time factor is a slow rig, not a fast one: at 1e-12 the wall
+// time a step is due (1e11 s away) overflowed the clock's nanoseconds and
+// the wait ended at once, so the rig ran as fast as it could (17423 t0 in 3
+// wall s, measured).  A load can only slow the rig, so the bound cannot flake.
+TEST(Rig, ATinyRealTimeFactorWaitsInsteadOfRacing) {
+  for (const double rtf : {1e-12, 1e-300}) {
+    auto e = smallBed();
+    Recorder out;
+    RigSettings s;
+    s.real_time_factor = rtf;
+    const double dt = e->dt();
+    RigController rig(std::move(e), everyStep(dt), s, out);
+    rig.start();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_LE(rig.stats().step, 1u) << "rtf " << rtf;
+    rig.stop();
+  }
+}
+
 TEST(Rig, StressWindowsOnlyWhileWanted) {
   auto e = smallBed();
   const double dt = e->dt();
@@ -480,7 +499,9 @@ TEST(NodeParams, DefaultsAreValidAndRangesAreChecked) {
   EXPECT_EQ(validateNodeParams(p), "invalid parameter ~max_drag_force = 0.2: valid (0, 0.1]");
   p = NodeParams{};
   p.diagnostic_period = 1e-6;  // a timer that takes a core
-  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~diagnostic_period = 1e-06: valid >= 0.01");
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~diagnostic_period = 1e-06: valid [0.01, 1e6]");
+  p.diagnostic_period = 3e9;  // beyond a ROS duration's 2^31 s: it had aborted the node
+  EXPECT_EQ(validateNodeParams(p), "invalid parameter ~diagnostic_period = 3e+09: valid [0.01, 1e6]");
   p.diagnostic_period = 0.01;
   EXPECT_EQ(validateNodeParams(p), "");
 }

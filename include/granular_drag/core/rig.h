@@ -43,6 +43,9 @@
 
 namespace granular_drag {
 
+// The rig's settings, and the defaults of the node's parameters of the same
+// names (io/node_params.h takes them from here: each default is written
+// once).
 struct RigSettings {
   double real_time_factor = 1.0;        // sim t0 per wall second; 0: as fast as possible
   double command_timeout = 0.0;         // sim t0 without a valid command -> force 0; 0: off
@@ -99,13 +102,14 @@ class RigAdvanceHandle {
 };
 
 // What may change while the rig runs (RigController::tune; the node's
-// dynamic_reconfigure).  The caller validates the values.
+// dynamic_reconfigure).  The caller validates the values.  The defaults
+// are RigSettings' and OutputRates', not written again.
 struct RigTuning {
-  double real_time_factor = 1.0;
-  double max_drag_force = 0.1, max_drag_velocity = 10.0;
-  double marker_rate = 5.0, marker_max_wall_rate = 30.0;
-  bool marker_contacts = false;
-  double velocity_rate = 2.0;  // intruder samples per t0 (the scheduler's stream)
+  double real_time_factor = RigSettings{}.real_time_factor;
+  double max_drag_force = RigSettings{}.max_drag_force, max_drag_velocity = RigSettings{}.max_drag_velocity;
+  double marker_rate = RigSettings{}.marker_rate, marker_max_wall_rate = RigSettings{}.marker_max_wall_rate;
+  bool marker_contacts = RigSettings{}.marker_contacts;
+  double velocity_rate = OutputRates{}.velocity_rate;  // intruder samples per t0 (the scheduler's stream)
 };
 
 enum class RigLog { Info, Warn, Error };

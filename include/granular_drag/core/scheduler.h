@@ -39,8 +39,9 @@
 
 namespace granular_drag {
 
-// The output rates (io's RunConfig carries them as output.*; copied here so
-// that core does not include io).
+// The output rates and their defaults (io's RunConfig carries them as
+// output.* and takes its defaults from here, so that core does not include
+// io and each default is written once).
 struct OutputRates {
   double velocity_rate = 2.0;       // intruder samples [1/t0]; 0 off
   double stress_rate = 0.02;        // stress windows [1/t0]; 0 off

@@ -9,26 +9,33 @@
 #include <string>
 #include <vector>
 
+#include "granular_drag/core/rig.h"
+
 namespace granular_drag {
 
+// The parameters the rig has too take their defaults from core's
+// RigSettings (written there once).
 struct NodeParams {
-  double real_time_factor = 1.0;                     // sim t0 per wall second; 0: as fast as possible
-  double clock_rate = 10.0;                          // /clock messages per t0 of sim time
-  double clock_max_wall_rate = 1000.0;               // timed /clock messages per wall second at most [Hz]
-  double marker_rate = 5.0;                          // particles MarkerArray per t0 of sim time
-  double marker_max_wall_rate = 30.0;                // particles snapshots per wall second at most [Hz]
-  std::string marker_color = "speed";                // speed | pressure
-  std::string stress_marker_component = "pressure";  // contact_xx .. kinetic_yy | pressure
-  double command_timeout = 0.0;     // t0 of sim time without a valid command -> force 0; 0: off
-  double max_drag_force = 0.1;      // |drag_force| accepted [kn d]; the scene's drag_force range
-  double max_drag_velocity = 10.0;  // |drag_velocity| accepted [d/t0]; the scene's drive.velocity range
-  bool start_paused = false;
+  double real_time_factor = RigSettings{}.real_time_factor;  // sim t0 per wall second; 0: as fast as possible
+  double clock_rate = RigSettings{}.clock_rate;              // /clock messages per t0 of sim time
+  double clock_max_wall_rate =
+      RigSettings{}.clock_max_wall_rate;           // timed /clock per wall second at most [Hz]
+  double marker_rate = RigSettings{}.marker_rate;  // particles MarkerArray per t0 of sim time
+  double marker_max_wall_rate =
+      RigSettings{}.marker_max_wall_rate;                  // particles snapshots per wall s at most [Hz]
+  std::string marker_color = "speed";                      // speed | pressure
+  std::string stress_marker_component = "pressure";        // contact_xx .. kinetic_yy | pressure
+  double command_timeout = RigSettings{}.command_timeout;  // t0 without a valid command -> force 0; 0: off
+  double max_drag_force = RigSettings{}.max_drag_force;    // |drag_force| accepted [kn d]; drag_force's range
+  double max_drag_velocity =
+      RigSettings{}.max_drag_velocity;  // |drag_velocity| [d/t0]; drive.velocity's range
+  bool start_paused = RigSettings{}.start_paused;
   double diagnostic_period = 1.0;  // wall seconds between /diagnostics
   int publish_queue = 2000;        // jobs buffered for the publish thread before the oldest is dropped
   int max_step_count = 10000000;   // bound on the steps of one step / advance call
-  bool sync_mode = false;          // running: one control period per command
-  double sync_period = 0.0;        // sync mode's control period [t0]; 0: 1/output.velocity_rate
-  double sync_timeout = 1.0;       // wall s a period waits for its command
+  bool sync_mode = RigSettings{}.sync_mode;  // running: one control period per command
+  double sync_period = 0.0;                  // sync mode's control period [t0]; 0: 1/output.velocity_rate
+  double sync_timeout = RigSettings{}.sync_timeout;  // wall s a period waits for its command
   std::string
       checkpoint_path;  // save_checkpoint's file when its request names none; empty: from the node's name
   bool publish_clock = true;         // publish /clock (with /use_sim_time); one rig per master

@@ -12,22 +12,25 @@
 #include <vector>
 
 #include "granular_drag/core/scene.h"
+#include "granular_drag/core/scheduler.h"
 #include "granular_drag/io/message_text.h"
 
 namespace granular_drag {
 
 // What a run does with the scene, beyond the physics: duration, output rates
 // (all in sim time).
+// The output rates' defaults are core's OutputRates' (written there once).
 struct RunConfig {
-  double time = 2000.0;             // run.time: simulated time [t0]
-  double transient = -1.0;          // run.transient: start of steady state [t0]; < 0: detect
-  double velocity_rate = 2.0;       // output.velocity_rate: intruder topics [1/t0]
-  double stress_rate = 0.02;        // output.stress_rate: stress grid messages [1/t0]; 0 off
-  double stress_sample_rate = 1.0;  // output.stress_sample_rate: snapshots averaged [1/t0]
-  double stress_cell = 1.0;         // output.stress_cell: grid cell [d]
-  double kernel_width = 2.0;        // output.kernel_width: coarse-graining width w [d]
-  int surface_bins = 36;            // output.surface_bins: sigma_rr(theta) bins
-  bool ledger = true;               // output.ledger: energy ledger on
+  double time = 2000.0;     // run.time: simulated time [t0]
+  double transient = -1.0;  // run.transient: start of steady state [t0]; < 0: detect
+  double velocity_rate = OutputRates{}.velocity_rate;  // output.velocity_rate: intruder topics [1/t0]
+  double stress_rate = OutputRates{}.stress_rate;  // output.stress_rate: stress grid messages [1/t0]; 0 off
+  double stress_sample_rate =
+      OutputRates{}.stress_sample_rate;              // output.stress_sample_rate: per window [1/t0]
+  double stress_cell = OutputRates{}.stress_cell;    // output.stress_cell: grid cell [d]
+  double kernel_width = OutputRates{}.kernel_width;  // output.kernel_width: coarse-graining width w [d]
+  int surface_bins = OutputRates{}.surface_bins;     // output.surface_bins: sigma_rr(theta) bins
+  bool ledger = true;                                // output.ledger: energy ledger on
 };
 
 struct SceneFile {
