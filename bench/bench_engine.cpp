@@ -202,9 +202,14 @@ int benchMain(int argc, char** argv) {
     return 2;
   }
   // The step counts of every N, checked before any packing is made (in
-  // double: a long from lround(1 / 1e-300) is -2^63).
+  // double: a long from lround(1 / 1e-300) is -2^63); and every scene's
+  // values, so that a bad one (--dt-fraction 2) is refused before the
+  // table's header is printed, not after it.
   std::vector<long> run_steps, start_steps;
   for (int n : ns) {
+    Scene checked = base;
+    checked.grains.n = n;
+    checked.validate();
     if (sim_time <= 0) {
       run_steps.push_back(std::max(100L, static_cast<long>(budget / (n + 1))));
       start_steps.push_back(run_steps.back());

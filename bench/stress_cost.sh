@@ -51,8 +51,11 @@ interrupted() {  # $1 = exit status
 }
 trap 'interrupted 130' INT
 trap 'interrupted 143' TERM
+caller=$(pwd)
 cd "$(dirname "$0")/.."
 SIM=build/devel/lib/granular_drag/granular_drag_sim
+# a relative --sim or --versus is the caller's (this runs from the checkout's root)
+from_caller() { case "$1" in /*) echo "$1" ;; *) echo "$caller/$1" ;; esac; }
 REPS=3
 TIME=1000
 CG=""
@@ -65,8 +68,8 @@ while [ $# -gt 0 ]; do
   esac
   case "$1" in
     --no-pin) PIN=0; shift ;;
-    --sim) SIM="$2"; shift 2 ;;
-    --versus) VS="$2"; shift 2 ;;
+    --sim) SIM=$(from_caller "$2"); shift 2 ;;
+    --versus) VS=$(from_caller "$2"); shift 2 ;;
     --reps) REPS="$2"; shift 2 ;;
     --time) TIME="$2"; shift 2 ;;
     --callgrind) CG="$2"; shift 2 ;;

@@ -319,10 +319,11 @@ bool RigController::runSteps(uint64_t n, bool paced, bool until_intruder) {
         // ran as fast as it could)
         const double wake = std::min(target, now + 1.0);
         const auto until = std::chrono::steady_clock::time_point(
-            std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wake)));
+            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                std::chrono::duration<double>(wake)));
         std::unique_lock<std::mutex> lk(req_mu_);
         if (req_cv_.wait_until(lk, until, requested)) break;  // a request (or stop) first
-        if (wake < target) continue;                           // not due yet
+        if (wake < target) continue;                          // not due yet
       } else if (now - target > 0.5) {                        // cannot keep up: do not burst to catch up
         pace_wall0_ = now;
         pace_sim0_ = e.time();

@@ -127,8 +127,8 @@ std::vector<NodeParam> makeTable() {
   // a floor: at 1e-6 s the diagnostics timer alone took a whole core and a
   // pause call 2 s to be answered; a ceiling: ROS durations hold 2^31 s,
   // and 3e9 aborted the node ("Duration is out of dual 32-bit range")
-  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", "[0.01, 1e6]", 0.01, false, 1e6,
-                  false, false, "`/diagnostics` period"));
+  t.push_back(num("diagnostic_period", &NodeParams::diagnostic_period, "wall s", "[0.01, 1e6]", 0.01, false,
+                  1e6, false, false, "`/diagnostics` period"));
   t.push_back(integer("publish_queue", &NodeParams::publish_queue, "messages", ">= 10", 10,
                       "publish jobs buffered before the oldest is dropped (counted)"));
   t.push_back(
@@ -176,7 +176,8 @@ std::vector<NodeParam> makeTable() {
       text("frame_prefix", &NodeParams::frame_prefix, "", {},
            "tf frames and `frame_id`s are `<prefix>/bed` and `<prefix>/intruder` (plain `bed`, `intruder` "
            "when empty). Unset: the `tf_prefix` parameter if one is found up the namespace, else the node's "
-           "namespace without the leading `/`. It must be a valid ROS name (a FATAL otherwise)",
+           "namespace without the leading `/`. It must be a valid ROS name of at most 256 characters (a "
+           "FATAL otherwise)",
            "unset (`rig1` in namespace `/rig1`, empty in `/`)"));
   t.push_back(text(
       "resume_from", &NodeParams::resume_from, "a checkpoint file", {},
@@ -244,7 +245,7 @@ std::string checkNodeParam(const NodeParam& k, const NodeParams& p) {
       if (p.*k.s == c) return "";
     std::string valid;
     for (const auto& c : k.choices) valid += (valid.empty() ? "" : ", ") + c;
-    return "invalid parameter ~" + k.name + " = '" + p.*k.s + "': valid " + valid;
+    return "invalid parameter ~" + k.name + " = '" + shown(p.*k.s) + "': valid " + valid;
   }
   if (!k.bounded) return "";
   const double v = k.type == T::Double ? p.*k.d : static_cast<double>(p.*k.i);

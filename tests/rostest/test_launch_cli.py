@@ -170,7 +170,13 @@ class LaunchCliTest(unittest.TestCase):
                                                          "checkpoint '/dev/null' exists and is a character device"),
                           # frames are names: one with a space and a '!' made 'bad name!/bed'
                           ("frame_prefix:=bad name!", "invalid parameter ~frame_prefix = 'bad name!': "
-                                                      "not a valid ROS name")):
+                                                      "not a valid ROS name"),
+                          # long values are cut in the message (a 1 MB one was echoed whole), and a
+                          # frame prefix, which goes into every message, is bounded
+                          ("frame_prefix:=" + "f" * 300, "invalid parameter ~frame_prefix = '" + "f" * 80 +
+                           "... (300 characters)': 300 characters, at most 256"),
+                          ("marker_color:=" + "c" * 300, "invalid parameter ~marker_color = '" + "c" * 80 +
+                           "... (300 characters)': valid speed, pressure")):
             self.assertRefused(run_to_exit(arg), [must], arg)
         # a control period shorter than one step (dt = 0.0891 t0 in the paper scene)
         self.assertRefused(run_to_exit("sync_mode:=true", "sync_period:=0.01"),

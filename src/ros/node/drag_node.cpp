@@ -10,12 +10,14 @@
 #include <algorithm>
 #include <boost/make_shared.hpp>
 #include <chrono>
+#include <climits>
 #include <cstdio>
 #include <sstream>
 
 #include "granular_drag/core/packing.h"
 #include "granular_drag/io/checkpoint.h"
 #include "granular_drag/io/file_checks.h"
+#include "granular_drag/io/message_text.h"
 #include "granular_drag/io/output_rates.h"
 #include "granular_drag/ros/ros_conversions.h"
 #include "param_reader.h"
@@ -24,6 +26,9 @@
 namespace granular_drag {
 
 namespace {
+
+// The longest ~frame_prefix: a frame name goes into every stamped message.
+constexpr size_t kMaxFramePrefix = 256;
 
 double wallNow() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -55,8 +60,13 @@ bool DragNode::readParams() {
   const std::string prefix = framePrefix(pnh_);
   std::string why;
   if (!prefix.empty() && !ros::names::validate(prefix, why)) {  // frames are names: no spaces, no '!'
-    ROS_FATAL("invalid parameter ~frame_prefix = '%s': not a valid ROS name (%s)", prefix.c_str(),
+    ROS_FATAL("invalid parameter ~frame_prefix = '%s': not a valid ROS name (%s)", shown(prefix).c_str(),
               why.c_str());
+    return false;
+  }
+  if (prefix.size() > kMaxFramePrefix) {  // a 1 MB prefix went into every message's frame_id
+    ROS_FATAL("invalid parameter ~frame_prefix = '%s': %zu characters, at most %zu", shown(prefix).c_str(),
+              prefix.size(), kMaxFramePrefix);
     return false;
   }
   frames_ = rigFrames(prefix);
@@ -66,6 +76,11 @@ bool DragNode::readParams() {
   if (p_.checkpoint_path.empty()) {
     p_.checkpoint_path = absolutePath(defaultCheckpointPath(ros::this_node::getName()));
   } else {
+    if (p_.checkpoint_path.size() > PATH_MAX) {  // (a 1 MB one gave a 3 MB FATAL line)
+      ROS_FATAL("invalid parameter ~checkpoint_path = '%s': %zu characters, above the %d of a path",
+                shown(p_.checkpoint_path).c_str(), p_.checkpoint_path.size(), PATH_MAX);
+      return false;
+    }
     p_.checkpoint_path = absolutePath(p_.checkpoint_path);
     try {  // an output named by the user is checked before the work starts
       checkOutputPath(p_.checkpoint_path, "checkpoint");

@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "granular_drag/io/message_text.h"
+
 namespace granular_drag {
 
 namespace {
@@ -24,7 +26,7 @@ std::string xmlValue(XmlRpc::XmlRpcValue& v) {
       std::snprintf(buf, sizeof buf, "%g (a double)", static_cast<double>(v));
       return buf;
     case XmlRpc::XmlRpcValue::TypeString:
-      return "'" + static_cast<std::string>(v) + "' (a string)";
+      return "'" + shown(static_cast<std::string>(v)) + "' (a string)";  // a 1 MB one was echoed whole
     default:
       return "a list or mapping";
   }

@@ -31,6 +31,15 @@ void RigReconfigure::start(ros::NodeHandle& pnh, RigController& rig, const NodeP
   pnh.setParam("stress_marker_component", p.stress_marker_component);
   pnh.setParam("max_drag_force", p.max_drag_force);
   pnh.setParam("max_drag_velocity", p.max_drag_velocity);
+  // ~velocity_rate is only the live copy of output.velocity_rate: one set
+  // before the start was replaced without a word
+  double given = 0;
+  if (pnh.getParam("velocity_rate", given) && given != velocity_rate_)
+    ROS_WARN(
+        "~velocity_rate = %g set before the start is replaced by the rate in force, %g: at start-up the "
+        "rate is the scene's output.velocity_rate (~scene/output/velocity_rate); ~velocity_rate changes it "
+        "at run time (dynparam)",
+        given, velocity_rate_);
   pnh.setParam("velocity_rate", velocity_rate_);
   server_ = std::make_unique<dynamic_reconfigure::Server<RigConfig>>(server_mu_, pnh);
   server_->setCallback([this](RigConfig& c, uint32_t level) { onChange(c, level); });
