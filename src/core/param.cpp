@@ -35,6 +35,8 @@ std::string formatParamNumber(double v) {
   // integers below 1e5 as integers; else the shortest %g that reads back to
   // v, below 1e-3 in exponent form, the exponent without '+' and leading
   // zeros (2e7, 1e-4)
+  if (std::isnan(v)) return "nan";  // (printf's "-nan" for a negative one)
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
   char buf[40];
   if (v == std::floor(v) && std::fabs(v) < 1e5) {
     std::snprintf(buf, sizeof buf, "%.0f", v);

@@ -30,9 +30,10 @@ std::string RigController::checkAdvance(uint64_t k, const RigCommand& cmd) const
     const bool vel = cmd.mode == DriveMode::Velocity;
     const double limit = vel ? p_.max_drag_velocity : p_.max_drag_force;
     if (!std::isfinite(cmd.value) || std::fabs(cmd.value) > limit) {
-      std::snprintf(buf, sizeof buf, "%s command %g rejected: valid finite values in [-%g, %g] %s",
-                    vel ? "velocity" : "force", cmd.value, limit, limit, vel ? "d/t0" : "kn d");
-      return buf;
+      // the value as sent: %g showed 0.1000001 as 0.1, refused against a bound of 0.1
+      const std::string lim = formatParamNumber(limit);
+      return std::string(vel ? "velocity" : "force") + " command " + formatParamNumber(cmd.value) +
+             " rejected: valid finite values in [-" + lim + ", " + lim + "] " + (vel ? "d/t0" : "kn d");
     }
   }
   return "";

@@ -279,6 +279,28 @@ class LockstepTest(unittest.TestCase):
                        HANG_S, "the diagnostics to count the advances")
         self.assertEqual(int(d["advances"]), d0 + ends["ok"])
 
+    def test_9_goals_the_rig_would_refuse_are_rejected(self):
+        # every goal the rig cannot run is REJECTED at once with the reason, nothing run: an unknown
+        # mode was, while 0 steps, too many steps and NaN or out-of-range values were accepted and
+        # then ABORTED
+        t = self.client.step(None, 1).sim_time
+        ac = actionlib.SimpleActionClient("advance", AdvanceAction)
+        self.assertTrue(wait_for_server(ac, 60.0))
+        for goal, why in ((AdvanceGoal(steps=0, command=DriveCommand(mode=DriveCommand.KEEP)),
+                           "steps = 0 is out of range"),
+                          (AdvanceGoal(steps=HUGE + 1, command=DriveCommand(mode=DriveCommand.KEEP)),
+                           "is above the bound of one call"),
+                          (AdvanceGoal(steps=5, command=DriveCommand(mode=DriveCommand.FORCE, value=float("nan"))),
+                           "force command nan rejected"),
+                          (AdvanceGoal(steps=5, command=DriveCommand(mode=DriveCommand.FORCE, value=0.1000001)),
+                           "force command 0.1000001 rejected: valid finite values in [-0.1, 0.1] kn d"),
+                          (AdvanceGoal(steps=5, command=DriveCommand(mode=9, value=0.0)), "mode")):
+            ac.send_goal(goal)
+            self.assertTrue(wait_for_action(ac, HANG_S))
+            self.assertEqual(ac.get_state(), actionlib.GoalStatus.REJECTED, why)
+            self.assertIn(why, ac.get_result().message)
+        self.assertAlmostEqual(self.client.step(None, 1).sim_time, t + self.dt, delta=1e-9 * max(1.0, t))  # nothing ran
+
     def test_8_a_fresh_client_advances_at_once_and_a_timed_out_advance_is_cancelled(self):
         # RigClient.advance straight after init_node: actionlib's own wait_for_server took its deadline
         # at ROS time 0 (no /clock yet), so the first /clock, here past 60 t0, ended the wait before the

@@ -58,7 +58,9 @@ ParamRange between(ParamBound lo, bool lo_open, ParamBound hi, bool hi_open);
 ParamRange anyValue();
 ParamRange oneOf(std::vector<const char*> choices);
 
-// Numbers as the tables print them: 0.05, 1000, 2e7, 1e-4.
+// Numbers as the tables print them: 0.05, 1000, 2e7, 1e-4 (the shortest
+// that reads back to the same double, so 0.1000001 is not shown as 0.1;
+// nan, inf, -inf).
 std::string formatParamNumber(double v);
 // "(0.05, 0.84]", "auto or [0, 1e6]", "(0, 2 contact.kn]", "force, velocity, held", "any".
 std::string rangeText(const ParamSpec& p);

@@ -376,16 +376,18 @@ void DragNode::log(RigLog level, const std::string& text) {
 void DragNode::onForce(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Force, m->data))
     ROS_WARN_THROTTLE(
-        1.0, "drag_force %g rejected: valid finite values in [-%g, %g] kn d; keeping the last valid command",
-        m->data, rig_->maxDragForce(), rig_->maxDragForce());
+        1.0, "drag_force %s rejected: valid finite values in [-%s, %s] kn d; keeping the last valid command",
+        formatParamNumber(m->data).c_str(), formatParamNumber(rig_->maxDragForce()).c_str(),
+        formatParamNumber(rig_->maxDragForce()).c_str());
 }
 
 void DragNode::onVelocity(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Velocity, m->data))
     ROS_WARN_THROTTLE(
         1.0,
-        "drag_velocity %g rejected: valid finite values in [-%g, %g] d/t0; keeping the last valid command",
-        m->data, rig_->maxDragVelocity(), rig_->maxDragVelocity());
+        "drag_velocity %s rejected: valid finite values in [-%s, %s] d/t0; keeping the last valid command",
+        formatParamNumber(m->data).c_str(), formatParamNumber(rig_->maxDragVelocity()).c_str(),
+        formatParamNumber(rig_->maxDragVelocity()).c_str());
 }
 
 namespace {

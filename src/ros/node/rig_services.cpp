@@ -108,7 +108,11 @@ bool RigServices::onStep(Step::Request& req, Step::Response& res) {
 void RigServices::onGoal(GoalHandle gh) {
   AdvanceResult result;
   RigCommand cmd;
-  const std::string bad = toRigCommand(gh.getGoal()->command, cmd);
+  // what the rig would refuse at the start (an unknown mode, 0 steps or
+  // above ~max_step_count, a NaN or out-of-range value) is REJECTED here,
+  // every such goal alike; they had been accepted and then ABORTED
+  std::string bad = toRigCommand(gh.getGoal()->command, cmd);
+  if (bad.empty()) bad = rig_.checkAdvance(gh.getGoal()->steps, cmd);
   if (!bad.empty()) {
     result.message = bad;
     gh.setRejected(result, bad);
