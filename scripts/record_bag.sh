@@ -13,8 +13,8 @@
 #  * One bag file, one recorder.  Two recorders of one file (two rigs whose
 #    launches name the same bag, in one ROS_HOME) interleaved their chunks
 #    into a bag neither could read.  This holds a lock on BAG.active, the
-#    file rosbag writes until it closes, for as long as RECORD runs (the
-#    descriptor passes to it through exec); a second recorder of the same
+#    file rosbag writes until it closes, for as long as RECORD runs (this
+#    script waits for it, holding the descriptor); a second recorder of the same
 #    file finds the lock, says whose bag it is and exits 1, and drag.launch's
 #    recorder is required, so that launch ends instead of running
 #    unrecorded.  Opening for append changes nothing of the first one's bag.
