@@ -207,16 +207,14 @@ int benchMain(int argc, char** argv) {
   // table's header is printed, not after it.
   std::vector<long> run_steps, start_steps;
   for (int n : ns) {
-    Scene checked = base;
-    checked.grains.n = n;
-    checked.validate();
+    Scene sc = base;
+    sc.grains.n = n;
+    sc.validate();
     if (sim_time <= 0) {
       run_steps.push_back(std::max(100L, static_cast<long>(budget / (n + 1))));
       start_steps.push_back(run_steps.back());
       continue;
     }
-    Scene sc = base;
-    sc.grains.n = n;
     sc.derive();
     const double dt = sc.derived.dt;
     const double steps = std::round(sim_time / dt);

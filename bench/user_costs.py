@@ -34,7 +34,8 @@ Ctrl-C stops the row's command (its own session: bench/node_overhead.py
 stops its roslaunch, master and node; stress_cost.sh its sim) and ends with
 one line and exit status 130; --out is written whole at the end, or not at
 all.  With --append the new table goes after what --out holds, as a section
-of its own (docs/perf_user_costs.md keeps every earlier run that way).  A relative --build is taken from the folder the command is run in.
+of its own (docs/perf_user_costs.md keeps every earlier run that way).  A
+relative --build is taken from the folder the command is run in.
 """
 import argparse
 import os
@@ -221,7 +222,8 @@ def main():
     skip = set(s for s in a.skip.split(",") if s)
     head = (f"bench/user_costs.py --reps {a.reps}{' --quick' if a.quick else ''}: "
             f"{time.strftime('%Y-%m-%d %H:%M %Z')}, host {os.uname().nodename}, {os.cpu_count()} cpus")
-    lines = [f"{'##' if before else '#'} {head}", "", "| what | ratio | detail | load before, after | command |", "|---|---|---|---|---|"]
+    lines = [f"{'##' if before else '#'} {head}", "", "| what | ratio | detail | load before, after | command |",
+             "|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
     for name, fn in (("stress", stress_row), ("node", node_row), ("threads", threads_row), ("sleep", sleep_row)):
         if name in skip:

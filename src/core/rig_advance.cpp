@@ -12,6 +12,13 @@
 
 namespace granular_drag {
 
+std::string commandRefusal(DriveMode mode, double value, double limit) {
+  const bool vel = mode == DriveMode::Velocity;
+  const std::string lim = formatParamNumber(limit);
+  return std::string(vel ? "velocity" : "force") + " command " + formatParamNumber(value) +
+         " rejected: valid finite values in [-" + lim + ", " + lim + "] " + (vel ? "d/t0" : "kn d");
+}
+
 std::string RigController::checkAdvance(uint64_t k, const RigCommand& cmd) const {
   char buf[200];
   if (k < 1) {
@@ -27,14 +34,9 @@ std::string RigController::checkAdvance(uint64_t k, const RigCommand& cmd) const
     return buf;
   }
   if (cmd.set && cmd.mode != DriveMode::Held) {
-    const bool vel = cmd.mode == DriveMode::Velocity;
-    const double limit = vel ? p_.max_drag_velocity : p_.max_drag_force;
-    if (!std::isfinite(cmd.value) || std::fabs(cmd.value) > limit) {
-      // the value as sent: %g showed 0.1000001 as 0.1, refused against a bound of 0.1
-      const std::string lim = formatParamNumber(limit);
-      return std::string(vel ? "velocity" : "force") + " command " + formatParamNumber(cmd.value) +
-             " rejected: valid finite values in [-" + lim + ", " + lim + "] " + (vel ? "d/t0" : "kn d");
-    }
+    const double limit = cmd.mode == DriveMode::Velocity ? p_.max_drag_velocity : p_.max_drag_force;
+    if (!std::isfinite(cmd.value) || std::fabs(cmd.value) > limit)
+      return commandRefusal(cmd.mode, cmd.value, limit);
   }
   return "";
 }

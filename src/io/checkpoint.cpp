@@ -27,6 +27,8 @@ namespace {
 // takes no part in the dynamics or the state hash.
 constexpr char kMagic[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '2'};
 constexpr char kMagicV1[8] = {'G', 'D', 'C', 'K', 'P', 'T', '0', '1'};
+// "GDCKPT", what every version begins with.
+constexpr size_t kMagicFormat = 6;
 
 // Streams the fields to the file through stdio's buffer and sums them on
 // the way (the trailing checksum): no copy of the state is held, whatever
@@ -347,7 +349,8 @@ static void refuseReplacingOtherFile(const std::string& path) {
   char head[sizeof kMagic] = {};
   const ssize_t n = ::read(fd, head, sizeof head);
   ::close(fd);
-  if (n <= 0 || (n >= 6 && std::memcmp(head, kMagic, 6) == 0)) return;
+  if (n <= 0 || (n >= static_cast<ssize_t>(kMagicFormat) && std::memcmp(head, kMagic, kMagicFormat) == 0))
+    return;
   std::string begins;
   for (ssize_t i = 0; i < n; ++i) begins += (head[i] >= 32 && head[i] < 127) ? head[i] : '.';
   throw CheckpointError("checkpoint '" + path + "' exists and is not a checkpoint (it begins '" + begins +
@@ -404,7 +407,7 @@ Restored loadCheckpoint(const std::string& path, const LoadProgress& progress) {
     throw CheckpointError(e.what());
   }
   const char* buf = file.data.get();
-  if (file.size < sizeof kMagic + 8 || std::memcmp(buf, kMagic, 6) != 0)
+  if (file.size < sizeof kMagic + 8 || std::memcmp(buf, kMagic, kMagicFormat) != 0)
     throw CheckpointError("'" + path + "' is not a granular_drag checkpoint");
   int version = 2;
   if (std::memcmp(buf, kMagicV1, sizeof kMagicV1) == 0)

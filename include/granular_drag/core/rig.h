@@ -112,6 +112,12 @@ struct RigTuning {
   double velocity_rate = OutputRates{}.velocity_rate;  // intruder samples per t0 (the scheduler's stream)
 };
 
+// How a force or velocity command that is not finite or beyond +-limit is
+// refused, by advance(), step and the node's drag topics alike, the value as
+// sent (%g had shown 0.1000001 as 0.1, against a bound of 0.1): "force
+// command 0.1000001 rejected: valid finite values in [-0.1, 0.1] kn d".
+std::string commandRefusal(DriveMode mode, double value, double limit);
+
 enum class RigLog { Info, Warn, Error };
 
 // Where the rig's results go; every call is on the sim thread, in sim-time
@@ -191,7 +197,8 @@ class RigController {
                                              std::shared_ptr<RigAdvanceHandle> handle = nullptr);
   // Waits for an advanceAsync() reply; "rig shutting down" if the rig stops first.
   RigAdvanceResult wait(std::future<RigAdvanceResult>& f);
-  // Checks k and cmd as advance() does: "" or what is wrong.
+  // Checks k and cmd as advance() does: "" or what is wrong (a value out of
+  // range in commandRefusal's words).
   std::string checkAdvance(uint64_t k, const RigCommand& cmd) const;
   RigReply reset(uint64_t seed);  // a new packing; time keeps running
   // Runs fn on the sim thread between two steps (e.g. saving a checkpoint).

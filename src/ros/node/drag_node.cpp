@@ -375,19 +375,14 @@ void DragNode::log(RigLog level, const std::string& text) {
 // ---------------------------------------------------------------- callbacks
 void DragNode::onForce(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Force, m->data))
-    ROS_WARN_THROTTLE(
-        1.0, "drag_force %s rejected: valid finite values in [-%s, %s] kn d; keeping the last valid command",
-        formatParamNumber(m->data).c_str(), formatParamNumber(rig_->maxDragForce()).c_str(),
-        formatParamNumber(rig_->maxDragForce()).c_str());
+    ROS_WARN_THROTTLE(1.0, "drag_force: %s; keeping the last valid command",
+                      commandRefusal(DriveMode::Force, m->data, rig_->maxDragForce()).c_str());
 }
 
 void DragNode::onVelocity(const std_msgs::Float64ConstPtr& m) {
   if (!rig_->command(DriveMode::Velocity, m->data))
-    ROS_WARN_THROTTLE(
-        1.0,
-        "drag_velocity %s rejected: valid finite values in [-%s, %s] d/t0; keeping the last valid command",
-        formatParamNumber(m->data).c_str(), formatParamNumber(rig_->maxDragVelocity()).c_str(),
-        formatParamNumber(rig_->maxDragVelocity()).c_str());
+    ROS_WARN_THROTTLE(1.0, "drag_velocity: %s; keeping the last valid command",
+                      commandRefusal(DriveMode::Velocity, m->data, rig_->maxDragVelocity()).c_str());
 }
 
 namespace {
