@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "granular_drag/core/collision.h"
+#include "granular_drag/core/contact.h"
 #include "granular_drag/core/engine.h"
 #include "test_util.h"
 
@@ -149,3 +150,48 @@ TEST(Collision, LeavesTheBaseScenesPackingHookAlone) {
   EXPECT_GT(meanTangentialRestitution(sc, 1.0, 4.0, 2), -1.0);
   EXPECT_EQ(calls, 0);
 }
+
+// The contact law itself (contact.h, docs/physics.md "Contact law") on
+// hand-computed numbers, with kt != kn and eta_t != eta_n so that a law
+// that takes one coefficient for the other fails (every scene above has
+// kt = kn and eta_t = eta_n).  Values to 1e-12 relative (round-off).
+#define EXPECT_REL(got, want) EXPECT_NEAR(got, want, 1e-12 * std::fabs(want))
+
+// Sticking: F_n = kn delta - eta_n v_n, xi = xi_old + v_t dt,
+// F_t = -kt xi - eta_t v_t while |F_t| <= mu F_n.
+TEST(ContactLaw, StickingPairIsItsSpringAndDashpot) {
+  const ContactParams c{1.0, 0.6, 0.05, 0.03, 0.5};
+  const double delta = 0.01, v_n = -0.02, v_t = 0.004, xi_old = 1e-3, dt = 0.05;
+  const PairForce f = contactForce<true>(c, delta, v_n, v_t, xi_old, dt);
+  EXPECT_REL(f.fn, 0.011);        // 0.01 + 0.05 * 0.02
+  EXPECT_REL(f.p_n, 2e-5);        // (kn delta - F_n) v_n = (-0.001)(-0.02)
+  EXPECT_FALSE(f.sliding);        // |F_t| = 8.4e-4 < mu F_n = 5.5e-3
+  EXPECT_REL(f.xi, 1.2e-3);       // 1e-3 + 0.004 * 0.05
+  EXPECT_REL(f.ft, -8.4e-4);      // -0.6 * 1.2e-3 - 0.03 * 0.004
+  EXPECT_REL(f.p_tdash, 4.8e-7);  // eta_t v_t^2
+}
+
+// Sliding: |F_t| > mu F_n puts F_t on the cone, mu F_n against the trial
+// force, and resets the spring onto it, xi = -(F_t + eta_t v_t)/kt, so that
+// spring and dashpot give the cone's force again; nothing is booked as
+// tangential dashpot.  No attraction: a separating pair whose dashpot would
+// pull gets F_n = 0, hence F_t = 0 (the spring reset onto a cone of zero).
+TEST(ContactLaw, SlidingPairSitsOnTheConeWithItsSpringReset) {
+  const ContactParams c{1.0, 0.6, 0.05, 0.03, 0.2};
+  const double delta = 0.01, v_t = 0.02, xi_old = 0.01, dt = 0.05;
+  // trial: xi = 0.011, F_t = -0.6 * 0.011 - 0.03 * 0.02 = -7.2e-3; cap 0.2 * 0.01
+  const PairForce f = contactForce<true>(c, delta, 0.0, v_t, xi_old, dt);
+  EXPECT_REL(f.fn, 0.01);
+  EXPECT_TRUE(f.sliding);
+  EXPECT_REL(f.ft, -0.002);                        // -mu F_n
+  EXPECT_REL(f.xi, (0.002 - 0.03 * 0.02) / 0.6);   // 2.33e-3
+  EXPECT_REL(-c.kt * f.xi - c.eta_t * v_t, f.ft);  // the reset spring is on the cone
+  EXPECT_EQ(f.p_tdash, 0.0);
+  // separating fast: kn delta - eta_n v_n = 0.01 - 0.05 * 0.5 < 0
+  const PairForce g = contactForce<true>(c, delta, 0.5, v_t, xi_old, dt);
+  EXPECT_EQ(g.fn, 0.0);
+  EXPECT_EQ(g.ft, 0.0);
+  EXPECT_REL(g.p_n, 0.01 * 0.5);  // the clamp dissipates kn delta v_n
+  EXPECT_REL(g.xi, -0.03 * 0.02 / 0.6);
+}
+#undef EXPECT_REL

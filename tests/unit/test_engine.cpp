@@ -302,3 +302,47 @@ TEST(Engine, ACancelledResetLeavesTheBedAsItWas) {
   ref.reset(3);
   EXPECT_EQ(e.stateHash(), ref.stateHash());
 }
+
+// The rebuild test (neighbors.h): the list is rebuilt as soon as any mobile
+// particle, the intruder and the last grain included, has moved more than
+// skin/2 since the build (two particles closing in from both sides can then
+// have eaten up the skin), and not before; in the serial (blocked) scan and
+// the threaded one.
+TEST(NeighborList, EveryParticleCountsInTheRebuildTest) {
+  Scene sc;
+  sc.grains.n = 500;
+  Engine e(sc);
+  const State& s0 = e.state();
+  const double half = 0.5 * e.neighbors().skin();
+  for (int threads : {1, 2}) {
+    for (int i : {0, 1, s0.mobileEnd() / 2, s0.mobileEnd() - 1}) {
+      NeighborList l = e.neighbors();
+      l.setThreads(threads);
+      State s = s0;
+      s.y[i] += 0.98 * half;
+      EXPECT_FALSE(l.update(s)) << "particle " << i << ", threads " << threads;
+      s.y[i] = s0.y[i] + 1.02 * half;
+      EXPECT_TRUE(l.update(s)) << "particle " << i << ", threads " << threads;
+    }
+  }
+}
+
+// Disks: I = m a^2 / 2 for every grain and the intruder (docs/physics.md:
+// the torques -a F_t act on the disks' spin); walls are fixed (no inverse
+// mass or inertia).
+TEST(Packing, DisksHaveInertiaHalfMASquared) {
+  Scene sc;
+  sc.grains.n = 200;
+  Engine e(sc);
+  const State& s = e.state();
+  EXPECT_DOUBLE_EQ(s.mass[0], sc.intruder.diameter * sc.intruder.diameter);
+  for (int i = 0; i < s.mobileEnd(); ++i) {
+    const double a = s.radius[i], m = s.mass[i];
+    EXPECT_NEAR(s.inv_mass[i] * m, 1.0, 1e-15) << i;
+    EXPECT_NEAR(s.inv_inertia[i] * 0.5 * m * a * a, 1.0, 1e-15) << i;
+  }
+  for (int i = s.mobileEnd(); i < s.size(); ++i) {
+    EXPECT_EQ(s.inv_mass[i], 0.0) << i;
+    EXPECT_EQ(s.inv_inertia[i], 0.0) << i;
+  }
+}

@@ -101,3 +101,31 @@ TEST(Ledger, EveryBottomLawCloses) {
     EXPECT_LT(std::fabs(L.residual()) / L.work_in, 1e-3) << law;
   }
 }
+
+// The drive's work in force mode is F_drag times the intruder's drift per
+// step, dt v(t + dt/2) (integrate.cpp, driveWork).  For a free intruder
+// (no contact, no bottom friction on it) velocity Verlet gives
+// 1/2 M (v_{n+1}^2 - v_n^2) = F dt v_{n+1/2} exactly, so the work equals
+// F times the displacement and the kinetic energy gained, to round-off;
+// booking F dt with another velocity (v(t), or the dashpots' prediction)
+// is off by F^2 dt^2/(2M) a step, 1e-3 of the work here.
+TEST(Ledger, FreeIntruderWorkIsForceTimesDriftAndItsKineticEnergy) {
+  Scene sc = test::tinyScene(2);
+  sc.drive.mode = DriveMode::Force;
+  const double F = 0.01;
+  sc.drag_force = F;
+  Engine e(sc);
+  State& s = e.mutableState();
+  test::parkGrains(s, 1, -0.25 * s.Ly);
+  e.rebuildAfterEdit();
+  e.enableLedger(true);
+  const double x0 = s.intruderXUnwrapped();
+  e.step(1000);
+  ASSERT_TRUE(e.contacts().empty());
+  const EnergyLedger L = e.energy();
+  const double X = s.intruderXUnwrapped() - x0, v = s.vx[0], M = s.mass[0];
+  ASSERT_GT(X, 1.0);
+  EXPECT_NEAR(L.work_in, F * X, 1e-12 * F * X);
+  EXPECT_NEAR(L.work_in, 0.5 * M * v * v, 1e-12 * F * X);
+  EXPECT_NEAR(L.residual(), 0.0, 1e-12 * F * X);
+}

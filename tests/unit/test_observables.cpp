@@ -10,6 +10,7 @@
 #include "granular_drag/core/observables.h"
 #include "granular_drag/core/pairs.h"
 #include "granular_drag/io/summary.h"
+#include "test_util.h"
 
 using namespace granular_drag;
 
@@ -113,4 +114,35 @@ TEST(Summary, SteadyStateDetectsTransient) {
   EXPECT_DOUBLE_EQ(f.transient, 500);
   EXPECT_NEAR(f.mean, 0.2, 1e-3);
   EXPECT_GT(f.stderr_, 0);
+}
+
+// A contact record is the force on i, r_i - r_j and the contact point on
+// i's surface, c = r_i - a_i n (contact_record.h), where the stress field
+// deposits the term (docs/physics.md, "Stress and coarse-graining"): at
+// distance a_i from i and r - a_i (inside j, by the overlap) from j.
+TEST(Observables, ContactRecordSitsOnTheSurfaceOfI) {
+  Scene sc = test::tinyScene(2);
+  Engine e(sc);
+  State& s = e.mutableState();
+  test::parkGrains(s, 3, -0.2 * s.Ly);
+  const double ang = 0.6, dist = 0.99;  // overlap 0.01
+  s.x[1] = 0.3;
+  s.y[1] = 0.25 * s.Ly;
+  s.x[2] = s.x[1] - dist * std::cos(ang);
+  s.y[2] = s.y[1] - dist * std::sin(ang);
+  e.rebuildAfterEdit();
+  e.step(1, true);
+  ASSERT_EQ(e.contacts().size(), 1u);
+  const ContactRecord& c = e.contacts()[0];
+  ASSERT_EQ(c.i, 1);
+  ASSERT_EQ(c.j, 2);
+  const double dx = s.x[1] - s.x[2], dy = s.y[1] - s.y[2], r = std::hypot(dx, dy);
+  const double nx = dx / r, ny = dy / r, ai = s.radius[1];
+  EXPECT_NEAR(c.rx, dx, 1e-15);
+  EXPECT_NEAR(c.ry, dy, 1e-15);
+  EXPECT_NEAR(c.cx, s.x[1] - ai * nx, 1e-14);
+  EXPECT_NEAR(c.cy, s.y[1] - ai * ny, 1e-14);
+  EXPECT_NEAR(std::hypot(c.cx - s.x[2], c.cy - s.y[2]), r - ai, 1e-14);
+  // a repulsive normal force, about kn delta along n
+  EXPECT_NEAR(c.fx * nx + c.fy * ny, sc.contact.kn * (1.0 - r), 1e-4);
 }

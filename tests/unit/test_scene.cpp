@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <map>
+#include <string>
 
 #include "granular_drag/core/scene.h"
 #include "granular_drag/io/scene_file.h"
@@ -248,4 +250,31 @@ TEST(SceneFile, ShippedScenesLoadAndValidate) {
     EXPECT_DOUBLE_EQ(s.contact.mu, 0.3);
     EXPECT_DOUBLE_EQ(s.bottom.g, 1e-4);
   }
+}
+
+// Pair types (docs/physics.md, "Linear spring-dashpot facts"): m_eff =
+// m_i m_j / (m_i + m_j), m_i against a fixed wall disk; each t_c is
+// pi/omega at that m_eff, and the lightest pair (small-small, m/2) sets
+// t_c_min, hence dt.
+TEST(Scene, PairTypesUseTheReducedMassAndTheLightestSetsTheStep) {
+  Scene sc;
+  sc.derive();
+  const double ms = 1.0, ml = 1.96, M = 100.0;
+  auto red = [](double a, double b) { return a * b / (a + b); };
+  const std::map<std::string, double> want = {{"small-small", red(ms, ms)},
+                                              {"small-large", red(ms, ml)},
+                                              {"large-large", red(ml, ml)},
+                                              {"small-intruder", red(ms, M)},
+                                              {"large-intruder", red(ml, M)},
+                                              {"small-wall", ms},
+                                              {"large-wall", ml}};
+  const auto types = sc.pairTypes();
+  ASSERT_EQ(types.size(), want.size());
+  for (const auto& p : types) {
+    ASSERT_EQ(want.count(p.name), 1u) << p.name;
+    EXPECT_NEAR(p.m_eff, want.at(p.name), 1e-15) << p.name;
+    EXPECT_DOUBLE_EQ(p.t_c, collisionTime(sc.contact.kn, sc.derived.eta_n, want.at(p.name))) << p.name;
+  }
+  EXPECT_DOUBLE_EQ(sc.derived.t_c_min, collisionTime(sc.contact.kn, sc.derived.eta_n, 0.5));
+  EXPECT_DOUBLE_EQ(sc.derived.dt, sc.dt_fraction * sc.derived.t_c_min);
 }

@@ -6,6 +6,7 @@
 
 #include "granular_drag/core/engine.h"
 #include "granular_drag/io/scene_file.h"
+#include "test_util.h"
 
 using namespace granular_drag;
 
@@ -239,4 +240,38 @@ TEST(NeighborList, IncrementalIsTheFullBuild) {
     EXPECT_GT(carried, 0);
     EXPECT_LT(carried, static_cast<int>(inc.nbr.size()));
   }
+}
+
+// Sleeping holds a grain only while its force is below what the plate holds
+// (bottom.h): mu_b m g, or mu_b g for every grain with bottom.mass_weighted
+// = false (docs/physics.md, "Two readings").  Two large grains (m = 1.96)
+// pressed together by kn delta0 = 1.5 mu_b g on the per-grain law: the
+// plate cannot hold them (its limit is mu_b g), so they stay awake and push
+// apart, at (kn delta - mu_b g)/m each, until kn delta is about mu_b g
+// (delta = 2/3 delta0; measured 0.673 delta0), where they come to rest,
+// still touching (the spring's energy, kn delta0^2/2, cannot carry them
+// far against the plate), and sleep.  A sleep test that took mu_b m g
+// (> kn delta0) for the per-grain limit did not hold them there.
+TEST(Sleep, PerGrainLawHoldsOnlyMuBGAgainstAContact) {
+  const double g = 1e-4, mu_b = 0.3;
+  Scene sc = test::tinyScene(3, g);
+  sc.grains.small_fraction = 0.0;  // all large
+  sc.bottom.mu_b = mu_b;
+  sc.bottom.mass_weighted = false;
+  sc.sleep.enabled = true;
+  sc.sleep.time = 0.1;
+  Engine e(sc);
+  State& s = e.mutableState();
+  test::parkGrains(s, 3, -0.25 * s.Ly);
+  ASSERT_DOUBLE_EQ(s.mass[1], 1.96);
+  const double delta0 = 1.5 * mu_b * g / sc.contact.kn, d = 2 * s.radius[1] - delta0;
+  s.x[1] = -0.5 * d;
+  s.x[2] = 0.5 * d;
+  s.y[1] = s.y[2] = 0.25 * s.Ly;
+  e.rebuildAfterEdit();
+  e.step(static_cast<int>(20.0 / e.dt()));
+  const double delta = 2 * s.radius[1] - (s.x[2] - s.x[1]);
+  EXPECT_GT(delta, 0.5 * delta0);
+  EXPECT_LT(delta, 0.75 * delta0);
+  EXPECT_TRUE(e.asleep()[1] && e.asleep()[2]);  // at rest below the limit: asleep
 }
