@@ -120,12 +120,19 @@ TEST(Rig, InvalidCommandsAreRejectedAndCounted) {
   EXPECT_FALSE(rig.command(DriveMode::Force, std::nan("")));
   EXPECT_FALSE(rig.command(DriveMode::Velocity, -0.025));
   EXPECT_FALSE(rig.command(DriveMode::Velocity, INFINITY));
+  // the bounds are closed (as the scene's ranges, NodeParams.CommandBoundsAreTheScenesRanges):
+  // a command at +-limit is accepted, the next double beyond it refused
+  EXPECT_TRUE(rig.command(DriveMode::Force, 0.01));
+  EXPECT_TRUE(rig.command(DriveMode::Force, -0.01));
+  EXPECT_FALSE(rig.command(DriveMode::Force, std::nextafter(0.01, 1.0)));
+  EXPECT_TRUE(rig.command(DriveMode::Velocity, -0.02));
+  EXPECT_FALSE(rig.command(DriveMode::Velocity, std::nextafter(-0.02, -1.0)));
   EXPECT_TRUE(rig.command(DriveMode::Velocity, 0.015));  // above the force limit: speeds have their own
   const RigReply rep = rig.step(1);
   ASSERT_TRUE(rep.ok) << rep.message;
   const RigStats st = rig.stats();
-  EXPECT_EQ(st.commands_rejected, 4u);
-  EXPECT_EQ(st.commands_accepted, 1u);
+  EXPECT_EQ(st.commands_rejected, 6u);
+  EXPECT_EQ(st.commands_accepted, 4u);
   EXPECT_EQ(st.mode, "velocity");
   EXPECT_DOUBLE_EQ(st.command, 0.015);
 }
@@ -567,30 +574,4 @@ TEST(NodeParams, UnknownPrivateParametersAreNamedWithWhatWasMeant) {
   const std::string far = ignoredParamWarning("colour");
   EXPECT_EQ(far.find("did you mean"), std::string::npos) << far;
   EXPECT_NE(far.find("unknown parameter ~colour ignored"), std::string::npos) << far;
-}
-
-// The bounds are closed (the scene's drag_force [-0.1, 0.1] and
-// drive.velocity [-10, 10], NodeParams.CommandBoundsAreTheScenesRanges): a
-// command at +-limit is accepted, the next double above it refused.
-TEST(Rig, ACommandAtItsBoundIsAccepted) {
-  auto e = smallBed();
-  const double dt = e->dt();
-  Recorder out;
-  RigSettings s = paused();
-  s.max_drag_force = 0.01;
-  s.max_drag_velocity = 0.02;
-  RigController rig(std::move(e), everyStep(dt), s, out);
-  rig.start();
-  EXPECT_TRUE(rig.command(DriveMode::Force, 0.01));
-  EXPECT_TRUE(rig.command(DriveMode::Force, -0.01));
-  EXPECT_FALSE(rig.command(DriveMode::Force, std::nextafter(0.01, 1.0)));
-  EXPECT_TRUE(rig.command(DriveMode::Velocity, -0.02));
-  EXPECT_FALSE(rig.command(DriveMode::Velocity, std::nextafter(-0.02, -1.0)));
-  EXPECT_TRUE(rig.command(DriveMode::Velocity, 0.02));
-  ASSERT_TRUE(rig.step(1).ok);
-  const RigStats st = rig.stats();
-  EXPECT_EQ(st.commands_accepted, 4u);
-  EXPECT_EQ(st.commands_rejected, 2u);
-  EXPECT_EQ(st.mode, "velocity");
-  EXPECT_DOUBLE_EQ(st.command, 0.02);
 }
